@@ -1,0 +1,207 @@
+"""Height of one hyper-elliptical cam sliding over the road: the "basic curve".
+
+One cam of half length a_e, half height b_e and power c_e (ch. 2.1)::
+
+    z_e(s) = b_e (1 - (|s|/a_e)^c_e)^(1/c_e),   |s| <= a_e
+    Z(X)   = max_s [ z_road(X + s) + z_e(s) ]          height of the cam centre [m]
+
+Two algorithms with one interface (:class:`CamCurve`):
+
+* :class:`ReferenceCam`: the thesis' App. E.2, the max over a grid of the ellipse contour of
+  step ``d_step``, evaluated anew at every call (about 80 us per call at 0.1 mm).
+* :class:`BasicCurve`: Schmeitz' precomputed basic curve. On a piecewise-linear road the max
+  has a closed form: on each segment of slope m the cam either touches the segment where
+  its contour has slope m (tangent point s* below) or rests on a vertex. That is evaluated
+  exactly on a uniform grid of X once per road and cam shape; a call is then one linear
+  look-up. The grid is then no longer the error: the closed form is exact at the nodes.
+
+Both also give dZ/dX and d2Z/dX2 for the effective road's curvature.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .road import RoadProfile
+
+MAX_GRID_POINTS = 4_000_000
+
+
+@dataclass(frozen=True)
+class CamShape:
+    """Ellipse half length a [m], half height b [m], power c [-]."""
+
+    a: float
+    b: float
+    c: float
+
+    def height(self, s: np.ndarray) -> np.ndarray:
+        """Contour depth z_e(s) [m]: how far below the centre the contour lies at offset s [m]."""
+        u = np.minimum(np.abs(s) / self.a, 1.0)
+        return self.b * (1.0 - u ** self.c) ** (1.0 / self.c)
+
+    def slope(self, s: np.ndarray) -> np.ndarray:
+        """dz_e/ds [-] (finite: |s| is kept a hair inside a)."""
+        u = np.minimum(np.abs(s) / self.a, 1.0 - 1e-12)
+        return -(self.b / self.a) * np.sign(s) * u ** (self.c - 1.0) * (1.0 - u ** self.c) ** (1.0 / self.c - 1.0)
+
+    def tangent_offset(self, m: np.ndarray) -> np.ndarray:
+        """Offset s* [m] where the contour has slope -m, i.e. where a road segment of slope m
+        touches the cam: u/v = (|m| a/b)^(1/(c-1)), u^c + v^c = 1, s* = sign(m) a u."""
+        r = (np.abs(m) * self.a / self.b) ** (1.0 / (self.c - 1.0))
+        v = (1.0 + r ** self.c) ** (-1.0 / self.c)
+        return np.sign(m) * self.a * np.minimum(r * v, 1.0)
+
+
+class CamCurve(Protocol):
+    """Cam-centre height Z(X) [m] and its derivatives along the road."""
+
+    def z(self, x: float) -> float: ...
+
+    def z_array(self, x: np.ndarray) -> np.ndarray: ...
+
+    def derivatives(self, x: float) -> tuple[float, float]:
+        """(dZ/dX [-], d2Z/dX2 [1/m]) at x."""
+        ...
+
+    def derivatives_array(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+def _extended_vertices(road: RoadProfile, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """The profile with flat run-outs of length ``reach`` [m] at both ends."""
+    x = np.concatenate(([road.x[0] - reach], road.x, [road.x[-1] + reach]))
+    z = np.concatenate(([road.z[0]], road.z, [road.z[-1]]))
+    return x, z
+
+
+class BasicCurve:
+    """Exact basic curve of one cam on a piecewise-linear road, tabulated on a uniform grid."""
+
+    def __init__(self, road: RoadProfile, shape: CamShape, grid_step: float = 1e-4) -> None:
+        self.road, self.shape = road, shape
+        a = shape.a
+        x0, x1 = road.x_min - a, road.x_max + a
+        n = max(2, int(math.ceil((x1 - x0) / grid_step)) + 1)
+        n = min(n, MAX_GRID_POINTS)
+        self.grid_step = (x1 - x0) / (n - 1)
+        self.x0 = x0
+        self.inv_h = 1.0 / self.grid_step
+        grid = x0 + self.grid_step * np.arange(n)
+        self.grid = grid
+        z, dz = self._tabulate(grid)
+        d2z = np.gradient(dz, self.grid_step)
+        self.z_tab, self.dz_tab, self.d2z_tab = z, dz, d2z
+        # Python lists: scalar indexing is ~3x cheaper than into an ndarray (per-tick path).
+        self._z, self._dz, self._d2z = z.tolist(), dz.tolist(), d2z.tolist()
+        self._nm1 = float(n - 1)
+
+    def _tabulate(self, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        sh = self.shape
+        a = sh.a
+        vx, vz = _extended_vertices(self.road, 2.0 * a + 2.0 * self.grid_step)
+        m_all = np.diff(vz) / np.diff(vx)
+        s_star_all = sh.tangent_offset(m_all)
+        best = np.full(grid.size, -np.inf)
+        best_dz = np.zeros(grid.size)
+        h = self.grid_step
+        for k in range(m_all.size):
+            xa, xb, za, m, s_star = vx[k], vx[k + 1], vz[k], m_all[k], s_star_all[k]
+            # grid points whose window [X - a, X + a] overlaps the segment [xa, xb]
+            j0 = max(0, int(math.floor((xa - a - self.x0) / h)))
+            j1 = min(grid.size, int(math.ceil((xb + a - self.x0) / h)) + 1)
+            if j1 <= j0:
+                continue
+            X = grid[j0:j1]
+            lo = np.maximum(xa - X, -a)
+            hi = np.minimum(xb - X, a)
+            ok = lo <= hi
+            s = np.clip(s_star, lo, hi)
+            val = za + m * (X + s - xa) + sh.height(s)
+            # dZ/dX: tangent or cam edge -> road slope m; resting on a vertex -> -z_e'(s)
+            on_vertex = ((s == lo) & (lo > -a)) | ((s == hi) & (hi < a))
+            on_vertex &= s != s_star
+            d = np.where(on_vertex, -sh.slope(s), m)
+            val = np.where(ok, val, -np.inf)
+            better = val > best[j0:j1]
+            best[j0:j1] = np.where(better, val, best[j0:j1])
+            best_dz[j0:j1] = np.where(better, d, best_dz[j0:j1])
+        return best, best_dz
+
+    # -- per tick: pure Python arithmetic, the same operations as the array versions --
+    def _lookup(self, tab: list[float], x: float) -> float:
+        u = (x - self.x0) * self.inv_h
+        if u <= 0.0:
+            return tab[0]
+        if u >= self._nm1:
+            return tab[-1]
+        i = int(u)
+        f = u - i
+        ti = tab[i]
+        return ti + f * (tab[i + 1] - ti)
+
+    def z(self, x: float) -> float:
+        return self._lookup(self._z, x)
+
+    def derivatives(self, x: float) -> tuple[float, float]:
+        return self._lookup(self._dz, x), self._lookup(self._d2z, x)
+
+    # -- batch --
+    def _lookup_array(self, tab: np.ndarray, x: np.ndarray) -> np.ndarray:
+        u = (x - self.x0) * self.inv_h
+        low, high = u <= 0.0, u >= self._nm1
+        i = np.clip(np.floor(u), 0, tab.size - 2).astype(np.intp)
+        f = u - i
+        ti = tab[i]
+        out = ti + f * (tab[i + 1] - ti)
+        out[low] = tab[0]
+        out[high] = tab[-1]
+        return out
+
+    def z_array(self, x: np.ndarray) -> np.ndarray:
+        return self._lookup_array(self.z_tab, np.asarray(x, dtype=float))
+
+    def derivatives_array(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = np.asarray(x, dtype=float)
+        return self._lookup_array(self.dz_tab, x), self._lookup_array(self.d2z_tab, x)
+
+
+class ReferenceCam:
+    """App. E.2: the max over the ellipse contour on a grid of step d_step, at every call."""
+
+    FD_STEP = 1e-3  # [m] central differences for dZ/dX and d2Z/dX2
+
+    def __init__(self, road: RoadProfile, shape: CamShape, d_step: float = 1e-4) -> None:
+        self.road, self.shape = road, shape
+        n = int(math.floor(2.0 * shape.a / d_step + 1e-9)) + 1
+        self.s = -shape.a + d_step * np.arange(n)
+        self.ze = shape.height(self.s)
+        self._rx, self._rz = road.x, road.z
+
+    def z(self, x: float) -> float:
+        return float(np.max(np.interp(x + self.s, self._rx, self._rz) + self.ze))
+
+    def z_array(self, x: np.ndarray) -> np.ndarray:
+        return np.array([self.z(float(v)) for v in np.asarray(x, dtype=float).ravel()])
+
+    def derivatives(self, x: float) -> tuple[float, float]:
+        h = self.FD_STEP
+        zp, z0, zm = self.z(x + h), self.z(x), self.z(x - h)
+        return (zp - zm) / (2.0 * h), (zp - 2.0 * z0 + zm) / (h * h)
+
+    def derivatives_array(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d = [self.derivatives(float(v)) for v in np.asarray(x, dtype=float).ravel()]
+        arr = np.array(d).reshape(-1, 2)
+        return arr[:, 0], arr[:, 1]
+
+
+def make_cam(road: RoadProfile, shape: CamShape, algorithm: str, d_step: float,
+             grid_step: float) -> CamCurve:
+    """The cam curve for ``enveloping.algorithm`` ('fast' or 'reference')."""
+    if algorithm == "fast":
+        return BasicCurve(road, shape, grid_step)
+    if algorithm == "reference":
+        return ReferenceCam(road, shape, d_step)
+    raise ValueError(f"unknown enveloping.algorithm '{algorithm}'")

@@ -1,0 +1,251 @@
+"""The tyre's parameter set: typed groups with units and bounds, ROS parameter YAML in and out.
+
+The YAML is a ROS 2 parameter file (``/**: ros__parameters: {...}``); keys are dotted
+(``cam.a_e``) or nested (``cam: {a_e: ...}``). ``tire.*`` and ``cam.*`` are required; an
+unknown key under a model prefix is an error naming it; keys under other prefixes (the
+node's own, e.g. ``qos.*``) are left to their owner.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, Iterator, Mapping
+
+import yaml
+
+from .effects import REGISTRY
+from .paramspec import ParamGroup, ParameterError, ParamInfo, param
+
+
+@dataclass(frozen=True)
+class TireParams(ParamGroup):
+    """``tire.*``: the static tyre data (MF-Swift property-file quantities)."""
+
+    PREFIX: ClassVar[str] = "tire"
+
+    unloaded_radius: float = param(unit="m", doc="unloaded radius R0", lo=0.05, hi=2.0)
+    vertical_stiffness: float = param(unit="N/m", doc="vertical stiffness C_z0", lo=1e3, hi=1e8)
+    nominal_load: float = param(unit="N", doc="nominal load F_z0", lo=1.0, hi=1e6)
+    q_fz1: float = param(doc="linear load-deflection coefficient q_Fz1 (eq. 2.7)", lo=0.0, hi=1e3)
+    q_fz2: float = param(doc="quadratic load-deflection coefficient q_Fz2 (eq. 2.7)", lo=0.0, hi=1e4)
+    q_ra1: float = param(doc="square-root term of the contact half length q_Ra1 (eq. 5.1)", lo=0.0, hi=10.0)
+    q_ra2: float = param(doc="linear term of the contact half length q_Ra2 (eq. 5.1)", lo=0.0, hi=10.0)
+
+
+@dataclass(frozen=True)
+class CamParams(ParamGroup):
+    """``cam.*``: the hyper-elliptical cams of the tandem (ch. 2.1, 5.1)."""
+
+    PREFIX: ClassVar[str] = "cam"
+
+    a_e: float = param(unit="m", doc="ellipse half length a_e", lo=0.01, hi=2.0)
+    b_e: float = param(unit="m", doc="ellipse half height b_e", lo=0.01, hi=2.0)
+    c_e: float = param(doc="ellipse power c_e", lo=1.05, hi=20.0)
+    p_ls: float = param(doc="tandem base factor p_LS, l_s = 2 a_c p_LS (eq. 5.2)", lo=0.01, hi=5.0)
+
+
+@dataclass(frozen=True)
+class EnvelopingParams(ParamGroup):
+    """``enveloping.*``: how the effective road is computed (algorithm choices, tolerances)."""
+
+    PREFIX: ClassVar[str] = "enveloping"
+
+    algorithm: str = param("fast", doc="cam heights: fast (exact basic curve on a grid, "
+                           "Schmeitz) or reference (App. E.2 grid over the ellipse every tick)",
+                           choices=("fast", "reference"))
+    d_step: float = param(1e-4, unit="m", doc="reference: discretisation of the ellipse contour",
+                          lo=1e-6, hi=1e-2)
+    grid_step: float = param(1e-4, unit="m", doc="fast: spacing of the precomputed basic curve",
+                             lo=1e-6, hi=1e-2)
+    loop: str = param("fixed_point", doc="a_c / l_s algebraic loop: fixed_point (solved every "
+                      "tick to loop_tolerance) or lowpass (the thesis' first-order filter)",
+                      choices=("fixed_point", "lowpass"))
+    loop_tolerance: float = param(1e-10, unit="m", doc="fixed_point: tolerance on a_c", lo=1e-14, hi=1e-3)
+    max_iterations: int = param(100, doc="fixed_point: iteration cap per tick", lo=1, hi=10000)
+    lowpass_cutoff: float = param(1000.0, unit="rad/s", doc="lowpass: cut-off w_c of the a_c "
+                                  "filter (App. E.2)", lo=1e-3, hi=1e9)
+    deflection: str = param("axle", doc="axle: rho = (w + R0 - z)/cos(beta_y) (eq. 2.5, the "
+                            "thesis'); penetration: rho = R0 - (z - w) cos(beta_y)",
+                            choices=("axle", "penetration"))
+
+
+CORE_GROUPS: tuple[type[ParamGroup], ...] = (TireParams, CamParams, EnvelopingParams)
+
+
+def effect_param_classes() -> dict[str, type[ParamGroup]]:
+    """YAML prefix -> params class of every registered effect."""
+    return {name: cls.Params for name, cls in REGISTRY.items()}
+
+
+def all_groups() -> tuple[type[ParamGroup], ...]:
+    return CORE_GROUPS + tuple(effect_param_classes().values())
+
+
+def all_infos() -> Iterator[ParamInfo]:
+    """Every model parameter (the node declares exactly these)."""
+    for g in all_groups():
+        yield from g.infos()
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Everything the model needs: core groups plus one group per registered effect."""
+
+    tire: TireParams
+    cam: CamParams
+    enveloping: EnvelopingParams = field(default_factory=EnvelopingParams)
+    effects: Mapping[str, ParamGroup] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        full = {name: self.effects.get(name, cls()) for name, cls in effect_param_classes().items()}
+        object.__setattr__(self, "effects", full)
+
+    @property
+    def softening(self) -> Any:
+        return self.effects["softening"]
+
+    @classmethod
+    def from_flat(cls, flat: Mapping[str, Any], source: str = "parameters") -> "ModelParams":
+        """From dotted keys; keys outside the model prefixes are ignored (they are the node's)."""
+        return cls(tire=TireParams.from_flat(flat, source), cam=CamParams.from_flat(flat, source),
+                   enveloping=EnvelopingParams.from_flat(flat, source),
+                   effects={name: pc.from_flat(flat, source)
+                            for name, pc in effect_param_classes().items()})
+
+    def to_flat(self) -> dict[str, Any]:
+        flat: dict[str, Any] = {}
+        for g in (self.tire, self.cam, self.enveloping, *self.effects.values()):
+            flat.update(g.to_flat())
+        return flat
+
+    def with_values(self, **dotted: Any) -> "ModelParams":
+        """A validated copy with some dotted keys changed: ``p.with_values(**{'cam.a_e': 0.4})``."""
+        flat = self.to_flat()
+        for k, v in dotted.items():
+            if k not in flat:
+                raise ParameterError(f"unknown parameter '{k}'")
+            flat[k] = v
+        return ModelParams.from_flat(flat, source="with_values")
+
+    def enabled_effects(self) -> list[str]:
+        return [name for name, g in self.effects.items() if getattr(g, "enabled", False)]
+
+
+MODEL_PREFIXES = tuple(g.PREFIX for g in all_groups())
+# Keys the node owns (see ros/node.py); any other top-level prefix is a typo and an error.
+NODE_KEYS = ("qos.", "node.", "use_sim_time")
+
+
+def check_unknown_prefixes(flat: Mapping[str, Any], source: str) -> None:
+    """Raise naming a key that belongs neither to the model nor to the node."""
+    for key in flat:
+        if key.split(".")[0] in MODEL_PREFIXES or key.startswith(NODE_KEYS):
+            continue
+        raise ParameterError(f"{source}: unknown parameter '{key}' (model prefixes: "
+                             f"{', '.join(MODEL_PREFIXES)}; node keys: {', '.join(NODE_KEYS)})")
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested ROS parameter dict -> dotted keys."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+class _RosYamlLoader(yaml.SafeLoader):
+    """SafeLoader that also reads ``1e-9`` as a float, as ROS 2's parameter parser does."""
+
+
+_RosYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    __import__("re").compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def read_parameter_file(path: str | os.PathLike[str], node_name: str | None = None) -> dict[str, Any]:
+    """The dotted ``ros__parameters`` of a ROS 2 parameter YAML (``/**`` or the node's name)."""
+    path = Path(path)
+    try:
+        doc = yaml.load(path.read_text(), Loader=_RosYamlLoader)
+    except FileNotFoundError:
+        raise ParameterError(f"{path}: no such parameter file") from None
+    except yaml.YAMLError as e:
+        raise ParameterError(f"{path}: not valid YAML: {e}") from None
+    if not isinstance(doc, Mapping) or not doc:
+        raise ParameterError(f"{path}: expected a ROS 2 parameter file ('/**: ros__parameters: ...')")
+    keys = [k for k in ("/**", node_name, f"/{node_name}" if node_name else None) if k in doc]
+    if not keys:
+        raise ParameterError(f"{path}: no '/**' section (found: {', '.join(map(str, doc))}); "
+                             "ship tyre files under the wildcard '/**:' so any node name reads them")
+    merged: dict[str, Any] = {}
+    for k in keys:
+        section = doc[k]
+        if not isinstance(section, Mapping) or "ros__parameters" not in section:
+            raise ParameterError(f"{path}: section '{k}' has no 'ros__parameters'")
+        merged.update(flatten(section["ros__parameters"] or {}))
+    return merged
+
+
+def load_params(path: str | os.PathLike[str]) -> ModelParams:
+    """Load and validate a tyre parameter YAML; errors name the file and the key."""
+    flat = read_parameter_file(path)
+    check_unknown_prefixes(flat, str(path))
+    return ModelParams.from_flat(flat, source=str(path))
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return ".inf" if v > 0 else ("-.inf" if v < 0 else ".nan")
+        text = repr(v)
+        if "e" in text and "." not in text:   # YAML 1.1 reads 1e-09 as a string; 1.0e-09 is a float
+            text = text.replace("e", ".0e")
+        return text
+    if isinstance(v, str):
+        return yaml.safe_dump(v, default_style=None).strip().removesuffix("\n...").strip()
+    return str(v)
+
+
+def dump_params(params: ModelParams, header: str = "", extra: Mapping[str, Any] | None = None) -> str:
+    """The tyre YAML text (dotted keys under ``/**``, each with its unit and meaning)."""
+    lines = [f"# {h}" for h in header.splitlines()] if header else []
+    lines += ["/**:", "  ros__parameters:"]
+    flat = params.to_flat()
+    for info in all_infos():
+        v = flat[info.key]
+        unit = f" [{info.spec.unit}]" if info.spec.unit != "-" else ""
+        lines.append(f"    {info.key}: {_fmt(v)}  # {info.spec.doc}{unit}")
+    for k, v in (extra or {}).items():
+        lines.append(f"    {k}: {_fmt(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write a file so that readers see the old or the new content, never half of it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_params(params: ModelParams, path: str | os.PathLike[str], header: str = "") -> None:
+    """Write the tyre YAML atomically; it loads back to an equal ModelParams."""
+    atomic_write_text(path, dump_params(params, header))

@@ -1,0 +1,247 @@
+"""The one data path: road + wheel-centre poses -> effective plane -> force with effects.
+
+``Model.simulate`` runs whole arrays (replay, fitting, diagnosis); ``Stepper`` runs one tick
+at a time (the node, a rigid-ring loop). Both give the same numbers (see the tests).
+Nothing about ROS, bags or files enters here.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .cam import CamCurve, CamShape, make_cam
+from .effects import REGISTRY, EffectTrace
+from .force import symmetric_force, symmetric_force_scalar
+from .params import ModelParams
+from .road import RoadProfile
+from .tandem import Plane, PlaneArrays, TandemSolver
+
+
+@dataclass
+class SimResult:
+    """A simulated run: the plane per sample and the force [N] with every enabled effect."""
+
+    t: np.ndarray
+    plane: PlaneArrays
+    fz: np.ndarray
+    fz_symmetric: np.ndarray
+    stiffness: np.ndarray
+    cycle_count: np.ndarray
+    stiffness_scale: np.ndarray
+    off_profile: np.ndarray
+    out_of_domain: np.ndarray
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Tick:
+    """One processed pose: the plane and the EnvelopingState fields."""
+
+    plane: Plane
+    fz: float
+    fz_symmetric: float
+    stiffness: float
+    cycle_count: float
+    stiffness_scale: float
+    off_profile: bool
+    out_of_domain: bool
+
+
+def _cam_key(p: ModelParams) -> tuple:
+    e = p.enveloping
+    return (p.cam.a_e, p.cam.b_e, p.cam.c_e, e.algorithm, e.d_step, e.grid_step)
+
+
+class Model:
+    """A tyre (parameters) on a road; rebuilds the cam curve only when the road or cam shape changes."""
+
+    def __init__(self, params: ModelParams, road: RoadProfile) -> None:
+        self._cam: CamCurve | None = None
+        self._cam_for: tuple | None = None
+        self.road = road
+        self.params = params
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        key = (id(self.road), _cam_key(self.params))
+        if self._cam is None or key != self._cam_for:
+            c, e = self.params.cam, self.params.enveloping
+            self._cam = make_cam(self.road, CamShape(c.a_e, c.b_e, c.c_e), e.algorithm, e.d_step, e.grid_step)
+            self._cam_for = key
+        p = self.params
+        self.solver = TandemSolver(self._cam, p.tire, p.cam, p.enveloping)
+        self.effects = [REGISTRY[name](p.effects[name]) for name in p.enabled_effects()]
+
+    def set_params(self, params: ModelParams) -> None:
+        self.params = params
+        self._rebuild()
+
+    def set_road(self, road: RoadProfile) -> None:
+        self.road = road
+        self._rebuild()
+
+    @property
+    def cam(self) -> CamCurve:
+        assert self._cam is not None
+        return self._cam
+
+    def simulate(self, x: np.ndarray, z: np.ndarray, t: np.ndarray | None = None) -> SimResult:
+        """Run the poses (x [m], z [m] wheel-centre height, t [s]) in order."""
+        x = np.ascontiguousarray(x, dtype=float)
+        z = np.broadcast_to(np.asarray(z, dtype=float), x.shape).copy()
+        t = np.arange(x.size, dtype=float) if t is None else np.ascontiguousarray(t, dtype=float)
+        if not (x.size == z.size == t.size):
+            raise ValueError(f"simulate: x, z, t lengths differ ({x.size}, {z.size}, {t.size})")
+        bad = np.flatnonzero(~(np.isfinite(x) & np.isfinite(z) & np.isfinite(t)))
+        if bad.size:
+            raise ValueError(f"simulate: non-finite pose at sample {int(bad[0])} ({bad.size} samples)")
+        env = self.params.enveloping
+        if env.loop == "lowpass":
+            plane = self._lowpass(x, z, t)
+        else:
+            plane = self.solver.solve_array(x, z)
+        f_sym, k_sym = symmetric_force(plane.deflection, self.params.tire)
+        fz, kz = f_sym, k_sym
+        n = x.size
+        cycle_count, scale = np.zeros(n), np.zeros(n)
+        for eff in self.effects:
+            tr: EffectTrace = eff.apply(plane.deflection, x, t, fz, kz)
+            fz, kz = tr.fz, tr.kz
+            if "cycle_count" in tr.state:
+                cycle_count, scale = tr.state["cycle_count"], tr.state["stiffness_scale"]
+        neg = fz < 0.0
+        fz = np.where(neg, 0.0, fz)
+        kz = np.where(neg, 0.0, kz)
+        off = (x < self.road.x_min) | (x > self.road.x_max)
+        ood = self._out_of_domain(x, t)
+        warnings = []
+        if not plane.converged.all():
+            warnings.append(f"a_c loop did not converge at {int((~plane.converged).sum())} samples")
+        if off.any():
+            warnings.append(f"{int(off.sum())} poses beyond the road profile "
+                            f"[{self.road.x_min:g}, {self.road.x_max:g}] m: road taken flat at its end heights")
+        if ood.any():
+            warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
+                            f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
+        return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings)
+
+    def _out_of_domain(self, x: np.ndarray, t: np.ndarray) -> np.ndarray:
+        out = np.zeros(x.size, dtype=bool)
+        if "softening" not in self.params.enabled_effects() or x.size < 2:
+            return out
+        dt = np.diff(t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.abs(np.diff(x)) / dt
+        out[1:] = (dt > 0.0) & (v > self.params.softening.max_speed)
+        return out
+
+    def _lowpass(self, x: np.ndarray, z: np.ndarray, t: np.ndarray) -> PlaneArrays:
+        st = _LowpassLoop(self.solver, self.params.enveloping.lowpass_cutoff)
+        planes = [st.step(float(xi), float(zi), float(ti)) for xi, zi, ti in zip(x, z, t)]
+        cols = {f: np.array([getattr(p, f) for p in planes]) for f in Plane.__dataclass_fields__}
+        return PlaneArrays(**cols)
+
+    def stepper(self) -> "Stepper":
+        return Stepper(self)
+
+
+class _LowpassLoop:
+    """The thesis' loop (App. E.2): l_s from the filtered a_c of the previous tick,
+    a_cf += (a_c - a_cf) w_c dt (the gain w_c dt clipped at 1)."""
+
+    def __init__(self, solver: TandemSolver, wc: float) -> None:
+        self.solver, self.wc = solver, wc
+        self.reset()
+
+    def reset(self) -> None:
+        self.acf: float | None = None
+        self.t: float | None = None
+
+    def step(self, x: float, z: float, t: float) -> Plane:
+        s = self.solver
+        if self.acf is None:
+            self.acf = s.contact_half_length(s.r0 - z)
+        dt = 0.0 if self.t is None else max(t - self.t, 0.0)
+        self.t = t
+        plane = s.at(x, z, self.acf)
+        ac = s.contact_half_length(plane.deflection)
+        self.acf += (ac - self.acf) * min(self.wc * dt, 1.0)
+        return plane
+
+
+class Stepper:
+    """One tick at a time over a Model; the node's engine. Same numbers as Model.simulate."""
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+        self._sync()
+
+    def _sync(self) -> None:
+        m = self.model
+        self._steppers = [e.stepper() for e in m.effects]
+        self._lowpass = (_LowpassLoop(m.solver, m.params.enveloping.lowpass_cutoff)
+                         if m.params.enveloping.loop == "lowpass" else None)
+        self._soft = "softening" in m.params.enabled_effects()
+        self._max_v = m.params.softening.max_speed
+        self._last: tuple[float, float] | None = None
+
+    def reset(self) -> None:
+        """Forget every effect's memory and the loop state (a fresh tyre)."""
+        for s in self._steppers:
+            s.reset()
+        if self._lowpass is not None:
+            self._lowpass.reset()
+        self._last = None
+
+    def set_params(self, params: ModelParams) -> None:
+        """New parameters; effect memories restart."""
+        self.model.set_params(params)
+        self._sync()
+
+    def set_road(self, road: RoadProfile) -> None:
+        """A new road under the same tyre: the effects keep their memory."""
+        self.model.set_road(road)
+        if self._lowpass is not None:
+            self._lowpass.solver = self.model.solver
+
+    def step(self, x: float, z: float, t: float) -> Tick:
+        """Process the pose (x [m], z [m]) at time t [s]. Inputs must be finite."""
+        m = self.model
+        plane = self._lowpass.step(x, z, t) if self._lowpass is not None else m.solver.solve(x, z)
+        f_sym, k_sym = symmetric_force_scalar(plane.deflection, m.params.tire)
+        fz, kz = f_sym, k_sym
+        n_t, scale = 0.0, 0.0
+        for s in self._steppers:
+            fz, kz = s.step(plane.deflection, x, t, fz, kz)
+        if self._soft:
+            st = self._steppers[m.params.enabled_effects().index("softening")].state()
+            n_t, scale = st["cycle_count"], st["stiffness_scale"]
+        if fz < 0.0:
+            fz, kz = 0.0, 0.0
+        ood = False
+        if self._soft and self._last is not None:
+            dt = t - self._last[1]
+            ood = dt > 0.0 and abs(x - self._last[0]) / dt > self._max_v
+        self._last = (x, t)
+        off = not (m.road.x_min <= x <= m.road.x_max)
+        return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
+
+
+def simulate(params: ModelParams, road: RoadProfile, x: np.ndarray, z: np.ndarray,
+             t: np.ndarray | None = None) -> SimResult:
+    """Convenience: ``Model(params, road).simulate(x, z, t)``."""
+    return Model(params, road).simulate(x, z, t)
+
+
+def fixed_axle_height(load: float, params: ModelParams) -> float:
+    """Wheel-centre height [m] of the thesis' fixed-axle runs: R0 - F_zi / C_z0 (eq. 2.6)."""
+    return params.tire.unloaded_radius - load / params.tire.vertical_stiffness
+
+
+def speed_of(x: np.ndarray, t: np.ndarray) -> float:
+    """Median forward speed dx/dt [m/s] of a run."""
+    dt = np.diff(t)
+    ok = dt > 0
+    return float(np.median(np.diff(x)[ok] / dt[ok])) if ok.any() else math.nan

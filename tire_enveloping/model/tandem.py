@@ -1,0 +1,229 @@
+"""Tandem of two cams -> effective road plane, with the a_c / l_s algebraic loop (ch. 5.1).
+
+For a wheel-centre position X [m] at height z [m] above the road datum::
+
+    l_s    = 2 a_c p_LS                                  (5.2)
+    Z_f    = Z(X + l_s/2),  Z_r = Z(X - l_s/2)           (5.3)
+    w      = (Z_f + Z_r)/2 - b_e                         effective height
+    tan b  = (Z_f - Z_r)/l_s                             effective slope, + when rising ahead
+    rho_z  = (w + R0 - z)/cos(b)                         deflection (2.5); R0 - z = rho_z0 (2.6)
+    a_c    = q_Ra2 rho_z + q_Ra1 sqrt(rho_z R0)          half contact length (5.1)
+
+a_c needs rho_z needs l_s needs a_c. ``solve`` finds the fixed point a = a_c(rho_z(a)) per
+tick to ``loop_tolerance`` with a safeguarded secant method, always starting from the
+flat-road contact length at that height, so its result is a deterministic function of
+(X, z): where nothing changes (a flat cleat top) the deflection is bit-for-bit constant and
+the softening's valley detector sees no rounding noise. ``at`` evaluates the plane for a
+given a_c (the thesis' low-pass loop, App. E.2). 1/cos(b) is computed as sqrt(1 + tan^2 b)
+so the scalar and array paths perform the same IEEE operations and agree bit for bit.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cam import CamCurve
+from .params import CamParams, EnvelopingParams, TireParams
+
+LS_MIN = 1e-4  # [m] floor of the tandem base: keeps the slope defined as contact vanishes
+RESTART_QUANTUM = 1e-5  # [m] canonical restart of the loop's second phase (see solve)
+
+
+@dataclass(frozen=True)
+class Plane:
+    """Effective road plane at one wheel-centre position (fields as EffectiveRoadPlane.msg)."""
+
+    x: float
+    height: float
+    slope: float
+    curvature: float
+    deflection: float
+    contact_half_length: float
+    tandem_base: float
+    front_cam_z: float
+    rear_cam_z: float
+    iterations: int = 0
+    converged: bool = True
+
+
+@dataclass
+class PlaneArrays:
+    """The same fields over a whole run (arrays of equal length)."""
+
+    x: np.ndarray
+    height: np.ndarray
+    slope: np.ndarray
+    curvature: np.ndarray
+    deflection: np.ndarray
+    contact_half_length: np.ndarray
+    tandem_base: np.ndarray
+    front_cam_z: np.ndarray
+    rear_cam_z: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.x.size)
+
+
+class TandemSolver:
+    """Effective road plane of one tyre on one road (a cam curve per cam shape)."""
+
+    def __init__(self, cam: CamCurve, tire: TireParams, cams: CamParams, env: EnvelopingParams) -> None:
+        self.cam = cam
+        self.r0 = tire.unloaded_radius
+        self.q1, self.q2 = tire.q_ra1, tire.q_ra2
+        self.b = cams.b_e
+        self.p2 = 2.0 * cams.p_ls
+        self.penetration = env.deflection == "penetration"
+        self.tol = env.loop_tolerance
+        self.max_it = env.max_iterations
+        self.a_cap = 2.0 * self.r0
+
+    # -- scalar (per tick) --------------------------------------------------------------
+    def contact_half_length(self, rho: float) -> float:
+        """a_c [m] of eq. 5.1 for a deflection rho [m] (0 without contact)."""
+        return self.q2 * rho + self.q1 * math.sqrt(rho * self.r0) if rho > 0.0 else 0.0
+
+    def _eval(self, x: float, zc: float, a: float) -> tuple[float, float, float, float, float, float]:
+        ls = self.p2 * a
+        if ls < LS_MIN:
+            ls = LS_MIN
+        zf = self.cam.z(x + 0.5 * ls)
+        zr = self.cam.z(x - 0.5 * ls)
+        w = 0.5 * (zf + zr) - self.b
+        t = (zf - zr) / ls
+        sec = math.sqrt(1.0 + t * t)
+        if self.penetration:
+            rho = self.r0 - (zc - w) / sec
+        else:
+            rho = (w + self.r0 - zc) * sec
+        return rho, ls, zf, zr, w, t
+
+    def solve(self, x: float, zc: float) -> Plane:
+        """Fixed-point loop for the wheel centre at (x, zc) [m].
+
+        Phase 1 runs the secant iteration from the flat-road a_c at this height. Its
+        iterates may visit the road away from where the cams end up, so on a stretch where
+        nothing changes (the flat top of a cleat) two ticks can end a rounding error apart.
+        Phase 2 restarts from phase 1's result rounded to RESTART_QUANTUM; its iterates stay
+        within the quantum of the solution, so equal local geometry gives bit-equal output.
+        """
+        a0 = self.contact_half_length(self.r0 - zc)
+        a, it, ok, ev = self._secant(x, zc, a0)
+        if it > 1:
+            a, it2, ok, ev = self._secant(x, zc, math.floor(a / RESTART_QUANTUM + 0.5) * RESTART_QUANTUM)
+            it += it2
+        return self._plane(x, a, *ev, it, ok)
+
+    def _secant(self, x: float, zc: float, a: float) -> tuple[float, int, bool, tuple]:
+        ev = self._eval(x, zc, a)
+        g = self.contact_half_length(ev[0]) - a
+        it, a_prev, g_prev = 1, a, g
+        if abs(g) <= self.tol:
+            return a, it, True, ev
+        a = a + g
+        while it < self.max_it:
+            ev = self._eval(x, zc, a)
+            g = self.contact_half_length(ev[0]) - a
+            it += 1
+            if abs(g) <= self.tol:
+                return a, it, True, ev
+            den = g - g_prev
+            a_new = a - g * (a - a_prev) / den if den != 0.0 else a + g
+            if not 0.0 <= a_new <= self.a_cap:
+                a_new = a + g
+                if a_new < 0.0:
+                    a_new = 0.0
+            a_prev, g_prev, a = a, g, a_new
+        return a, it, False, ev
+
+    def at(self, x: float, zc: float, a: float) -> Plane:
+        """The plane for a given half contact length a [m] (one evaluation, no loop)."""
+        rho, ls, zf, zr, w, t = self._eval(x, zc, a)
+        return self._plane(x, a, rho, ls, zf, zr, w, t, 1, True)
+
+    def _plane(self, x: float, a: float, rho: float, ls: float, zf: float, zr: float, w: float,
+               t: float, it: int, converged: bool) -> Plane:
+        d1f, d2f = self.cam.derivatives(x + 0.5 * ls)
+        d1r, d2r = self.cam.derivatives(x - 0.5 * ls)
+        w1 = 0.5 * (d1f + d1r)
+        w2 = 0.5 * (d2f + d2r)
+        kappa = w2 / (1.0 + w1 * w1) ** 1.5
+        return Plane(x, w, math.atan(t), kappa, rho, a, ls, zf, zr, it, converged)
+
+    # -- arrays (replay, fitting): the same operations, sample by sample --------------
+    def contact_half_length_array(self, rho: np.ndarray) -> np.ndarray:
+        r = np.maximum(rho, 0.0)
+        return np.where(rho > 0.0, self.q2 * r + self.q1 * np.sqrt(r * self.r0), 0.0)
+
+    def _eval_array(self, x: np.ndarray, zc: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
+        ls = np.maximum(self.p2 * a, LS_MIN)
+        zf = self.cam.z_array(x + 0.5 * ls)
+        zr = self.cam.z_array(x - 0.5 * ls)
+        w = 0.5 * (zf + zr) - self.b
+        t = (zf - zr) / ls
+        sec = np.sqrt(1.0 + t * t)
+        rho = self.r0 - (zc - w) / sec if self.penetration else (w + self.r0 - zc) * sec
+        return rho, ls, zf, zr, w, t
+
+    def solve_array(self, x: np.ndarray, zc: np.ndarray) -> PlaneArrays:
+        """``solve`` for every sample at once (the same iterates per sample)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        zc = np.broadcast_to(np.asarray(zc, dtype=float), x.shape).copy()
+        a0 = self.contact_half_length_array(self.r0 - zc)
+        a, its, conv, ev = self._secant_array(x, zc, a0)
+        again = np.flatnonzero(its > 1)
+        if again.size:
+            q = RESTART_QUANTUM
+            a2, its2, conv2, ev2 = self._secant_array(x[again], zc[again], np.floor(a[again] / q + 0.5) * q)
+            a[again], its[again], conv[again] = a2, its[again] + its2, conv2
+            for arr, val in zip(ev, ev2):
+                arr[again] = val
+        return self._planes(x, a, *ev, its, conv)
+
+    def _secant_array(self, x: np.ndarray, zc: np.ndarray, a: np.ndarray) -> tuple:
+        ev = list(self._eval_array(x, zc, a))
+        g = self.contact_half_length_array(ev[0]) - a
+        its = np.ones(x.size, dtype=np.int64)
+        conv = np.abs(g) <= self.tol
+        a_res = a.copy()
+        act = np.flatnonzero(~conv)
+        a_prev, g_prev, a_cur = a[act], g[act], a[act] + g[act]
+        it = 1
+        while act.size and it < self.max_it:
+            r_ = self._eval_array(x[act], zc[act], a_cur)
+            g_cur = self.contact_half_length_array(r_[0]) - a_cur
+            it += 1
+            its[act] = it
+            for arr, val in zip(ev, r_):
+                arr[act] = val
+            a_res[act] = a_cur
+            done = np.abs(g_cur) <= self.tol
+            conv[act[done]] = True
+            keep = ~done
+            den = g_cur - g_prev
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(den != 0.0, a_cur - g_cur * (a_cur - a_prev) / den, a_cur + g_cur)
+            bad = ~((step >= 0.0) & (step <= self.a_cap))
+            a_new = np.where(bad, np.maximum(a_cur + g_cur, 0.0), step)
+            act = act[keep]
+            a_prev, g_prev, a_cur = a_cur[keep], g_cur[keep], a_new[keep]
+        return a_res, its, conv, ev
+
+    def at_array(self, x: np.ndarray, zc: np.ndarray, a: np.ndarray) -> PlaneArrays:
+        x = np.asarray(x, dtype=float)
+        rho, ls, zf, zr, w, t = self._eval_array(x, np.asarray(zc, dtype=float), np.asarray(a, dtype=float))
+        return self._planes(x, np.asarray(a, dtype=float), rho, ls, zf, zr, w, t,
+                            np.ones(x.size, dtype=np.int64), np.ones(x.size, dtype=bool))
+
+    def _planes(self, x: np.ndarray, a: np.ndarray, rho: np.ndarray, ls: np.ndarray, zf: np.ndarray,
+                zr: np.ndarray, w: np.ndarray, t: np.ndarray, its: np.ndarray, conv: np.ndarray) -> PlaneArrays:
+        d1f, d2f = self.cam.derivatives_array(x + 0.5 * ls)
+        d1r, d2r = self.cam.derivatives_array(x - 0.5 * ls)
+        w1 = 0.5 * (d1f + d1r)
+        w2 = 0.5 * (d2f + d2r)
+        kappa = w2 / (1.0 + w1 * w1) ** 1.5
+        return PlaneArrays(x, w, np.arctan(t), kappa, rho, a, ls, zf, zr, its, conv)
