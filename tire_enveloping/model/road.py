@@ -33,13 +33,13 @@ class RoadProfile:
         if bad.size:
             i = int(bad[0])
             raise ProfileError(f"road profile: non-finite value at index {i} "
-                               f"(x={x[i]!r}, z={z[i]!r}; {bad.size} such points)")
+                               f"(x={float(x[i])!r}, z={float(z[i])!r}; {bad.size} such points)")
         dx = np.diff(x)
         bad = np.flatnonzero(dx <= 0.0)
         if bad.size:
             i = int(bad[0])
-            raise ProfileError(f"road profile: x must be strictly increasing, but x[{i + 1}]={x[i + 1]!r} "
-                               f"<= x[{i}]={x[i]!r} ({bad.size} such steps)")
+            raise ProfileError(f"road profile: x must be strictly increasing, but x[{i + 1}]={float(x[i + 1])!r} "
+                               f"<= x[{i}]={float(x[i])!r} ({bad.size} such steps)")
         x.flags.writeable = False
         z.flags.writeable = False
         object.__setattr__(self, "x", x)
