@@ -139,3 +139,16 @@ def test_penetration_deflection_differs_from_the_axle_formula_only_on_the_obstac
     pen = Model(TIRE_A.with_values(**{"enveloping.deflection": "penetration"}), trapezoidal_cleat()).simulate(x, z)
     assert ax.fz[0] == pytest.approx(pen.fz[0], abs=1e-9)
     assert 1.0 < np.max(np.abs(ax.fz - pen.fz)) < 200.0
+
+
+def test_a_curve_tabulated_on_a_range_gives_the_same_forces_and_widens_when_needed():
+    x = crossing(-0.3, 0.3, 1e-3)
+    z = np.full_like(x, fixed_axle_height(5000, TIRE_A))
+    full = Model(TIRE_A, trapezoidal_cleat()).simulate(x, z)
+    ranged = Model(TIRE_A, trapezoidal_cleat(), x_range=(-0.3, 0.3))
+    assert ranged.cam.x_hi - ranged.cam.x_lo <= 1.0 + 1e-9          # the road spans 2.86 m of cam positions
+    assert np.max(np.abs(ranged.simulate(x, z).fz - full.fz)) < 0.05   # other grid nodes, same curve
+    x2 = crossing(-0.9, 0.9, 1e-3)
+    far = ranged.simulate(x2, np.full_like(x2, z[0]))          # beyond the declared range
+    assert ranged.cam.x_hi - ranged.cam.x_lo > 2.0
+    assert np.array_equal(far.fz, Model(TIRE_A, trapezoidal_cleat()).simulate(x2, np.full_like(x2, z[0])).fz)

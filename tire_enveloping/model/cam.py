@@ -80,10 +80,20 @@ def _extended_vertices(road: RoadProfile, reach: float) -> tuple[np.ndarray, np.
 class BasicCurve:
     """Exact basic curve of one cam on a piecewise-linear road, tabulated on a uniform grid."""
 
-    def __init__(self, road: RoadProfile, shape: CamShape, grid_step: float = 1e-4) -> None:
+    def __init__(self, road: RoadProfile, shape: CamShape, grid_step: float = 1e-4,
+                 x_range: tuple[float, float] | None = None) -> None:
+        """Tabulate over the whole road (beyond which Z is flat), or only over ``x_range`` [m]
+        of cam-centre positions when the caller knows where the cams will go (fitting)."""
         self.road, self.shape = road, shape
         a = shape.a
-        x0, x1 = road.x_min - a, road.x_max + a
+        full = (road.x_min - a, road.x_max + a)
+        x0, x1 = full
+        if x_range is not None:
+            x0, x1 = max(x0, x_range[0]), min(x1, x_range[1])
+            if not x1 > x0:
+                x0, x1 = full
+        self._full = (x0 <= full[0], x1 >= full[1])
+        self.x_lo, self.x_hi = x0, x1
         n = max(2, int(math.ceil((x1 - x0) / grid_step)) + 1)
         n = min(n, MAX_GRID_POINTS)
         self.grid_step = (x1 - x0) / (n - 1)
@@ -99,36 +109,50 @@ class BasicCurve:
         self._nm1 = float(n - 1)
 
     def _tabulate(self, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Z and dZ/dX at the grid nodes, exactly.
+
+        phi(s) = z_road(X + s) + z_e(s) is concave on each segment, so its max over the
+        window is at a tangent point (segment k touched where z_e'(s) = -m_k; Z is then
+        linear in X with slope m_k) or at a vertex. Only crest vertices (slope falling
+        across the vertex) can be the max: at a valley phi keeps rising into the steeper
+        side. So Z = max(tangent lines over their X ranges, crest terms z_v + z_e(x_v - X)).
+        """
         sh = self.shape
-        a = sh.a
-        vx, vz = _extended_vertices(self.road, 2.0 * a + 2.0 * self.grid_step)
-        m_all = np.diff(vz) / np.diff(vx)
-        s_star_all = sh.tangent_offset(m_all)
+        a, h, x0 = sh.a, self.grid_step, self.x0
+        vx, vz = _extended_vertices(self.road, 2.0 * a + 2.0 * h)
+        m = np.diff(vz) / np.diff(vx)
+        s_star = sh.tangent_offset(m)
+        lift = sh.height(s_star)
         best = np.full(grid.size, -np.inf)
         best_dz = np.zeros(grid.size)
-        h = self.grid_step
-        for k in range(m_all.size):
-            xa, xb, za, m, s_star = vx[k], vx[k + 1], vz[k], m_all[k], s_star_all[k]
-            # grid points whose window [X - a, X + a] overlaps the segment [xa, xb]
-            j0 = max(0, int(math.floor((xa - a - self.x0) / h)))
-            j1 = min(grid.size, int(math.ceil((xb + a - self.x0) / h)) + 1)
-            if j1 <= j0:
+
+        def span(lo: float, hi: float) -> slice:
+            return slice(max(0, int(math.ceil((lo - x0) / h - 1e-9))),
+                         min(grid.size, int(math.floor((hi - x0) / h + 1e-9)) + 1))
+
+        for k in range(m.size):        # tangent on segment k: X + s* in [x_k, x_k+1]
+            j = span(vx[k] - s_star[k], vx[k + 1] - s_star[k])
+            if j.stop <= j.start:
                 continue
-            X = grid[j0:j1]
-            lo = np.maximum(xa - X, -a)
-            hi = np.minimum(xb - X, a)
-            ok = lo <= hi
-            s = np.clip(s_star, lo, hi)
-            val = za + m * (X + s - xa) + sh.height(s)
-            # dZ/dX: tangent or cam edge -> road slope m; resting on a vertex -> -z_e'(s)
-            on_vertex = ((s == lo) & (lo > -a)) | ((s == hi) & (hi < a))
-            on_vertex &= s != s_star
-            d = np.where(on_vertex, -sh.slope(s), m)
-            val = np.where(ok, val, -np.inf)
-            better = val > best[j0:j1]
-            best[j0:j1] = np.where(better, val, best[j0:j1])
-            best_dz[j0:j1] = np.where(better, d, best_dz[j0:j1])
+            val = vz[k] + m[k] * (grid[j] + s_star[k] - vx[k]) + lift[k]
+            better = val > best[j]
+            best[j] = np.where(better, val, best[j])
+            best_dz[j] = np.where(better, m[k], best_dz[j])
+        crest = np.flatnonzero(m[1:] < m[:-1]) + 1
+        for v in crest:                # resting on crest vertex v: |x_v - X| <= a
+            j = span(vx[v] - a, vx[v] + a)
+            if j.stop <= j.start:
+                continue
+            sv = vx[v] - grid[j]
+            val = vz[v] + sh.height(sv)
+            better = val > best[j]
+            best[j] = np.where(better, val, best[j])
+            best_dz[j] = np.where(better, -sh.slope(sv), best_dz[j])
         return best, best_dz
+
+    def covers(self, lo: float, hi: float) -> bool:
+        """True when every cam-centre position in [lo, hi] [m] is tabulated (or flat road)."""
+        return (self._full[0] or lo >= self.x_lo) and (self._full[1] or hi <= self.x_hi)
 
     # -- per tick: pure Python arithmetic, the same operations as the array versions --
     def _lookup(self, tab: list[float], x: float) -> float:
@@ -198,10 +222,10 @@ class ReferenceCam:
 
 
 def make_cam(road: RoadProfile, shape: CamShape, algorithm: str, d_step: float,
-             grid_step: float) -> CamCurve:
+             grid_step: float, x_range: tuple[float, float] | None = None) -> CamCurve:
     """The cam curve for ``enveloping.algorithm`` ('fast' or 'reference')."""
     if algorithm == "fast":
-        return BasicCurve(road, shape, grid_step)
+        return BasicCurve(road, shape, grid_step, x_range)
     if algorithm == "reference":
         return ReferenceCam(road, shape, d_step)
     raise ValueError(f"unknown enveloping.algorithm '{algorithm}'")

@@ -19,6 +19,9 @@ from .road import RoadProfile
 from .tandem import Plane, PlaneArrays, TandemSolver
 
 
+RANGE_MARGIN = 0.2  # [m] beyond a declared x_range, for the cams' half tandem base
+
+
 @dataclass
 class SimResult:
     """A simulated run: the plane per sample and the force [N] with every enabled effect."""
@@ -57,9 +60,13 @@ def _cam_key(p: ModelParams) -> tuple:
 class Model:
     """A tyre (parameters) on a road; rebuilds the cam curve only when the road or cam shape changes."""
 
-    def __init__(self, params: ModelParams, road: RoadProfile) -> None:
+    def __init__(self, params: ModelParams, road: RoadProfile,
+                 x_range: tuple[float, float] | None = None) -> None:
+        """``x_range`` [m]: wheel-centre positions the caller will simulate (a fit's runs);
+        the fast cam curve is then tabulated only there, plus ``RANGE_MARGIN``."""
         self._cam: CamCurve | None = None
         self._cam_for: tuple | None = None
+        self._x_range = None if x_range is None else (x_range[0] - RANGE_MARGIN, x_range[1] + RANGE_MARGIN)
         self.road = road
         self.params = params
         self._rebuild()
@@ -68,7 +75,8 @@ class Model:
         key = (id(self.road), _cam_key(self.params))
         if self._cam is None or key != self._cam_for:
             c, e = self.params.cam, self.params.enveloping
-            self._cam = make_cam(self.road, CamShape(c.a_e, c.b_e, c.c_e), e.algorithm, e.d_step, e.grid_step)
+            self._cam = make_cam(self.road, CamShape(c.a_e, c.b_e, c.c_e), e.algorithm, e.d_step,
+                                 e.grid_step, self._x_range)
             self._cam_for = key
         p = self.params
         self.solver = TandemSolver(self._cam, p.tire, p.cam, p.enveloping)
@@ -102,6 +110,11 @@ class Model:
             plane = self._lowpass(x, z, t)
         else:
             plane = self.solver.solve_array(x, z)
+        if self._x_range is not None and x.size and not self._covered(x, plane):
+            self._x_range = None                     # the cams went further: tabulate it all
+            self._cam = None
+            self._rebuild()
+            return self.simulate(x, z, t)
         f_sym, k_sym = symmetric_force(plane.deflection, self.params.tire)
         fz, kz = f_sym, k_sym
         n = x.size
@@ -126,6 +139,13 @@ class Model:
             warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
                             f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
         return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings)
+
+    def _covered(self, x: np.ndarray, plane: PlaneArrays) -> bool:
+        covers = getattr(self._cam, "covers", None)
+        if covers is None:
+            return True
+        half = 0.5 * plane.tandem_base
+        return bool(covers(float(np.min(x - half)), float(np.max(x + half))))
 
     def _out_of_domain(self, x: np.ndarray, t: np.ndarray) -> np.ndarray:
         out = np.zeros(x.size, dtype=bool)
