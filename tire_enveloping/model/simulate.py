@@ -115,18 +115,7 @@ class Model:
             self._cam = None
             self._rebuild()
             return self.simulate(x, z, t)
-        f_sym, k_sym = symmetric_force(plane.deflection, self.params.tire)
-        fz, kz = f_sym, k_sym
-        n = x.size
-        cycle_count, scale = np.zeros(n), np.zeros(n)
-        for eff in self.effects:
-            tr: EffectTrace = eff.apply(plane.deflection, x, t, fz, kz)
-            fz, kz = tr.fz, tr.kz
-            if "cycle_count" in tr.state:
-                cycle_count, scale = tr.state["cycle_count"], tr.state["stiffness_scale"]
-        neg = fz < 0.0
-        fz = np.where(neg, 0.0, fz)
-        kz = np.where(neg, 0.0, kz)
+        f_sym, fz, kz, cycle_count, scale = self.forces(plane, x, t)
         off = (x < self.road.x_min) | (x > self.road.x_max)
         ood = self._out_of_domain(x, t)
         warnings = []
@@ -139,6 +128,22 @@ class Model:
             warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
                             f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
         return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings)
+
+    def forces(self, plane: PlaneArrays, x: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Symmetric force (2.7), then every enabled effect in order, on a solved plane:
+        (fz_symmetric, fz, stiffness, cycle_count, stiffness_scale). The force is clipped at 0
+        (a tyre cannot pull the road)."""
+        f_sym, k_sym = symmetric_force(plane.deflection, self.params.tire)
+        fz, kz = f_sym, k_sym
+        n = x.size
+        cycle_count, scale = np.zeros(n), np.zeros(n)
+        for eff in self.effects:
+            tr: EffectTrace = eff.apply(plane.deflection, x, t, fz, kz)
+            fz, kz = tr.fz, tr.kz
+            if "cycle_count" in tr.state:
+                cycle_count, scale = tr.state["cycle_count"], tr.state["stiffness_scale"]
+        neg = fz < 0.0
+        return f_sym, np.where(neg, 0.0, fz), np.where(neg, 0.0, kz), cycle_count, scale
 
     def _covered(self, x: np.ndarray, plane: PlaneArrays) -> bool:
         covers = getattr(self._cam, "covers", None)

@@ -117,12 +117,38 @@ class ValleyDetector:
 
 
 def cycle_starts(rho: np.ndarray, deadband: float) -> np.ndarray:
-    """Indices of the samples that start a new deflection cycle (see ValleyDetector)."""
+    """Indices of the samples that start a new deflection cycle: ValleyDetector's answer,
+    vectorised (between two events the detector only tracks a running max or min)."""
+    rho = np.asarray(rho, dtype=float)
     if deadband == 0.0:
         d = np.diff(rho)
         return np.flatnonzero((d[1:] > 0.0) & (d[:-1] < 0.0)) + 2
-    det = ValleyDetector(deadband)
-    return np.fromiter((i for i, r in enumerate(rho.tolist()) if det.update(r)), dtype=np.int64)
+    n = rho.size
+    starts: list[int] = []
+    if n < 2:
+        return np.zeros(0, dtype=np.int64)
+    falling, ext, i = False, float(rho[0]), 0
+    while i < n - 1:
+        j0, w, hit_at = i + 1, 256, -1
+        while j0 < n:
+            seg = rho[j0:j0 + w]
+            if falling:
+                run = np.minimum.accumulate(np.concatenate(([ext], seg)))[1:]
+                hit = np.flatnonzero(seg > run + deadband)
+            else:
+                run = np.maximum.accumulate(np.concatenate(([ext], seg)))[1:]
+                hit = np.flatnonzero(seg < run - deadband)
+            if hit.size:
+                hit_at = j0 + int(hit[0])
+                break
+            ext = float(run[-1])
+            j0, w = j0 + w, 2 * w
+        if hit_at < 0:
+            break
+        if falling:
+            starts.append(hit_at)
+        falling, ext, i = not falling, float(rho[hit_at]), hit_at
+    return np.array(starts, dtype=np.int64)
 
 
 class _Memory:

@@ -1,0 +1,62 @@
+"""Fit a tyre's cam and softening parameters to measured runs (thesis ch. 5.2).
+
+    tire-enveloping fit BAG... --params START.yaml --out FITTED.yaml [--json SUMMARY.json]
+
+Stages (default cam, softening, joint): `cam` fits a_e, b_e, c_e, p_LS with the symmetric
+model; `softening` fits the softening law in identifiable coordinates (B/A, C and, for
+the thesis form, the stiffness at N_t = 1), A held as the gauge; `joint` refines all of
+them together. Each stage is a seeded differential evolution over the bounds, polished by
+bounded least squares. `--per-run` fits each run alone and writes one YAML per run
+(OUT with the run name appended). The error is eq. 5.4 per run, before and after each stage.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bags", nargs="+", type=Path, help="measurement bags (rosbag2 folders or .mcap files)")
+    p.add_argument("--params", type=Path, required=True, help="start tyre YAML (tire.* are kept)")
+    p.add_argument("--out", type=Path, required=True, help="fitted tyre YAML to write")
+    p.add_argument("--json", type=Path, help="machine-readable summary")
+    p.add_argument("--stages", default="cam,softening,joint", help="comma-separated stages")
+    p.add_argument("--form", choices=("nested", "thesis"), default="nested",
+                   help="softening force law to fit (default nested: equal to the baseline at zero strength)")
+    p.add_argument("--per-run", action="store_true", help="one parameter set per run (the thesis' per-load sets)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--maxiter", type=int, default=60, help="generations of differential evolution per stage")
+    p.add_argument("--workers", type=int, default=2, help="processes per generation (1: serial)")
+    p.add_argument("--strict", action="store_true", help="a truncated bag is an error")
+    p.add_argument("--overwrite", action="store_true")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..identify import FitOptions, fit_per_run, fit_tyre
+    from ..model import load_params, save_params
+    from ..model.params import atomic_write_text
+    from .common import read_measurements, refuse_existing
+
+    start = load_params(args.params)
+    runs = read_measurements(args.bags, "fit", strict=args.strict)
+    opts = FitOptions(stages=tuple(s.strip() for s in args.stages.split(",") if s.strip()), seed=args.seed,
+                      maxiter=args.maxiter, workers=args.workers, softening_form=args.form)
+    if args.per_run:
+        results = fit_per_run(runs, start, opts)
+        outs = [args.out.with_name(f"{args.out.stem}_{r.runs[0]}{args.out.suffix or '.yaml'}") for r in results]
+    else:
+        results = [fit_tyre(runs, start, opts)]
+        outs = [args.out]
+    for o in outs + ([args.json] if args.json else []):
+        refuse_existing(o, args.overwrite)
+    for res, out in zip(results, outs):
+        print(res.report())
+        save_params(res.params, out, header=f"Fitted by tire-enveloping fit to: {', '.join(res.runs)}\n"
+                    + "\n".join(f"eq. 5.4 error {k}: {v:.3f} %" for k, v in res.error_pct.items()))
+        print(f"wrote {out}")
+    if args.json:
+        atomic_write_text(args.json, json.dumps({"fits": [r.to_dict() for r in results],
+                                                 "outputs": [str(o) for o in outs]}, indent=2))
+        print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,46 @@
+"""Replay a measurement bag through the model: the node's outputs, written to a new bag.
+
+    tire-enveloping replay BAG --params TYRE.yaml --out OUT_BAG
+
+The same model core as the node runs over the bag's wheel_center and road_profile; the
+output bag holds the inputs (and measured_force, if any) plus effective_road_plane,
+vertical_force and enveloping_state, stamped like the poses, so it opens in Foxglove or
+PlotJuggler beside the measurement. Like the node, a pose with non-finite values is
+rejected (no output) and counted. A profile replaced during the bag is applied from its
+stamp on. OUT_BAG ending in .mcap is a bare MCAP file, else a rosbag2 folder.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", type=Path)
+    p.add_argument("--params", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--strict", action="store_true", help="a truncated bag is an error")
+    p.add_argument("--overwrite", action="store_true")
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    from ..io.bags import read_run
+    from ..replay import replay_run, write_replay
+    from ..model import load_params
+    from .common import warn
+
+    t0 = time.perf_counter()
+    params = load_params(args.params)
+    run = read_run(args.bag, strict=args.strict, require_force=False, allow_nonfinite=True, unpaired="nan")
+    for w in run.warnings:
+        warn("replay", w)
+    out = replay_run(params, run)
+    for w in out.warnings:
+        warn("replay", w)
+    write_replay(args.out, run, out, overwrite=args.overwrite)
+    dt = time.perf_counter() - t0
+    print(f"replayed {out.processed} poses ({out.rejected} rejected) of {args.bag} in {dt:.2f} s "
+          f"({out.processed / max(dt, 1e-9):,.0f} poses/s) -> {args.out}")
+    return 0

@@ -1,0 +1,85 @@
+"""Write synthetic measurement bags: flat-plank runs at fixed axle height over a cleat.
+
+    tire-enveloping synth --params TYRE.yaml --out DIR [--loads 3500,5000,6000] [--speeds 0.01]
+                          [--effects softening] [--noise 5] [--load-definition force]
+
+The force comes from App. E.2's reference algorithm (d_step 0.1 mm), not the fast basic
+curve the fit uses. --effects lists the effects switched on in the generated force (as
+configured in TYRE.yaml; `none` for the symmetric model). Load definition: `force` puts
+the axle where the flat-road symmetric force equals the load, `axle` uses the thesis'
+z = R0 - F_zi / C_z0 (eq. 2.6); MODEL.md explains why they differ. One bag per load and
+speed, named <prefix>_<load>N_<speed>mps; a runs.yaml beside them says how each was made.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+from pathlib import Path
+
+
+def _floats(s: str) -> list[float]:
+    return [float(v) for v in s.split(",") if v.strip()]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params", type=Path, required=True, help="tyre YAML of the simulated tyre")
+    p.add_argument("--out", type=Path, required=True, help="directory to create")
+    p.add_argument("--loads", type=_floats, default=[3500.0, 5000.0, 6000.0], help="N, comma-separated")
+    p.add_argument("--speeds", type=_floats, default=[0.01], help="m/s, comma-separated")
+    p.add_argument("--effects", default="softening", help="comma-separated, or none")
+    p.add_argument("--noise", type=float, default=5.0, help="force noise sigma [N]")
+    p.add_argument("--load-definition", choices=("force", "axle"), default="force")
+    p.add_argument("--cleat", default="0.010,0.050,45", help="height [m], base [m], bevel [deg]")
+    p.add_argument("--dx", type=float, default=5e-4, help="sample spacing [m]")
+    p.add_argument("--span", type=float, default=0.4, help="run from -span to +span around the cleat [m]")
+    p.add_argument("--layout", choices=("rosbag2", "mcap"), default="mcap")
+    p.add_argument("--prefix", default="run")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def run(args: argparse.Namespace) -> int:
+    import yaml
+
+    from ..io.bags import write_run
+    from ..model import load_params, trapezoidal_cleat
+    from ..model.effects import REGISTRY
+    from ..synth import RunSpec, generate_run
+
+    if args.out.exists():
+        raise FileExistsError(f"{args.out} exists")
+    params = load_params(args.params)
+    effects = [] if args.effects.strip() in ("", "none") else [e.strip() for e in args.effects.split(",")]
+    unknown = [e for e in effects if e not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown effect(s) {', '.join(unknown)} (known: {', '.join(REGISTRY)})")
+    params = params.with_values(**{f"{name}.enabled": name in effects for name in REGISTRY})
+    h, base, bevel = _floats(args.cleat)
+    road = trapezoidal_cleat(h, base, bevel, 0.0, -args.span - 0.5, args.span + 0.5)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
+    try:
+        index = []
+        k = 0
+        for speed in args.speeds:
+            for load in args.loads:
+                name = f"{args.prefix}_{load:.0f}N_{speed:g}mps"
+                spec = RunSpec(load, speed, -args.span, args.span, args.dx, args.noise, args.load_definition,
+                               args.seed + k)
+                m = generate_run(params, road, spec, name)
+                fname = name + (".mcap" if args.layout == "mcap" else "")
+                write_run(tmp / fname, {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
+                          layout=args.layout)
+                index.append({"bag": fname, "load_n": load, "speed_mps": speed, "axle_height_m": float(m.z[0]),
+                              "load_definition": args.load_definition, "noise_n": args.noise, "seed": args.seed + k})
+                print(f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, "
+                      f"axle height {m.z[0]:.6f} m, {m.x.size} samples")
+                k += 1
+        (tmp / "runs.yaml").write_text(yaml.safe_dump({"params": str(args.params), "effects": effects,
+                                                       "cleat": {"height_m": h, "base_m": base, "bevel_deg": bevel},
+                                                       "runs": index}, sort_keys=False))
+        tmp.rename(args.out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"wrote {args.out}")
+    return 0

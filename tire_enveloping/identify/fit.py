@@ -1,0 +1,138 @@
+"""Identification (thesis ch. 5.2, with a global optimiser): stages of differential
+evolution (seeded, so reproducible) polished by a bounded least-squares fit."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import differential_evolution, least_squares
+
+from ..model import ModelParams
+from ..progress import Progress
+from .objective import Measurement, Objective
+from .stages import STAGES, Coordinate, read, writer
+
+
+@dataclass
+class StageResult:
+    name: str
+    coordinates: dict[str, float]
+    error_before: dict[str, float]      # eq. 5.4 per run [%]
+    error_after: dict[str, float]
+    pooled_before: float
+    pooled_after: float
+    nfev: int
+    seconds: float
+
+
+@dataclass
+class FitResult:
+    """Like scipy's OptimizeResult: the parameters, the error per run, the stage history."""
+
+    params: ModelParams
+    stages: list[StageResult] = field(default_factory=list)
+    runs: list[str] = field(default_factory=list)
+
+    @property
+    def error_pct(self) -> dict[str, float]:
+        return self.stages[-1].error_after if self.stages else {}
+
+    def report(self) -> str:
+        lines = [f"fit of {len(self.runs)} run(s): {', '.join(self.runs)}"]
+        for s in self.stages:
+            lines.append(f"  stage {s.name:<10} eps {s.pooled_before:6.3f} % -> {s.pooled_after:6.3f} %  "
+                         f"({s.nfev} simulations of all runs, {s.seconds:.1f} s)")
+            for run in s.error_after:
+                lines.append(f"    {run:<28} {s.error_before[run]:6.3f} % -> {s.error_after[run]:6.3f} %")
+            lines.append("    " + ", ".join(f"{k} = {v:.6g}" for k, v in s.coordinates.items()))
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return {"runs": self.runs,
+                "stages": [{"name": s.name, "coordinates": s.coordinates, "error_before_pct": s.error_before,
+                            "error_after_pct": s.error_after, "pooled_before_pct": s.pooled_before,
+                            "pooled_after_pct": s.pooled_after, "nfev": s.nfev, "seconds": s.seconds}
+                           for s in self.stages],
+                "params": self.params.to_flat()}
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    stages: tuple[str, ...] = ("cam", "softening", "joint")
+    seed: int = 0
+    popsize: int = 12
+    maxiter: int = 60
+    joint_maxiter: int = 25           # the joint stage starts from the staged result
+    workers: int = 2                  # processes evaluating a generation (1: in this process)
+    tol: float = 1e-3
+    polish: bool = True
+    softening_form: str = "nested"
+    progress: bool | None = None      # None: only when stderr is a terminal
+
+
+def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordinate], opts: FitOptions,
+              label: str) -> tuple[ModelParams, StageResult]:
+    """One stage: DE over the coordinates' bounds from ``start``, then least squares."""
+    t0 = time.monotonic()
+    to_params = writer(start, coords)
+    obj = Objective(runs, to_params, start)
+    x0 = read(start, coords)
+    before = obj.errors(x0)
+    bounds = [(c.lo, c.hi) for c in coords]
+    maxiter = opts.maxiter if label != "joint" else opts.joint_maxiter
+    with Progress(maxiter, f"fit {label}", enabled=opts.progress) as bar:
+        def cb(intermediate_result):
+            bar.update(1, f"eps {intermediate_result.fun:.4f} %")
+        de = differential_evolution(obj, bounds, x0=x0, seed=opts.seed, popsize=opts.popsize,
+                                    maxiter=maxiter, tol=opts.tol, polish=False, init="sobol",
+                                    updating="deferred", callback=cb, workers=max(1, opts.workers))
+    nfev = int(de.nfev)
+    best = de.x
+    if opts.polish:
+        lo, hi = np.array(bounds).T
+        ls = least_squares(obj.residuals, best, bounds=(lo, hi), x_scale=hi - lo, method="trf",
+                           diff_step=1e-6, xtol=1e-10, ftol=1e-12, max_nfev=200)
+        nfev += int(ls.nfev) * (len(coords) + 1)
+        if obj(ls.x) <= obj(best):
+            best = ls.x
+    params = to_params(best)
+    after = obj.errors(best)
+    pooled_before = float(np.sqrt(sum(e * e * np.sum(r.m.fz ** 2) for e, r in zip(before.values(), obj.runs))
+                                  / obj.norm ** 2))
+    return params, StageResult(label, dict(zip((c.name for c in coords), map(float, best))), before, after,
+                               pooled_before, obj(best), nfev, time.monotonic() - t0)
+
+
+def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = FitOptions()) -> FitResult:
+    """Fit one parameter set to all runs, stage after stage (default: cam, then softening)."""
+    if not runs:
+        raise ValueError("fit: no runs")
+    unknown = [s for s in opts.stages if s not in STAGES]
+    if unknown:
+        raise ValueError(f"fit: unknown stage(s) {', '.join(unknown)} (known: {', '.join(STAGES)})")
+    params = start.with_values(**{"softening.form": opts.softening_form})
+    result = FitResult(params, runs=[r.name for r in runs])
+    for stage in opts.stages:
+        if stage == "cam":
+            stage_start = params.with_values(**{"softening.enabled": False})
+        else:
+            stage_start = params.with_values(**{"softening.enabled": True})
+            if stage_start.softening.b == 0.0 or (stage_start.softening.form == "thesis"
+                                                   and stage_start.softening.d_kz <= 0.0):
+                # softening never on before: start from a mild softening of the static stiffness
+                stage_start = stage_start.with_values(**{
+                    "softening.a": 1.0, "softening.b": 0.2, "softening.c": 1.0,
+                    "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0))})
+        fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
+        if stage == "cam":
+            fitted = fitted.with_values(**{"softening.enabled": params.softening.enabled})
+        params = fitted
+        result.stages.append(sr)
+    result.params = params
+    return result
+
+
+def fit_per_run(runs: list[Measurement], start: ModelParams, opts: FitOptions = FitOptions()) -> list[FitResult]:
+    """The thesis' per-load sets: one fit per run."""
+    return [fit_tyre([r], start, opts) for r in runs]

@@ -1,0 +1,101 @@
+"""What a fit compares: measured runs, the model's force for them, eq. 5.4's error."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import Model, ModelParams, RoadProfile
+from ..model.tandem import PlaneArrays
+
+
+@dataclass
+class Measurement:
+    """One measured run: wheel centre x, z [m], time t [s], measured vertical force fz [N]."""
+
+    name: str
+    x: np.ndarray
+    z: np.ndarray
+    t: np.ndarray
+    fz: np.ndarray
+    road: RoadProfile
+
+    @property
+    def load_n(self) -> float:
+        """Mean measured force over the first 5 % of samples (flat road before the obstacle) [N]."""
+        n = max(1, int(round(0.05 * self.fz.size)))
+        return float(np.mean(self.fz[:n]))
+
+    @property
+    def speed_mps(self) -> float:
+        dt = np.diff(self.t)
+        ok = dt > 0
+        return float(np.median(np.diff(self.x)[ok] / dt[ok])) if ok.any() else float("nan")
+
+
+def error_pct(f_model: np.ndarray, f_meas: np.ndarray) -> float:
+    """Eq. 5.4: sqrt(sum (F_model - F_meas)^2 / sum F_meas^2) * 100 [%]."""
+    return float(np.sqrt(np.sum((f_model - f_meas) ** 2) / np.sum(f_meas ** 2)) * 100.0)
+
+
+@dataclass
+class RunModel:
+    """A run with its own Model (cam curve tabulated over the run) and a plane cache."""
+
+    m: Measurement
+    model: Model
+    _plane: PlaneArrays | None = field(default=None, repr=False)
+    _plane_key: tuple | None = field(default=None, repr=False)
+
+    @classmethod
+    def of(cls, m: Measurement, params: ModelParams) -> "RunModel":
+        return cls(m, Model(params, m.road, x_range=(float(m.x.min()), float(m.x.max()))))
+
+    def force(self, params: ModelParams) -> np.ndarray:
+        """The model's fz [N] for this run; the plane is reused while cam/tyre/loop are unchanged."""
+        key = (params.tire, params.cam, params.enveloping)
+        self.model.set_params(params)
+        if self._plane is None or key != self._plane_key or params.enveloping.loop == "lowpass":
+            r = self.model.simulate(self.m.x, self.m.z, self.m.t)
+            self._plane, self._plane_key = r.plane, key
+            return r.fz
+        return self.model.forces(self._plane, self.m.x, self.m.t)[1]
+
+
+class Objective:
+    """Pooled residuals of a parameter vector over a set of runs."""
+
+    def __init__(self, runs: list[Measurement], to_params, start: ModelParams) -> None:
+        self.start = start
+        self.runs = [RunModel.of(m, start) for m in runs]
+        self.to_params = to_params
+        self.meas = np.concatenate([r.m.fz for r in self.runs])
+        self.norm = float(np.sqrt(np.sum(self.meas ** 2)))
+        self.nfev = 0
+
+    def __getstate__(self) -> dict:
+        """Pickle the runs, not the tabulated cam curves (parallel workers rebuild them)."""
+        state = self.__dict__.copy()
+        state["runs"] = [r.m for r in self.runs]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.runs = [RunModel.of(m, self.start) for m in state["runs"]]
+
+    def forces(self, vec: np.ndarray) -> list[np.ndarray]:
+        p = self.to_params(vec)
+        return [r.force(p) for r in self.runs]
+
+    def residuals(self, vec: np.ndarray) -> np.ndarray:
+        """(F_model - F_meas) / ||F_meas||, pooled: its norm * 100 is eq. 5.4 [%]."""
+        self.nfev += 1
+        return (np.concatenate(self.forces(vec)) - self.meas) / self.norm
+
+    def __call__(self, vec: np.ndarray) -> float:
+        r = self.residuals(vec)
+        return float(np.sqrt(r @ r) * 100.0)
+
+    def errors(self, vec: np.ndarray) -> dict[str, float]:
+        """Eq. 5.4 per run [%]."""
+        return {r.m.name: error_pct(f, r.m.fz) for r, f in zip(self.runs, self.forces(vec))}

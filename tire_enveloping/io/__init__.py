@@ -1,0 +1,40 @@
+"""Bag input/output without ROS: measurement and replay bags (rosbag2 directory or bare MCAP).
+
+See :mod:`tire_enveloping.io.bags` for the formats, the pairing policy and truncation handling.
+"""
+from .bags import (
+    EFFECTIVE_ROAD_PLANE,
+    EFFECTIVE_ROAD_PLANE_TYPE,
+    ENVELOPING_STATE,
+    ENVELOPING_STATE_TYPE,
+    MEASURED_FORCE,
+    PAIRING_TOLERANCE_NS,
+    POSE_STAMPED,
+    ROAD_PROFILE,
+    ROAD_PROFILE_TYPE,
+    VERTICAL_FORCE,
+    WHEEL_CENTER,
+    WRENCH_STAMPED,
+    Bag,
+    BagWriter,
+    ProfileSample,
+    Run,
+    TopicInfo,
+    message_definitions,
+    open_bag,
+    pack_cdr,
+    profile_message,
+    read_run,
+    seconds_to_ns,
+    typestore,
+    write_run,
+)
+from .errors import BagError, BagWarning
+
+__all__ = [
+    'EFFECTIVE_ROAD_PLANE', 'EFFECTIVE_ROAD_PLANE_TYPE', 'ENVELOPING_STATE', 'ENVELOPING_STATE_TYPE',
+    'MEASURED_FORCE', 'PAIRING_TOLERANCE_NS', 'POSE_STAMPED', 'ROAD_PROFILE', 'ROAD_PROFILE_TYPE',
+    'VERTICAL_FORCE', 'WHEEL_CENTER', 'WRENCH_STAMPED', 'Bag', 'BagError', 'BagWarning', 'BagWriter',
+    'ProfileSample', 'Run', 'TopicInfo', 'message_definitions', 'open_bag', 'pack_cdr', 'profile_message', 'read_run',
+    'seconds_to_ns', 'typestore', 'write_run',
+]
