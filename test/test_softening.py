@@ -142,3 +142,17 @@ def test_softening_b_must_stay_below_a():
     from tire_enveloping.model import ParameterError
     with pytest.raises(ParameterError, match="softening.b"):
         SofteningParams.from_flat({"softening.a": 1.0, "softening.b": 1.0})
+
+
+@pytest.mark.parametrize("deadband", [0.0, 1e-6, 2e-5])
+def test_vectorised_cycle_detection_equals_the_one_tick_detector(deadband):
+    from tire_enveloping.model.effects.softening import ValleyDetector
+    rng = np.random.default_rng(11)
+    for trial in range(20):
+        n = int(rng.integers(2, 3000))
+        rho = np.cumsum(rng.normal(0, 1e-5, n)) + rng.choice([0, 1e-5], n) * (trial % 2)
+        if trial % 3 == 0:
+            rho = np.round(rho, 5)                  # plateaus: equal neighbours
+        det = ValleyDetector(deadband)
+        expected = [i for i, r in enumerate(rho.tolist()) if det.update(r)]
+        assert cycle_starts(rho, deadband).tolist() == expected
