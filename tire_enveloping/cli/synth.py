@@ -34,6 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dx", type=float, default=5e-4, help="sample spacing [m]")
     p.add_argument("--span", type=float, default=0.4, help="run from -span to +span around the cleat [m]")
     p.add_argument("--layout", choices=("rosbag2", "mcap"), default="mcap")
+    p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--prefix", default="run")
     p.add_argument("--seed", type=int, default=0)
 
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
                 m = generate_run(params, road, spec, name)
                 fname = name + (".mcap" if args.layout == "mcap" else "")
                 write_run(tmp / fname, {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
-                          layout=args.layout)
+                          layout=args.layout, compression=args.compression)
                 index.append({"bag": fname, "load_n": load, "speed_mps": speed, "axle_height_m": float(m.z[0]),
                               "load_definition": args.load_definition, "noise_n": args.noise, "seed": args.seed + k})
                 print(f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, "
