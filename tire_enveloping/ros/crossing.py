@@ -1,0 +1,610 @@
+"""A small DDS client that runs a crossing through a ``tire_enveloping`` node.
+
+Used by the demo, the node tests and the benchmark::
+
+    from tire_enveloping.ros.crossing import run_crossing
+    res = run_crossing("config/tire_a.yaml", road, x, z, t)             # node in-process
+    res = run_crossing(params, road, x, z, t, mode="subprocess")        # tire_enveloping_node
+    res.fz, res.deflection, res.latency                                  # numpy arrays
+
+:class:`CrossingClient` keeps one node alive for several crossings (reset, parameter
+changes, diagnostics in between). It owns an rclpy Context on its own domain id (random
+unless given or set in ``ROS_DOMAIN_ID``); the node runs either in this process, spun by
+its own executor in a daemon thread, or as ``tire_enveloping_node --ros-args
+--params-file F`` with ``ROS_DOMAIN_ID`` in its environment.
+
+Lockstep: each pose is published only after the previous pose's three outputs
+(``vertical_force``, ``enveloping_state``, ``effective_road_plane``) arrived, each matched
+by stamp; a timeout raises :class:`CrossingError` naming the topics that did not arrive
+(and what the node's /diagnostics last said). Because each DDS writer delivers in order,
+an output for a pose that should have produced none (a rejected pose published before a
+good one) shows up before the good pose's outputs and is reported as unexpected.
+
+Start-up handshake (:meth:`CrossingClient.sync`): volatile topics lose what is published
+before both ends have matched, and the node's writers may match our readers a moment after
+ours match theirs. So after the profile is published the client sends probe poses (one at a
+time, each with a later stamp) until one comes back, which proves the whole path, then calls
+``~/reset`` so the crossing starts from the virgin state.
+"""
+from __future__ import annotations
+
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import GetParameters, SetParameters
+from std_srvs.srv import Trigger
+from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
+from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
+
+from ..model.params import ModelParams, dump_params
+from ..model.road import RoadProfile
+from . import convert
+from .node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
+
+OUTPUT_TOPICS = ("vertical_force", "enveloping_state", "effective_road_plane")
+# The client's output readers are deep so that a slow client never loses an output (the
+# node's writers are depth 10; a reliable reader takes whatever its history can hold).
+CLIENT_OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE)
+POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+class CrossingError(RuntimeError):
+    """Something the crossing waited for did not happen; the message says what."""
+
+
+class NodeExited(CrossingError):
+    """The node subprocess ended; ``returncode`` and ``stderr`` tell why."""
+
+    def __init__(self, returncode: int, stderr: str) -> None:
+        last = next((ln for ln in reversed(stderr.strip().splitlines()) if ln.strip()), "")
+        super().__init__(f"tire_enveloping_node exited with status {returncode}: {last}")
+        self.returncode = returncode
+        self.stderr = stderr
+
+
+@dataclass
+class Outputs:
+    """The three outputs of one pose and the latencies [s] from publishing the pose."""
+
+    force: WrenchStamped
+    state: EnvelopingState
+    plane: EffectiveRoadPlane
+    latency_force: float
+    latency: float          # to the last of the three
+
+
+@dataclass
+class CrossingResult:
+    """Every published field per pose (arrays in pose order) and per-pose latency [s]."""
+
+    stamp_ns: np.ndarray
+    t: np.ndarray                      # the stamps as the node's float seconds
+    frame_id: list[str]
+    plane: dict[str, np.ndarray]       # EffectiveRoadPlane fields
+    state: dict[str, np.ndarray]       # EnvelopingState fields
+    wrench: np.ndarray                 # (n, 6): force x y z, torque x y z
+    latency_force: np.ndarray          # pose published -> vertical_force received [s]
+    latency: np.ndarray                # pose published -> last of the three received [s]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        for d in ("plane", "state"):
+            values = self.__dict__.get(d, {})
+            if name in values:
+                return values[name]
+        raise AttributeError(name)
+
+    def __len__(self) -> int:
+        return int(self.stamp_ns.size)
+
+
+@dataclass
+class StreamResult:
+    """An open-loop run: per-pose latency [s] per output topic (NaN: never arrived)."""
+
+    n: int
+    duration: float                    # first to last publish [s]
+    latency_force: np.ndarray
+    latency: dict[str, np.ndarray]
+
+    @property
+    def dropped(self) -> int:
+        """Poses for which at least one of the three outputs never arrived."""
+        missing = np.zeros(self.n, dtype=bool)
+        for v in self.latency.values():
+            missing |= np.isnan(v)
+        return int(missing.sum())
+
+
+def random_domain_id() -> int:
+    return random.randint(1, 200)
+
+
+def stamps_of(t: Iterable[float]) -> list[Time]:
+    return [convert.sec_to_stamp(v) for v in t]
+
+
+def node_times(t: Iterable[float]) -> np.ndarray:
+    """The float times the node will see for poses stamped from ``t`` (stamp round trip)."""
+    return np.array([convert.stamp_to_sec(s) for s in stamps_of(t)])
+
+
+def _params_yaml(params: ModelParams | Mapping[str, Any], extra: Mapping[str, Any] | None) -> str:
+    if isinstance(params, ModelParams):
+        return dump_params(params, extra=extra)
+    flat = dict(params)
+    flat.update(extra or {})
+    lines = ["/**:", "  ros__parameters:"]
+    from ..model.params import _fmt  # the YAML formatting the tyre files use
+    lines += [f"    {k}: {_fmt(v)}" for k, v in flat.items()]
+    return "\n".join(lines) + "\n"
+
+
+class CrossingClient:
+    """A node (in-process or subprocess) plus a client node wired to all its topics."""
+
+    def __init__(self, params: str | os.PathLike[str] | ModelParams | Mapping[str, Any], *,
+                 mode: str = "inprocess", domain_id: int | None = None, timeout: float = 5.0,
+                 start_timeout: float = 20.0, extra_params: Mapping[str, Any] | None = None,
+                 node_name: str = NODE_NAME, executor: str | None = None,
+                 node_executable: str | None = None, env: Mapping[str, str] | None = None,
+                 client_executor: str = "events") -> None:
+        if mode not in ("inprocess", "subprocess"):
+            raise ValueError(f"mode must be 'inprocess' or 'subprocess', got {mode!r}")
+        if domain_id is None:
+            env_id = os.environ.get("ROS_DOMAIN_ID", "")
+            domain_id = int(env_id) if env_id.isdigit() else random_domain_id()
+        self.mode, self.domain_id, self.timeout = mode, domain_id, timeout
+        self.start_timeout = start_timeout
+        self.node_name = node_name
+        self._tmp = tempfile.TemporaryDirectory(prefix="tire_enveloping_crossing_")
+        extra = dict(extra_params or {})
+        if executor is not None:
+            extra["node.executor"] = executor
+        if isinstance(params, (str, os.PathLike)):
+            files = [str(params)]
+            if extra:
+                files.append(self._write("extra.yaml", _params_yaml({}, extra)))
+        else:
+            files = [self._write("params.yaml", _params_yaml(params, extra))]
+        self.params_files = files
+        self.node: EnvelopingNode | None = None
+        self.proc: subprocess.Popen | None = None
+        self._stderr_path = Path(self._tmp.name) / "node.stderr"
+        self._node_exec = node_executable
+        self._env = env
+        self._client_executor = client_executor
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.ctx = rclpy.Context()
+        rclpy.init(args=["crossing"], context=self.ctx, domain_id=domain_id)
+        self._closed = False
+        try:
+            self._start_node()
+            self._make_client()
+            self._wait_matched()
+        except BaseException:
+            self.close()
+            raise
+
+    # --- set-up -----------------------------------------------------------------------------
+    def _write(self, name: str, text: str) -> str:
+        path = Path(self._tmp.name) / name
+        path.write_text(text)
+        return str(path)
+
+    def _ros_args(self) -> list[str]:
+        args = ["--ros-args"]
+        for f in self.params_files:
+            args += ["--params-file", f]
+        if self.node_name != NODE_NAME:
+            args += ["-r", f"__node:={self.node_name}"]
+        return args
+
+    def _start_node(self) -> None:
+        if self.mode == "inprocess":
+            self.node = EnvelopingNode(self.node_name, context=self.ctx, cli_args=self._ros_args())
+            self._executor = make_executor(self.node.node_settings["node.executor"], context=self.ctx)
+            self._executor.add_node(self.node)
+            self._thread = threading.Thread(target=self._spin_node, name="tire_enveloping_node",
+                                            daemon=True)
+            self._thread.start()
+            return
+        exe = self._node_exec or str(Path(sys.executable).with_name("tire_enveloping_node"))
+        env = dict(os.environ if self._env is None else self._env)
+        env["ROS_DOMAIN_ID"] = str(self.domain_id)
+        env.setdefault("PYTHONUNBUFFERED", "1")
+        self._stderr_file = open(self._stderr_path, "w+")
+        self.proc = subprocess.Popen([exe, *self._ros_args()], env=env, stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.DEVNULL, stderr=self._stderr_file)
+
+    def _spin_node(self) -> None:
+        ex, stop = self._executor, self._stop
+        while not stop.is_set() and self.ctx.ok():
+            try:
+                ex.spin_once(timeout_sec=0.05)
+            except Exception:  # shutdown races at close()
+                if stop.is_set() or not self.ctx.ok():
+                    return
+                raise
+
+    def _make_client(self) -> None:
+        self.client = Node(f"tire_enveloping_client_{uuid.uuid4().hex[:8]}", context=self.ctx)
+        c = self.client
+        self.pub_pose = c.create_publisher(PoseStamped, "wheel_center", POSE_QOS)
+        self.pub_profile = c.create_publisher(RoadProfileMsg, "road_profile", ROAD_PROFILE_QOS)
+        self._queues: dict[str, deque] = {t: deque() for t in OUTPUT_TOPICS}
+        self.subs = []
+        for topic, typ in zip(OUTPUT_TOPICS, (WrenchStamped, EnvelopingState, EffectiveRoadPlane)):
+            q = self._queues[topic]
+            self.subs.append(c.create_subscription(
+                typ, topic, lambda m, q=q: q.append((time.perf_counter_ns(), m)), CLIENT_OUTPUT_QOS))
+        self.diagnostics: deque[DiagnosticStatus] = deque(maxlen=100)
+        c.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=10))
+        base = f"/{self.node_name}"
+        self.cli_reset = c.create_client(Trigger, f"{base}/reset")
+        self.cli_get = c.create_client(GetParameters, f"{base}/get_parameters")
+        self.cli_set = c.create_client(SetParameters, f"{base}/set_parameters")
+        self.executor = make_executor(self._client_executor, context=self.ctx)
+        self.executor.add_node(c)
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name.startswith(f"{self.node_name}:"):
+                self.diagnostics.append(s)
+
+    def _check_alive(self) -> None:
+        if self.proc is not None and self.proc.poll() is not None:
+            raise NodeExited(self.proc.returncode, self.stderr())
+        if self._thread is not None and not self._thread.is_alive() and not self._stop.is_set():
+            raise CrossingError("the in-process node's executor thread died")
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str | Callable[[], str]) -> None:
+        """Spin the client until ``cond()`` or raise CrossingError('... ' + what) after timeout."""
+        deadline = time.monotonic() + timeout
+        while not cond():
+            self._check_alive()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                text = what() if callable(what) else what
+                raise CrossingError(f"timed out after {timeout:g} s: {text}{self._diag_hint()}")
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def _diag_hint(self) -> str:
+        if not self.diagnostics:
+            return ""
+        return f" (node's last /diagnostics: {self.diagnostics[-1].message})"
+
+    def _wait_matched(self) -> None:
+        def missing() -> list[str]:
+            out = []
+            if self.pub_pose.get_subscription_count() < 1:
+                out.append("wheel_center subscriber")
+            if self.pub_profile.get_subscription_count() < 1:
+                out.append("road_profile subscriber")
+            out += [f"{t} publisher" for t, s in zip(OUTPUT_TOPICS, self.subs) if s.get_publisher_count() < 1]
+            out += [f"{c.srv_name} service" for c in (self.cli_reset, self.cli_get, self.cli_set)
+                    if not c.service_is_ready()]
+            return out
+        self.spin_until(lambda: not missing(), self.start_timeout,
+                        lambda: "the node did not come up; missing: " + ", ".join(missing()))
+
+    # --- inputs -----------------------------------------------------------------------------
+    def publish_profile(self, road: RoadProfile | tuple[Sequence[float], Sequence[float]],
+                        frame_id: str = "road") -> None:
+        """Publish a road profile (transient local: the node gets it whenever it joins)."""
+        self.pub_profile.publish(convert.profile_to_msg(road, frame_id=frame_id))
+
+    def publish_pose(self, x: float, z: float, stamp: Time, frame_id: str = "road") -> int:
+        """Publish one pose without waiting; returns the publish time (perf_counter_ns)."""
+        msg = convert.pose_msg(x, z, stamp, frame_id)
+        t0 = time.perf_counter_ns()
+        self.pub_pose.publish(msg)
+        return t0
+
+    def pending(self) -> dict[str, int]:
+        """How many outputs have arrived and not been consumed, per topic."""
+        return {t: len(q) for t, q in self._queues.items()}
+
+    def drain(self) -> dict[str, list]:
+        """Take every received, unconsumed output (spinning once to collect what is due)."""
+        self.executor.spin_once(timeout_sec=0.0)
+        out = {t: [m for _, m in q] for t, q in self._queues.items()}
+        for q in self._queues.values():
+            q.clear()
+        return out
+
+    def wait_outputs(self, stamp: Time, frame_id: str | None = None, t_sent: int | None = None,
+                     timeout: float | None = None, label: str = "") -> Outputs:
+        """Wait for the three outputs stamped ``stamp``; anything else arriving first is an error."""
+        ns = convert.stamp_to_ns(stamp)
+        got: dict[str, tuple[int, Any]] = {}
+
+        def ready() -> bool:
+            for topic, q in self._queues.items():
+                if topic not in got and q:
+                    t_rx, m = q.popleft()
+                    m_ns = convert.stamp_to_ns(m.header.stamp)
+                    if m_ns != ns or (frame_id is not None and m.header.frame_id != frame_id):
+                        raise CrossingError(
+                            f"unexpected {topic} output stamped {m.header.stamp.sec}.{m.header.stamp.nanosec:09d} "
+                            f"frame '{m.header.frame_id}' while waiting for {label or 'the pose'} stamped "
+                            f"{stamp.sec}.{stamp.nanosec:09d}")
+                    got[topic] = (t_rx, m)
+            return len(got) == len(OUTPUT_TOPICS)
+
+        self.spin_until(ready, self.timeout if timeout is None else timeout,
+                        lambda: f"{label or 'pose'} stamped {stamp.sec}.{stamp.nanosec:09d}: no "
+                                + ", ".join(t for t in OUTPUT_TOPICS if t not in got)
+                                + (f" (arrived: {', '.join(got)})" if got else ""))
+        t0 = t_sent if t_sent is not None else min(v[0] for v in got.values())
+        return Outputs(force=got["vertical_force"][1], state=got["enveloping_state"][1],
+                       plane=got["effective_road_plane"][1],
+                       latency_force=(got["vertical_force"][0] - t0) * 1e-9,
+                       latency=(max(v[0] for v in got.values()) - t0) * 1e-9)
+
+    def send(self, x: float, z: float, stamp: Time | float, frame_id: str = "road",
+             label: str = "") -> Outputs:
+        """Publish one pose and wait for its three outputs (lockstep)."""
+        if not isinstance(stamp, Time):
+            stamp = convert.sec_to_stamp(stamp)
+        t0 = self.publish_pose(x, z, stamp, frame_id)
+        return self.wait_outputs(stamp, frame_id, t0, label=label)
+
+    def cross(self, x: Sequence[float], z: Sequence[float] | float, t: Sequence[float],
+              frame_id: str = "road") -> CrossingResult:
+        """Run poses (x [m], z [m], t [s]) one by one and collect every output field."""
+        x = np.asarray(x, dtype=float)
+        z = np.broadcast_to(np.asarray(z, dtype=float), x.shape)
+        t = np.asarray(t, dtype=float)
+        if not (x.size == z.size == t.size):
+            raise ValueError(f"cross: x, z, t lengths differ ({x.size}, {z.size}, {t.size})")
+        stamps = stamps_of(t)
+        n = x.size
+        plane = {f: np.empty(n) for f in convert.PLANE_FIELDS}
+        state = {f: np.empty(n) for f in convert.STATE_FIELDS}
+        wrench = np.empty((n, 6))
+        lat_f, lat = np.empty(n), np.empty(n)
+        frames: list[str] = []
+        for i in range(n):
+            o = self.send(float(x[i]), float(z[i]), stamps[i], frame_id,
+                          label=f"pose {i} (x={x[i]:.6g} m)")
+            for f, v in zip(convert.PLANE_FIELDS, convert.plane_values(o.plane)):
+                plane[f][i] = v
+            for f, v in zip(convert.STATE_FIELDS, convert.state_values(o.state)):
+                state[f][i] = v
+            wrench[i] = convert.wrench_values(o.force)
+            lat_f[i], lat[i] = o.latency_force, o.latency
+            frames.append(o.force.header.frame_id)
+        ns = np.array([convert.stamp_to_ns(s) for s in stamps], dtype=np.int64)
+        t_node = np.array([convert.stamp_to_sec(s) for s in stamps])
+        return CrossingResult(ns, t_node, frames, plane, state, wrench, lat_f, lat)
+
+    def stream(self, x: Sequence[float], z: Sequence[float] | float, t: Sequence[float],
+               rate_hz: float, settle: float = 2.0, frame_id: str = "road") -> "StreamResult":
+        """Publish the poses open-loop at ``rate_hz`` (not lockstep) and time each one.
+
+        Between publishes the client spins, stamping every output on arrival; after the last
+        pose it waits up to ``settle`` s for outstanding outputs. Poses whose outputs never
+        came are the dropped ones (NaN latency).
+        """
+        x = np.asarray(x, dtype=float)
+        z = np.broadcast_to(np.asarray(z, dtype=float), x.shape)
+        stamps = stamps_of(t)
+        n = x.size
+        msgs = [convert.pose_msg(float(x[i]), float(z[i]), stamps[i], frame_id) for i in range(n)]
+        index = {convert.stamp_to_ns(s): i for i, s in enumerate(stamps)}
+        if len(index) != n:
+            raise ValueError("stream: stamps must be distinct")
+        for q in self._queues.values():
+            q.clear()
+        sent = np.zeros(n, dtype=np.int64)
+        period = int(round(1e9 / rate_hz))
+        publish, clock = self.pub_pose.publish, time.perf_counter_ns
+        start = clock() + 20_000_000
+
+        def feed() -> None:
+            # Paced by sleeping (no busy wait: the node under test needs the CPU more).
+            for i in range(n):
+                target = start + i * period
+                left = target - clock()
+                if left > 0:
+                    time.sleep(left * 1e-9)
+                sent[i] = clock()
+                publish(msgs[i])
+        feeder = threading.Thread(target=feed, name="pose_feeder", daemon=True)
+        feeder.start()
+        spin_once = self.executor.spin_once
+        while feeder.is_alive():
+            spin_once(timeout_sec=0.01)
+        feeder.join()
+        total = {t: 0 for t in OUTPUT_TOPICS}
+        rx = {t: np.full(n, -1, dtype=np.int64) for t in OUTPUT_TOPICS}
+
+        def collect() -> bool:
+            for topic, q in self._queues.items():
+                arr = rx[topic]
+                while q:
+                    t_rx, m = q.popleft()
+                    i = index.get(convert.stamp_to_ns(m.header.stamp))
+                    if i is not None and arr[i] < 0:
+                        arr[i] = t_rx
+                        total[topic] += 1
+            return all(v == n for v in total.values())
+        deadline = time.monotonic() + settle
+        while not collect() and time.monotonic() < deadline:
+            self._check_alive()
+            spin_once(timeout_sec=0.01)
+        def lat(topic: str) -> np.ndarray:
+            a = rx[topic]
+            return np.where(a >= 0, (a - sent) * 1e-9, np.nan)
+        duration = (sent[-1] - sent[0]) * 1e-9 if n > 1 else 0.0
+        return StreamResult(n=n, duration=duration, latency_force=lat("vertical_force"),
+                            latency={t: lat(t) for t in OUTPUT_TOPICS})
+
+    # --- services -----------------------------------------------------------------------------
+    def _call(self, client: Any, request: Any, what: str) -> Any:
+        fut = client.call_async(request)
+        self.spin_until(fut.done, self.timeout, f"no response from {what}")
+        return fut.result()
+
+    def reset(self) -> Trigger.Response:
+        """Call the node's ``~/reset`` (clear the softening memory and the last stamp)."""
+        resp = self._call(self.cli_reset, Trigger.Request(), self.cli_reset.srv_name)
+        if not resp.success:
+            raise CrossingError(f"reset failed: {resp.message}")
+        return resp
+
+    def set_parameters(self, values: Mapping[str, Any]) -> list[SetParametersResult]:
+        """``~/set_parameters`` (each parameter on its own, as ``ros2 param set`` does)."""
+        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+        return list(self._call(self.cli_set, req, self.cli_set.srv_name).results)
+
+    def get_parameters(self, names: Sequence[str]) -> dict[str, Any]:
+        resp = self._call(self.cli_get, GetParameters.Request(names=list(names)), self.cli_get.srv_name)
+        return {n: parameter_value_to_python(v) for n, v in zip(names, resp.values)}
+
+    def wait_diagnostics(self, pred: Callable[[DiagnosticStatus], bool], timeout: float = 5.0,
+                         what: str = "a matching /diagnostics status") -> DiagnosticStatus:
+        """The first /diagnostics status of the node (from now on) for which ``pred`` holds."""
+        self.diagnostics.clear()
+        found: list[DiagnosticStatus] = []
+
+        def cond() -> bool:
+            while self.diagnostics and not found:
+                s = self.diagnostics.popleft()
+                if pred(s):
+                    found.append(s)
+                    self.diagnostics.append(s)
+            return bool(found)
+        self.spin_until(cond, timeout, what)
+        return found[0]
+
+    def sync(self, x: float, z: float, t0: float = 0.0, probe_timeout: float = 0.5) -> None:
+        """Prove the whole path with probe poses (needs a profile), then reset the node."""
+        self.reset()
+        base = convert.stamp_to_ns(convert.sec_to_stamp(t0))
+        deadline = time.monotonic() + self.start_timeout
+        i = 0
+        while True:
+            stamp = convert.ns_to_stamp(base + i)
+            self.publish_pose(x, z, stamp)
+            try:
+                self._wait_probe(stamp, min(probe_timeout, max(deadline - time.monotonic(), 0.01)))
+                break
+            except CrossingError:
+                if time.monotonic() > deadline:
+                    raise CrossingError(f"no output for probe poses within {self.start_timeout:g} s "
+                                        f"(is a road profile published?){self._diag_hint()}") from None
+            i += 1
+        self.reset()
+        for q in self._queues.values():
+            q.clear()
+
+    def _wait_probe(self, stamp: Time, timeout: float) -> None:
+        ns = convert.stamp_to_ns(stamp)
+        seen: set[str] = set()
+
+        def cond() -> bool:
+            for topic, q in self._queues.items():
+                while q:
+                    _, m = q.popleft()   # earlier probes' outputs are discarded
+                    if convert.stamp_to_ns(m.header.stamp) == ns:
+                        seen.add(topic)
+            return len(seen) == len(OUTPUT_TOPICS)
+        self.spin_until(cond, timeout, "probe")
+
+    # --- tear-down ----------------------------------------------------------------------------
+    def stderr(self) -> str:
+        try:
+            return self._stderr_path.read_text()
+        except OSError:
+            return ""
+
+    def stop_node(self, timeout: float = 10.0) -> int | None:
+        """Stop the subprocess with SIGINT (as Ctrl-C); returns its exit status."""
+        if self.proc is None:
+            return None
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        self.stop_node()
+        if self.proc is not None:
+            self._stderr_file.close()
+        for obj in (getattr(self, "client", None), self.node):
+            if obj is not None:
+                try:
+                    obj.destroy_node()
+                except Exception:
+                    pass
+        for ex in (getattr(self, "executor", None), getattr(self, "_executor", None)):
+            if ex is not None:
+                try:
+                    ex.shutdown(timeout_sec=1.0)
+                except Exception:
+                    pass
+        rclpy.try_shutdown(context=self.ctx)
+        self._tmp.cleanup()
+
+    def __enter__(self) -> "CrossingClient":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def run_crossing(params: str | os.PathLike[str] | ModelParams, road: RoadProfile,
+                 x: Sequence[float], z: Sequence[float] | float, t: Sequence[float], *,
+                 mode: str = "inprocess", timeout: float = 5.0, domain_id: int | None = None,
+                 frame_id: str = "road", **kwargs: Any) -> CrossingResult:
+    """Start a node, publish ``road`` and run the poses through it in lockstep.
+
+    ``params``: a tyre parameter YAML path or a ModelParams. Returns every published field
+    per pose and the per-pose latency. Raises CrossingError (NodeExited for a node that
+    would not start, with its one-line reason) when something does not arrive in time.
+    """
+    x = np.asarray(x, dtype=float)
+    z = np.broadcast_to(np.asarray(z, dtype=float), x.shape)
+    with CrossingClient(params, mode=mode, timeout=timeout, domain_id=domain_id, **kwargs) as c:
+        c.publish_profile(road, frame_id=frame_id)
+        c.sync(float(x[0]), float(z[0]), float(t[0]) if len(t) else 0.0)
+        return c.cross(x, z, t, frame_id=frame_id)

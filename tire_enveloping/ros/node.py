@@ -1,0 +1,462 @@
+"""The ``tire_enveloping`` ROS 2 node: wheel-centre poses in, effective road plane and force out.
+
+Run it as ``tire_enveloping_node --ros-args --params-file config/tire_a.yaml`` (after a
+colcon build: ``ros2 run tire_enveloping tire_enveloping_node --ros-args --params-file ...``).
+Topic names, types and QoS are those of CONTRACT.md ("Node topics"); names are relative,
+so ``-r __ns:=/front_left`` or ``-r wheel_center:=...`` remap them.
+
+Interfaces
+----------
+* sub ``wheel_center`` (geometry_msgs/PoseStamped): reliable, depth 10 (``qos.wheel_center``:
+  ``reliable`` | ``best_effort``; ``qos.wheel_center_depth``: the depth, i.e. the input queue
+  bound). x = ``pose.position.x``, z = ``pose.position.z`` in the road frame, t = the stamp.
+* sub ``road_profile`` (tire_enveloping_msgs/RoadProfile): reliable, transient local, depth 1.
+* pub ``vertical_force`` (WrenchStamped: force.z = fz, every other component 0),
+  ``enveloping_state`` (EnvelopingState), ``effective_road_plane`` (EffectiveRoadPlane): reliable,
+  depth 10, exactly one of each per processed pose, published in that order, each with the
+  pose's header (stamp and frame_id) copied.
+* pub ``/diagnostics`` (DiagnosticArray) every ``node.diagnostics_period`` s (1 s) on the
+  steady clock (so it also ticks under ``use_sim_time`` without a ``/clock``); levels and
+  reasons are documented in :mod:`tire_enveloping.ros.diagnostics`.
+* service ``~/reset`` (std_srvs/Trigger, i.e. ``/tire_enveloping/reset``): see below.
+* the standard parameter services (``~/get_parameters``, ``~/set_parameters``, ...).
+
+Parameters
+----------
+Every model parameter (``tire.*``, ``cam.*``, ``enveloping.*``, ``softening.*``, ...; see
+``tire_enveloping.model.params``) is declared with a descriptor generated from its spec:
+description with unit, FloatingPointRange / IntegerRange from its bounds, choices in
+``additional_constraints``. The node's own keys (read-only, set at start):
+``qos.wheel_center`` (``reliable``), ``qos.wheel_center_depth`` (10),
+``node.diagnostics_period`` (1.0 s), ``node.warn_throttle`` (5.0 s, minimum interval between
+repeated warnings of one kind), ``node.executor`` (``events``: rclpy's C++ EventsExecutor;
+``single_threaded``: SingleThreadedExecutor; used by :func:`main`).
+
+Start-up validation: the parameter overrides the node received (``--params-file``, ``-p``,
+or ``parameter_overrides=``) are checked *before* anything is declared. A missing required
+key (every ``tire.*`` and ``cam.*``), an unknown key under a model prefix or under
+``qos.``/``node.``, an unknown top-level prefix, a wrong type or an out-of-range value make
+the node exit with status 2 and ONE line on stderr naming the key. (rclpy's own
+``InvalidParameterValueException`` at declaration is caught and reported the same way.)
+Integers given for float parameters are accepted (``tire.nominal_load: 4400``).
+
+Run-time ``set_parameters``: the changed values are validated together with the current
+ones through ``ModelParams.from_flat`` (the same rules as the file); a rejection returns
+``SetParametersResult(successful=False, reason=...)`` naming the key, and nothing changes.
+An accepted change rebuilds the model (``Stepper.set_params``): the softening memory
+(cycle count, stiffness scale) and the loop state restart as for a fresh tyre; the last
+stamp is kept. ``qos.*`` and ``node.*`` are read-only.
+
+Behaviour per input
+-------------------
+* Pose with non-finite x or z, or a malformed stamp (nanosec >= 1e9; an integer stamp
+  cannot be NaN): rejected. No output, model state unchanged, throttled warning, counted
+  as ``rejected_poses``; /diagnostics goes ERROR for that report.
+* Pose before any valid profile: dropped (no output), counted as ``dropped_poses``,
+  throttled warning, /diagnostics WARN "no road profile yet".
+* Pose whose stamp is earlier than the last processed one: rejected ("stamp went
+  backwards"), counted as ``rejected_poses``. Equal stamps are processed.
+* Pose beyond the profile's ends: processed with the road flat at the end height (the
+  model does that); throttled warning and /diagnostics WARN.
+* a_c loop not converged, or faster than ``softening.max_speed``: processed, counted,
+  /diagnostics WARN.
+* Road profile that fails validation (unsorted x, x/z lengths differ, fewer than 2 points,
+  non-finite values): rejected with the reason logged (error) and counted as
+  ``rejected_profiles``; the previous profile stays in use.
+* Valid road profile: replaces the road; the tyre keeps its softening memory (a new road
+  under the same tyre), building the cam curve for it takes a moment during which poses
+  queue up (the subscription depth bounds the queue).
+* ``~/reset``: clears the softening memory and loop state (``Stepper.reset()``) and forgets
+  the last stamp, so the next pose may have any stamp: the node is as after start-up
+  with the current profile and parameters (the counters on /diagnostics keep counting).
+* Queue overflow: the ``wheel_center`` depth is the only input queue; message-lost events
+  reported by the middleware (best effort) count as ``dropped_poses``.
+
+Threading and speed: everything runs in one executor thread, so callbacks never overlap.
+The output messages are built once and refilled per tick (rclpy serialises on
+``publish``); the per-pose Python path is a few attribute reads, the model step and three
+publishes.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import MISSING
+from typing import Any, Iterable, Mapping
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
+from std_srvs.srv import Trigger
+from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
+from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
+
+from ..model.params import ModelParams, all_infos, check_unknown_prefixes
+from ..model.paramspec import ParameterError, ParamInfo, Spec, coerce
+from ..model.road import ProfileError, RoadProfile
+from ..model.simulate import Model, Stepper
+from . import convert
+from .diagnostics import Health, diagnostic_array
+
+NODE_NAME = "tire_enveloping"
+PROG = "tire_enveloping_node"
+
+# Parameters rclpy itself declares on every node; they are neither ours nor typos.
+RCLPY_KEYS = frozenset({"use_sim_time", "start_type_description_service"})
+
+# The node's own parameters (read-only, fixed at start).
+NODE_INFOS: tuple[ParamInfo, ...] = (
+    ParamInfo("qos.wheel_center", str, "reliable",
+              Spec("-", "reliability of the wheel_center subscription", choices=("reliable", "best_effort"))),
+    ParamInfo("qos.wheel_center_depth", int, 10,
+              Spec("-", "depth of the wheel_center subscription: the bound of the input queue", lo=1, hi=100000)),
+    ParamInfo("node.diagnostics_period", float, 1.0,
+              Spec("s", "period of the /diagnostics report (steady clock)", lo=0.01, hi=3600.0)),
+    ParamInfo("node.warn_throttle", float, 5.0,
+              Spec("s", "minimum interval between repeated warnings of one kind", lo=0.0, hi=3600.0)),
+    ParamInfo("node.executor", str, "events",
+              Spec("-", "executor used by main(): events (rclpy's C++ EventsExecutor) or "
+                        "single_threaded", choices=("events", "single_threaded"))),
+)
+NODE_KEYS = frozenset(i.key for i in NODE_INFOS)
+
+ROAD_PROFILE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_QOS = QoSProfile(depth=10)
+
+
+def wheel_center_qos(reliability: str = "reliable", depth: int = 10) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort"
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+class StartupError(ParameterError):
+    """The node cannot start with the parameters it was given; the message names the key."""
+
+
+def received_overrides(node: Node) -> dict[str, Any]:
+    """The parameter overrides rclpy handed the node (params files, ``-p``, constructor).
+
+    rclpy 7.1 (Jazzy) keeps them in ``Node._parameter_overrides`` (name -> Parameter) and has
+    no public getter; that dict is what ``declare_parameter`` reads, so it is the truth.
+    """
+    raw = getattr(node, "_parameter_overrides", None)
+    if raw is None:  # pragma: no cover - a future rclpy renaming it
+        raise StartupError("this rclpy does not expose the node's parameter overrides "
+                           "(Node._parameter_overrides); cannot validate the parameter file")
+    return {name: convert.python_value(p.value) for name, p in raw.items()}
+
+
+def validate_node_keys(flat: Mapping[str, Any], source: str) -> dict[str, Any]:
+    """Values of the node's own keys (defaults filled in); unknown qos./node. keys raise."""
+    for key in flat:
+        if key.startswith(("qos.", "node.")) and key not in NODE_KEYS:
+            raise ParameterError(f"{source}: unknown parameter '{key}' "
+                                 f"(node keys: {', '.join(sorted(NODE_KEYS))})")
+    return {i.key: coerce(i, flat[i.key], source) if i.key in flat else i.default for i in NODE_INFOS}
+
+
+class EnvelopingNode(Node):
+    """Tandem-cam effective road plane and vertical force for one wheel (see module doc)."""
+
+    def __init__(self, node_name: str = NODE_NAME, *, namespace: str | None = None,
+                 context: rclpy.context.Context | None = None, cli_args: list[str] | None = None,
+                 parameter_overrides: Iterable[Parameter] | None = None, **kwargs: Any) -> None:
+        super().__init__(node_name, namespace=namespace, context=context, cli_args=cli_args,
+                         parameter_overrides=list(parameter_overrides) if parameter_overrides else None,
+                         **kwargs)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    # --- start-up ---------------------------------------------------------------------------
+    def _setup(self) -> None:
+        source = "parameters"
+        flat = {k: v for k, v in received_overrides(self).items() if k not in RCLPY_KEYS}
+        try:
+            check_unknown_prefixes(flat, source)
+            own = validate_node_keys(flat, source)
+            params = ModelParams.from_flat(flat, source)
+        except ParameterError as e:
+            raise StartupError(str(e)) from None
+        self._declare(params, own)
+        self._params = params
+        self.node_settings = own
+        self._model_keys = frozenset(i.key for i in all_infos())
+
+        self._health = Health(effects=",".join(params.enabled_effects()) or "none")
+        self._stepper: Stepper | None = None
+        self._road: RoadProfile | None = None
+        self._last_ns: int | None = None
+        self._throttle = float(own["node.warn_throttle"])
+        log = self.get_logger()
+        self._warn = log.warning
+        self._status_name = f"{self.get_name()}: tire enveloping"
+        self._hardware_id = self.get_fully_qualified_name()
+
+        # Output messages, built once, refilled per tick (publish serialises synchronously).
+        self._wrench = WrenchStamped()
+        self._plane_msg = EffectiveRoadPlane()
+        self._state_msg = EnvelopingState()
+
+        self._pub_force = self.create_publisher(WrenchStamped, "vertical_force", OUTPUT_QOS)
+        self._pub_state = self.create_publisher(EnvelopingState, "enveloping_state", OUTPUT_QOS)
+        self._pub_plane = self.create_publisher(EffectiveRoadPlane, "effective_road_plane", OUTPUT_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.create_subscription(RoadProfileMsg, "road_profile", self._on_profile, ROAD_PROFILE_QOS)
+        self._sub_pose = self.create_subscription(
+            PoseStamped, "wheel_center", self._on_pose,
+            wheel_center_qos(own["qos.wheel_center"], own["qos.wheel_center_depth"]),
+            event_callbacks=self._pose_events())
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self._diag_timer = self.create_timer(float(own["node.diagnostics_period"]), self.publish_diagnostics,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        t = params.tire
+        log.info(f"ready: R0={t.unloaded_radius:g} m, C_z0={t.vertical_stiffness:g} N/m, "
+                 f"effects: {self._health.effects}; wheel_center {own['qos.wheel_center']} depth "
+                 f"{own['qos.wheel_center_depth']}; waiting for road_profile")
+
+    def _declare(self, params: ModelParams, own: Mapping[str, Any]) -> None:
+        values = params.to_flat()
+        todo = [(i, values[i.key], False) for i in all_infos()]
+        todo += [(i, own[i.key], True) for i in NODE_INFOS]
+        for info, value, read_only in todo:
+            if info.type is float:
+                value = float(value)
+            try:
+                # The value is the validated one: ignore_override keeps rclpy from re-reading
+                # the raw override (which may be an int for a float parameter).
+                self.declare_parameter(info.key, value, convert.descriptor(info, read_only),
+                                       ignore_override=True)
+            except (InvalidParameterValueException, InvalidParameterTypeException,
+                    ParameterException) as e:
+                raise StartupError(f"parameters: '{info.key}' = {value!r} rejected by rclpy: "
+                                   f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+
+    def _pose_events(self) -> Any:
+        try:
+            from rclpy.event_handler import SubscriptionEventCallbacks
+        except ImportError:  # pragma: no cover
+            return None
+        return SubscriptionEventCallbacks(message_lost=self._on_message_lost)
+
+    # --- parameters at run time ---------------------------------------------------------------
+    def _candidate(self, parameters: Iterable[Parameter]) -> ModelParams | None:
+        changes = {p.name: convert.python_value(p.value) for p in parameters if p.name in self._model_keys}
+        if not changes:
+            return None
+        flat = self._params.to_flat()
+        flat.update(changes)
+        return ModelParams.from_flat(flat, source="set_parameters")
+
+    def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        try:
+            self._candidate(parameters)
+        except ParameterError as e:
+            self._health.rejected_parameter_changes += 1
+            self.get_logger().warning(f"parameter change rejected: {e}")
+            return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: list[Parameter]) -> None:
+        new = self._candidate(parameters)   # validated a moment ago by _validate_parameters
+        if new is None or new == self._params:
+            return
+        self._params = new
+        self._health.effects = ",".join(new.enabled_effects()) or "none"
+        if self._stepper is not None:
+            self._stepper.set_params(new)
+        names = ", ".join(p.name for p in parameters)
+        self.get_logger().info(f"parameters changed ({names}): model rebuilt, effect memory restarted")
+
+    @property
+    def params(self) -> ModelParams:
+        return self._params
+
+    @property
+    def health(self) -> Health:
+        return self._health
+
+    # --- inputs -----------------------------------------------------------------------------
+    def _reject_pose(self, reason: str) -> None:
+        h = self._health
+        h.rejected_poses += 1
+        h.last_pose_rejection = reason
+        self._warn(f"pose rejected: {reason} (no output)", throttle_duration_sec=self._throttle)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        pos = msg.pose.position
+        x = pos.x
+        z = pos.z
+        header = msg.header
+        stamp = header.stamp
+        sec = stamp.sec
+        nsec = stamp.nanosec
+        if not (math.isfinite(x) and math.isfinite(z)):
+            return self._reject_pose(f"non-finite pose x={x!r} z={z!r} at stamp {sec}.{nsec:09d}")
+        if nsec >= 1_000_000_000:
+            return self._reject_pose(f"malformed stamp sec={sec} nanosec={nsec} (nanosec >= 1e9)")
+        stepper = self._stepper
+        h = self._health
+        if stepper is None:
+            h.dropped_poses += 1
+            self._warn("no road profile yet: pose dropped (publish road_profile first)",
+                       throttle_duration_sec=self._throttle)
+            return
+        ns = sec * 1_000_000_000 + nsec
+        last = self._last_ns
+        if last is not None and ns < last:
+            return self._reject_pose(f"stamp went backwards ({sec}.{nsec:09d} s after "
+                                     f"{last // 1_000_000_000}.{last % 1_000_000_000:09d} s)")
+        tick = stepper.step(x, z, sec + nsec * 1e-9)
+        self._last_ns = ns
+
+        w = self._wrench
+        w.header = header
+        w.wrench.force.z = tick.fz
+        self._pub_force.publish(w)
+        s = self._state_msg
+        s.header = header
+        s.fz = tick.fz
+        s.fz_symmetric = tick.fz_symmetric
+        s.stiffness = tick.stiffness
+        s.cycle_count = tick.cycle_count
+        s.stiffness_scale = tick.stiffness_scale
+        self._pub_state.publish(s)
+        p = self._plane_msg
+        p.header = header
+        convert.fill_plane(p, tick.plane)
+        self._pub_plane.publish(p)
+
+        h.processed += 1
+        if tick.off_profile:
+            h.off_profile += 1
+            self._warn(f"pose x={x:g} m beyond the road profile [{h.profile_x_min:g}, {h.profile_x_max:g}] m: "
+                       "road taken flat at its end heights", throttle_duration_sec=self._throttle)
+        if not tick.plane.converged:
+            h.not_converged += 1
+        if tick.out_of_domain:
+            h.out_of_domain += 1
+        h.last_stamp = f"{sec}.{nsec:09d}"
+        return None
+
+    def _on_message_lost(self, info: Any) -> None:
+        self._health.dropped_poses += int(getattr(info, "total_count_change", 1) or 1)
+
+    def _on_profile(self, msg: RoadProfileMsg) -> None:
+        h = self._health
+        try:
+            road = convert.profile_from_msg(msg)
+        except ProfileError as e:
+            h.rejected_profiles += 1
+            h.last_profile_rejection = str(e)
+            kept = "previous profile kept" if self._road is not None else "no profile in use yet"
+            self.get_logger().error(f"road_profile rejected: {e} ({kept})")
+            return
+        if self._stepper is None:
+            self._stepper = Model(self._params, road).stepper()
+        else:
+            self._stepper.set_road(road)
+        self._road = road
+        h.accepted_profiles += 1
+        h.profile_ok = True
+        h.profile_points = int(road.x.size)
+        h.profile_x_min, h.profile_x_max = road.x_min, road.x_max
+        self.get_logger().info(f"road_profile: {road.x.size} points over [{road.x_min:g}, {road.x_max:g}] m")
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self._stepper is not None:
+            self._stepper.reset()
+        self._last_ns = None
+        self._health.resets += 1
+        response.success = True
+        response.message = ("softening memory and last stamp cleared" if self._stepper is not None
+                            else "last stamp cleared (no road profile yet, no model state)")
+        self.get_logger().info(f"reset: {response.message}")
+        return response
+
+    # --- diagnostics --------------------------------------------------------------------------
+    def publish_diagnostics(self) -> None:
+        arr = diagnostic_array(self._health, self.get_clock().now().to_msg(), self._status_name,
+                               self._hardware_id)
+        self._pub_diag.publish(arr)
+
+
+def make_executor(kind: str, context: rclpy.context.Context | None = None) -> Any:
+    """The executor named by ``node.executor`` (falls back to single_threaded)."""
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor(context=context)
+        except ImportError:  # pragma: no cover - rclpy without the EventsExecutor
+            pass
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(executor: Any, context: rclpy.context.Context) -> None:
+    """Spin until the context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown).
+
+    A loop of ``spin_once`` with a timeout rather than ``executor.spin()``: rclpy 7.1.6's
+    EventsExecutor.spin() busy-waits (a full core) and never returns on SIGINT/SIGTERM,
+    while its spin_once(timeout) sleeps and raises on shutdown like the other executors.
+    """
+    while context.ok():
+        executor.spin_once(timeout_sec=1.0)
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script ``tire_enveloping_node``; returns the exit status (2 on bad parameters)."""
+    args = sys.argv if argv is None else argv
+    try:
+        rclpy.init(args=args)
+    except Exception as e:  # e.g. an unreadable --params-file
+        print(f"{PROG}: error: {_first_line(e)}", file=sys.stderr)
+        return 2
+    node: EnvelopingNode | None = None
+    try:
+        try:
+            node = EnvelopingNode()
+        except StartupError as e:
+            print(f"{PROG}: error: {e}", file=sys.stderr)
+            return 2
+        executor = make_executor(node.node_settings["node.executor"])
+        executor.add_node(node)
+        spin(executor, node.context)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # pragma: no cover - already torn down by the shutdown
+                pass
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
