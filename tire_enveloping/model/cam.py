@@ -104,9 +104,15 @@ class BasicCurve:
         z, dz = self._tabulate(grid)
         d2z = np.gradient(dz, self.grid_step)
         self.z_tab, self.dz_tab, self.d2z_tab = z, dz, d2z
-        # Python lists: scalar indexing is ~3x cheaper than into an ndarray (per-tick path).
-        self._z, self._dz, self._d2z = z.tolist(), dz.tolist(), d2z.tolist()
+        self._lists: tuple[list[float], list[float], list[float]] | None = None
         self._nm1 = float(n - 1)
+
+    def _scalar_tables(self) -> tuple[list[float], list[float], list[float]]:
+        """Python lists for the per-tick path (scalar indexing is ~3x cheaper than into an
+        ndarray); built on first use, so batch-only users (fits) never pay for them."""
+        if self._lists is None:
+            self._lists = (self.z_tab.tolist(), self.dz_tab.tolist(), self.d2z_tab.tolist())
+        return self._lists
 
     def _tabulate(self, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Z and dZ/dX at the grid nodes, exactly.
@@ -145,9 +151,9 @@ class BasicCurve:
                 continue
             sv = vx[v] - grid[j]
             val = vz[v] + sh.height(sv)
-            better = val > best[j]
-            best[j] = np.where(better, val, best[j])
-            best_dz[j] = np.where(better, -sh.slope(sv), best_dz[j])
+            better = np.flatnonzero(val > best[j]) + j.start
+            best[better] = val[better - j.start]
+            best_dz[better] = -sh.slope(sv[better - j.start])
         return best, best_dz
 
     def covers(self, lo: float, hi: float) -> bool:
@@ -167,10 +173,12 @@ class BasicCurve:
         return ti + f * (tab[i + 1] - ti)
 
     def z(self, x: float) -> float:
-        return self._lookup(self._z, x)
+        tabs = self._lists or self._scalar_tables()
+        return self._lookup(tabs[0], x)
 
     def derivatives(self, x: float) -> tuple[float, float]:
-        return self._lookup(self._dz, x), self._lookup(self._d2z, x)
+        tabs = self._lists or self._scalar_tables()
+        return self._lookup(tabs[1], x), self._lookup(tabs[2], x)
 
     # -- batch --
     def _lookup_array(self, tab: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ written exactly once. No ROS import here.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import MISSING, dataclass, field
 from typing import Any, ClassVar, Iterator, Mapping, TypeVar
@@ -130,6 +131,7 @@ def coerce(info: ParamInfo, value: Any, source: str) -> Any:
     return number
 
 
+@functools.cache
 def _field_types(cls: type) -> dict[str, type]:
     import typing
     hints = typing.get_type_hints(cls)
