@@ -24,11 +24,11 @@ Start-up handshake (:meth:`CrossingClient.sync`): volatile topics lose what is p
 before both ends have matched, and the node's writers may match our readers a moment after
 ours match theirs. So after the profile is published the client sends probe poses (one at a
 time, each with a later stamp) until one comes back, which proves the whole path, then calls
-``~/reset`` so the crossing starts from the virgin state.
+``~/reset`` so the crossing starts from the virgin state. (The probes count in the node's
+``processed`` on /diagnostics.)
 """
 from __future__ import annotations
 
-import math
 import os
 import random
 import signal
@@ -39,11 +39,12 @@ import threading
 import time
 import uuid
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
+import yaml
 
 import rclpy
 from rclpy.node import Node
@@ -67,7 +68,7 @@ from .node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
 OUTPUT_TOPICS = ("vertical_force", "enveloping_state", "effective_road_plane")
 # The client's output readers are deep so that a slow client never loses an output (the
 # node's writers are depth 10; a reliable reader takes whatever its history can hold).
-CLIENT_OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+CLIENT_OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
 POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -159,10 +160,7 @@ def _params_yaml(params: ModelParams | Mapping[str, Any], extra: Mapping[str, An
         return dump_params(params, extra=extra)
     flat = dict(params)
     flat.update(extra or {})
-    lines = ["/**:", "  ros__parameters:"]
-    from ..model.params import _fmt  # the YAML formatting the tyre files use
-    lines += [f"    {k}: {_fmt(v)}" for k, v in flat.items()]
-    return "\n".join(lines) + "\n"
+    return yaml.safe_dump({"/**": {"ros__parameters": flat}}, sort_keys=False)
 
 
 class CrossingClient:
@@ -201,6 +199,7 @@ class CrossingClient:
         self._client_executor = client_executor
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._thread_error: BaseException | None = None
         self.ctx = rclpy.Context()
         rclpy.init(args=["crossing"], context=self.ctx, domain_id=domain_id)
         self._closed = False
@@ -248,10 +247,10 @@ class CrossingClient:
         while not stop.is_set() and self.ctx.ok():
             try:
                 ex.spin_once(timeout_sec=0.05)
-            except Exception:  # shutdown races at close()
-                if stop.is_set() or not self.ctx.ok():
-                    return
-                raise
+            except Exception as e:  # shutdown races at close() are expected
+                if not (stop.is_set() or not self.ctx.ok()):
+                    self._thread_error = e
+                return
 
     def _make_client(self) -> None:
         self.client = Node(f"tire_enveloping_client_{uuid.uuid4().hex[:8]}", context=self.ctx)
@@ -264,7 +263,8 @@ class CrossingClient:
             q = self._queues[topic]
             self.subs.append(c.create_subscription(
                 typ, topic, lambda m, q=q: q.append((time.perf_counter_ns(), m)), CLIENT_OUTPUT_QOS))
-        self.diagnostics: deque[DiagnosticStatus] = deque(maxlen=100)
+        self.diagnostics: list[DiagnosticStatus] = []   # the node's statuses, oldest first
+        self._diag_dropped = 0                             # how many were trimmed off the front
         c.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=10))
         base = f"/{self.node_name}"
         self.cli_reset = c.create_client(Trigger, f"{base}/reset")
@@ -277,12 +277,15 @@ class CrossingClient:
         for s in msg.status:
             if s.name.startswith(f"{self.node_name}:"):
                 self.diagnostics.append(s)
+        if len(self.diagnostics) > 5000:
+            del self.diagnostics[:1000]
+            self._diag_dropped += 1000
 
     def _check_alive(self) -> None:
         if self.proc is not None and self.proc.poll() is not None:
             raise NodeExited(self.proc.returncode, self.stderr())
         if self._thread is not None and not self._thread.is_alive() and not self._stop.is_set():
-            raise CrossingError("the in-process node's executor thread died")
+            raise CrossingError(f"the in-process node's executor thread died: {self._thread_error!r}")
 
     def spin_until(self, cond: Callable[[], bool], timeout: float, what: str | Callable[[], str]) -> None:
         """Spin the client until ``cond()`` or raise CrossingError('... ' + what) after timeout."""
@@ -491,18 +494,24 @@ class CrossingClient:
         return {n: parameter_value_to_python(v) for n, v in zip(names, resp.values)}
 
     def wait_diagnostics(self, pred: Callable[[DiagnosticStatus], bool], timeout: float = 5.0,
-                         what: str = "a matching /diagnostics status") -> DiagnosticStatus:
-        """The first /diagnostics status of the node (from now on) for which ``pred`` holds."""
-        self.diagnostics.clear()
+                         what: str = "a matching /diagnostics status", since_now: bool = False) -> DiagnosticStatus:
+        """The first /diagnostics status of the node for which ``pred`` holds.
+
+        Searches every status received so far (oldest first) and then new ones; with
+        ``since_now`` only statuses received after this call.
+        """
+        pos = [self._diag_dropped + len(self.diagnostics) if since_now else 0]
         found: list[DiagnosticStatus] = []
 
         def cond() -> bool:
-            while self.diagnostics and not found:
-                s = self.diagnostics.popleft()
-                if pred(s):
-                    found.append(s)
-                    self.diagnostics.append(s)
-            return bool(found)
+            i = max(pos[0] - self._diag_dropped, 0)
+            while i < len(self.diagnostics):
+                if pred(self.diagnostics[i]):
+                    found.append(self.diagnostics[i])
+                    return True
+                i += 1
+            pos[0] = i + self._diag_dropped
+            return False
         self.spin_until(cond, timeout, what)
         return found[0]
 

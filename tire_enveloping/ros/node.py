@@ -29,8 +29,8 @@ description with unit, FloatingPointRange / IntegerRange from its bounds, choice
 ``additional_constraints``. The node's own keys (read-only, set at start):
 ``qos.wheel_center`` (``reliable``), ``qos.wheel_center_depth`` (10),
 ``node.diagnostics_period`` (1.0 s), ``node.warn_throttle`` (5.0 s, minimum interval between
-repeated warnings of one kind), ``node.executor`` (``events``: rclpy's C++ EventsExecutor;
-``single_threaded``: SingleThreadedExecutor; used by :func:`main`).
+repeated warnings of one kind), ``node.executor`` (``events``: rclpy's C++ EventsExecutor,
+the default; ``single_threaded``: SingleThreadedExecutor; used by :func:`main`).
 
 Start-up validation: the parameter overrides the node received (``--params-file``, ``-p``,
 or ``parameter_overrides=``) are checked *before* anything is declared. A missing required
@@ -38,7 +38,11 @@ key (every ``tire.*`` and ``cam.*``), an unknown key under a model prefix or und
 ``qos.``/``node.``, an unknown top-level prefix, a wrong type or an out-of-range value make
 the node exit with status 2 and ONE line on stderr naming the key. (rclpy's own
 ``InvalidParameterValueException`` at declaration is caught and reported the same way.)
-Integers given for float parameters are accepted (``tire.nominal_load: 4400``).
+Integers given for float parameters are accepted (``tire.nominal_load: 4400``). A
+``--params-file`` that does not exist or is not YAML is one line too (checked before
+rcl, which would print two lines of C source paths). The file's section must be ``/**``
+or the node's name (rclpy silently ignores any other section). How the overrides are
+found: rclpy 7.1 keeps them in ``Node._parameter_overrides`` (no public getter).
 
 Run-time ``set_parameters``: the changed values are validated together with the current
 ones through ``ModelParams.from_flat`` (the same rules as the file); a rejection returns
@@ -51,7 +55,8 @@ Behaviour per input
 -------------------
 * Pose with non-finite x or z, or a malformed stamp (nanosec >= 1e9; an integer stamp
   cannot be NaN): rejected. No output, model state unchanged, throttled warning, counted
-  as ``rejected_poses``; /diagnostics goes ERROR for that report.
+  as ``rejected_poses``; /diagnostics goes ERROR for that report. (A model step that
+  raises is handled the same way, reason "model error", so the node stays up.)
 * Pose before any valid profile: dropped (no output), counted as ``dropped_poses``,
   throttled warning, /diagnostics WARN "no road profile yet".
 * Pose whose stamp is earlier than the last processed one: rejected ("stamp went
@@ -69,19 +74,36 @@ Behaviour per input
 * ``~/reset``: clears the softening memory and loop state (``Stepper.reset()``) and forgets
   the last stamp, so the next pose may have any stamp: the node is as after start-up
   with the current profile and parameters (the counters on /diagnostics keep counting).
-* Queue overflow: the ``wheel_center`` depth is the only input queue; message-lost events
-  reported by the middleware (best effort) count as ``dropped_poses``.
+* Queue overflow: the ``wheel_center`` subscription (depth ``qos.wheel_center_depth``) is the
+  only input queue; when the node falls behind, DDS overwrites the oldest waiting poses
+  (KEEP_LAST), silently: Fast DDS raises no message-lost event for that, and rclpy's
+  EventsExecutor cannot deliver message info (sequence numbers). So a second, raw (not
+  deserialised) reader on ``wheel_center`` with a deep history counts arrivals, and every
+  report adds the arrivals that were never handled to ``dropped_poses`` (only the excess
+  over one queue's worth while poses keep coming, exactly once the node is idle). It shows
+  up as a second subscription of this node on ``wheel_center`` in the graph.
+
+Process
+-------
+:func:`main`: ``rclpy.init(args=argv)``, the node, then ``spin_once`` in a loop until the
+context shuts down; Ctrl-C (SIGINT) and SIGTERM end it with status 0 and no traceback;
+bad parameters end it with status 2. The loop instead of ``executor.spin()``: rclpy 7.1.6's
+``EventsExecutor.spin()`` busy-waits on a full core and ignores SIGINT/SIGTERM, while its
+``spin_once(timeout)`` sleeps and raises on shutdown like the other executors.
 
 Threading and speed: everything runs in one executor thread, so callbacks never overlap.
 The output messages are built once and refilled per tick (rclpy serialises on
-``publish``); the per-pose Python path is a few attribute reads, the model step and three
-publishes.
+``publish``); the per-pose Python path is a few attribute reads, the model step (~10 us)
+and three publishes (~100 us each to a subscriber in another process; together most of
+the node's time). The EventsExecutor is the default: at 1 kHz over loopback it roughly
+halves the node's CPU per pose against the SingleThreadedExecutor and keeps the queue
+from overflowing (benchmarks/bench_node_latency.py measures both).
 """
 from __future__ import annotations
 
 import math
 import sys
-from dataclasses import MISSING
+from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import rclpy
@@ -118,7 +140,7 @@ NODE_INFOS: tuple[ParamInfo, ...] = (
     ParamInfo("qos.wheel_center", str, "reliable",
               Spec("-", "reliability of the wheel_center subscription", choices=("reliable", "best_effort"))),
     ParamInfo("qos.wheel_center_depth", int, 10,
-              Spec("-", "depth of the wheel_center subscription: the bound of the input queue", lo=1, hi=100000)),
+              Spec("-", "depth of the wheel_center subscription: the bound of the input queue", lo=1, hi=1000)),
     ParamInfo("node.diagnostics_period", float, 1.0,
               Spec("s", "period of the /diagnostics report (steady clock)", lo=0.01, hi=3600.0)),
     ParamInfo("node.warn_throttle", float, 5.0,
@@ -128,6 +150,8 @@ NODE_INFOS: tuple[ParamInfo, ...] = (
                         "single_threaded", choices=("events", "single_threaded"))),
 )
 NODE_KEYS = frozenset(i.key for i in NODE_INFOS)
+
+COUNTER_DEPTH = 2000   # the arrival counter's history: deeper than any allowed queue (<= 1000)
 
 ROAD_PROFILE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                               reliability=ReliabilityPolicy.RELIABLE,
@@ -223,8 +247,17 @@ class EnvelopingNode(Node):
         self.create_subscription(RoadProfileMsg, "road_profile", self._on_profile, ROAD_PROFILE_QOS)
         self._sub_pose = self.create_subscription(
             PoseStamped, "wheel_center", self._on_pose,
-            wheel_center_qos(own["qos.wheel_center"], own["qos.wheel_center_depth"]),
-            event_callbacks=self._pose_events())
+            wheel_center_qos(own["qos.wheel_center"], own["qos.wheel_center_depth"]))
+        # A second, deep reader that only counts arrivals (raw: no deserialisation), so that
+        # poses DDS overwrote in the bounded queue above are counted (see _update_overflow).
+        self._depth = int(own["qos.wheel_center_depth"])
+        self._arrived = 0
+        self._handled = 0
+        self._handled_at_report = -1
+        self._overflow = 0
+        self._sub_count = self.create_subscription(
+            PoseStamped, "wheel_center", self._on_pose_arrival,
+            wheel_center_qos(own["qos.wheel_center"], COUNTER_DEPTH), raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._diag_timer = self.create_timer(float(own["node.diagnostics_period"]), self.publish_diagnostics,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -251,13 +284,6 @@ class EnvelopingNode(Node):
                     ParameterException) as e:
                 raise StartupError(f"parameters: '{info.key}' = {value!r} rejected by rclpy: "
                                    f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
-
-    def _pose_events(self) -> Any:
-        try:
-            from rclpy.event_handler import SubscriptionEventCallbacks
-        except ImportError:  # pragma: no cover
-            return None
-        return SubscriptionEventCallbacks(message_lost=self._on_message_lost)
 
     # --- parameters at run time ---------------------------------------------------------------
     def _candidate(self, parameters: Iterable[Parameter]) -> ModelParams | None:
@@ -303,7 +329,28 @@ class EnvelopingNode(Node):
         h.last_pose_rejection = reason
         self._warn(f"pose rejected: {reason} (no output)", throttle_duration_sec=self._throttle)
 
+    def _on_pose_arrival(self, raw: bytes) -> None:
+        self._arrived += 1
+
+    def _update_overflow(self) -> None:
+        """Poses lost to the queue bound: arrivals (deep counter) minus poses handled.
+
+        While poses keep coming, up to a queue's worth may be waiting, so only the excess
+        over the depth is certain; once a whole report period passed with nothing handled
+        the queue is empty and the difference is exact. Never decreases.
+        """
+        gap = self._arrived - self._handled
+        if self._handled == self._handled_at_report:
+            lost = gap
+        else:
+            lost = gap - self._depth
+        self._handled_at_report = self._handled
+        if lost > self._overflow:
+            self._health.dropped_poses += lost - self._overflow
+            self._overflow = lost
+
     def _on_pose(self, msg: PoseStamped) -> None:
+        self._handled += 1
         pos = msg.pose.position
         x = pos.x
         z = pos.z
@@ -327,7 +374,12 @@ class EnvelopingNode(Node):
         if last is not None and ns < last:
             return self._reject_pose(f"stamp went backwards ({sec}.{nsec:09d} s after "
                                      f"{last // 1_000_000_000}.{last % 1_000_000_000:09d} s)")
-        tick = stepper.step(x, z, sec + nsec * 1e-9)
+        try:
+            tick = stepper.step(x, z, sec + nsec * 1e-9)
+        except Exception as e:  # a model bug must not take the node down
+            self.get_logger().error(f"model step failed at x={x!r} z={z!r}: {e!r}",
+                                    throttle_duration_sec=self._throttle)
+            return self._reject_pose(f"model error: {e!r}")
         self._last_ns = ns
 
         w = self._wrench
@@ -356,26 +408,26 @@ class EnvelopingNode(Node):
             h.not_converged += 1
         if tick.out_of_domain:
             h.out_of_domain += 1
-        h.last_stamp = f"{sec}.{nsec:09d}"
         return None
-
-    def _on_message_lost(self, info: Any) -> None:
-        self._health.dropped_poses += int(getattr(info, "total_count_change", 1) or 1)
 
     def _on_profile(self, msg: RoadProfileMsg) -> None:
         h = self._health
         try:
             road = convert.profile_from_msg(msg)
-        except ProfileError as e:
+            if self._stepper is None:
+                stepper = Model(self._params, road).stepper()
+            else:
+                self._stepper.set_road(road)
+                stepper = self._stepper
+        except Exception as e:  # ProfileError says what is wrong; anything else is reported too
+            if not isinstance(e, ProfileError) and self._stepper is not None and self._road is not None:
+                self._stepper.set_road(self._road)   # a half-done set_road: back to the old road
             h.rejected_profiles += 1
-            h.last_profile_rejection = str(e)
+            h.last_profile_rejection = str(e) if isinstance(e, ProfileError) else f"model error: {e!r}"
             kept = "previous profile kept" if self._road is not None else "no profile in use yet"
-            self.get_logger().error(f"road_profile rejected: {e} ({kept})")
+            self.get_logger().error(f"road_profile rejected: {h.last_profile_rejection} ({kept})")
             return
-        if self._stepper is None:
-            self._stepper = Model(self._params, road).stepper()
-        else:
-            self._stepper.set_road(road)
+        self._stepper = stepper
         self._road = road
         h.accepted_profiles += 1
         h.profile_ok = True
@@ -396,6 +448,9 @@ class EnvelopingNode(Node):
 
     # --- diagnostics --------------------------------------------------------------------------
     def publish_diagnostics(self) -> None:
+        self._update_overflow()
+        last = self._last_ns
+        self._health.last_stamp = "" if last is None else f"{last // 1_000_000_000}.{last % 1_000_000_000:09d}"
         arr = diagnostic_array(self._health, self.get_clock().now().to_msg(), self._status_name,
                                self._hardware_id)
         self._pub_diag.publish(arr)
@@ -428,9 +483,34 @@ def _first_line(e: BaseException) -> str:
     return text.splitlines()[0] if text else type(e).__name__
 
 
+def check_params_files(args: Iterable[str]) -> None:
+    """Every ``--params-file`` exists and is YAML (else rcl fails with two lines of C paths)."""
+    import yaml
+    args = list(args)
+    for flag, path in zip(args, args[1:]):
+        if flag != "--params-file":
+            continue
+        try:
+            text = Path(path).read_text()
+        except OSError as e:
+            raise StartupError(f"--params-file {path}: {e.strerror or e}") from None
+        try:
+            yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            where = getattr(e, "problem_mark", None)
+            at = f" (line {where.line + 1})" if where is not None else ""
+            raise StartupError(f"--params-file {path}: not valid YAML{at}: "
+                               f"{getattr(e, 'problem', None) or _first_line(e)}") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console script ``tire_enveloping_node``; returns the exit status (2 on bad parameters)."""
     args = sys.argv if argv is None else argv
+    try:
+        check_params_files(args)
+    except StartupError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=args)
     except Exception as e:  # e.g. an unreadable --params-file
