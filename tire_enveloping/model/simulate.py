@@ -80,7 +80,7 @@ class Model:
             self._cam_for = key
         p = self.params
         self.solver = TandemSolver(self._cam, p.tire, p.cam, p.enveloping)
-        self.effects = [REGISTRY[name](p.effects[name]) for name in p.enabled_effects()]
+        self.effects = [REGISTRY[name](p.effects[name], tire=p.tire) for name in p.enabled_effects()]
 
     def set_params(self, params: ModelParams) -> None:
         self.params = params

@@ -6,10 +6,15 @@ enabled effects are applied to the force.
 from __future__ import annotations
 
 from .base import Effect, EffectStepper, EffectTrace
+from .damping import Damping, DampingParams
+from .hysteresis import Hysteresis, HysteresisParams
 from .softening import Softening, SofteningParams
 
 REGISTRY: dict[str, type] = {
     Softening.NAME: Softening,
+    Hysteresis.NAME: Hysteresis,
+    Damping.NAME: Damping,
 }
 
-__all__ = ["Effect", "EffectStepper", "EffectTrace", "REGISTRY", "Softening", "SofteningParams"]
+__all__ = ["Effect", "EffectStepper", "EffectTrace", "REGISTRY", "Softening", "SofteningParams",
+           "Hysteresis", "HysteresisParams", "Damping", "DampingParams"]

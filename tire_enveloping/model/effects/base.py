@@ -5,7 +5,8 @@ eq. 2.7 first) and returns new ones, plus any state it wants published. It exist
 forms that give the same numbers: ``apply`` over whole arrays (replay, fitting) and
 ``stepper()`` one tick at a time (the node). A new effect is one file in this package
 with a params group (``ParamGroup`` with its YAML prefix and an ``enabled`` switch), one
-registration line in ``effects/__init__.py`` and one test file.
+registration line in ``effects/__init__.py`` and one test file. The model builds an enabled
+effect as ``cls(group, tire=TireParams)`` (the tyre data, for effects that need R0 or eq. 5.1).
 """
 from __future__ import annotations
 

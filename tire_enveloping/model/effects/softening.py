@@ -25,6 +25,10 @@ valley counts only once the deflection has fallen by more than the deadband from
 peak and then risen by more than the deadband from the valley, so sensor noise does not
 count as cycles.
 
+Variant (``softening.variant``): ``global`` (the thesis: one memory for the whole tyre, this
+module) or ``rolling`` (the memory travels with the tread, one per material point, the patch
+averaging them; ``softening_rolling.py``, built with the tyre parameters for a_c).
+
 Recovery (``softening.recovery_time`` tau [s], 0 = never, as in the thesis): between
 samples N_t - 1, D_kz - D_kz0, d and the remembered maximum all decay by exp(-dt / tau),
 so a tyre that rests regains its virgin stiffness.
@@ -33,7 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -51,6 +55,10 @@ class SofteningParams(ParamGroup):
     form: str = param("thesis", doc="force law: thesis (F = k_z rho + d, eq. 4.9) or nested "
                       "(F = k_z/k_z0 F_sym + d, equal to the baseline at zero strength)",
                       choices=("thesis", "nested"))
+    variant: str = param("global", doc="global (one memory for the whole tyre, the thesis) or "
+                         "rolling (the memory travels with the tread: one per material point, the "
+                         "contact patch averages them; needs the tyre parameters)",
+                         choices=("global", "rolling"))
     a: float = param(1.0, doc="A of eq. 4.9", lo=0.0, hi=1000.0)
     b: float = param(0.0, doc="B of eq. 4.9 (0: no softening)", lo=0.0, hi=1000.0)
     c: float = param(1.0, doc="C of eq. 4.9", lo=1e-3, hi=100.0)
@@ -230,14 +238,23 @@ class Softening:
     Params: ClassVar[type[ParamGroup]] = SofteningParams
     STATE: ClassVar[tuple[str, ...]] = ("cycle_count", "stiffness_scale")
 
-    def __init__(self, params: SofteningParams) -> None:
+    def __init__(self, params: SofteningParams, tire: Any = None) -> None:
+        """``tire`` (TireParams): needed by the rolling variant only."""
         self.p = params
+        self._rolling = None
+        if params.variant == "rolling":
+            from .softening_rolling import RollingSoftening
+            self._rolling = RollingSoftening(params, tire)
 
-    def stepper(self) -> SofteningStepper:
+    def stepper(self) -> Any:
+        if self._rolling is not None:
+            return self._rolling.stepper()
         return SofteningStepper(self.p)
 
     def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
               fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+        if self._rolling is not None:
+            return self._rolling.apply(rho, x, t, fz, kz)
         if self.p.recovery_time > 0.0:
             return self._apply_stepwise(rho, x, t, fz, kz)
         n = rho.size
