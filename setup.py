@@ -31,6 +31,7 @@ setup(
         'console_scripts': [
             'tire_enveloping_node = tire_enveloping.ros.node:main',
             'tire-enveloping = tire_enveloping.cli.main:main',
+            'tire_enveloping_rigid_ring = tire_enveloping.sim.rigid_ring:main',
         ],
     },
 )

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .model import Model, ModelParams, RoadProfile, SimResult
+from .model.simulate import POSE_LIMIT
 from .model.tandem import Plane, PlaneArrays
 
 PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base",
@@ -35,8 +36,9 @@ class ReplayOutput:
 
 
 def processed_mask(x: np.ndarray, z: np.ndarray, stamp_ns: np.ndarray) -> np.ndarray:
-    """The node's input rules: finite pose, stamp not earlier than the last processed one."""
-    finite = np.isfinite(x) & np.isfinite(z)
+    """The node's input rules: finite pose within +-POSE_LIMIT, stamp not earlier than the last
+    processed one."""
+    finite = (np.abs(x) <= POSE_LIMIT) & (np.abs(z) <= POSE_LIMIT)
     s = np.where(finite, stamp_ns, np.iinfo(np.int64).min)
     last = np.maximum.accumulate(np.concatenate(([np.iinfo(np.int64).min], s[:-1])))
     return finite & (stamp_ns >= last)
@@ -54,7 +56,7 @@ def replay_run(params: ModelParams, run: Any) -> ReplayOutput:
     rejected = int((~processed_mask(run.x, run.z, stamps)).sum())
     warnings = []
     if rejected:
-        warnings.append(f"{rejected} poses rejected (non-finite values or a stamp going backwards)")
+        warnings.append(f"{rejected} poses rejected (non-finite or absurd values, or a stamp going backwards)")
     if dropped:
         warnings.append(f"{dropped} poses before the first road_profile dropped")
     roads, kept = [], []

@@ -20,6 +20,12 @@ from .tandem import Plane, PlaneArrays, TandemSolver
 
 
 RANGE_MARGIN = 0.2  # [m] beyond a declared x_range, for the cams' half tandem base
+POSE_LIMIT = 1e6    # [m] a pose coordinate beyond this is rejected: finite, but no tyre is there
+
+
+def pose_ok(x: float, z: float) -> bool:
+    """A usable pose: x and z finite and within +-POSE_LIMIT [m]."""
+    return abs(x) <= POSE_LIMIT and abs(z) <= POSE_LIMIT      # False for NaN too
 
 
 @dataclass
@@ -102,9 +108,10 @@ class Model:
         t = np.arange(x.size, dtype=float) if t is None else np.ascontiguousarray(t, dtype=float)
         if not (x.size == z.size == t.size):
             raise ValueError(f"simulate: x, z, t lengths differ ({x.size}, {z.size}, {t.size})")
-        bad = np.flatnonzero(~(np.isfinite(x) & np.isfinite(z) & np.isfinite(t)))
+        bad = np.flatnonzero(~((np.abs(x) <= POSE_LIMIT) & (np.abs(z) <= POSE_LIMIT) & np.isfinite(t)))
         if bad.size:
-            raise ValueError(f"simulate: non-finite pose at sample {int(bad[0])} ({bad.size} samples)")
+            raise ValueError(f"simulate: non-finite pose, or one beyond +-{POSE_LIMIT:g} m, at sample "
+                             f"{int(bad[0])} ({bad.size} samples)")
         env = self.params.enveloping
         if env.loop == "lowpass":
             plane = self._lowpass(x, z, t)

@@ -53,7 +53,8 @@ stamp is kept. ``qos.*`` and ``node.*`` are read-only.
 
 Behaviour per input
 -------------------
-* Pose with non-finite x or z, or a malformed stamp (nanosec >= 1e9; an integer stamp
+* Pose with non-finite x or z, or one beyond +-1e6 m (``model.simulate.POSE_LIMIT``: finite
+  but absurd, it would give an infinite force), or a malformed stamp (nanosec >= 1e9; an integer stamp
   cannot be NaN): rejected. No output, model state unchanged, throttled warning, counted
   as ``rejected_poses``; /diagnostics goes ERROR for that report. (A model step that
   raises is handled the same way, reason "model error", so the node stays up.)
@@ -125,7 +126,7 @@ from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 from ..model.params import ModelParams, all_infos, check_unknown_prefixes
 from ..model.paramspec import ParameterError, ParamInfo, Spec, coerce
 from ..model.road import ProfileError, RoadProfile
-from ..model.simulate import Model, Stepper
+from ..model.simulate import POSE_LIMIT, Model, Stepper, pose_ok
 from . import convert
 from .diagnostics import Health, diagnostic_array
 
@@ -360,6 +361,8 @@ class EnvelopingNode(Node):
         nsec = stamp.nanosec
         if not (math.isfinite(x) and math.isfinite(z)):
             return self._reject_pose(f"non-finite pose x={x!r} z={z!r} at stamp {sec}.{nsec:09d}")
+        if not pose_ok(x, z):
+            return self._reject_pose(f"pose x={x!r} z={z!r} beyond +-{POSE_LIMIT:g} m at stamp {sec}.{nsec:09d}")
         if nsec >= 1_000_000_000:
             return self._reject_pose(f"malformed stamp sec={sec} nanosec={nsec} (nanosec >= 1e9)")
         stepper = self._stepper

@@ -1,0 +1,324 @@
+"""The closed loop: ``tire_enveloping_node`` + the rigid-ring peer, every topic recorded.
+
+::
+
+    .venv/bin/python -m tire_enveloping.sim.closed_loop --out out/closed_loop
+    # Tire A, rig, 20 km/h, lockstep, trapezoidal cleat -> out/closed_loop/closed_loop_*.mcap
+
+:func:`run_closed_loop` starts the node as its own process (``tire_enveloping_node
+--ros-args --params-file TYRE.yaml``, random ROS_DOMAIN_ID), runs the peer in this process in
+its own rclpy Context and records every topic it publishes and receives (``/wheel_center``,
+``/road_profile``, ``/effective_road_plane``, ``/enveloping_state``, ``/vertical_force``,
+``/diagnostics``, ``/rim_center``, ``/axle_force``) into one bare MCAP file, log times =
+simulated time (the header stamps; /diagnostics at the peer's simulated time on receipt).
+
+``/wheel_center`` here is the ring (belt) centre the node saw. The rig's view of the same run
+(axle pose + hub load cell, a measurement bag in the contract's sense) is ``/rim_center`` +
+``/axle_force``: ``read_run(bag, topic_choice={'wheel_center': '/rim_center',
+'measured_force': '/axle_force'})``.
+
+The bag is written in place as it goes (:class:`StreamingBag`): chunks are flushed to the
+file every ``flush_period`` (0.2 s wall) so a run that is killed leaves a bag readable up to
+the last flushed chunk (:func:`tire_enveloping.io.bags.open_bag` reads a cut file with a
+warning); a finished run has the full MCAP summary and footer.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..io.bags import OP_MESSAGE, BagWriter
+from .rigid_ring import NodeTimeout, PeerStats, RigidRingPeer, RingParams, load_ring_yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class _InPlace:
+    """Stands in for BagWriter's atomic temporary output: the file IS the final path."""
+
+    def __init__(self, path: Path) -> None:
+        self.final = self.tmp = path
+
+    def commit(self) -> None:
+        pass
+
+    def abort(self) -> None:   # keep what was recorded: it is readable up to the last chunk
+        pass
+
+
+class StreamingBag(BagWriter):
+    """A BagWriter that writes at its final path and flushes chunks as it goes.
+
+    (BagWriter proper writes a temporary sibling and renames it on success; a recording must
+    instead survive a kill, so the file is renamed to its final name at once.)
+    """
+
+    def __init__(self, path: str | os.PathLike[str], flush_period: float = 0.2,
+                 chunk_size: int = 256 * 1024) -> None:
+        path = Path(path)
+        if path.exists():
+            path.unlink()
+        super().__init__(path, layout="mcap", chunk_size=chunk_size)
+        os.rename(self._out.tmp, path)
+        self._out = _InPlace(path)
+        self._file = path
+        self.flush_period = flush_period
+        self._last_flush = time.monotonic()
+        self._pending: list[tuple[int, int, int]] = []
+        self._buf = bytearray()
+        self._seq: dict[int, int] = {}
+
+    _REC = struct.Struct("<BQHIQQ")     # MCAP message record header: op, length, channel, seq, log, pub
+
+    def write_raw(self, topic: str, msgtype: str, log_time: int, data: bytes) -> None:
+        """Buffer one serialized message (~2 us); :meth:`flush` hands the buffer to the chunk."""
+        known = self._topics.get(topic)
+        cid = known[0] if known is not None and known[1] == msgtype else self.add_topic(topic, msgtype)
+        seq = self._seq.get(cid, 0)
+        self._seq[cid] = seq + 1
+        log = int(log_time)
+        self._pending.append((cid, log, len(self._buf)))
+        self._buf += self._REC.pack(OP_MESSAGE, 22 + len(data), cid, seq & 0xFFFFFFFF, log, log)
+        self._buf += data
+        if len(self._buf) >= self._sink.chunk_size:
+            self.flush()
+
+    def _hand_over(self) -> None:
+        if not self._pending:
+            return
+        arr = np.array(self._pending, dtype=np.int64)
+        index = []
+        for cid in np.unique(arr[:, 0]):
+            sel = arr[:, 0] == cid
+            index.append((int(cid), arr[sel, 1], arr[sel, 2]))
+        self._sink.add_records(bytes(self._buf), index)
+        self._pending = []
+        self._buf = bytearray()
+
+    def flush(self) -> None:
+        self._hand_over()
+        self._sink.flush_chunk()
+        self._fh.flush()
+        self._last_flush = time.monotonic()
+
+    def maybe_flush(self) -> None:
+        if time.monotonic() - self._last_flush >= self.flush_period:
+            self.flush()
+
+    def close(self) -> Path:
+        if not self._done:
+            self._hand_over()
+        return super().close()
+
+    def abort(self) -> None:
+        try:
+            self.close()             # finish the file properly: nothing recorded is discarded
+        except Exception:
+            self._done = True
+            self._fh.close()
+
+
+@dataclass
+class ClosedLoopResult:
+    bag: Path
+    mode: str
+    t: np.ndarray                 # simulated time [s]
+    x_rim: np.ndarray
+    z_rim: np.ndarray
+    x_ring: np.ndarray            # = the published wheel_center x
+    z_ring: np.ndarray            # = the published wheel_center z
+    vz_ring: np.ndarray
+    u_ring: np.ndarray            # ring x relative to the rim [m]
+    z_sprung: np.ndarray          # quarter car (0 on a rig)
+    fz: np.ndarray                # contact force from the node (enveloping_state.fz) [N]
+    stiffness: np.ndarray
+    height: np.ndarray            # effective road plane
+    slope: np.ndarray
+    curvature: np.ndarray
+    deflection: np.ndarray
+    axle_fx: np.ndarray           # sidewall force on the rim [N]
+    axle_fz: np.ndarray
+    latency: np.ndarray           # pose published -> last of the three answers [s]
+    late: np.ndarray              # free running: 1 where the answer was not there in time
+    rate_hz: float                # steps per wall second reached
+    wall_time: float
+    late_count: int
+    lost_count: int
+    stats: PeerStats
+    node_rss_kb: list[int] = field(default_factory=list)
+
+    @property
+    def gaps(self) -> list[dict[str, float]]:
+        return self.stats.gaps
+
+
+def random_domain_id() -> int:
+    return random.randint(1, 200)
+
+
+class NodeProcess:
+    """``tire_enveloping_node`` as a subprocess on a domain id; restartable."""
+
+    def __init__(self, tire_yaml: Path, domain_id: int, extra_args: list[str] | None = None) -> None:
+        self.tire_yaml, self.domain_id = Path(tire_yaml), domain_id
+        self.extra_args = list(extra_args or [])
+        self.exe = str(Path(sys.executable).with_name("tire_enveloping_node"))
+        self._tmp = tempfile.TemporaryDirectory(prefix="tire_enveloping_loop_")
+        self.stderr_path = Path(self._tmp.name) / "node.stderr"
+        self.proc: subprocess.Popen | None = None
+        self.starts = 0
+
+    def start(self) -> None:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain_id), PYTHONUNBUFFERED="1")
+        self._err = open(self.stderr_path, "a")
+        self.proc = subprocess.Popen([self.exe, "--ros-args", "--params-file", str(self.tire_yaml),
+                                      *self.extra_args], env=env, stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.DEVNULL, stderr=self._err)
+        self.starts += 1
+
+    def rss_kb(self) -> int:
+        try:
+            for line in Path(f"/proc/{self.proc.pid}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+        except (OSError, AttributeError):
+            pass
+        return -1
+
+    def kill(self, sig: int = 9) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            self.proc.wait(10)
+
+    def stop(self) -> int | None:
+        import signal
+        if self.proc is None:
+            return None
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._err.close()
+        return self.proc.returncode
+
+    def restart(self) -> None:
+        self.kill()
+        self._err.close()
+        self.start()
+
+    def close(self) -> None:
+        self.stop()
+        self._tmp.cleanup()
+
+
+def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: float,
+                    mode: str = "lockstep", *, ring: RingParams | None = None,
+                    road: Any = None, bag_name: str | None = None, domain_id: int | None = None,
+                    hooks: Mapping[int, Callable[[RigidRingPeer, int], None]] | None = None,
+                    rss_every: float = 1.0, node_args: list[str] | None = None,
+                    quiet: bool = False, final_diagnostics: bool = True,
+                    **cfg_overrides: Any) -> ClosedLoopResult:
+    """Run node + rigid-ring peer once over the road (default: the trapezoidal cleat).
+
+    ``ring`` overrides the mechanics read from ``ring_yaml`` (e.g. ``RingParams.stiff()``);
+    ``cfg_overrides`` are :class:`PeerConfig` fields (``axle='quarter_car'``, ``load=...``,
+    ``axle_height=...``, ``rate_hz=...``, ``duration=...``). Hooks get ``(peer, step)``, and
+    ``peer.loop`` is the :class:`NodeProcess` (for restarting it). Raises NodeTimeout when
+    the node does not answer; the bag is kept (complete up to the failure) either way.
+    """
+    import rclpy
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ring0, cfg = load_ring_yaml(ring_yaml, speed_kmh=float(speed_kmh), mode=mode, **cfg_overrides)
+    ring = ring or ring0
+    name = bag_name or f"closed_loop_{Path(tire_yaml).stem}_{mode}_{cfg.axle}_{speed_kmh:g}kmh.mcap"
+    bag_path = out_dir / name
+    domain = domain_id if domain_id is not None else random_domain_id()
+    node = NodeProcess(Path(tire_yaml), domain, node_args)
+    ctx = rclpy.Context()
+    rclpy.init(args=["rigid_ring"], context=ctx, domain_id=domain)
+    recorder = StreamingBag(bag_path)
+    peer = None
+    rss: list[int] = []
+    try:
+        node.start()
+        logger = (lambda s: None) if quiet else (lambda s: print(f"rigid_ring: {s}", file=sys.stderr))
+        all_hooks = dict(hooks or {})
+        if rss_every > 0:
+            every = max(1, int(round(rss_every * (cfg.rate_hz if mode == "free_running" else 1.0 / cfg.dt))))
+            base = dict(all_hooks)
+
+            def sample(p: RigidRingPeer, k: int) -> None:
+                rss.append(node.rss_kb())
+                h = base.get(k)
+                if h is not None:
+                    h(p, k)
+            for k in range(0, cfg.steps, every):
+                all_hooks[k] = sample
+        peer = RigidRingPeer(ring, cfg, context=ctx, road=road, recorder=recorder, logger=logger,
+                             hooks=all_hooks)
+        peer.loop = node  # type: ignore[attr-defined]
+        try:
+            out = peer.run()
+        except NodeTimeout as e:
+            if node.proc is not None and node.proc.poll() is not None:
+                tail = node.stderr_path.read_text().strip().splitlines()[-1:] or [""]
+                raise NodeTimeout(f"{e} (the node exited with status {node.proc.returncode}: {tail[0]})") from None
+            raise
+        if final_diagnostics:   # the node reports about once a second: wait for one more
+            n0 = peer.diag_count
+            peer.spin_until(lambda: peer.diag_count > n0, 2.5)
+        rss.append(node.rss_kb())
+        st = peer.stats
+        return ClosedLoopResult(bag=bag_path, mode=mode, **{k: out[k] for k in out},
+                                rate_hz=st.rate_hz, wall_time=st.wall_time, late_count=st.late,
+                                lost_count=st.lost, stats=st, node_rss_kb=rss)
+    finally:
+        recorder.close()
+        if peer is not None:
+            peer.close()
+        node.close()
+        rclpy.try_shutdown(context=ctx)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m tire_enveloping.sim.closed_loop",
+                                 description="node + rigid-ring peer over the trapezoidal cleat, recorded")
+    ap.add_argument("--out", type=Path, default=ROOT / "out" / "closed_loop")
+    ap.add_argument("--tire", type=Path, default=ROOT / "config" / "tire_a.yaml")
+    ap.add_argument("--ring", type=Path, default=ROOT / "config" / "rigid_ring_tire_a.yaml")
+    ap.add_argument("--speed", type=float, nargs="+", default=[20.0], help="km/h (several: one run each)")
+    ap.add_argument("--mode", choices=("lockstep", "free_running"), default="lockstep")
+    ap.add_argument("--axle", choices=("rig", "quarter_car"), default=None)
+    a = ap.parse_args(argv)
+    over = {"axle": a.axle} if a.axle else {}
+    for v in a.speed:
+        try:
+            r = run_closed_loop(a.out, a.tire, a.ring, v, a.mode, **over)
+        except NodeTimeout as e:
+            print(f"closed_loop: error: {e}", file=sys.stderr)
+            return 1
+        i = int(np.nanargmax(r.fz))
+        print(f"closed_loop: {v:g} km/h {a.mode}: {len(r.t)} steps at {r.rate_hz:.0f} steps/s, "
+              f"peak contact {r.fz[i]:.0f} N at x={r.x_ring[i] * 1e3:.1f} mm, late {r.late_count}, "
+              f"lost {r.lost_count}, gaps {len(r.gaps)}; bag {r.bag}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
