@@ -1,12 +1,15 @@
-"""`make demo`: Tire A over the bundled cleat through the node over DDS, recorded and plotted.
+"""`make demo`: the main job on bundled defaults.
 
-1. start `tire_enveloping_node` as its own process with the tyre YAML;
-2. publish the thesis' trapezoidal cleat and a fixed-axle crossing (eq. 2.6) pose by pose,
-   collecting the node's three outputs for each (lockstep over loopback DDS);
-3. check every published force against the model core run directly (the node is a thin
-   adapter: the two must agree to 1e-9 N), and fail loudly if they do not;
-4. record inputs and outputs into OUT/demo_crossing.mcap (opens in Foxglove/PlotJuggler) and
-   plot force, effective road and cycle count into OUT/demo_crossing.png.
+1. Tire A over the bundled cleat through the node over DDS: start `tire_enveloping_node` as
+   its own process with the tyre YAML, publish the thesis' trapezoidal cleat and a fixed-axle
+   crossing (eq. 2.6) pose by pose, collect the node's three outputs for each (lockstep over
+   loopback DDS), check every force against the model core (the node is a thin adapter: they
+   must agree to 1e-9 N), record OUT/demo_crossing.mcap and plot OUT/demo_crossing.png.
+2. The closed loop: the node beside the reference rigid-ring peer (tire_enveloping.sim) at
+   20 km/h, lockstep in simulated time, every topic recorded into OUT/closed_loop/*.mcap,
+   the ring's dynamics against the quasi-static answer plotted into OUT/closed_loop.png.
+3. The diagnosis of the bundled sample bags (bags/), when that module is present, into
+   OUT/diagnosis.html and OUT/diagnosis.json.
 """
 from __future__ import annotations
 
@@ -50,7 +53,57 @@ def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -
     _plot(png, road, x, res, core, load, params_path.name)
     print(f"demo: recorded {bag}")
     print(f"demo: plot     {png}")
+    rc = _closed_loop(out, params_path)
+    if rc:
+        return rc
+    return _diagnose(out)
+
+
+def _closed_loop(out: Path, tire_yaml: Path) -> int:
+    from .sim.closed_loop import run_closed_loop
+    ring_yaml = ROOT / "config" / "rigid_ring_tire_a.yaml"
+    print("demo: closed loop: node + rigid-ring peer, Tire A on the rig at 20 km/h, lockstep")
+    res = run_closed_loop(out / "closed_loop", tire_yaml, ring_yaml, 20.0, mode="lockstep", quiet=True)
+    print(f"demo: closed loop: {res.t.size} steps of {1e3 * (res.t[1] - res.t[0]):.3f} ms simulated, "
+          f"{res.rate_hz:.0f} steps/s reached, late {res.late_count}, lost {res.lost_count}")
+    print(f"demo: recorded {res.bag}")
+    png = out / "closed_loop.png"
+    _plot_loop(png, res)
+    print(f"demo: plot     {png}")
     return 0
+
+
+def _plot_loop(path: Path, res) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    xm = (res.x_rim - res.x_rim[0]) * 1e3
+    ax[0].plot(xm, res.fz, label="contact force (node, on the ring)")
+    ax[0].plot(xm, -res.axle_fz if np.mean(res.axle_fz) < 0 else res.axle_fz, label="force at the axle (sidewall)")
+    ax[0].set_ylabel("force [N]")
+    ax[0].set_title("Closed loop: node + rigid-ring peer, Tire A at 20 km/h over the cleat")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(xm, (res.z_ring - res.z_ring[0]) * 1e3, label="ring centre z (from rest) [mm]")
+    ax[1].plot(xm, res.height * 1e3, label="effective height w [mm]")
+    ax[1].set_xlabel("rim travel [mm]")
+    ax[1].legend(fontsize=8)
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _diagnose(out: Path) -> int:
+    from .cli.main import SUBCOMMANDS, main as cli
+    if "diagnose" not in SUBCOMMANDS:
+        return 0
+    bags = sorted(str(p) for p in (ROOT / "bags").glob("*.mcap"))
+    print(f"demo: diagnosis of the {len(bags)} sample bags in bags/ (quick mode)")
+    args = ["diagnose", *bags, "--params", str(ROOT / "config" / "tire_a.yaml"), "--json",
+            str(out / "diagnosis.json"), "--html", str(out / "diagnosis.html"), "--quick", "--overwrite"]
+    return cli(args)
 
 
 def _record(path: Path, road, x: np.ndarray, z: np.ndarray, res) -> None:
