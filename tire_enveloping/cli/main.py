@@ -17,6 +17,7 @@ SUBCOMMANDS = {
     "fit": "fit",
     "import-csv": "import_csv",
     "import-tir": "import_tir",
+    "benchmark": "benchmark",
     "demo": "demo",
 }
 

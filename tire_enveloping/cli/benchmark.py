@@ -1,0 +1,110 @@
+"""Blind benchmark of the diagnosis against the independent ring truth (issue 4).
+
+    tire-enveloping benchmark --out DIR [--cases N] [--set tuning|holdout] [--quick]
+                              [--jobs J] [--workers W] [--span M] [--dx M] [--no-diagnose] [--check]
+
+Generates N frozen cases of a set with the ring truth simulator (tire_enveloping.truth:
+a tyre, a cleat, three loads x two speeds, one effect or none, noise and drift), runs the
+diagnosis on each case's bags alone, with its start.yaml, and scores the reports against
+the answer key. Output (written to a temporary sibling, renamed when complete)::
+
+    DIR/answer_key.json     the truth (never read by the diagnosis)
+    DIR/case_XXX/           run_NN.mcap bags + start.yaml: all the diagnosis sees
+    DIR/reports/case_XXX.json   the diagnosis report of each case (contract JSON)
+    DIR/score.json, DIR/score.txt   the score (the table is also printed)
+
+Sets: `tuning` (seeds 1000 + i) for developing the diagnosis, `holdout` (seeds 9000 + i)
+kept unseen until the diagnosis is frozen: do not generate, read or score it while tuning.
+--quick runs the diagnosis in its quick mode. --span and --dx shorten the runs and thin
+the samples (smoke tests only: the benchmark's cases are -0.4..0.4 m every 0.5 mm).
+--no-diagnose writes the cases and the key only. --check exits 1 when a target of issue 4
+is not met.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, help="directory to create")
+    p.add_argument("--cases", type=int, default=10, help="number of cases (the first N of the set)")
+    p.add_argument("--set", dest="case_set", choices=("tuning", "holdout"), default="tuning",
+                   help="frozen case set (holdout: only once the diagnosis is frozen)")
+    p.add_argument("--quick", action="store_true", help="the diagnosis' quick mode")
+    p.add_argument("--jobs", type=int, default=2, help="processes generating cases")
+    p.add_argument("--workers", type=int, default=2, help="processes of each diagnosis")
+    p.add_argument("--span", type=float, default=0.4, help="runs from -span to +span [m]")
+    p.add_argument("--dx", type=float, default=5e-4, help="sample spacing [m] (the benchmark's is 0.5 mm)")
+    p.add_argument("--no-diagnose", action="store_true", help="write cases and answer key only")
+    p.add_argument("--check", action="store_true", help="exit 1 when a target is not met")
+
+
+def _say(msg: str) -> None:
+    if sys.stderr.isatty():
+        print(msg, file=sys.stderr)
+
+
+def diagnose_case(folder: Path, quick: bool, workers: int) -> dict:
+    """The diagnosis of one case from its bags and start.yaml alone (the contract's JSON)."""
+    from ..diagnose import DiagnoseOptions, diagnose_runs
+    from ..model import load_params
+    from ..truth.cases import case_bags
+    from .common import read_measurements
+
+    runs = read_measurements(case_bags(folder), "benchmark")
+    start = load_params(folder / "start.yaml")
+    result = diagnose_runs(runs, start, DiagnoseOptions(quick=quick, workers=workers, progress=False))
+    return result.to_json()
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..model.params import atomic_write_text
+    from ..truth.cases import GenOptions, write_set
+    from ..truth.score import score, table
+    from .main import CliError
+
+    if args.out.exists():
+        raise FileExistsError(f"{args.out} exists")
+    if args.cases < 1:
+        raise CliError("--cases must be at least 1")
+    if args.case_set == "holdout":
+        print("tire-enveloping benchmark: note: holdout set; do not tune the diagnosis on its result",
+              file=sys.stderr)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
+    try:
+        t0 = time.monotonic()
+        key = write_set(tmp, args.case_set, args.cases, GenOptions(span=args.span, dx=args.dx), jobs=args.jobs,
+                        progress=lambda c: _say(f"generated {c} ({time.monotonic() - t0:.0f} s)"))
+        print(f"{args.cases} {args.case_set} cases generated in {time.monotonic() - t0:.0f} s")
+        if not args.no_diagnose:
+            (tmp / "reports").mkdir()
+            reports: dict[str, dict | None] = {}
+            for case in key["cases"]:
+                t1 = time.monotonic()
+                try:
+                    rep = diagnose_case(tmp / case, args.quick, args.workers)
+                except Exception as e:  # noqa: BLE001 - a failed case is scored as wrong, not fatal
+                    rep = {"error": f"{type(e).__name__}: {' '.join(str(e).split())}"}
+                reports[case] = rep
+                atomic_write_text(tmp / "reports" / f"{case}.json", json.dumps(rep, indent=1))
+                _say(f"diagnosed {case} in {time.monotonic() - t1:.0f} s")
+            result = score(key, reports)
+            atomic_write_text(tmp / "score.json", json.dumps(result, indent=1))
+            text = table(result)
+            atomic_write_text(tmp / "score.txt", text + "\n")
+            print(text)
+        tmp.rename(args.out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"wrote {args.out}")
+    if args.check and not args.no_diagnose and not result["summary"]["all_targets_met"]:
+        return 1
+    return 0
