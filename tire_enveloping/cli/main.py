@@ -15,6 +15,7 @@ SUBCOMMANDS = {
     "replay": "replay",
     "synth": "synth",
     "fit": "fit",
+    "diagnose": "diagnose",
     "import-csv": "import_csv",
     "import-tir": "import_tir",
     "benchmark": "benchmark",

@@ -1,0 +1,315 @@
+"""The fitting machinery of the diagnosis: coordinates, the nuisance-projected cost, the
+global (differential evolution) and local (least squares) fits, and a process pool.
+
+A :class:`Space` maps a vector of coordinates to a :class:`ModelParams`. A coordinate is a
+YAML key (``cam.a_e``, ``damping.c``) or a derived one: ``PREFIX.ratio`` sets
+``PREFIX.b = ratio * PREFIX.a`` (the identifiable depth of the softening, ``A`` held as the
+gauge, see identify/stages.py). Log coordinates search a positive range by decades.
+Inside a fit the parameter sets are built without validation (the bounds keep them valid);
+what leaves the diagnosis is validated by ``ModelParams.with_values``.
+
+The runs live in a process-wide registry (:func:`register`), so a cost or a task that is
+sent to a worker process carries only its indices and vectors; workers are forked after
+the registry is filled and keep their own per-run cam curves and plane caches.
+"""
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import multiprocessing
+import os
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+from scipy.optimize import differential_evolution, least_squares
+
+from ..identify.objective import Measurement, RunModel
+from ..model import ModelParams
+
+DERIVED = {"ratio": ("b", "a")}       # PREFIX.ratio -> PREFIX.b = ratio * PREFIX.a
+BAD_RESIDUAL = 1.0                      # relative residual of a sample the model cannot compute
+
+
+@dataclass(frozen=True)
+class Coord:
+    """One fitted coordinate: a dotted YAML key or a derived name, its bounds, its scale."""
+
+    name: str
+    lo: float
+    hi: float
+    log: bool = False
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """Bounds in the optimiser's units (log10 for log coordinates)."""
+        return (math.log10(self.lo), math.log10(self.hi)) if self.log else (self.lo, self.hi)
+
+    def external(self, u: float) -> float:
+        return 10.0 ** u if self.log else u
+
+    def internal(self, v: float) -> float:
+        lo, hi = self.bounds
+        u = math.log10(max(v, self.lo)) if self.log else v
+        return min(max(u, lo), hi)
+
+
+class Space:
+    """Coordinate vector <-> ModelParams around a base parameter set."""
+
+    def __init__(self, base: ModelParams, coords: Sequence[Coord]) -> None:
+        self.base = base
+        self.coords = tuple(coords)
+        self.names = [c.name for c in self.coords]
+        b = np.array([c.bounds for c in self.coords], dtype=float).reshape(-1, 2)
+        self.lo, self.hi = b[:, 0], b[:, 1]
+
+    def __len__(self) -> int:
+        return len(self.coords)
+
+    def values(self, u: np.ndarray) -> dict[str, float]:
+        """Dotted YAML key -> value (derived coordinates mapped back)."""
+        out: dict[str, float] = {}
+        for c, ui in zip(self.coords, np.asarray(u, dtype=float)):
+            v = c.external(float(ui))
+            prefix, _, field = c.name.rpartition(".")
+            if field in DERIVED:
+                target, gauge = DERIVED[field]
+                g = self.base.effects[prefix] if prefix in self.base.effects else None
+                a = float(getattr(g, gauge)) if g is not None else 1.0
+                out[f"{prefix}.{target}"] = v * a
+            else:
+                out[c.name] = v
+        return out
+
+    def params(self, u: np.ndarray) -> ModelParams:
+        """Fast, unvalidated parameters for a vector within the bounds."""
+        return fast_params(self.base, self.values(u))
+
+    def validated(self, u: np.ndarray) -> ModelParams:
+        return self.base.with_values(**self.values(u))
+
+    def read(self, params: ModelParams) -> np.ndarray:
+        """The coordinate vector of a parameter set (clipped into the bounds)."""
+        flat = params.to_flat()
+        out = []
+        for c in self.coords:
+            prefix, _, field = c.name.rpartition(".")
+            if field in DERIVED:
+                target, gauge = DERIVED[field]
+                a = flat.get(f"{prefix}.{gauge}", 1.0) or 1.0
+                v = flat.get(f"{prefix}.{target}", 0.0) / a
+            else:
+                v = flat[c.name]
+            out.append(c.internal(float(v)))
+        return np.array(out, dtype=float)
+
+    def with_base(self, base: ModelParams) -> "Space":
+        return Space(base, self.coords)
+
+
+def fast_params(base: ModelParams, values: dict[str, Any]) -> ModelParams:
+    """``base.with_values(**values)`` without validation (about 10x faster)."""
+    by_group: dict[str, dict[str, Any]] = {}
+    for k, v in values.items():
+        prefix, _, field = k.partition(".")
+        by_group.setdefault(prefix, {})[field] = v
+    tire, cam, env = base.tire, base.cam, base.enveloping
+    effects = dict(base.effects)
+    for prefix, ch in by_group.items():
+        if prefix == "tire":
+            tire = dataclasses.replace(tire, **ch)
+        elif prefix == "cam":
+            cam = dataclasses.replace(cam, **ch)
+        elif prefix == "enveloping":
+            env = dataclasses.replace(env, **ch)
+        elif prefix in effects:
+            effects[prefix] = dataclasses.replace(effects[prefix], **ch)
+        else:
+            raise KeyError(f"unknown parameter group '{prefix}'")
+    return ModelParams(tire=tire, cam=cam, enveloping=env, effects=effects)
+
+
+# ----------------------------------------------------------------------------- runs registry
+
+@dataclass
+class Problem:
+    """The runs of a diagnosis, their nuisance projectors and per-run models (cached)."""
+
+    runs: list[Measurement]
+    nuisance: list[Any]
+    start: ModelParams
+    mirrors: list[Any] | None = None          # segments.Mirror per run (None: no split)
+    models: dict[int, RunModel] = dataclasses.field(default_factory=dict)
+
+    def run_model(self, i: int) -> RunModel:
+        rm = self.models.get(i)
+        if rm is None:
+            rm = self.models[i] = RunModel.of(self.runs[i], self.start)
+        return rm
+
+    def force(self, i: int, params: ModelParams) -> np.ndarray:
+        return self.run_model(i).force(params)
+
+    def residual(self, i: int, params: ModelParams) -> np.ndarray:
+        """Measured minus model, nuisance projected out [N]."""
+        f = self.force(i, params)
+        r = self.runs[i].fz - f
+        if not np.all(np.isfinite(r)):
+            r = np.where(np.isfinite(r), r, BAD_RESIDUAL * np.abs(self.runs[i].fz).max())
+        return self.nuisance[i].project(r)
+
+    def weighted(self, i: int, r: np.ndarray, sym_weight: float | None) -> np.ndarray:
+        """A(r) + w (r - A(r)), A the antisymmetric part on the mirror window: its square norm is
+        |A|^2 + w^2 (|S|^2 + |r outside the window|^2) (the parts are orthogonal)."""
+        if sym_weight is None or self.mirrors is None or not self.mirrors[i].valid:
+            return r
+        anti = self.mirrors[i].anti_inside(r)
+        return anti + sym_weight * (r - anti)
+
+
+_PROBLEMS: dict[int, Problem] = {}
+_next = itertools.count(1)
+
+
+def register(problem: Problem) -> int:
+    token = next(_next) + 1000 * os.getpid()
+    _PROBLEMS[token] = problem
+    return token
+
+
+def unregister(token: int) -> None:
+    _PROBLEMS.pop(token, None)
+
+
+def problem(token: int) -> Problem:
+    return _PROBLEMS[token]
+
+
+# ----------------------------------------------------------------------------- costs
+
+class Cost:
+    """Pooled nuisance-projected residual of a coordinate vector over some runs; its norm x 100
+    is eq. 5.4 [%] (with the nuisance). Only ``free`` coordinates vary, the rest are ``u0``.
+    With ``sym_weight`` w the residual's mirror-symmetric part counts w times (the
+    attribution fits: an effect is fitted to the asymmetric part, which is its own)."""
+
+    def __init__(self, token: int, space: Space, idx: Sequence[int], u0: np.ndarray | None = None,
+                 free: Sequence[int] | None = None, sym_weight: float | None = None) -> None:
+        self.token, self.space, self.idx = token, space, tuple(idx)
+        self.sym_weight = sym_weight
+        self.u0 = np.zeros(len(space)) if u0 is None else np.asarray(u0, dtype=float).copy()
+        self.free = np.arange(len(space)) if free is None else np.asarray(free, dtype=int)
+        pr = problem(token)
+        self.norm = float(np.sqrt(sum(float(np.sum(pr.runs[i].fz ** 2)) for i in self.idx)))
+
+    def full(self, v: np.ndarray) -> np.ndarray:
+        u = self.u0.copy()
+        u[self.free] = v
+        return u
+
+    def residuals(self, v: np.ndarray) -> np.ndarray:
+        pr = problem(self.token)
+        p = self.space.params(self.full(v))
+        return np.concatenate([pr.weighted(i, pr.residual(i, p), self.sym_weight) for i in self.idx]) / self.norm
+
+    def __call__(self, v: np.ndarray) -> float:
+        r = self.residuals(v)
+        return float(np.sqrt(r @ r) * 100.0)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Effort of one fit: DE generations and population factor, least-squares evaluations."""
+
+    de_maxiter: int = 30
+    de_popsize: int = 10
+    ls_nfev: int = 30
+    tol: float = 1e-4
+
+
+def fit(token: int, space: Space, idx: Sequence[int], u0: np.ndarray, budget: Budget, seed: int,
+        de_free: Sequence[int] | None = None, ls_free: Sequence[int] | None = None,
+        mapper: Callable | None = None, sym_weight: float | None = None) -> tuple[np.ndarray, float, int]:
+    """A global search over ``de_free`` (others held at u0; skipped when empty or with no
+    generations), then bounded least squares over ``ls_free`` (default all). Returns the
+    vector, its eq. 5.4 error [%] and the number of model evaluations. Never worse than u0."""
+    u = np.clip(np.asarray(u0, dtype=float), space.lo, space.hi)
+    best_cost = Cost(token, space, idx, u, sym_weight=sym_weight)(u)
+    nfev = 1
+    if len(space) == 0:
+        return u, best_cost, nfev
+    if de_free is not None and len(de_free) and budget.de_maxiter > 0:
+        free = np.asarray(de_free, dtype=int)
+        cost = Cost(token, space, idx, u, free, sym_weight)
+        bounds = list(zip(space.lo[free], space.hi[free]))
+        de = differential_evolution(cost, bounds, x0=u[free], seed=seed, popsize=budget.de_popsize,
+                                    maxiter=budget.de_maxiter, tol=budget.tol, polish=False, init="sobol",
+                                    updating="deferred", workers=mapper if mapper is not None else 1)
+        nfev += int(de.nfev)
+        if de.fun < best_cost:
+            u = cost.full(de.x)
+            best_cost = float(de.fun)
+    if budget.ls_nfev > 0:
+        free = np.arange(len(space)) if ls_free is None else np.asarray(ls_free, dtype=int)
+        if free.size:
+            cost = Cost(token, space, idx, u, free, sym_weight)
+            lo, hi = space.lo[free], space.hi[free]
+            span = np.where(hi > lo, hi - lo, 1.0)
+            ls = least_squares(cost.residuals, u[free], bounds=(lo, hi), x_scale=span, method="trf",
+                               diff_step=1e-6, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=budget.ls_nfev)
+            nfev += int(ls.nfev) + int(ls.njev or 0) * (free.size + 1)
+            c = float(np.sqrt(2.0 * ls.cost) * 100.0)
+            if c < best_cost:
+                u, best_cost = cost.full(ls.x), c
+    return u, float(best_cost), nfev
+
+
+# ----------------------------------------------------------------------------- parallel tasks
+
+class Pool:
+    """A fork-based process pool (``workers`` > 1) or serial execution; forks lazily, after
+    the registry is filled, so the workers inherit the runs."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = max(1, int(workers))
+        self._ex: Executor | None = None
+
+    def _executor(self) -> Executor | None:
+        if self.workers <= 1:
+            return None
+        if self._ex is None:
+            try:
+                ctx = multiprocessing.get_context("fork")
+            except ValueError:
+                self.workers = 1
+                return None
+            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
+        return self._ex
+
+    def map(self, fn: Callable, items: Iterable) -> list:
+        items = list(items)
+        ex = self._executor() if len(items) > 1 else None
+        if ex is None:
+            return [fn(it) for it in items]
+        chunk = max(1, len(items) // (4 * self.workers))
+        return list(ex.map(fn, items, chunksize=chunk))
+
+    def mapper(self) -> Callable | None:
+        """A map-like callable for differential evolution's ``workers``, or None (serial)."""
+        if self.workers <= 1:
+            return None
+        return lambda f, xs: self.map(f, xs)
+
+    def close(self) -> None:
+        if self._ex is not None:
+            self._ex.shutdown(wait=True, cancel_futures=True)
+            self._ex = None
+
+    def __enter__(self) -> "Pool":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
