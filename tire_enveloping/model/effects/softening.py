@@ -26,8 +26,10 @@ peak and then risen by more than the deadband from the valley, so sensor noise d
 count as cycles.
 
 Variant (``softening.variant``): ``global`` (the thesis: one memory for the whole tyre, this
-module) or ``rolling`` (the memory travels with the tread, one per material point, the patch
-averaging them; ``softening_rolling.py``, built with the tyre parameters for a_c).
+module), ``rolling`` (the memory travels with the tread, one per material point, the patch
+averaging them; ``softening_rolling.py``, built with the tyre parameters for a_c) or
+``max_strain`` (a pseudo-elastic law of the largest past deflection, Ogden-Roxburgh; force
+below the virgin force after an obstacle; ``softening_max_strain.py``).
 
 Recovery (``softening.recovery_time`` tau [s], 0 = never, as in the thesis): between
 samples N_t - 1, D_kz - D_kz0, d and the remembered maximum all decay by exp(-dt / tau),
@@ -57,8 +59,9 @@ class SofteningParams(ParamGroup):
                       choices=("thesis", "nested"))
     variant: str = param("global", doc="global (one memory for the whole tyre, the thesis) or "
                          "rolling (the memory travels with the tread: one per material point, the "
-                         "contact patch averages them; needs the tyre parameters)",
-                         choices=("global", "rolling"))
+                         "contact patch averages them; needs the tyre parameters) or max_strain "
+                         "(pseudo-elastic: softer below the largest past deflection, Ogden-Roxburgh)",
+                         choices=("global", "rolling", "max_strain"))
     a: float = param(1.0, doc="A of eq. 4.9", lo=0.0, hi=1000.0)
     b: float = param(0.0, doc="B of eq. 4.9 (0: no softening)", lo=0.0, hi=1000.0)
     c: float = param(1.0, doc="C of eq. 4.9", lo=1e-3, hi=100.0)
@@ -241,10 +244,13 @@ class Softening:
     def __init__(self, params: SofteningParams, tire: Any = None) -> None:
         """``tire`` (TireParams): needed by the rolling variant only."""
         self.p = params
-        self._rolling = None
+        self._rolling: Any = None
         if params.variant == "rolling":
             from .softening_rolling import RollingSoftening
             self._rolling = RollingSoftening(params, tire)
+        elif params.variant == "max_strain":
+            from .softening_max_strain import MaxStrainSoftening
+            self._rolling = MaxStrainSoftening(params)
 
     def stepper(self) -> Any:
         if self._rolling is not None:
