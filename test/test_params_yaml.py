@@ -157,3 +157,12 @@ def test_per_load_thesis_sets_match_table_5_2():
         got = (p.cam.a_e, p.cam.b_e, p.cam.c_e, p.cam.p_ls, p.softening.a, p.softening.b, p.softening.c,
                p.softening.d_kz)
         assert np.allclose(got, row, rtol=0, atol=1e-12)
+
+
+def test_saved_files_get_the_usual_permissions_not_mkstemps_private_ones(tmp_path):
+    old = os.umask(0o022)
+    try:
+        save_params(load_params(CONFIG / "tire_a.yaml"), tmp_path / "p.yaml")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "p.yaml").stat().st_mode & 0o777 == 0o644
