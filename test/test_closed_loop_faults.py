@@ -61,11 +61,14 @@ def test_node_restarted_mid_run(tmp_path):
 
 
 def test_node_restarted_free_running(tmp_path):
-    """Free running never waits: the outage shows as late and lost answers and one gap."""
+    """Free running never waits: the outage shows as late and lost answers and one gap.
+
+    The run lasts 5 s so that a node restart that is slow on a loaded machine (a new Python
+    process, DDS discovery: measured 0.5 to 1.5 s) is still answered well before the end."""
     def restart(peer, k):
         peer.loop.restart()
     r = run_closed_loop(tmp_path, TIRE_A, RING_A, 3.6, mode="free_running", rate_hz=250.0,
-                        duration=1.2, hooks={50: restart}, answer_timeout=0.5, node_timeout=30.0,
+                        duration=5.0, hooks={50: restart}, answer_timeout=0.5, node_timeout=30.0,
                         quiet=True)
     n = len(r.t)
     assert len(r.gaps) == 1 and r.gaps[0]["step"] > 50
