@@ -235,3 +235,12 @@ def test_tire_b_quarter_car(loop_dir):
                         quiet=True, bag_name="tire_b_qc.mcap", final_diagnostics=False)
     assert r.fz[0] == pytest.approx(6700.0, rel=1e-4) and r.lost_count == 0
     assert r.fz.max() > 6700.0 + 500.0 and np.isfinite(r.axle_fz).all()
+
+
+def test_peer_console_script_prints_help_without_waiting_for_a_node():
+    import subprocess
+    import sys
+    from pathlib import Path
+    exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
+    r = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "--params-file" in r.stdout

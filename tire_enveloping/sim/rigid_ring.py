@@ -947,6 +947,11 @@ def main(argv: list[str] | None = None) -> int:
     """
     import rclpy
     args = list(sys.argv if argv is None else argv)
+    own = args[1:args.index("--ros-args")] if "--ros-args" in args else args[1:]
+    if "-h" in own or "--help" in own:
+        print(main.__doc__.strip().replace("``", "") + "\n\nParameters (sim.*, ring.*): see "
+              "config/rigid_ring_tire_a.yaml; the peer's model is documented in tire_enveloping/sim/rigid_ring.py.")
+        return 0
     try:
         ring, cfg = params_from_flat(_cli_flat(args), "parameters")
     except (ValueError, OSError, yaml.YAMLError) as e:
