@@ -108,7 +108,7 @@ def _diagnose(out: Path) -> int:
 
 def _record(path: Path, road, x: np.ndarray, z: np.ndarray, res) -> None:
     from .io import bags as B
-    from .replay import PLANE_FIELDS
+    from .model.tandem import PLANE_FIELDS
     if path.exists():
         path.unlink()
     with B.BagWriter(path, "mcap") as w:

@@ -16,10 +16,8 @@ import numpy as np
 
 from .model import Model, ModelParams, RoadProfile, SimResult
 from .model.simulate import POSE_LIMIT
-from .model.tandem import Plane, PlaneArrays
+from .model.tandem import PLANE_FIELDS, STATE_FIELDS, PlaneArrays
 
-PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base",
-                "front_cam_z", "rear_cam_z")
 
 
 @dataclass
@@ -89,8 +87,7 @@ def _stepped(model: Model, roads: list[RoadProfile], starts: list[int], x, z, t,
             k += 1
             stepper.set_road(roads[k])
         ticks.append(stepper.step(xi, zi, ti))
-    col = {f: np.array([getattr(tk.plane, f) for tk in ticks]) for f in Plane.__dataclass_fields__}
-    return SimResult(np.asarray(t), PlaneArrays(**col), *(np.array([getattr(tk, f) for tk in ticks]) for f in
+    return SimResult(np.asarray(t), PlaneArrays.from_planes([tk.plane for tk in ticks]), *(np.array([getattr(tk, f) for tk in ticks]) for f in
                      ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale", "off_profile",
                       "out_of_domain")))
 
@@ -102,9 +99,7 @@ def write_replay(path: Path, run: Any, out: ReplayOutput, overwrite: bool = Fals
     outputs = {
         B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, {f: getattr(s.plane, f) for f in PLANE_FIELDS}),
         B.VERTICAL_FORCE: (B.WRENCH_STAMPED, {"wrench.force.z": s.fz}),
-        B.ENVELOPING_STATE: (B.ENVELOPING_STATE_TYPE, {"fz": s.fz, "fz_symmetric": s.fz_symmetric,
-                                                      "stiffness": s.stiffness, "cycle_count": s.cycle_count,
-                                                      "stiffness_scale": s.stiffness_scale}),
+        B.ENVELOPING_STATE: (B.ENVELOPING_STATE_TYPE, {f: getattr(s, f) for f in STATE_FIELDS}),
     }
     inputs = {B.WHEEL_CENTER: (B.POSE_STAMPED, {"pose.position.x": run.x, "pose.position.z": run.z,
                                                 "pose.orientation.w": 1.0})}

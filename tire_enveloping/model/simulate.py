@@ -171,9 +171,7 @@ class Model:
 
     def _lowpass(self, x: np.ndarray, z: np.ndarray, t: np.ndarray) -> PlaneArrays:
         st = _LowpassLoop(self.solver, self.params.enveloping.lowpass_cutoff)
-        planes = [st.step(float(xi), float(zi), float(ti)) for xi, zi, ti in zip(x, z, t)]
-        cols = {f: np.array([getattr(p, f) for p in planes]) for f in Plane.__dataclass_fields__}
-        return PlaneArrays(**cols)
+        return PlaneArrays.from_planes([st.step(float(xi), float(zi), float(ti)) for xi, zi, ti in zip(x, z, t)])
 
     def stepper(self) -> "Stepper":
         return Stepper(self)
@@ -215,7 +213,9 @@ class Stepper:
         self._steppers = [e.stepper() for e in m.effects]
         self._lowpass = (_LowpassLoop(m.solver, m.params.enveloping.lowpass_cutoff)
                          if m.params.enveloping.loop == "lowpass" else None)
-        self._soft = "softening" in m.params.enabled_effects()
+        enabled = m.params.enabled_effects()
+        self._soft = "softening" in enabled
+        self._soft_stepper = self._steppers[enabled.index("softening")] if self._soft else None
         self._max_v = m.params.softening.max_speed
         self._last: tuple[float, float] | None = None
 
@@ -247,8 +247,8 @@ class Stepper:
         n_t, scale = 0.0, 0.0
         for s in self._steppers:
             fz, kz = s.step(plane.deflection, x, t, fz, kz)
-        if self._soft:
-            st = self._steppers[m.params.enabled_effects().index("softening")].state()
+        if self._soft_stepper is not None:
+            st = self._soft_stepper.state()
             n_t, scale = st["cycle_count"], st["stiffness_scale"]
         if fz < 0.0:
             fz, kz = 0.0, 0.0

@@ -31,6 +31,12 @@ LS_MIN = 1e-4  # [m] floor of the tandem base: keeps the slope defined as contac
 RESTART_QUANTUM = 1e-5  # [m] canonical restart of the loop's second phase (see solve)
 
 
+# Field names of EffectiveRoadPlane.msg / EnvelopingState.msg, in message order (CONTRACT.md).
+PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base",
+                "front_cam_z", "rear_cam_z")
+STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
+
+
 @dataclass(frozen=True)
 class Plane:
     """Effective road plane at one wheel-centre position (fields as EffectiveRoadPlane.msg)."""
@@ -66,6 +72,11 @@ class PlaneArrays:
 
     def __len__(self) -> int:
         return int(self.x.size)
+
+    @classmethod
+    def from_planes(cls, planes: "list[Plane]") -> "PlaneArrays":
+        """Stack per-tick planes into arrays (the stepwise paths of lowpass and replay)."""
+        return cls(**{f: np.array([getattr(p, f) for p in planes]) for f in Plane.__dataclass_fields__})
 
 
 class TandemSolver:

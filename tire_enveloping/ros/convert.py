@@ -22,15 +22,10 @@ from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 from ..model.paramspec import ParamInfo
 from ..model.road import RoadProfile
 from ..model.simulate import Tick
-from ..model.tandem import Plane
+from ..model.tandem import PLANE_FIELDS, STATE_FIELDS, Plane  # noqa: F401 (field order re-exported)
 
 NS_PER_S = 1_000_000_000
 INT64_MIN, INT64_MAX = -(2 ** 63), 2 ** 63 - 1
-
-# Fields of EffectiveRoadPlane.msg / EnvelopingState.msg after the header, in message order.
-PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length",
-                "tandem_base", "front_cam_z", "rear_cam_z")
-STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
 
 
 # --- time ----------------------------------------------------------------------------------
