@@ -1,0 +1,69 @@
+"""The 2D model (n_width 1, identity orientation, a RoadProfile) still gives the outputs of
+commit 7714bb1, the commit the 3D road (issue 10) and the redesign (issue 12) start from:
+every plane and state field within 1e-9 N / 1e-12 m and identical cycle counts, batch and per
+tick, over the thesis cases and the replayed sample bags (test/golden/make_golden_2d.py wrote
+the file at that commit)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent / "golden"))
+import make_golden_2d as G  # noqa: E402
+
+from tire_enveloping.io.bags import read_run  # noqa: E402
+from tire_enveloping.model import Model, load_params, trapezoidal_cleat  # noqa: E402
+from tire_enveloping.replay import replay_run  # noqa: E402
+
+GOLDEN = np.load(G.OUT)
+FORCE_TOL = 1e-9       # [N]
+LENGTH_TOL = 1e-12     # [m] (and rad, 1/m for slope and curvature)
+
+
+def _check(key: str, name: str, value: np.ndarray) -> None:
+    want = GOLDEN[f"{key}/{name}"]
+    assert value.shape == want.shape, f"{key}/{name}: {value.shape} samples, golden {want.shape}"
+    if name.endswith("cycle_count"):
+        np.testing.assert_array_equal(value, want, err_msg=f"{key}: cycle counts differ")
+        return
+    force_like = name.split("/")[-1] in ("fz", "fz_symmetric", "stiffness", "stiffness_scale")
+    scale = np.maximum(1.0, np.abs(want)) if name.split("/")[-1] in ("stiffness", "stiffness_scale") else 1.0
+    tol = FORCE_TOL if force_like else LENGTH_TOL
+    err = np.max(np.abs(value - want) / scale) if want.size else 0.0
+    assert err <= tol, f"{key}/{name}: max deviation {err:.3g} from commit 7714bb1 (tolerance {tol:g})"
+
+
+CASES = list(G.cases())
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_2d_outputs_equal_the_pre_3d_commit(case):
+    key, p, x, z, t, tick = case
+    road = trapezoidal_cleat()
+    r = Model(p, road).simulate(x, z, t)
+    for f in G.PLANE:
+        _check(key, f"plane/{f}", getattr(r.plane, f))
+    for f in G.STATE:
+        _check(key, f, getattr(r, f))
+    if tick:
+        st = Model(p, road).stepper()
+        ticks = [st.step(float(a), float(b), float(c)) for a, b, c in zip(x, z, t)]
+        _check(key, "tick/fz", np.array([k.fz for k in ticks]))
+        _check(key, "tick/height", np.array([k.plane.height for k in ticks]))
+        _check(key, "tick/cycle_count", np.array([k.cycle_count for k in ticks]))
+
+
+BAGS = sorted((G.ROOT / "bags").glob("*.mcap"))
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=[b.stem for b in BAGS])
+def test_replayed_sample_bags_equal_the_pre_3d_commit(bag):
+    rep = replay_run(load_params(G.ROOT / "config" / "tire_a.yaml"), read_run(bag, unpaired="nan"))
+    key = f"bag_{bag.stem}"
+    for f in G.PLANE:
+        _check(key, f"plane/{f}", getattr(rep.sim.plane, f))
+    for f in G.STATE:
+        _check(key, f, getattr(rep.sim, f))
