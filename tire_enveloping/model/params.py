@@ -33,6 +33,8 @@ class TireParams(ParamGroup):
     q_fz2: float = param(doc="quadratic load-deflection coefficient q_Fz2 (eq. 2.7)", lo=0.0, hi=1e4)
     q_ra1: float = param(doc="square-root term of the contact half length q_Ra1 (eq. 5.1)", lo=0.0, hi=10.0)
     q_ra2: float = param(doc="linear term of the contact half length q_Ra2 (eq. 5.1)", lo=0.0, hi=10.0)
+    width: float = param(0.0, unit="m", doc="tread width, the span of the cam rows across the tread "
+                         "(required when cam.n_width > 1; 0 = not given)", lo=0.0, hi=3.0)
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,8 @@ class CamParams(ParamGroup):
     b_e: float = param(unit="m", doc="ellipse half height b_e", lo=0.01, hi=2.0)
     c_e: float = param(doc="ellipse power c_e", lo=1.05, hi=20.0)
     p_ls: float = param(doc="tandem base factor p_LS, l_s = 2 a_c p_LS (eq. 5.2)", lo=0.01, hi=5.0)
+    n_width: int = param(1, doc="parallel rows of front/rear cams across the tread (MF-Swift "
+                         "ELLIPS_NWIDTH); 1 = the 2D model", lo=1, hi=50)
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,9 @@ class ModelParams:
     def __post_init__(self) -> None:
         full = {name: self.effects.get(name, cls()) for name, cls in effect_param_classes().items()}
         object.__setattr__(self, "effects", full)
+        if self.cam.n_width > 1 and not self.tire.width > 0.0:
+            raise ParameterError(f"'tire.width' must be > 0 when cam.n_width > 1 (cam.n_width = "
+                                 f"{self.cam.n_width}, tire.width = {self.tire.width!r})")
 
     @property
     def softening(self) -> Any:
