@@ -24,12 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cam import CamCurve
+from .cam import BasicCurve, CamCurve
+from .kernels import tandem2d as _k2
+from .kernels.tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM
 from .params import CamParams, EnvelopingParams, TireParams
 
-LS_MIN = 1e-4  # [m] floor of the tandem base: keeps the slope defined as contact vanishes
-RESTART_QUANTUM = 1e-5  # [m] canonical restart of the loop's second phase (see solve)
-BISECT_MAX = 200        # iteration cap of the bisection fallback (a_cap / 2^200: far below any tolerance)
+__all__ = ["BISECT_MAX", "LS_MIN", "RESTART_QUANTUM", "PLANE_FIELDS", "STATE_FIELDS", "Plane", "PlaneArrays",
+           "TandemSolver"]
 
 
 # Field names of EffectiveRoadPlane.msg / EnvelopingState.msg, in message order (CONTRACT.md).
@@ -93,6 +94,13 @@ class TandemSolver:
         self.tol = env.loop_tolerance
         self.max_it = env.max_iterations
         self.a_cap = 2.0 * self.r0
+        # The per-tick loop on a tabulated basic curve runs compiled (kernels/tandem2d.py, the
+        # same operations as _secant/_bisect/_plane below); other cams run the Python loop.
+        self._kernel: tuple | None = None
+        if isinstance(cam, BasicCurve):
+            self._kernel = (cam.z_tab, cam.dz_tab, cam.d2z_tab, cam.x0, cam.inv_h, float(cam.grid.size - 1),
+                            self.p2, self.b, self.r0, self.q1, self.q2, self.penetration, self.tol,
+                            int(self.max_it), self.a_cap)
 
     # -- scalar (per tick) --------------------------------------------------------------
     def contact_half_length(self, rho: float) -> float:
@@ -123,6 +131,10 @@ class TandemSolver:
         Phase 2 restarts from phase 1's result rounded to RESTART_QUANTUM; its iterates stay
         within the quantum of the solution, so equal local geometry gives bit-equal output.
         """
+        k = self._kernel
+        if k is not None:
+            a, rho, ls, zf, zr, w, slope, kappa, _t, it, ok = _k2.solve(*k, x, zc)
+            return Plane(x, w, slope, kappa, rho, a, ls, zf, zr, it, ok)
         a0 = self.contact_half_length(self.r0 - zc)
         a, it, ok, ev = self._secant(x, zc, a0)
         if it > 1:

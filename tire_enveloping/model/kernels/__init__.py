@@ -1,0 +1,12 @@
+"""The project's own hot paths, compiled with numba, in one place.
+
+Everything here is a plain function over floats and numpy arrays (no objects), compiled on
+first use and cached on disk (``cache=True``; ``make setup`` warms the cache). The Python
+classes of the model (``tandem.TandemSolver``, ``tandem3d.Tandem3D``) hold the data and call
+these; each kernel repeats the IEEE operations of the reference formulas in the docstrings of
+those classes, so results do not depend on which path computed them.
+
+* :mod:`.tandem2d`: the per-tick a_c loop of the 2D tandem cam on a tabulated basic curve.
+* :mod:`.rows`: the exact cam heights over a piecewise-linear road section, the sections of
+  profile and grid roads, and the n-row (3D) tandem loop.
+"""
