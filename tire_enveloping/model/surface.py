@@ -25,10 +25,17 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
+from .kernels import rows as _rows
 from .road import ProfileError, RoadProfile
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
+# What the compiled 3D tick (kernels/rows.py) needs of a road: its kind and its arrays.
+KernelSpec = tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]
+_NO_F1 = np.zeros(0)
+_NO_I1 = np.zeros(0, dtype=np.int64)
+_NO_F2 = np.zeros((1, 1))
 
 MAX_GRID_NODES = 50_000_000     # RoadSurface.msg: more nodes than this are refused
 MAX_ABS_HEIGHT = 1000.0         # [m] a height beyond this is absurd (a unit error)
@@ -62,30 +69,9 @@ class Surface(Protocol):
         heights z there [m]; the section is linear between breakpoints."""
         ...
 
-
-def _line_crossings(p0: float, d: float, origin: float, step: float, n: int, s_lo: float,
-                    s_hi: float) -> FloatArray:
-    """Path parameters s in (s_lo, s_hi) where p0 + s d crosses the grid lines origin + k step,
-    k = 0..n-1 (none when the line runs parallel to them)."""
-    if abs(d) < 1e-15:
-        return np.empty(0)
-    a, b = (p0 + s_lo * d - origin) / step, (p0 + s_hi * d - origin) / step
-    lo, hi = (a, b) if a <= b else (b, a)
-    k = np.arange(max(0, math.floor(lo) + 1), min(n - 1, math.ceil(hi) - 1) + 1, dtype=float)
-    return (origin + k * step - p0) / d
-
-
-def _merge(s_lo: float, s_hi: float, *parts: FloatArray) -> FloatArray:
-    """Sorted breakpoints with both ends, inner points closer than 1 nm to a neighbour dropped."""
-    s = np.concatenate([np.array([s_lo, s_hi]), *parts])
-    s = np.unique(s[(s >= s_lo) & (s <= s_hi)])
-    if s.size > 2:
-        keep = np.concatenate(([True], np.diff(s) > 1e-9))
-        keep[-1] = True
-        if not keep[-2] and s.size > 2:
-            keep[-2] = False
-        s = s[keep]
-    return s
+    def kernel_spec(self) -> KernelSpec:
+        """The road as the compiled tick reads it: (kind, floats, ints, a, b, grid)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -109,10 +95,15 @@ class ProfileSurface:
 
     def section(self, x0: float, y0: float, hx: float, hy: float, s_lo: float,
                 s_hi: float) -> tuple[FloatArray, FloatArray]:
-        vx = self.profile.x
-        inner = (vx - x0) / hx if abs(hx) >= 1e-15 else np.empty(0)
-        s = _merge(s_lo, s_hi, inner)
-        return s, np.asarray(self.profile.height(x0 + s * hx), dtype=float)
+        vx, vz = self.profile.x, self.profile.z
+        s = np.empty(vx.size + 4)
+        z = np.empty(vx.size + 4)
+        n = _rows.section_profile(vx, vz, float(x0), float(hx), float(s_lo), float(s_hi), s, z)
+        return s[:n].copy(), z[:n].copy()
+
+    def kernel_spec(self) -> KernelSpec:
+        return (_rows.KIND_PROFILE, _NO_F1, _NO_I1, np.ascontiguousarray(self.profile.x),
+                np.ascontiguousarray(self.profile.z), _NO_F2)
 
 
 class GridSurface:
@@ -157,6 +148,7 @@ class GridSurface:
         self.nx, self.ny = int(size_x), int(size_y)
         self.z = arr.reshape(self.ny, self.nx)
         self.z.flags.writeable = False
+        self._zc = np.ascontiguousarray(self.z)
 
     @property
     def resolution(self) -> float:
@@ -192,10 +184,13 @@ class GridSurface:
         """Breakpoints at every crossing of a grid line (and of the grid's border): exact for a
         grid that varies along one axis only; between crossings a bilinear cell is quadratic
         along an oblique line, sampled at its midpoint too."""
-        sx = _line_crossings(x0, hx, self.origin_x, self.dx, self.nx, s_lo, s_hi)
-        sy = _line_crossings(y0, hy, self.origin_y, self.dy, self.ny, s_lo, s_hi)
-        s = _merge(s_lo, s_hi, sx, sy)
-        if abs(hx) > 1e-12 and abs(hy) > 1e-12 and s.size > 1:
-            mid = 0.5 * (s[1:] + s[:-1])
-            s = _merge(s_lo, s_hi, s, mid)
-        return s, self.height(x0 + s * hx, y0 + s * hy)
+        m = int(_rows.grid_section_size(self.dx, self.dy, float(s_lo), float(s_hi)))
+        s = np.empty(m)
+        z = np.empty(m)
+        n = _rows.section_grid(self.origin_x, self.origin_y, self.dx, self.dy, self.nx, self.ny, self.z,
+                               float(x0), float(y0), float(hx), float(hy), float(s_lo), float(s_hi), s, z)
+        return s[:n].copy(), z[:n].copy()
+
+    def kernel_spec(self) -> KernelSpec:
+        return (_rows.KIND_GRID, np.array([self.origin_x, self.origin_y, self.dx, self.dy]),
+                np.array([self.nx, self.ny], dtype=np.int64), _NO_F1, _NO_F1, self._zc)

@@ -20,7 +20,8 @@ so the scalar and array paths perform the same IEEE operations and agree bit for
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,9 +40,15 @@ PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half
 STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
 
 
-@dataclass(frozen=True)
-class Plane:
-    """Effective road plane at one wheel-centre position (fields as EffectiveRoadPlane.msg)."""
+class Plane(NamedTuple):
+    """Effective road plane at one wheel-centre pose (fields as EffectiveRoadPlane.msg).
+
+    The 2D fields first (CONTRACT.md "Messages"), then the loop's bookkeeping, then the 3D
+    fields ("3D roads, the full pose and the contact force"): slope and curvature along the
+    heading h, banking phi across it (+ when the road rises to the left), the plane's unit
+    normal, and each cam row's effective height (right to left). A 2D plane has y = heading =
+    inclination = banking = 0, the normal (-sin(slope), 0, cos(slope)) and one row.
+    """
 
     x: float
     height: float
@@ -54,11 +61,19 @@ class Plane:
     rear_cam_z: float
     iterations: int = 0
     converged: bool = True
+    y: float = 0.0
+    heading: float = 0.0
+    inclination: float = 0.0
+    banking: float = 0.0
+    normal_x: float = 0.0
+    normal_y: float = 0.0
+    normal_z: float = 1.0
+    row_heights: tuple[float, ...] = ()
 
 
 @dataclass
 class PlaneArrays:
-    """The same fields over a whole run (arrays of equal length)."""
+    """The same fields over a whole run (arrays of equal length; row_heights (n, rows))."""
 
     x: np.ndarray
     height: np.ndarray
@@ -71,6 +86,26 @@ class PlaneArrays:
     rear_cam_z: np.ndarray
     iterations: np.ndarray
     converged: np.ndarray
+    y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    heading: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    inclination: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    banking: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    normal_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    normal_y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    normal_z: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    row_heights: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
+
+    def __post_init__(self) -> None:
+        n = self.x.size
+        if self.y.size != n:            # a 2D plane: fill the 3D fields from the 2D ones
+            self.y = np.zeros(n)
+            self.heading = np.zeros(n)
+            self.inclination = np.zeros(n)
+            self.banking = np.zeros(n)
+            self.normal_x = -np.sin(self.slope)
+            self.normal_y = np.zeros(n)
+            self.normal_z = np.cos(self.slope)
+            self.row_heights = np.asarray(self.height, dtype=float).reshape(n, 1)
 
     def __len__(self) -> int:
         return int(self.x.size)
@@ -78,7 +113,11 @@ class PlaneArrays:
     @classmethod
     def from_planes(cls, planes: "list[Plane]") -> "PlaneArrays":
         """Stack per-tick planes into arrays (the stepwise paths of lowpass and replay)."""
-        return cls(**{f: np.array([getattr(p, f) for p in planes]) for f in Plane.__dataclass_fields__})
+        cols = {f: np.array([getattr(p, f) for p in planes]) for f in Plane._fields if f != "row_heights"}
+        rows = max((len(p.row_heights) for p in planes), default=1) or 1
+        rh = np.array([p.row_heights if len(p.row_heights) == rows else (p.height,) * rows for p in planes],
+                      dtype=float).reshape(len(planes), rows)
+        return cls(**cols, row_heights=rh)
 
 
 class TandemSolver:
@@ -133,8 +172,10 @@ class TandemSolver:
         """
         k = self._kernel
         if k is not None:
-            a, rho, ls, zf, zr, w, slope, kappa, _t, it, ok = _k2.solve(*k, x, zc)
-            return Plane(x, w, slope, kappa, rho, a, ls, zf, zr, it, ok)
+            a, rho, ls, zf, zr, w, slope, kappa, t, it, ok = _k2.solve(*k, x, zc)
+            sec = math.sqrt(1.0 + t * t)
+            return Plane(x, w, slope, kappa, rho, a, ls, zf, zr, it, ok, 0.0, 0.0, 0.0, 0.0, -t / sec, 0.0,
+                         1.0 / sec, (w,))
         a0 = self.contact_half_length(self.r0 - zc)
         a, it, ok, ev = self._secant(x, zc, a0)
         if it > 1:
@@ -209,7 +250,9 @@ class TandemSolver:
         w1 = 0.5 * (d1f + d1r)
         w2 = 0.5 * (d2f + d2r)
         kappa = w2 / (1.0 + w1 * w1) ** 1.5
-        return Plane(x, w, math.atan(t), kappa, rho, a, ls, zf, zr, it, converged)
+        sec = math.sqrt(1.0 + t * t)
+        return Plane(x, w, math.atan(t), kappa, rho, a, ls, zf, zr, it, converged, 0.0, 0.0, 0.0, 0.0, -t / sec,
+                     0.0, 1.0 / sec, (w,))
 
     # -- arrays (replay, fitting): the same operations, sample by sample --------------
     def contact_half_length_array(self, rho: np.ndarray) -> np.ndarray:

@@ -1,0 +1,566 @@
+"""The 3D tandem cam per tick, compiled: road sections under n rows, exact cam heights, the loop.
+
+Notation as docs/enveloping_3d.md. For each tick the wheel pose gives the heading psi, the
+inclination gamma and n row origins p_i across the tread; each row's road section is the road
+along the straight line through p_i in the heading direction h (the wheel plane's direction),
+as a piecewise-linear function of the path parameter s. A cam at position X on that line has
+the exact height
+
+    Z(X) = max_s [ section(X + s) + z_e(s) ],   |s| <= a_e                 (App. E.2, exact)
+
+evaluated segment by segment: on a segment of slope m the concave function section + z_e is
+largest at the tangent offset s*(m) (z_e'(s*) = -m) when it lies on the segment, else at the
+segment's nearer end. Segments are scanned outward from the cam apex and the scan stops when
+no remaining vertex, raised by the contour depth at its distance, can beat the best value
+(prefix/suffix maxima of the section heights): a handful of segments per cam on real roads.
+The result is a function of the pose and the road alone (no memory between ticks).
+
+Sections come from the road's own data: a profile's vertices, a grid's cell edges (and cell
+midpoints on oblique lines, where a bilinear cell is quadratic). ``section_*`` kernels give the
+breakpoints; :meth:`tire_enveloping.model.surface.Surface.section` of those roads calls them, so
+the model and any check of it see the same section.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from .tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM, contact_half_length
+
+F1 = npt.NDArray[np.float64]
+F2 = npt.NDArray[np.float64]
+I1 = npt.NDArray[np.int64]
+
+KIND_PROFILE = 0
+KIND_GRID = 1
+
+STATUS_OK = 0
+STATUS_NO_HEIGHT = 1      # the road gives no height (NaN) somewhere under the tyre
+
+DEDUP = 1e-9              # [m] breakpoints closer than this are merged
+
+
+# --- the cam contour (ch. 2.1) ---------------------------------------------------------------
+@njit(cache=True, inline="always")
+def contour(a: float, b: float, c: float, s: float) -> float:
+    """z_e(s) = b (1 - (|s|/a)^c)^(1/c) [m], 0 beyond |s| = a."""
+    u = abs(s) / a
+    if u >= 1.0:
+        return 0.0
+    return b * (1.0 - u ** c) ** (1.0 / c)
+
+
+@njit(cache=True, inline="always")
+def contour_slope(a: float, b: float, c: float, s: float) -> float:
+    """dz_e/ds [-] (|s| kept a hair inside a, as CamShape.slope)."""
+    u = abs(s) / a
+    if u > 1.0 - 1e-12:
+        u = 1.0 - 1e-12
+    sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    return -(b / a) * sg * u ** (c - 1.0) * (1.0 - u ** c) ** (1.0 / c - 1.0)
+
+
+@njit(cache=True, inline="always")
+def tangent_offset(a: float, b: float, c: float, m: float) -> float:
+    """s* [m] where the contour has slope -m (CamShape.tangent_offset)."""
+    r = (abs(m) * a / b) ** (1.0 / (c - 1.0))
+    v = (1.0 + r ** c) ** (-1.0 / c)
+    q = r * v
+    if q > 1.0:
+        q = 1.0
+    sg = 1.0 if m > 0.0 else (-1.0 if m < 0.0 else 0.0)
+    return sg * a * q
+
+
+# --- sections ----------------------------------------------------------------------------------
+@njit(cache=True)
+def _dedup_sorted(s: F1, n: int) -> int:
+    """Sort s[:n] in place, drop points within DEDUP of their predecessor (keep both ends)."""
+    s[:n] = np.sort(s[:n])
+    if n <= 2:
+        return n
+    last = s[n - 1]
+    k = 1
+    for i in range(1, n - 1):
+        if s[i] - s[k - 1] > DEDUP and last - s[i] > DEDUP:
+            s[k] = s[i]
+            k += 1
+    s[k] = last
+    return k + 1
+
+
+@njit(cache=True)
+def section_profile(vx: F1, vz: F1, x0: float, hx: float, s_lo: float, s_hi: float,
+                    s_out: F1, z_out: F1) -> int:
+    """A profile z(x) (uniform across y) along x = x0 + s hx: its vertices and both ends."""
+    n = 0
+    s_out[n] = s_lo
+    n += 1
+    s_out[n] = s_hi
+    n += 1
+    if abs(hx) >= 1e-15:
+        for k in range(vx.size):
+            s = (vx[k] - x0) / hx
+            if s_lo < s < s_hi:
+                s_out[n] = s
+                n += 1
+    n = _dedup_sorted(s_out, n)
+    for i in range(n):
+        z_out[i] = np.interp(x0 + s_out[i] * hx, vx, vz)
+    return n
+
+
+@njit(cache=True, inline="always")
+def grid_height(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z: F2,
+                x: float, y: float) -> float:
+    """Bilinear height of a regular grid (GridSurface.height), edge heights beyond it."""
+    u = (x - ox) / dx
+    v = (y - oy) / dy
+    if u < 0.0:
+        u = 0.0
+    elif u > nx - 1.0:
+        u = nx - 1.0
+    if v < 0.0:
+        v = 0.0
+    elif v > ny - 1.0:
+        v = ny - 1.0
+    i = int(math.floor(u))
+    j = int(math.floor(v))
+    if i > nx - 2:
+        i = nx - 2
+    if j > ny - 2:
+        j = ny - 2
+    fu = u - i
+    fv = v - j
+    z00 = z[j, i]
+    z10 = z[j, i + 1]
+    z01 = z[j + 1, i]
+    z11 = z[j + 1, i + 1]
+    lo = z00 + fu * (z10 - z00)
+    hi = z01 + fu * (z11 - z01)
+    return lo + fv * (hi - lo)
+
+
+@njit(cache=True)
+def _crossing_range(p0: float, d: float, origin: float, step: float, n: int, s_lo: float,
+                    s_hi: float) -> tuple[int, int, int]:
+    """Grid lines k = first..last (stepping by ``inc``) crossed by p0 + s d for s in (s_lo, s_hi),
+    in increasing s; an empty range (first > last for inc = 1) when the line runs parallel."""
+    if abs(d) < 1e-15:
+        return 1, 0, 1
+    a = (p0 + s_lo * d - origin) / step
+    b = (p0 + s_hi * d - origin) / step
+    lo = min(a, b)
+    hi = max(a, b)
+    first = max(0, int(math.floor(lo)) + 1)
+    last = min(n - 1, int(math.ceil(hi)) - 1)
+    if d > 0.0:
+        return first, last, 1
+    return last, first, -1
+
+
+@njit(cache=True)
+def grid_section_size(dx: float, dy: float, s_lo: float, s_hi: float) -> int:
+    """An upper bound of the breakpoints of a grid section of length s_hi - s_lo."""
+    length = s_hi - s_lo
+    return int(length / dx) + int(length / dy) + 8
+
+
+@njit(cache=True)
+def section_grid(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z: F2, x0: float,
+                 y0: float, hx: float, hy: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
+    """A grid along (x0 + s hx, y0 + s hy): both ends and every crossing of a grid line, in
+    order (two monotonic sequences merged), points closer than DEDUP merged. Between
+    breakpoints the section is linear: exact where the grid varies along one axis only (a
+    bilinear cell is quadratic along an oblique line; its curvature inside one cell is not
+    resolved, as the road's own resolution does not resolve it either)."""
+    i0, i1, di = _crossing_range(x0, hx, ox, dx, nx, s_lo, s_hi)
+    j0, j1, dj = _crossing_range(y0, hy, oy, dy, ny, s_lo, s_hi)
+    ni = (i1 - i0) * di + 1 if (i1 - i0) * di >= 0 else 0
+    nj = (j1 - j0) * dj + 1 if (j1 - j0) * dj >= 0 else 0
+    n = 0
+    s_out[0] = s_lo
+    n = 1
+    a = 0
+    b = 0
+    while a < ni or b < nj:
+        sa = (ox + (i0 + a * di) * dx - x0) / hx if a < ni else np.inf
+        sc = (oy + (j0 + b * dj) * dy - y0) / hy if b < nj else np.inf
+        if sa <= sc:
+            v = sa
+            a += 1
+        else:
+            v = sc
+            b += 1
+        if v - s_out[n - 1] > DEDUP and s_hi - v > DEDUP:
+            s_out[n] = v
+            n += 1
+    s_out[n] = s_hi
+    n += 1
+    for i in range(n):
+        z_out[i] = grid_height(ox, oy, dx, dy, nx, ny, z, x0 + s_out[i] * hx, y0 + s_out[i] * hy)
+    return n
+
+
+@njit(cache=True)
+def surface_height(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: float, y: float) -> float:
+    if kind == KIND_PROFILE:
+        return float(np.interp(x, va, vb))
+    return grid_height(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x, y)
+
+
+@njit(cache=True)
+def section_size(kind: int, fp: F1, ip: I1, va: F1, s_lo: float, s_hi: float) -> int:
+    if kind == KIND_PROFILE:
+        return va.size + 4
+    return grid_section_size(fp[2], fp[3], s_lo, s_hi)
+
+
+@njit(cache=True)
+def surface_section(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: float,
+                    hy: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
+    if kind == KIND_PROFILE:
+        return section_profile(va, vb, x0, hx, s_lo, s_hi, s_out, z_out)
+    return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi,
+                        s_out, z_out)
+
+
+# --- the cam on a section ---------------------------------------------------------------------
+CONTOUR_TABLE = 32768     # intervals of the contour table over u = |s|/a in [0, 1]
+TABLE_EXACT_FROM = 0.98   # beyond this u the contour is evaluated exactly (steep near the edge)
+
+
+def contour_table(a: float, b: float, c: float) -> F1:
+    """z_e at u = |s|/a = k / CONTOUR_TABLE (the cam's depth profile, for :func:`cam_height`):
+    linear interpolation in it is within 2.5e-8 m of the exact contour for c >= 1.1."""
+    u = np.linspace(0.0, 1.0, CONTOUR_TABLE + 1)
+    return np.asarray(b * np.clip(1.0 - u ** c, 0.0, 1.0) ** (1.0 / c), dtype=np.float64)
+
+
+@njit(cache=True, inline="always")
+def _ze(tab: F1, a: float, b: float, c: float, s: float) -> float:
+    """z_e(s) [m] from the table (exact near the edge, 0 beyond it)."""
+    u = abs(s) / a
+    if u >= TABLE_EXACT_FROM:
+        return contour(a, b, c, s)
+    f = u * CONTOUR_TABLE
+    k = int(f)
+    t0 = tab[k]
+    return t0 + (f - k) * (tab[k + 1] - t0)
+
+
+@njit(cache=True, inline="always")
+def _ze_upper(tab: F1, a: float, d: float) -> float:
+    """An upper bound of z_e at distance d >= 0 (the table node before d: z_e decreases)."""
+    u = d / a
+    if u >= 1.0:
+        return 0.0
+    return tab[int(u * CONTOUR_TABLE)]
+
+
+@njit(cache=True)
+def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1, smax: F1, tab: F1,
+               a: float, b: float, c: float, x: float) -> tuple[float, float]:
+    """(Z(X), dZ/dX) of one cam centred at X = x on the section (sb, zb)[:n] (module doc).
+
+    ``sstar``/``lift`` cache the tangent offset and contour depth per segment (NaN = not yet
+    computed this tick); ``pmax``/``smax`` are the prefix/suffix maxima of zb; ``tab`` is
+    :func:`contour_table`. Beyond the section's ends the road continues flat at its end heights.
+    dZ/dX is that of the winning term: the segment's slope for a tangent contact (or a window
+    edge), -z_e'(s) for a vertex at offset s."""
+    if x <= sb[0]:
+        j = 0
+    elif x >= sb[n - 1]:
+        j = n - 2
+    else:
+        lo, hi = 0, n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) >> 1
+            if sb[mid] <= x:
+                lo = mid
+            else:
+                hi = mid
+        j = lo
+    best = -np.inf
+    kind = 0          # 0: flat/tangent/edge with slope dslope; 1: vertex at offset s_win
+    dslope = 0.0
+    s_win = 0.0
+    # flat run-outs at the end heights beyond the section
+    if x - a < sb[0]:
+        if x <= sb[0]:
+            best, kind, dslope = zb[0] + b, 0, 0.0
+        else:
+            best, kind, s_win = zb[0] + _ze(tab, a, b, c, sb[0] - x), 1, sb[0] - x
+    if x + a > sb[n - 1]:
+        if x >= sb[n - 1]:
+            v = zb[n - 1] + b
+            if v > best:
+                best, kind, dslope = v, 0, 0.0
+        else:
+            v = zb[n - 1] + _ze(tab, a, b, c, sb[n - 1] - x)
+            if v > best:
+                best, kind, s_win = v, 1, sb[n - 1] - x
+    # scan right from segment j, then left from j-1, while a segment can still win
+    for side in range(2):
+        k = j if side == 0 else j - 1
+        step = 1 if side == 0 else -1
+        while 0 <= k < n - 1:
+            s0 = sb[k] - x
+            s1 = sb[k + 1] - x
+            if s0 >= a or s1 <= -a:
+                break
+            if side == 0:
+                zup = smax[k] + (b if s0 <= 0.0 else _ze_upper(tab, a, s0))
+            else:
+                zup = pmax[k + 1] + (b if s1 >= 0.0 else _ze_upper(tab, a, -s1))
+            if zup + 1e-12 < best:
+                break
+            m = slope[k]
+            if sstar[k] != sstar[k]:      # NaN: not computed yet this tick
+                sstar[k] = tangent_offset(a, b, c, m)
+                lift[k] = contour(a, b, c, sstar[k])
+            lo_s = s0 if s0 > -a else -a
+            hi_s = s1 if s1 < a else a
+            ss = sstar[k]
+            if lo_s <= ss <= hi_s:
+                v = zb[k] + m * (x + ss - sb[k]) + lift[k]
+                if v > best:
+                    best, kind, dslope = v, 0, m
+            elif ss < lo_s:
+                if lo_s == s0:
+                    v = zb[k] + _ze(tab, a, b, c, s0)
+                    if v > best:
+                        best, kind, s_win = v, 1, s0
+                else:
+                    v = zb[k] + m * (x + lo_s - sb[k])
+                    if v > best:
+                        best, kind, dslope = v, 0, m
+            else:
+                if hi_s == s1:
+                    v = zb[k + 1] + _ze(tab, a, b, c, s1)
+                    if v > best:
+                        best, kind, s_win = v, 1, s1
+                else:
+                    v = zb[k] + m * (x + hi_s - sb[k])
+                    if v > best:
+                        best, kind, dslope = v, 0, m
+            k += step
+    if kind == 1:
+        return best, -contour_slope(a, b, c, s_win)
+    return best, dslope
+
+
+# --- the n-row tandem loop -------------------------------------------------------------------------
+@njit(cache=True)
+def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F2, smax: F2, tab: F1,
+               lat: F1, lat_mean: float, lat_ss: float, a_e: float, b_e: float, c_e: float, p2: float,
+               r0: float, pen: bool, cg: float, sg: float, z: float, a: float,
+               zf_out: F1, zr_out: F1) -> tuple[float, float, float, float, float, float, float]:
+    """One evaluation of the plane for a half contact length a [m]:
+    (rho, l_s, mean Z_f, mean Z_r, w, tan(beta), tan(phi)); the rows' cam heights in zf_out/zr_out."""
+    ls = p2 * a
+    if ls < LS_MIN:
+        ls = LS_MIN
+    n = lat.size
+    sw = 0.0
+    st = 0.0
+    sf = 0.0
+    sr = 0.0
+    for i in range(n):
+        zf = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
+                        tab, a_e, b_e, c_e, 0.5 * ls)[0]
+        zr = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
+                        tab, a_e, b_e, c_e, -0.5 * ls)[0]
+        zf_out[i] = zf
+        zr_out[i] = zr
+        sf += zf
+        sr += zr
+        sw += 0.5 * (zf + zr) - b_e
+        st += (zf - zr) / ls
+    w = sw / n
+    tb = st / n
+    tphi = 0.0
+    if n > 1:
+        num = 0.0
+        for i in range(n):
+            num += (lat[i] - lat_mean) * (0.5 * (zf_out[i] + zr_out[i]) - b_e - w)
+        tphi = num / lat_ss
+    gap = z - w + lat_mean * tphi          # (C - P0) . (-tan(beta) h - tan(phi) l + e_z)
+    if pen:
+        rho = r0 - gap / math.sqrt(1.0 + tb * tb + tphi * tphi)
+    else:
+        rho = (r0 - gap / (cg + sg * tphi)) * math.sqrt(1.0 + tb * tb)
+    return rho, ls, sf / n, sr / n, w, tb, tphi
+
+
+@njit(cache=True)
+def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
+         x: float, y: float, z: float, psi: float, gamma: float,
+         r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
+         pen: bool, tol: float, max_it: int, a_cap: float, width: float, fd_h: float,
+         tab: F1, row_heights: F1, front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
+                                                             float, float, float, float, float, float,
+                                                             int, bool, float]:
+    """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
+    gamma [rad] on a surface (docs/enveloping_3d.md). Fills ``row_heights`` (w_i, right to
+    left), ``front_z``/``rear_z`` (each row's Z_f, Z_r) and returns
+    (status, a_c, rho, l_s, Z_f, Z_r, w, tan(beta), curvature, tan(phi), n_x, n_y, n_z,
+    iterations, converged, lateral offset of the contact centre)."""
+    n = row_heights.size
+    ch = math.cos(psi)
+    sh = math.sin(psi)
+    cg = math.cos(gamma)
+    sg = math.sin(gamma)
+    z_under = surface_height(kind, fp, ip, va, vb, z2, x, y)
+    if z_under != z_under:
+        return (STATUS_NO_HEIGHT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, False, 0.0)
+    r = (z - z_under) * cg
+    if r < 0.0:
+        r = 0.0
+    elif r > r0:
+        r = r0
+    rho0 = r0 - r
+    a_hi = contact_half_length(q1, q2, r0, min(r0, rho0 + 0.05))
+    reach = 0.5 * p2 * a_hi + a_e + 0.01
+    lat = np.empty(n)
+    for i in range(n):
+        eta = -0.5 * width + (i + 0.5) * width / n if n > 1 else 0.0
+        lat[i] = eta * cg + r * sg
+    lat_mean = 0.0
+    for i in range(n):
+        lat_mean += lat[i]
+    lat_mean /= n
+    lat_ss = 0.0
+    for i in range(n):
+        lat_ss += (lat[i] - lat_mean) ** 2
+    m = section_size(kind, fp, ip, va, -reach, reach)
+    sb = np.empty((n, m))
+    zb = np.empty((n, m))
+    slope = np.empty((n, m))
+    sstar = np.full((n, m), np.nan)
+    lift = np.empty((n, m))
+    pmax = np.empty((n, m))
+    smax = np.empty((n, m))
+    npts = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        x0 = x - lat[i] * sh
+        y0 = y + lat[i] * ch
+        k = surface_section(kind, fp, ip, va, vb, z2, x0, y0, ch, sh, -reach, reach, sb[i], zb[i])
+        npts[i] = k
+        for j in range(k):
+            if zb[i, j] != zb[i, j]:
+                return (STATUS_NO_HEIGHT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0,
+                        False, 0.0)
+        for j in range(k - 1):
+            slope[i, j] = (zb[i, j + 1] - zb[i, j]) / (sb[i, j + 1] - sb[i, j])
+        pmax[i, 0] = zb[i, 0]
+        for j in range(1, k):
+            pmax[i, j] = max(pmax[i, j - 1], zb[i, j])
+        smax[i, k - 1] = zb[i, k - 1]
+        for j in range(k - 2, -1, -1):
+            smax[i, j] = max(smax[i, j + 1], zb[i, j])
+
+    # the a_c loop: secant from the flat-road a_c, restart from the rounded result, bisection
+    # fallback (as the 2D loop, kernels/tandem2d.py)
+    a0 = contact_half_length(q1, q2, r0, rho0)
+    best_a = a0
+    ok = False
+    it_total = 0
+    start = a0
+    for phase in range(2):
+        a = start
+        ev = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat, lat_mean, lat_ss, a_e, b_e, c_e,
+                        p2, r0, pen, cg, sg, z, a, front_z, rear_z)
+        g = contact_half_length(q1, q2, r0, ev[0]) - a
+        it = 1
+        ok = abs(g) <= tol
+        a_eval = a
+        if not ok:
+            a_prev = a
+            g_prev = g
+            a = a + g
+            while it < max_it:
+                ev = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat, lat_mean, lat_ss, a_e, b_e,
+                                c_e, p2, r0, pen, cg, sg, z, a, front_z, rear_z)
+                a_eval = a
+                g = contact_half_length(q1, q2, r0, ev[0]) - a
+                it += 1
+                if abs(g) <= tol:
+                    ok = True
+                    break
+                den = g - g_prev
+                a_new = a - g * (a - a_prev) / den if den != 0.0 else a + g
+                if not (0.0 <= a_new <= a_cap):
+                    a_new = a + g
+                    if a_new < 0.0:
+                        a_new = 0.0
+                a_prev = a
+                g_prev = g
+                a = a_new
+        it_total += it
+        best_a = a if ok else a_eval
+        if phase == 0:
+            if it <= 1:
+                break
+            start = math.floor(best_a / RESTART_QUANTUM + 0.5) * RESTART_QUANTUM
+    if not ok:                         # bisection on g(a) = a_c(rho(a)) - a
+        lo = 0.0
+        hi = a0
+        g0 = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat,
+                                 lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, a0, front_z,
+                                 rear_z)[0]) - a0
+        it_total += 1
+        done = False
+        if g0 >= 0.0:
+            lo = a0
+            hi = a_cap
+            it_total += 1
+            ghi = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat,
+                                      lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, hi, front_z,
+                                      rear_z)[0]) - hi
+            if ghi >= 0.0:
+                best_a = hi
+                done = True
+        if not done:
+            cnt = 0
+            while hi - lo > tol and cnt < BISECT_MAX:
+                mid = 0.5 * (lo + hi)
+                cnt += 1
+                gm = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab,
+                                         lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, mid,
+                                         front_z, rear_z)[0]) - mid
+                if gm >= 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            it_total += cnt
+            best_a = lo
+            ok = hi - lo <= tol
+    rho, ls, zf, zr, w, tb, tphi = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat, lat_mean,
+                                              lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, best_a,
+                                              front_z, rear_z)
+    # curvature along h: central differences of each row's dZ/dX at the two cams
+    w1 = 0.0
+    w2 = 0.0
+    for i in range(n):
+        row_heights[i] = 0.5 * (front_z[i] + rear_z[i]) - b_e
+        d = 0.0
+        dd = 0.0
+        for xc in (0.5 * ls, -0.5 * ls):
+            dp = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
+                            tab, a_e, b_e, c_e, xc + fd_h)[1]
+            dm = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
+                            tab, a_e, b_e, c_e, xc - fd_h)[1]
+            d += 0.25 * (dp + dm)
+            dd += 0.5 * (dp - dm) / (2.0 * fd_h)
+        w1 += d / n
+        w2 += dd / n
+    kappa = w2 / (1.0 + w1 * w1) ** 1.5
+    nn = math.sqrt(1.0 + tb * tb + tphi * tphi)
+    nx = (-tb * ch + tphi * sh) / nn
+    ny = (-tb * sh - tphi * ch) / nn
+    nz = 1.0 / nn
+    return (STATUS_OK, best_a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it_total, ok, lat_mean)

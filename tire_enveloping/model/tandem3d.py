@@ -1,0 +1,75 @@
+"""The 3D tandem cam: n_width rows of front/rear cams across the tread on a road surface.
+
+docs/enveloping_3d.md derives the equations; in short, for the wheel centre C = (x, y, z) at
+heading psi (h forward, l left) and inclination gamma:
+
+    r     = clip((z - z_road(x, y)) cos(gamma), 0, R0)     radial height of the centre
+    eta_i = -W/2 + (i + 1/2) W/n                            axle offset of row i (right to left)
+    lat_i = eta_i cos(gamma) + r sin(gamma)                 its lateral position along l
+    row i runs over the road along the line (x, y) + lat_i l + s h
+    Z_f,i = Z_i(+l_s/2), Z_r,i = Z_i(-l_s/2)                exact cam heights (kernels/rows.py)
+    w_i   = (Z_f,i + Z_r,i)/2 - b_e                          the row's effective height
+    w     = mean w_i,   tan(beta) = mean (Z_f,i - Z_r,i)/l_s
+    tan(phi) = sum (lat_i - lat)(w_i - w) / sum (lat_i - lat)^2     banking (least squares)
+    gap   = z - w + lat tan(phi)                            (C - P0) . (-tan(beta) h - tan(phi) l + e_z)
+    rho   = (R0 - gap / (cos(gamma) + sin(gamma) tan(phi))) sqrt(1 + tan^2 beta)     'axle'
+    rho   = R0 - gap / sqrt(1 + tan^2 beta + tan^2 phi)                             'penetration'
+    a_c   = q_Ra2 rho + q_Ra1 sqrt(rho R0),  l_s = 2 a_c p_LS         (5.1), (5.2): the same loop
+
+With n = 1, gamma = 0 and a profile road along x this is the 2D model (eq. 2.5, 5.1-5.3).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from .kernels import rows as _rows
+from .params import CamParams, EnvelopingParams, TireParams
+from .surface import KernelSpec, Surface
+from .tandem import Plane, PlaneArrays
+
+FD_STEP = 1e-4   # [m] central difference of the rows' dZ/dX for the curvature (the 2D grid step)
+
+
+class RoadHeightError(ValueError):
+    """The road gives no height under the tyre (an OpenCRG border mode 'none')."""
+
+
+class Tandem3D:
+    """Effective road plane of one tyre on a :class:`~tire_enveloping.model.surface.Surface`."""
+
+    def __init__(self, surface: Surface, tire: TireParams, cams: CamParams, env: EnvelopingParams) -> None:
+        self.surface = surface
+        self.n_rows = int(cams.n_width)
+        spec: KernelSpec = surface.kernel_spec()
+        r0 = tire.unloaded_radius
+        self._args = (*spec,)
+        self._tyre = (r0, tire.q_ra1, tire.q_ra2, cams.a_e, cams.b_e, cams.c_e, 2.0 * cams.p_ls,
+                      env.deflection == "penetration", env.loop_tolerance, int(env.max_iterations), 2.0 * r0,
+                      float(tire.width), FD_STEP)
+        self._tab = _rows.contour_table(cams.a_e, cams.b_e, cams.c_e)
+        self._rows = np.empty(self.n_rows)
+        self._front = np.empty(self.n_rows)
+        self._rear = np.empty(self.n_rows)
+
+    def solve(self, x: float, y: float, z: float, heading: float, inclination: float) -> Plane:
+        """The plane for the wheel centre (x, y, z) [m] at heading and inclination [rad]; raises
+        RoadHeightError where the road has no height under the tyre."""
+        rows = self._rows
+        r = _rows.tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front, self._rear)
+        if r[0] != _rows.STATUS_OK:
+            raise RoadHeightError(f"the road gives no height under the tyre at x={x:g}, y={y:g} m")
+        (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r
+        return Plane(x, w, math.atan(tb), kappa, rho, a, ls, zf, zr, it, ok, y, heading, inclination,
+                     math.atan(tphi), nx, ny, nz, tuple(rows.tolist()))
+
+    def solve_array(self, x: npt.ArrayLike, y: npt.ArrayLike, z: npt.ArrayLike, heading: npt.ArrayLike,
+                    inclination: npt.ArrayLike) -> PlaneArrays:
+        """``solve`` for every sample (the same kernel, so replay equals the node bit for bit)."""
+        xs, ys, zs, hs, gs = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), np.shape(x)))
+                              for v in (x, y, z, heading, inclination))
+        return PlaneArrays.from_planes([self.solve(float(a), float(b), float(c), float(d), float(e))
+                                        for a, b, c, d, e in zip(xs.ravel(), ys.ravel(), zs.ravel(), hs.ravel(),
+                                                                 gs.ravel())])
