@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -15,12 +16,30 @@ from .cam import CamCurve, CamShape, make_cam
 from .effects import REGISTRY, EffectTrace
 from .force import symmetric_force, symmetric_force_scalar
 from .params import ModelParams
+from .paramspec import ParameterError
 from .road import RoadProfile
+from .surface import ProfileSurface, Surface
 from .tandem import Plane, PlaneArrays, TandemSolver
+from .tandem3d import RoadHeightError, Tandem3D
 
 
 RANGE_MARGIN = 0.2  # [m] beyond a declared x_range, for the cams' half tandem base
 POSE_LIMIT = 1e6    # [m] a pose coordinate beyond this is rejected: finite, but no tyre is there
+
+
+def travelled(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """Distance travelled along the heading [m], as the effects see a 3D drive: s_0 = x_0 cos(psi_0)
+    + y_0 sin(psi_0), then s_k = s_(k-1) + (dx, dy) . h_k (negative when reversing); x itself
+    on a straight drive along +x from y = 0 (the 2D rig)."""
+    n = x.size
+    if n == 0:
+        return np.zeros(0)
+    ch = np.array([math.cos(h) for h in heading.tolist()])   # libm, as Stepper.step_pose
+    sh = np.array([math.sin(h) for h in heading.tolist()])
+    d = np.empty(n)
+    d[0] = x[0] * ch[0] + y[0] * sh[0]
+    d[1:] = np.diff(x) * ch[1:] + np.diff(y) * sh[1:]
+    return np.cumsum(d)
 
 
 def pose_ok(x: float, z: float) -> bool:
@@ -44,8 +63,7 @@ class SimResult:
     warnings: list[str] = field(default_factory=list)
 
 
-@dataclass(frozen=True)
-class Tick:
+class Tick(NamedTuple):
     """One processed pose: the plane and the EnvelopingState fields."""
 
     plane: Plane
@@ -64,42 +82,151 @@ def _cam_key(p: ModelParams) -> tuple:
 
 
 class Model:
-    """A tyre (parameters) on a road; rebuilds the cam curve only when the road or cam shape changes."""
+    """A tyre (parameters) on a road; rebuilds the cam curve only when the road or cam shape changes.
 
-    def __init__(self, params: ModelParams, road: RoadProfile,
+    The road is a :class:`~tire_enveloping.model.road.RoadProfile` (the 2D rig road) or any
+    :class:`~tire_enveloping.model.surface.Surface` (a height grid, an OpenCRG road). Poses with
+    heading 0, inclination 0 on a profile with ``cam.n_width`` 1 run the 2D tandem cam (eq.
+    5.1-5.3, exactly as before the 3D road); every other pose runs the n-row 3D tandem
+    (tandem3d.py), whose n = 1 limit on a profile along x is the 2D model.
+    """
+
+    def __init__(self, params: ModelParams, road: RoadProfile | Surface,
                  x_range: tuple[float, float] | None = None) -> None:
         """``x_range`` [m]: wheel-centre positions the caller will simulate (a fit's runs);
         the fast cam curve is then tabulated only there, plus ``RANGE_MARGIN``."""
         self._cam: CamCurve | None = None
         self._cam_for: tuple | None = None
         self._x_range = None if x_range is None else (x_range[0] - RANGE_MARGIN, x_range[1] + RANGE_MARGIN)
-        self.road = road
         self.params = params
+        self._set_road(road)
         self._rebuild()
 
+    def _set_road(self, road: RoadProfile | Surface) -> None:
+        if isinstance(road, RoadProfile):
+            self.road: RoadProfile | None = road
+            self.surface: Surface = ProfileSurface(road)
+        else:
+            self.road = road.profile if isinstance(road, ProfileSurface) else None
+            self.surface = road
+
+    @property
+    def planar(self) -> bool:
+        """True when the 2D tandem cam serves poses at heading 0 and inclination 0."""
+        return self.road is not None and self.params.cam.n_width == 1
+
     def _rebuild(self) -> None:
-        key = (id(self.road), _cam_key(self.params))
-        if self._cam is None or key != self._cam_for:
-            c, e = self.params.cam, self.params.enveloping
-            self._cam = make_cam(self.road, CamShape(c.a_e, c.b_e, c.c_e), e.algorithm, e.d_step,
-                                 e.grid_step, self._x_range)
-            self._cam_for = key
         p = self.params
-        self.solver = TandemSolver(self._cam, p.tire, p.cam, p.enveloping)
-        self.effects = [REGISTRY[name](p.effects[name], tire=p.tire, road=self.road) for name in p.enabled_effects()]
+        if self.road is not None:
+            key = (id(self.road), _cam_key(p))
+            if self._cam is None or key != self._cam_for:
+                c, e = p.cam, p.enveloping
+                self._cam = make_cam(self.road, CamShape(c.a_e, c.b_e, c.c_e), e.algorithm, e.d_step,
+                                     e.grid_step, self._x_range)
+                self._cam_for = key
+            self.solver: TandemSolver | None = TandemSolver(self._cam, p.tire, p.cam, p.enveloping)
+        else:
+            self._cam, self._cam_for, self.solver = None, None, None
+        self._solver3d: Tandem3D | None = None
+        if self.road is None and p.enveloping.loop == "lowpass":
+            raise ParameterError("enveloping.loop 'lowpass' is the 2D thesis loop; a 3D road needs fixed_point")
+        self.effects = [self._effect(name) for name in p.enabled_effects()]
+
+    def _effect(self, name: str) -> Any:
+        """The enabled effect ``name`` on this road. Effects of the local tread strain
+        (``uses_pose``) need the longitudinal profile of the 2D rig road."""
+        p = self.params
+        group = p.effects[name]
+        if self.road is not None:
+            return REGISTRY[name](group, tire=p.tire, road=self.road)
+        why = (f"{name}.variant {getattr(group, 'variant', '')!r} needs a longitudinal road profile (the 2D "
+               "rig road); this road is a 3D surface")
+        try:
+            eff = REGISTRY[name](group, tire=p.tire, road=None)
+        except (TypeError, AttributeError, ValueError):
+            raise ParameterError(why) from None
+        if getattr(eff, "uses_pose", False):
+            raise ParameterError(why)
+        return eff
+
+    @property
+    def solver3d(self) -> Tandem3D:
+        """The n-row 3D tandem cam on this road (built on first use)."""
+        if self._solver3d is None:
+            p = self.params
+            self._solver3d = Tandem3D(self.surface, p.tire, p.cam, p.enveloping)
+        return self._solver3d
 
     def set_params(self, params: ModelParams) -> None:
         self.params = params
         self._rebuild()
 
-    def set_road(self, road: RoadProfile) -> None:
-        self.road = road
-        self._rebuild()
+    def set_road(self, road: RoadProfile | Surface) -> None:
+        old = (self.road, self.surface)
+        self._set_road(road)
+        try:
+            self._rebuild()
+        except ParameterError:
+            self.road, self.surface = old
+            self._rebuild()
+            raise
 
     @property
     def cam(self) -> CamCurve:
-        assert self._cam is not None
+        assert self._cam is not None, "no 2D cam curve: the road is a 3D surface"
         return self._cam
+
+    def simulate_poses(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, heading: np.ndarray,
+                       inclination: np.ndarray, t: np.ndarray | None = None) -> SimResult:
+        """Run full wheel poses in order: centre (x, y, z) [m], heading and inclination [rad]
+        (pose.heading_inclination), t [s]. Each sample takes the path the Stepper takes, so the
+        two agree sample for sample; effects see the travelled distance along the heading."""
+        x = np.ascontiguousarray(x, dtype=float)
+        shape = x.shape
+        y, z, heading, inclination = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), shape))
+                                      for v in (y, z, heading, inclination))
+        t = np.arange(x.size, dtype=float) if t is None else np.ascontiguousarray(t, dtype=float)
+        if not (x.size == t.size):
+            raise ValueError(f"simulate_poses: x and t lengths differ ({x.size}, {t.size})")
+        lim = POSE_LIMIT
+        bad = np.flatnonzero(~((np.abs(x) <= lim) & (np.abs(y) <= lim) & (np.abs(z) <= lim) & np.isfinite(t)
+                               & np.isfinite(heading) & np.isfinite(inclination)))
+        if bad.size:
+            raise ValueError(f"simulate_poses: non-finite pose, or one beyond +-{lim:g} m, at sample "
+                             f"{int(bad[0])} ({bad.size} samples)")
+        flat2d = (heading == 0.0) & (inclination == 0.0) if self.planar else np.zeros(x.size, dtype=bool)
+        if flat2d.all():
+            plane = self.solver.solve_array(x, z) if self.solver is not None else None  # type: ignore[union-attr]
+            assert plane is not None
+            plane.y = y.copy()
+        else:
+            ticks: list[Plane] = []
+            s3 = self.solver3d
+            two = self.solver
+            for i in range(x.size):
+                xi, yi, zi = float(x[i]), float(y[i]), float(z[i])
+                if flat2d[i] and two is not None:
+                    pl = two.solve(xi, zi)
+                    ticks.append(pl._replace(y=yi) if yi != 0.0 else pl)
+                else:
+                    try:
+                        ticks.append(s3.solve(xi, yi, zi, float(heading[i]), float(inclination[i])))
+                    except RoadHeightError as e:
+                        raise ValueError(f"simulate_poses: sample {i}: {e}") from None
+            plane = PlaneArrays.from_planes(ticks)
+        path = travelled(x, y, heading)
+        f_sym, fz, kz, cycle_count, scale = self.forces(plane, path, t, z)
+        off = ~np.asarray(self.surface.on_road(x, y), dtype=bool)
+        ood = self._out_of_domain(path, t)
+        warnings = []
+        if not plane.converged.all():
+            warnings.append(f"a_c loop did not converge at {int((~plane.converged).sum())} samples")
+        if off.any():
+            warnings.append(f"{int(off.sum())} poses off the road's area: its border rule applied")
+        if ood.any():
+            warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
+                            f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
+        return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings)
 
     def simulate(self, x: np.ndarray, z: np.ndarray, t: np.ndarray | None = None) -> SimResult:
         """Run the poses (x [m], z [m] wheel-centre height, t [s]) in order."""
@@ -113,6 +240,8 @@ class Model:
             raise ValueError(f"simulate: non-finite pose, or one beyond +-{POSE_LIMIT:g} m, at sample "
                              f"{int(bad[0])} ({bad.size} samples)")
         env = self.params.enveloping
+        if self.solver is None:
+            raise ValueError("simulate(x, z, t) runs the 2D rig road; on a 3D surface use simulate_poses")
         if env.loop == "lowpass":
             plane = self._lowpass(x, z, t)
         else:
@@ -123,6 +252,7 @@ class Model:
             self._rebuild()
             return self.simulate(x, z, t)
         f_sym, fz, kz, cycle_count, scale = self.forces(plane, x, t, z)
+        assert self.road is not None
         off = (x < self.road.x_min) | (x > self.road.x_max)
         ood = self._out_of_domain(x, t)
         warnings = []
@@ -175,6 +305,7 @@ class Model:
         return out
 
     def _lowpass(self, x: np.ndarray, z: np.ndarray, t: np.ndarray) -> PlaneArrays:
+        assert self.solver is not None
         st = _LowpassLoop(self.solver, self.params.enveloping.lowpass_cutoff)
         return PlaneArrays.from_planes([st.step(float(xi), float(zi), float(ti)) for xi, zi, ti in zip(x, z, t)])
 
@@ -224,7 +355,9 @@ class Stepper:
         self._soft_stepper = self._steppers[enabled.index("softening")] if self._soft else None
         self._max_v = m.params.softening.max_speed
         self._last: tuple[float, float] | None = None
-        m.cam.prepare_ticks()       # here, not on the first tick (a stall inside a 1 kHz loop)
+        self._path: tuple[float, float, float] | None = None     # (x, y, s) of the last pose tick
+        if m.solver is not None:
+            m.cam.prepare_ticks()       # here, not on the first tick (a stall inside a 1 kHz loop)
 
     def reset(self) -> None:
         """Forget every effect's memory and the loop state (a fresh tyre)."""
@@ -233,21 +366,29 @@ class Stepper:
         if self._lowpass is not None:
             self._lowpass.reset()
         self._last = None
+        self._path = None
 
     def set_params(self, params: ModelParams) -> None:
         """New parameters; effect memories restart."""
         self.model.set_params(params)
         self._sync()
 
-    def set_road(self, road: RoadProfile) -> None:
-        """A new road under the same tyre: the effects keep their memory."""
-        self.model.set_road(road)
+    def set_road(self, road: RoadProfile | Surface) -> None:
+        """A new road under the same tyre: the effects keep their memory (raises ParameterError,
+        road unchanged, when an enabled effect cannot run on it)."""
+        m = self.model
+        was_planar = m.road is not None
+        m.set_road(road)
+        if (m.road is not None) != was_planar:          # effects were rebuilt for the new kind of road
+            self._sync()
+            return
         for s, pose in zip(self._steppers, self._pose):
             if pose:
-                s.set_road(road)
+                s.set_road(m.road)
         if self._lowpass is not None:
-            self._lowpass.solver = self.model.solver
-        self.model.cam.prepare_ticks()
+            self._lowpass.solver = m.solver
+        if m.solver is not None:
+            m.cam.prepare_ticks()
 
     def step(self, x: float, z: float, t: float) -> Tick:
         """Process the pose (x [m], z [m]) at time t [s]. Inputs must be finite."""
@@ -271,7 +412,58 @@ class Stepper:
             dt = t - self._last[1]
             ood = dt > 0.0 and abs(x - self._last[0]) / dt > self._max_v
         self._last = (x, t)
-        off = not (m.road.x_min <= x <= m.road.x_max)
+        road = m.road
+        off = road is None or not (road.x_min <= x <= road.x_max)
+        return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
+
+    def step_pose(self, x: float, y: float, z: float, heading: float, inclination: float, t: float) -> Tick:
+        """Process a full wheel pose: centre (x, y, z) [m], heading and inclination [rad], time t
+        [s] (inputs finite). Raises RoadHeightError (state unchanged) where the road gives no
+        height under the tyre. Effects see the distance travelled along the heading
+        (:func:`travelled`), so a straight drive along +x gives them x as in :meth:`step`."""
+        m = self.model
+        if self._lowpass is None and m.planar and heading == 0.0 and inclination == 0.0:
+            plane = m.solver.solve(x, z)       # type: ignore[union-attr]
+            if y != 0.0:
+                plane = plane._replace(y=y)
+            road = m.road
+            off = not (road.x_min <= x <= road.x_max)   # type: ignore[union-attr]
+        elif self._lowpass is not None:
+            if heading != 0.0 or inclination != 0.0:
+                raise RoadHeightError("enveloping.loop 'lowpass' runs the 2D rig case only "
+                                      "(heading 0, inclination 0)")
+            plane = self._lowpass.step(x, z, t)
+            road = m.road
+            off = road is None or not (road.x_min <= x <= road.x_max)
+        else:
+            plane = m.solver3d.solve(x, y, z, heading, inclination)
+            off = not bool(m.surface.on_road(np.array([x]), np.array([y]))[0])
+        ch, sh = math.cos(heading), math.sin(heading)
+        last = self._path
+        if last is None:
+            s = x * ch + y * sh
+        else:
+            s = last[2] + ((x - last[0]) * ch + (y - last[1]) * sh)
+        self._path = (x, y, s)
+        rho = plane.deflection
+        f_sym, k_sym = symmetric_force_scalar(rho, m.params.tire)
+        fz, kz = f_sym, k_sym
+        for st, pose in zip(self._steppers, self._pose):
+            if pose:
+                fz, kz = st.step(rho, s, t, fz, kz, z)
+            else:
+                fz, kz = st.step(rho, s, t, fz, kz)
+        n_t, scale = 0.0, 0.0
+        if self._soft_stepper is not None:
+            stt = self._soft_stepper.state()
+            n_t, scale = stt["cycle_count"], stt["stiffness_scale"]
+        if fz < 0.0:
+            fz, kz = 0.0, 0.0
+        ood = False
+        if self._soft and self._last is not None:
+            dt = t - self._last[1]
+            ood = dt > 0.0 and abs(s - self._last[0]) / dt > self._max_v
+        self._last = (s, t)
         return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
 
 

@@ -1,0 +1,216 @@
+"""The 3D tandem cam (n_width rows across the tread) on height grids: its 2D limit, banking,
+partial-width and oblique obstacles, the inclined wheel and the contact force (issue 10,
+"Checks that must hold"). docs/enveloping_3d.md gives the equations."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
+from tire_enveloping.model.pose import heading_inclination, quaternion_from
+from tire_enveloping.model.surface import GridSurface
+
+from conftest import thesis_params
+
+LOAD = 3500
+WIDTH = 0.2
+
+
+def params(n_width: int = 1, **over: object):
+    p = thesis_params("a", LOAD, **{"softening.enabled": False, **over})
+    if n_width > 1:
+        p = p.with_values(**{"cam.n_width": n_width, "tire.width": WIDTH})
+    return p
+
+
+def grid_of(fn, x0=-0.6, x1=0.6, y0=-0.6, y1=0.6, res=0.005) -> GridSurface:
+    """A grid whose height at node (x, y) is fn(x, y)."""
+    xs = np.arange(x0, x1 + res / 2, res)
+    ys = np.arange(y0, y1 + res / 2, res)
+    X, Y = np.meshgrid(xs, ys)
+    return GridSurface(x0, y0, res, res, xs.size, ys.size, fn(X, Y).ravel())
+
+
+def drive(model: Model, heading: float, d: np.ndarray, z: float, lateral: float = 0.0,
+          inclination: float = 0.0):
+    """Poses along the heading at distances d [m] (lateral offset along l), centre height z."""
+    h = np.array([math.cos(heading), math.sin(heading)])
+    lv = np.array([-math.sin(heading), math.cos(heading)])
+    xy = d[:, None] * h + lateral * lv
+    st = model.stepper()
+    ticks = [st.step_pose(float(px), float(py), z, heading, inclination, float(k) * 0.01)
+             for k, (px, py) in enumerate(xy)]
+    return ticks
+
+
+def fz_of(ticks) -> np.ndarray:
+    return np.array([t.fz for t in ticks])
+
+
+D = np.arange(-0.25, 0.25 + 1e-9, 5e-4)
+
+
+@pytest.fixture(scope="module")
+def fz_2d() -> np.ndarray:
+    """The 2D model's fz over the cleat, its basic curve tabulated at 10 um: at the default
+    0.1 mm step, linear interpolation across the kinks where the winning contact changes errs by
+    up to 3.4 um in a cam height (0.28 N) while the 3D rows evaluate the cam heights exactly."""
+    p = params(**{"enveloping.grid_step": 1e-5})
+    z = fixed_axle_height(LOAD, p)
+    return Model(p, trapezoidal_cleat()).simulate(D, np.full_like(D, z)).fz
+
+
+@pytest.mark.parametrize("n_width", [1, 10])
+@pytest.mark.parametrize("heading_deg", [0.0, 90.0, 180.0])
+def test_grid_uniform_across_the_tread_gives_the_2d_force(fz_2d, n_width, heading_deg):
+    """A grid of the cleat along the heading (vertices on grid nodes): the 2D profile's fz to 0.1 N."""
+    psi = math.radians(heading_deg)
+    prof = trapezoidal_cleat()
+    g = grid_of(lambda X, Y: prof.height(X * math.cos(psi) + Y * math.sin(psi)))
+    p = params(n_width)
+    z = fixed_axle_height(LOAD, p)
+    ticks = drive(Model(p, g), psi, D, z)
+    err = np.abs(fz_of(ticks) - fz_2d).max()
+    assert err < 0.1, f"3D fz departs from the 2D profile's by {err:.3f} N"
+    assert max(abs(t.plane.banking) for t in ticks) < 1e-9
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 30.0, 90.0, 150.0])
+def test_plane_banked_by_phi_gives_banking_phi_across_the_heading(heading_deg):
+    phi = math.radians(4.0)
+    psi = math.radians(heading_deg)
+    g = grid_of(lambda X, Y: Y * math.tan(phi))
+    p = params(10)
+    m = Model(p, g)
+    st = m.stepper()
+    x, y = 0.05, 0.1
+    tick = st.step_pose(x, y, fixed_axle_height(LOAD, p) + y * math.tan(phi), psi, 0.0, 0.0)
+    want = math.atan(math.tan(phi) * math.cos(psi))
+    assert tick.plane.banking == pytest.approx(want, abs=1e-4)
+    # The height is the road's under the centre; where the heading climbs the bank, the cams
+    # sit on a slope m = tan(phi) sin(psi) and lift the tandem by max_s(m s + z_e(s)) - b_e
+    # (2.3e-5 m at 30 deg, 1.7e-4 m at 90 deg), as the 2D tandem does on any slope.
+    from tire_enveloping.model.cam import CamShape
+    shape = CamShape(p.cam.a_e, p.cam.b_e, p.cam.c_e)
+    m_slope = math.tan(phi) * math.sin(psi)
+    s_star = float(shape.tangent_offset(np.array(m_slope)))
+    lift = m_slope * s_star + float(shape.height(np.array(s_star))) - p.cam.b_e
+    assert tick.plane.height == pytest.approx(y * math.tan(phi) + lift, abs=1e-9)
+    assert tick.plane.slope == pytest.approx(math.atan(math.tan(phi) * math.sin(psi)), abs=1e-4)
+
+
+def test_inclined_wheel_on_a_plane_banked_alike_gives_the_flat_road_force():
+    """gamma = phi on z = y tan(phi), the centre at the flat case's distance along the normal."""
+    p = params(10)
+    z0 = fixed_axle_height(LOAD, p)
+    flat = Model(p, grid_of(lambda X, Y: 0.0 * X)).stepper().step_pose(0.0, 0.0, z0, 0.0, 0.0, 0.0).fz
+    for deg in (3.0, 8.0, -5.0):
+        phi = math.radians(deg)
+        g = grid_of(lambda X, Y: Y * math.tan(phi))
+        n = np.array([0.0, -math.sin(phi), math.cos(phi)])
+        c = z0 * n                    # the foot point (0, 0, 0) is on the plane
+        tick = Model(p, g).stepper().step_pose(float(c[0]), float(c[1]), float(c[2]), 0.0, phi, 0.0)
+        assert tick.fz == pytest.approx(flat, abs=0.1), f"phi = gamma = {deg} deg"
+
+
+def _half_cleat(side: int):
+    prof = trapezoidal_cleat()
+    return grid_of(lambda X, Y: prof.height(X) * ((side * Y) > 0.0))
+
+
+def test_cleat_under_one_half_of_the_tread_banks_the_plane_with_mirrored_histories():
+    p = params(10)
+    z = fixed_axle_height(LOAD, p)
+    full = fz_of(drive(Model(p, grid_of(lambda X, Y: trapezoidal_cleat().height(X))), 0.0, D, z))
+    left = drive(Model(p, _half_cleat(+1)), 0.0, D, z)
+    right = drive(Model(p, _half_cleat(-1)), 0.0, D, z)
+    bl = np.array([t.plane.banking for t in left])
+    br = np.array([t.plane.banking for t in right])
+    assert bl.max() > 1e-3 and br.min() < -1e-3           # rises to the left / right
+    np.testing.assert_allclose(bl, -br, atol=1e-9)
+    np.testing.assert_allclose(fz_of(left), fz_of(right), atol=1e-6)
+    base = full[0]
+    rise = (fz_of(left).max() - base) / (full.max() - base)
+    assert 0.35 <= rise <= 0.65, f"half-width cleat raises fz by {rise:.2f} of the full-width cleat's"
+
+
+@pytest.mark.parametrize("theta_deg", [30.0, 60.0])
+def test_oblique_cleat_widens_the_disturbed_stretch_and_flips_the_banking(theta_deg):
+    theta = math.radians(theta_deg)
+    prof = trapezoidal_cleat()
+    p = params(10)
+    z = fixed_axle_height(LOAD, p)
+    d = np.arange(-0.45, 0.45 + 1e-9, 5e-4)
+
+    def extent(g):
+        ticks = drive(Model(p, g), 0.0, d, z)
+        f = fz_of(ticks)
+        away = np.flatnonzero(np.abs(f - f[0]) > 1.0)
+        return d[away[-1]] - d[away[0]], np.array([t.plane.banking for t in ticks])
+
+    square, _ = extent(grid_of(lambda X, Y: prof.height(X), x0=-0.8, x1=0.8))
+    oblique, bank = extent(grid_of(lambda X, Y: prof.height(X * math.cos(theta) + Y * math.sin(theta)),
+                                   x0=-0.8, x1=0.8, res=0.0025))
+    span = WIDTH * (10 - 1) / 10          # the rows' lateral span
+    length = 0.050
+    want = span * math.tan(theta) + length * (1.0 / math.cos(theta) - 1.0)
+    assert oblique - square == pytest.approx(want, rel=0.15)
+    assert bank.max() > 1e-3 and bank.min() < -1e-3
+
+
+def test_step_climbed_at_fixed_axle_height_pushes_back_along_the_plane_normal():
+    from tire_enveloping.model import step
+    prof = step(0.010, 0.0)
+    g = grid_of(lambda X, Y: prof.height(X))
+    p = params(10)
+    z = fixed_axle_height(LOAD, p)
+    ticks = drive(Model(p, g), 0.0, np.arange(-0.2, 0.2, 1e-3), z)
+    climbing = [t for t in ticks if t.plane.slope > 1e-3]
+    assert climbing
+    for t in climbing:
+        pl = t.plane
+        h = np.array([math.cos(pl.heading), math.sin(pl.heading), 0.0])
+        lv = np.array([-math.sin(pl.heading), math.cos(pl.heading), 0.0])
+        force = t.fz * (-math.tan(pl.slope) * h - math.tan(pl.banking) * lv + np.array([0.0, 0.0, 1.0]))
+        assert force[0] < 0.0
+        n = np.array([pl.normal_x, pl.normal_y, pl.normal_z])
+        assert np.linalg.norm(np.cross(force / np.linalg.norm(force), n)) < 1e-9
+        assert force[2] == t.fz
+
+
+def test_wheel_spin_and_reversing_leave_heading_and_inclination_unchanged():
+    for spin in (0.0, 1.0, 3.0, -2.0):
+        psi, gam = heading_inclination(*quaternion_from(0.7, 0.05, spin))
+        assert psi == pytest.approx(0.7, abs=1e-12) and gam == pytest.approx(0.05, abs=1e-12)
+
+
+def test_reverse_driving_over_a_cleat_mirrors_the_forward_crossing():
+    prof = trapezoidal_cleat()
+    g = grid_of(lambda X, Y: prof.height(X))
+    p = params(10)
+    z = fixed_axle_height(LOAD, p)
+    fwd = fz_of(drive(Model(p, g), 0.0, D, z))
+    st = Model(p, g).stepper()
+    back = np.array([st.step_pose(float(x), 0.0, z, 0.0, 0.0, float(k)).fz for k, x in enumerate(D[::-1])])
+    np.testing.assert_allclose(back, fwd[::-1], atol=1e-9)
+
+
+def test_batch_equals_stepper_on_a_3d_drive():
+    prof = trapezoidal_cleat()
+    g = grid_of(lambda X, Y: prof.height(X * math.cos(0.4) + Y * math.sin(0.4)))
+    p = params(10, **{"softening.enabled": True, "softening.form": "nested"})
+    m = Model(p, g)
+    n = 400
+    x = np.linspace(-0.2, 0.2, n)
+    y = 0.02 * np.sin(np.linspace(0, 3, n))
+    z = fixed_axle_height(LOAD, p) + 0.002 * np.cos(np.linspace(0, 5, n))
+    psi = 0.1 * np.sin(np.linspace(0, 2, n))
+    gam = 0.03 * np.cos(np.linspace(0, 2, n))
+    t = np.arange(n) * 1e-3
+    batch = m.simulate_poses(x, y, z, psi, gam, t)
+    st = Model(p, g).stepper()
+    ticks = [st.step_pose(*map(float, v)) for v in zip(x, y, z, psi, gam, t)]
+    np.testing.assert_allclose(batch.fz, fz_of(ticks), atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(batch.cycle_count, [tk.cycle_count for tk in ticks])
