@@ -214,3 +214,28 @@ def test_batch_equals_stepper_on_a_3d_drive():
     ticks = [st.step_pose(*map(float, v)) for v in zip(x, y, z, psi, gam, t)]
     np.testing.assert_allclose(batch.fz, fz_of(ticks), atol=1e-9, rtol=0)
     np.testing.assert_array_equal(batch.cycle_count, [tk.cycle_count for tk in ticks])
+
+
+def test_compiled_cam_heights_equal_a_direct_evaluation_on_a_rough_road():
+    """Every row's front and rear cam height, at the converged tandem base, within 5e-8 m of a
+    brute-force max over the row's section (contour table error <= 2.5e-8 m)."""
+    from tire_enveloping.model.tandem3d import direct_cam_height
+    rng = np.random.default_rng(7)
+    blocks = rng.normal(0.0, 0.006, (30, 30))
+    g = grid_of(lambda X, Y: blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30]
+                + 0.002 * np.sin(40 * X), res=0.01)
+    p = params(10)
+    m = Model(p, g)
+    s3 = m.solver3d
+    z = fixed_axle_height(LOAD, p) + 0.006
+    worst = 0.0
+    for k in range(40):
+        x, y = -0.2 + 0.01 * k, 0.05 * math.sin(k)
+        psi, gam = 0.3 * math.sin(0.7 * k), 0.04 * math.cos(k)
+        pl = s3.solve(x, y, z, psi, gam)
+        secs = s3.row_sections(x, y, z, psi, gam)
+        for i, (s, zs) in enumerate(secs):
+            for xc, got in ((0.5 * pl.tandem_base, s3._front[i]), (-0.5 * pl.tandem_base, s3._rear[i])):
+                want = direct_cam_height(s, zs, p.cam.a_e, p.cam.b_e, p.cam.c_e, xc)
+                worst = max(worst, abs(got - want))
+    assert worst < 5e-8, f"compiled cam height departs from the direct evaluation by {worst:.3g} m"

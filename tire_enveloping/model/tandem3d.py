@@ -25,12 +25,31 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from .cam import CamShape
 from .kernels import rows as _rows
 from .params import CamParams, EnvelopingParams, TireParams
 from .surface import KernelSpec, Surface
 from .tandem import Plane, PlaneArrays
 
 FD_STEP = 1e-4   # [m] central difference of the rows' dZ/dX for the curvature (the 2D grid step)
+
+
+def direct_cam_height(s: npt.NDArray[np.float64], zs: npt.NDArray[np.float64], a: float, b: float, c: float,
+                      x: float) -> float:
+    """Z(X) = max over |s'| <= a of section(X + s') + z_e(s') by brute force over every segment
+    (tangent point or nearer end, exact formulas), independent of the compiled scan; beyond the
+    section the road continues flat at its end heights. For checks, not for ticks."""
+    sv = np.concatenate(([s[0] - 2 * a], s, [s[-1] + 2 * a]))
+    zv = np.concatenate(([zs[0]], zs, [zs[-1]]))
+    m = np.diff(zv) / np.diff(sv)
+    shape = CamShape(a, b, c)
+    lo = np.maximum(sv[:-1] - x, -a)
+    hi = np.minimum(sv[1:] - x, a)
+    ok = lo <= hi
+    ss = shape.tangent_offset(m)
+    arg = np.clip(ss, lo, hi)
+    val = zv[:-1] + m * (x + arg - sv[:-1]) + shape.height(arg)
+    return float(np.max(val[ok]))
 
 
 class RoadHeightError(ValueError):
@@ -64,6 +83,26 @@ class Tandem3D:
         (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r
         return Plane(x, w, math.atan(tb), kappa, rho, a, ls, zf, zr, it, ok, y, heading, inclination,
                      math.atan(tphi), nx, ny, nz, tuple(rows.tolist()))
+
+    def row_sections(self, x: float, y: float, z: float, heading: float,
+                     inclination: float) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
+        """Each row's road section (s, z) for this pose, from the surface's own ``section``
+        (the lines and reach the tick uses): for checks of the compiled tick."""
+        r0, q1, q2, a_e, _b, _c, p2 = self._tyre[:7]
+        width = self._tyre[11]
+        cg, sg = math.cos(inclination), math.sin(inclination)
+        ch, sh = math.cos(heading), math.sin(heading)
+        z_under = float(self.surface.height(np.array([x]), np.array([y]))[0])
+        r = min(max((z - z_under) * cg, 0.0), r0)
+        a_hi = _rows.contact_half_length(q1, q2, r0, min(r0, r0 - r + 0.05))
+        reach = 0.5 * p2 * a_hi + a_e + 0.01
+        n = self.n_rows
+        out = []
+        for i in range(n):
+            eta = -0.5 * width + (i + 0.5) * width / n if n > 1 else 0.0
+            lat = eta * cg + r * sg
+            out.append(self.surface.section(x - lat * sh, y + lat * ch, ch, sh, -reach, reach))
+        return out
 
     def solve_array(self, x: npt.ArrayLike, y: npt.ArrayLike, z: npt.ArrayLike, heading: npt.ArrayLike,
                     inclination: npt.ArrayLike) -> PlaneArrays:
