@@ -9,7 +9,7 @@ alternate between the modes over ``--rounds`` rounds:
   iteration outside the timed call, as the node refills them);
 * ``bytes``: ``publisher.publish(b)`` of bytes serialised before the block;
 * ``enc+bytes``: ``publisher.publish(cdr.encode_...(...))``, the hand-written encoder
-  (tire_enveloping.ros.cdr) inside the timed call: what the node would do.
+  (tire_enveloping.io.codec) inside the timed call: what the node would do.
 
 "call" columns: the calling thread's CPU (CLOCK_THREAD_CPUTIME_ID) around each publish, per
 call (timer overhead subtracted). "pose" rows: the whole process's CPU (incl. Fast DDS
@@ -54,14 +54,13 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState  # noqa: E402
 
-from tire_enveloping.ros import cdr  # noqa: E402
+from tire_enveloping.io import codec as cdr  # noqa: E402
+from tire_enveloping.io.names import PLANE_SCALAR_FIELDS, STATE_FIELDS  # noqa: E402
 from tire_enveloping.ros.node import OUTPUT_QOS, make_executor, wheel_center_qos  # noqa: E402
 
 TOPICS = ("vertical_force", "enveloping_state", "effective_road_plane")
 TYPES = (WrenchStamped, EnvelopingState, EffectiveRoadPlane)
-STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
-PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length",
-                "tandem_base", "front_cam_z", "rear_cam_z")
+PLANE_FIELDS = PLANE_SCALAR_FIELDS
 POSE_TOPICS = {"msg": "bench_pose_msg", "raw": "bench_pose_raw"}
 FRAME = "road"
 MODES = ("msg", "bytes", "enc+bytes")
@@ -168,7 +167,7 @@ class PublishBench:
         self.n, self.period = n, 1.0 / rate
         self.pubs = [node.create_publisher(t, topic, OUTPUT_QOS) for t, topic in zip(TYPES, TOPICS)]
         rng = random.Random(1)
-        self.vals = [[rng.uniform(-1e4, 1e4) for _ in range(9)] for _ in range(n)]
+        self.vals = [[rng.uniform(-1e4, 1e4) for _ in range(16)] for _ in range(n)]
         self.stamps = [(100 + i // 1000, (i % 1000) * 1_000_000) for i in range(n)]
         self.msgs = [t() for t in TYPES]
         for m in self.msgs:
@@ -187,13 +186,14 @@ class PublishBench:
             setattr(s, f, x)
         for f, x in zip(PLANE_FIELDS, v):
             setattr(p, f, x)
+        p.row_heights = [v[1]]
 
     def _encoded(self, i: int) -> tuple[bytes, bytes, bytes]:
         sec, nsec = self.stamps[i]
         v = self.vals[i]
         return (cdr.encode_vertical_force(sec, nsec, FRAME, v[0]),
                 cdr.encode_enveloping_state(sec, nsec, FRAME, *v[:5]),
-                cdr.encode_effective_road_plane(sec, nsec, FRAME, *v[:9]))
+                cdr.encode_effective_road_plane(sec, nsec, FRAME, *v[:16], (v[1],)))
 
     def block(self, mode: str, paced: bool = True) -> tuple[list[int], int, int]:
         """n iterations of 3 publishes, paced or back to back: (thread ns per type, process ns, n)."""
@@ -222,7 +222,8 @@ class PublishBench:
                 t1 = thread_ns()
                 ps(enc_s(sec, nsec, fr, v[0], v[1], v[2], v[3], v[4]))
                 t2 = thread_ns()
-                pp(enc_p(sec, nsec, fr, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]))
+                pp(enc_p(sec, nsec, fr, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9],
+                         v[10], v[11], v[12], v[13], v[14], v[15], (v[1],)))
                 t3 = thread_ns()
             else:   # "idle": the pacing loop alone (baseline for the process CPU)
                 if mode != "idle":

@@ -722,8 +722,9 @@ finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
        stamp=st.integers(0, 2**31 * 10**9 - 1), data=st.data())
 def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, data):
     s = store()
-    leaves = [p for p, t in bagmod._leaves(s, msgtype) if t != 'string' and not p.startswith('header.')]
-    values = {p: data.draw(finite_or_not) for p in leaves}
+    leaves = [(p, t) for p, t in bagmod._leaves(s, msgtype) if t != 'string' and not p.startswith('header.')]
+    values = {p: (np.array(data.draw(st.lists(finite_or_not, max_size=5)), dtype=float)
+                  if t.endswith('[]') else data.draw(finite_or_not)) for p, t in leaves}
     packed = pack_cdr(msgtype, {p: [v] for p, v in values.items()}, stamps_ns=[stamp], frame_id=frame_id)
     nested: dict = {'header': _header(stamp, frame_id)}
     for p, v in values.items():
@@ -739,8 +740,8 @@ def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, da
     back = s.deserialize_cdr(packed[0].tobytes(), msgtype)
     assert back.header.frame_id == frame_id and bagmod._stamp_of(back) == stamp
     for p, v in values.items():
-        got = bagmod._get_path(back, p)
-        assert got == v or (np.isnan(got) and np.isnan(v))
+        got = np.asarray(bagmod._get_path(back, p), dtype=float)
+        assert got.shape == np.shape(v) and np.all((got == v) | (np.isnan(got) & np.isnan(v)))
 
 
 @pytest.mark.parametrize('msgtype', FIXED_TYPES)
@@ -777,3 +778,90 @@ def test_io_module_does_not_import_rclpy(tmp_path):
             'assert "rclpy" not in sys.modules, "rclpy imported"')
     env = {**os.environ, 'PYTHONPATH': str(Path(__file__).resolve().parents[1])}
     subprocess.run([sys.executable, '-c', code, str(path)], check=True, env=env, timeout=60)
+
+
+# ----------------------------------------------------------------------------------------
+# The 3D extension of EffectiveRoadPlane: old bags read by their own schema, new ones fast
+# ----------------------------------------------------------------------------------------
+OLD_REPLAY = Path(__file__).resolve().parent / 'data' / 'replay_before_3d.mcap'
+PLANE_2D = ['x', 'height', 'slope', 'curvature', 'deflection', 'contact_half_length',
+            'tandem_base', 'front_cam_z', 'rear_cam_z']
+PLANE_3D = ['y', 'heading', 'inclination', 'banking', 'normal_x', 'normal_y', 'normal_z']
+
+
+def test_a_replay_bag_written_before_the_3d_fields_reads_by_its_own_schema(tmp_path):
+    """test/data/replay_before_3d.mcap was written by the replay of commit d3a7cd7 (9-field
+    EffectiveRoadPlane schema): it reads, the 3D fields are absent (not invented), and
+    replaying its inputs today gives the same 2D plane and force."""
+    from tire_enveloping.model import load_params
+    from tire_enveloping.replay import replay_run, write_replay
+
+    old = open_bag(OLD_REPLAY)
+    assert 'float64 y ' not in old._store.generate_msgdef(EFFECTIVE_ROAD_PLANE_TYPE)[0]
+    cols = old.columns(EFFECTIVE_ROAD_PLANE, PLANE_2D)
+    assert len(cols['x']) == 60 and np.all(np.isfinite(cols['height']))
+    with pytest.raises(BagError, match="replay_before_3d.mcap: topic /effective_road_plane: "
+                                       "tire_enveloping_msgs/msg/EffectiveRoadPlane has no field 'y'"):
+        old.columns(EFFECTIVE_ROAD_PLANE, ['y'])
+    run = read_run(OLD_REPLAY)
+    params = load_params(Path(__file__).resolve().parents[1] / 'config' / 'tire_a.yaml')
+    write_replay(tmp_path / 'new.mcap', run, replay_run(params, run))
+    new = open_bag(tmp_path / 'new.mcap')
+    again = new.columns(EFFECTIVE_ROAD_PLANE, PLANE_2D + PLANE_3D + ['row_heights'])
+    for f in PLANE_2D:
+        np.testing.assert_allclose(again[f], cols[f], rtol=0, atol=1e-12, err_msg=f)
+    np.testing.assert_array_equal(new.columns(ENVELOPING_STATE, ['fz'])['fz'],
+                                  old.columns(ENVELOPING_STATE, ['fz'])['fz'])
+    assert again['row_heights'].shape == (60, 1)
+    np.testing.assert_array_equal(again['row_heights'][:, 0], again['height'])
+    np.testing.assert_array_equal(again['heading'], 0.0)
+    np.testing.assert_allclose(again['normal_x'], -np.sin(again['slope']), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(again['normal_z'], np.cos(again['slope']), rtol=0, atol=1e-15)
+    contact = new.columns('/contact_force', ['wrench.force.x', 'wrench.force.y', 'wrench.force.z'])
+    fz = new.columns(VERTICAL_FORCE, ['wrench.force.z'])['wrench.force.z']
+    np.testing.assert_array_equal(contact['wrench.force.z'], fz)
+    np.testing.assert_allclose(contact['wrench.force.x'], -fz * np.tan(again['slope']), rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(contact['wrench.force.y'], 0.0)
+
+
+@pytest.mark.parametrize('rows', [0, 1, 4])
+def test_extended_plane_series_decode_with_rosbags_mcap_and_the_column_reader(tmp_path, rows):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    n = 300
+    stamps = seconds_to_ns(2.0 + 1e-3 * np.arange(n))
+    rng = np.random.default_rng(rows)
+    plane = {f: rng.standard_normal(n) for f in PLANE_2D + PLANE_3D}
+    plane['row_heights'] = rng.standard_normal((n, rows))
+    path = write_run(tmp_path / 'p.mcap', make_run(n), extra_topics={
+        EFFECTIVE_ROAD_PLANE: (EFFECTIVE_ROAD_PLANE_TYPE, plane)})
+    cols = open_bag(path).columns(EFFECTIVE_ROAD_PLANE, ['header.stamp', *plane])
+    for f, v in plane.items():
+        np.testing.assert_array_equal(cols[f], v, err_msg=f)
+    with open(path, 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        msgs = [m for _s, ch, _r, m in reader.iter_decoded_messages() if ch.topic == EFFECTIVE_ROAD_PLANE]
+    assert len(msgs) == n
+    for i in (0, n // 2, n - 1):
+        assert list(msgs[i].row_heights) == plane['row_heights'][i].tolist()
+        assert msgs[i].normal_z == plane['normal_z'][i] and msgs[i].rear_cam_z == plane['rear_cam_z'][i]
+    del stamps
+
+
+def test_road_surface_messages_are_written_and_read_as_their_type(tmp_path):
+    from tire_enveloping.io import codec
+
+    z = np.arange(12, dtype=float) * 1e-3
+    with BagWriter(tmp_path / 's.mcap') as w:
+        w.write('/road_surface', 'tire_enveloping_msgs/msg/RoadSurface', 5, origin_x=-1.0,
+                resolution_x=0.5, resolution_y=0.25, size_x=4, size_y=3, z=z)
+    bag = open_bag(tmp_path / 's.mcap')
+    cols = bag.columns('/road_surface', ['origin_x', 'size_x', 'size_y', 'z', 'header.stamp'])
+    assert cols['size_x'].tolist() == [4] and cols['z'].shape == (1, 12)
+    np.testing.assert_array_equal(cols['z'][0], z)
+    raw = bag._topic('/road_surface').raw(0)
+    got = codec.decode_road_surface(raw)
+    assert (got.origin_x, got.resolution_x, got.size_x, got.size_y) == (-1.0, 0.5, 4, 3)
+    np.testing.assert_array_equal(got.z, z)
+    assert raw == codec.encode_road_surface(0, 5, 'road', -1.0, 0.0, 0.5, 0.25, 4, 3, z)

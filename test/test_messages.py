@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
-from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState, RoadProfile
+from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState, RoadProfile, RoadSurface
 
 from dds_helpers import ctx, spin_until, unique_topic  # noqa: F401 (ctx is a fixture)
 
@@ -40,6 +40,15 @@ CONTRACT_FIELDS = {
         'header': 'std_msgs/Header', 'x': 'double', 'height': 'double', 'slope': 'double',
         'curvature': 'double', 'deflection': 'double', 'contact_half_length': 'double',
         'tandem_base': 'double', 'front_cam_z': 'double', 'rear_cam_z': 'double',
+        # "3D roads, the full pose and the contact force": appended, the old fields unchanged
+        'y': 'double', 'heading': 'double', 'inclination': 'double', 'banking': 'double',
+        'normal_x': 'double', 'normal_y': 'double', 'normal_z': 'double',
+        'row_heights': 'sequence<double>',
+    },
+    RoadSurface: {
+        'header': 'std_msgs/Header', 'origin_x': 'double', 'origin_y': 'double',
+        'resolution_x': 'double', 'resolution_y': 'double', 'size_x': 'uint32', 'size_y': 'uint32',
+        'z': 'sequence<double>',
     },
     EnvelopingState: {
         'header': 'std_msgs/Header', 'fz': 'double', 'fz_symmetric': 'double',
@@ -65,6 +74,15 @@ def make_effective_road_plane():
         header=_header(sec=3, nanosec=7),
         x=0.1234, height=0.0051, slope=-0.0314, curvature=-2.5, deflection=0.0217,
         contact_half_length=0.0842, tandem_base=0.0637, front_cam_z=0.2548, rear_cam_z=0.2550,
+        y=-0.75, heading=0.5236, inclination=-0.02, banking=0.031, normal_x=0.0307,
+        normal_y=-0.0274, normal_z=0.99915, row_heights=[0.0049, 0.0051, 0.0053],
+    )
+
+
+def make_road_surface():
+    return RoadSurface(
+        header=_header(sec=5, nanosec=9), origin_x=-1.0, origin_y=-0.5, resolution_x=0.01,
+        resolution_y=0.02, size_x=3, size_y=2, z=[0.0, 0.001, 0.002, 0.003, 0.004, 0.005],
     )
 
 
@@ -84,7 +102,7 @@ def assert_same(got, sent):
         if name == 'header':
             assert (a.stamp.sec, a.stamp.nanosec, a.frame_id) == \
                 (b.stamp.sec, b.stamp.nanosec, b.frame_id)
-        elif isinstance(b, float):
+        elif isinstance(b, (float, int)):
             assert a == b, name
         else:
             assert list(a) == list(b), name
@@ -100,7 +118,7 @@ def test_fields_match_contract(msg_type):
 
 
 @pytest.mark.parametrize('make', [make_road_profile, make_effective_road_plane,
-                                  make_enveloping_state], ids=lambda f: f.__name__[5:])
+                                  make_enveloping_state, make_road_surface], ids=lambda f: f.__name__[5:])
 def test_build_and_serialisation_round_trip(make):
     sent = make()
     data = serialize_message(sent)

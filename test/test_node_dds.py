@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tire_enveloping.io.names import PLANE_2D_FIELDS
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
 from tire_enveloping.ros.crossing import CrossingClient, node_times, random_domain_id, run_crossing
@@ -38,15 +39,24 @@ def test_cleat_crossing_outputs_equal_model_simulate_with_pose_headers():
         c.publish_profile(road)
         c.sync(float(x[0]), float(z[0]), 0.0)
         res = c.cross(x, z, t, frame_id=frame)
-        assert c.drain() == {"vertical_force": [], "enveloping_state": [], "effective_road_plane": []}
+        assert c.drain() == {"vertical_force": [], "contact_force": [], "enveloping_state": [],
+                             "effective_road_plane": []}
 
     sim = Model(params, road).simulate(x, z, node_times(t))
     assert len(res) == N_POSES
     # Stamps and frame ids are the poses' (cross() matched every output by stamp and frame).
     assert res.stamp_ns.tolist() == [convert.stamp_to_ns(convert.sec_to_stamp(v)) for v in t]
     assert res.frame_id == [frame] * N_POSES
-    for f in convert.PLANE_FIELDS:
+    for f in PLANE_2D_FIELDS:
         np.testing.assert_allclose(res.plane[f], getattr(sim.plane, f), rtol=0, atol=1e-9, err_msg=f)
+    # The 3D fields on a 2D road (CONTRACT.md): the pose's y, no heading, inclination or
+    # banking, the normal (-sin(slope), 0, cos(slope)) and one row at the effective height.
+    np.testing.assert_array_equal(res.plane["y"], 0.0)
+    for f in ("heading", "inclination", "banking", "normal_y"):
+        np.testing.assert_array_equal(res.plane[f], 0.0, err_msg=f)
+    np.testing.assert_array_equal(res.plane["normal_x"], -np.sin(res.plane["slope"]))
+    np.testing.assert_array_equal(res.plane["normal_z"], np.cos(res.plane["slope"]))
+    assert [r.tolist() for r in res.plane["row_heights"]] == [[h] for h in res.plane["height"]]
     for f in ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale"):
         np.testing.assert_allclose(res.state[f], getattr(sim, f), rtol=0, atol=1e-9, err_msg=f)
     # vertical_force: force.z is fz, every other component exactly 0.
@@ -54,6 +64,31 @@ def test_cleat_crossing_outputs_equal_model_simulate_with_pose_headers():
     np.testing.assert_array_equal(np.delete(res.wrench, 2, axis=1), 0.0)
     # The crossing really is over the cleat: the force rises well above the flat-road value.
     assert res.fz.max() > res.fz[0] + 500.0
+
+
+def test_contact_force_is_fz_along_the_plane_normal_one_per_pose():
+    """contact_force = fz (-tan(slope), 0, 1), torque 0: force.z is vertical_force's fz
+    exactly, the forward component is negative while the wheel climbs the cleat and
+    positive coming down, and the force is normal to the published plane."""
+    params = load_params(TIRE_A)
+    road = trapezoidal_cleat()
+    x, z, t = crossing_poses(params, 120)
+    with CrossingClient(TIRE_A, domain_id=random_domain_id()) as c:
+        c.publish_profile(road)
+        c.sync(float(x[0]), float(z[0]), 0.0)
+        res = c.cross(x, z, t)
+        assert c.drain()["contact_force"] == []          # exactly one per pose (cross matched them)
+    f = res.contact
+    np.testing.assert_array_equal(f[:, 2], res.wrench[:, 2])        # force.z == vertical_force fz
+    np.testing.assert_array_equal(f[:, 3:], 0.0)
+    np.testing.assert_array_equal(f[:, 1], 0.0)
+    np.testing.assert_array_equal(f[:, 0], -res.fz * np.tan(res.plane["slope"]))
+    climbing, descending = res.plane["slope"] > 1e-3, res.plane["slope"] < -1e-3
+    assert climbing.any() and descending.any()
+    assert np.all(f[climbing, 0] < 0) and np.all(f[descending, 0] > 0)
+    normal = np.stack([res.plane["normal_x"], res.plane["normal_y"], res.plane["normal_z"]], axis=1)
+    cross = np.cross(f[:, :3], normal)
+    np.testing.assert_allclose(cross, 0.0, rtol=0, atol=1e-9 * np.abs(f[:, :3]).max())
 
 
 def test_outputs_copy_any_frame_id_and_stamp_of_the_pose():

@@ -218,7 +218,7 @@ def test_quarter_car_and_bag(loop_dir):
     n = len(r.t)
     counts = {name: info.count for name, info in bag.topics.items()}
     for topic in ("/wheel_center", "/effective_road_plane", "/enveloping_state", "/vertical_force",
-                  "/rim_center", "/axle_force"):
+                  "/contact_force", "/rim_center", "/axle_force"):
         assert counts[topic] == n, (topic, counts[topic], n)
     assert counts["/road_profile"] == 1 and counts.get("/diagnostics", 0) >= 1
 
@@ -240,17 +240,21 @@ def test_free_running_short(loop_dir):
 def test_cdr_parse_matches_rclpy():
     from rclpy.serialization import serialize_message
 
+    from tire_enveloping.io.names import PLANE_SCALAR_FIELDS
     from tire_enveloping.sim.rigid_ring import parse_after_header
     from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
     for frame in ("", "r", "road", "a_longer_frame_id"):
-        p = EffectiveRoadPlane()
-        p.header.frame_id = frame
-        p.header.stamp.sec, p.header.stamp.nanosec = 3, 7
-        vals = [1.5, -2.25, 0.1, -3.0, 0.02, 0.05, 0.07, 0.28, 0.29]
-        for f, v in zip(("x", "height", "slope", "curvature", "deflection", "contact_half_length",
-                         "tandem_base", "front_cam_z", "rear_cam_z"), vals):
-            setattr(p, f, v)
-        assert list(parse_after_header(serialize_message(p), "plane")) == vals
+        for rows in ([], [0.01], [0.01, -0.02, 0.03]):
+            p = EffectiveRoadPlane()
+            p.header.frame_id = frame
+            p.header.stamp.sec, p.header.stamp.nanosec = 3, 7
+            vals = [1.5, -2.25, 0.1, -3.0, 0.02, 0.05, 0.07, 0.28, 0.29,
+                    0.5, 0.25, -0.125, 0.0625, -0.1, 0.01, 0.99]
+            for f, v in zip(PLANE_SCALAR_FIELDS, vals):
+                setattr(p, f, v)
+            p.row_heights = rows
+            got = parse_after_header(serialize_message(p), "plane")
+            assert list(got[:16]) == vals and got.row_heights.tolist() == rows
         s = EnvelopingState()
         s.header.frame_id = frame
         s.fz, s.fz_symmetric, s.stiffness, s.cycle_count, s.stiffness_scale = 1.0, 2.0, 3.0, 4.0, 5.0

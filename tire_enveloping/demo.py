@@ -108,15 +108,19 @@ def _diagnose(out: Path) -> int:
 
 def _record(path: Path, road, x: np.ndarray, z: np.ndarray, res) -> None:
     from .io import bags as B
-    from .model.tandem import PLANE_FIELDS
+    from .io.names import PLANE_SCALAR_FIELDS
+    plane = {f: res.plane[f] for f in PLANE_SCALAR_FIELDS}
+    plane["row_heights"] = np.stack(list(res.plane["row_heights"]))
     if path.exists():
         path.unlink()
     with B.BagWriter(path, "mcap") as w:
         w.write_msg(B.ROAD_PROFILE, B.profile_message(B.ProfileSample(int(res.stamp_ns[0]), road.x, road.z)))
         w.write_series(res.stamp_ns, {
             B.WHEEL_CENTER: (B.POSE_STAMPED, {"pose.position.x": x, "pose.position.z": z, "pose.orientation.w": 1.0}),
-            B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, {f: res.plane[f] for f in PLANE_FIELDS}),
+            B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, plane),
             B.VERTICAL_FORCE: (B.WRENCH_STAMPED, {"wrench.force.z": res.wrench[:, 2]}),
+            B.CONTACT_FORCE: (B.WRENCH_STAMPED, {f"wrench.force.{a}": res.contact[:, i]
+                                                 for i, a in enumerate("xyz")}),
             B.ENVELOPING_STATE: (B.ENVELOPING_STATE_TYPE, dict(res.state)),
         })
 

@@ -16,8 +16,8 @@ import numpy as np
 
 from .model import Model, ModelParams, RoadProfile, SimResult
 from .model.simulate import POSE_LIMIT
-from .model.tandem import PLANE_FIELDS, STATE_FIELDS, PlaneArrays
-
+from .io.names import PLANE_SCALAR_FIELDS, STATE_FIELDS
+from .model.tandem import PlaneArrays
 
 
 @dataclass
@@ -92,21 +92,58 @@ def _stepped(model: Model, roads: list[RoadProfile], starts: list[int], x, z, t,
                       "out_of_domain")))
 
 
+def plane_columns(plane: Any, y: np.ndarray) -> dict[str, np.ndarray]:
+    """EffectiveRoadPlane columns (names.PLANE_FIELDS) of the model's plane arrays, by name.
+
+    Fields the model does not give (a 2D model) take their 2D values, as the node publishes
+    them: y = the poses' y, heading = inclination = banking = 0, the normal from slope,
+    heading and banking (CONTRACT.md), ``row_heights`` = the height as one row.
+    """
+    n = len(plane.x)
+    zero = np.zeros(n)
+    cols = {f: np.asarray(getattr(plane, f)) for f in PLANE_SCALAR_FIELDS if hasattr(plane, f)}
+    cols.setdefault("y", np.asarray(y, dtype=float))
+    for f in ("heading", "inclination", "banking"):
+        cols.setdefault(f, zero)
+    if not {"normal_x", "normal_y", "normal_z"} <= cols.keys():
+        tb, tp, psi = np.tan(cols["slope"]), np.tan(cols["banking"]), cols["heading"]
+        norm = np.sqrt(1.0 + tb * tb + tp * tp)
+        cols["normal_x"] = (-tb * np.cos(psi) + tp * np.sin(psi)) / norm
+        cols["normal_y"] = (-tb * np.sin(psi) - tp * np.cos(psi)) / norm
+        cols["normal_z"] = 1.0 / norm
+    rows = getattr(plane, "row_heights", None)
+    cols["row_heights"] = (np.asarray(cols["height"], dtype=float)[:, None] if rows is None
+                           else np.asarray(rows, dtype=float).reshape(n, -1))
+    return cols
+
+
+def contact_force_columns(fz: np.ndarray, plane_cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``contact_force`` = fz (-tan(beta) h - tan(phi) l + e_z) (CONTRACT.md), as wrench columns;
+    force.z is fz exactly."""
+    tb, tp, psi = np.tan(plane_cols["slope"]), np.tan(plane_cols["banking"]), plane_cols["heading"]
+    c, s = np.cos(psi), np.sin(psi)
+    return {"wrench.force.x": fz * (-tb * c + tp * s), "wrench.force.y": fz * (-tb * s - tp * c),
+            "wrench.force.z": fz}
+
+
 def write_replay(path: Path, run: Any, out: ReplayOutput, overwrite: bool = False) -> None:
-    """Inputs plus effective_road_plane, vertical_force, enveloping_state, stamped like the poses."""
+    """Inputs plus effective_road_plane, vertical_force, contact_force and enveloping_state,
+    stamped like the poses."""
     from .io import bags as B
     s = out.sim
+    mask = out.processed_mask
+    y = np.zeros(len(run.x)) if getattr(run, "y", None) is None else np.asarray(run.y, dtype=float)
+    plane = plane_columns(s.plane, y[mask])
     outputs = {
-        B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, {f: getattr(s.plane, f) for f in PLANE_FIELDS}),
+        B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, plane),
         B.VERTICAL_FORCE: (B.WRENCH_STAMPED, {"wrench.force.z": s.fz}),
+        B.CONTACT_FORCE: (B.WRENCH_STAMPED, contact_force_columns(s.fz, plane)),
         B.ENVELOPING_STATE: (B.ENVELOPING_STATE_TYPE, {f: getattr(s, f) for f in STATE_FIELDS}),
     }
-    inputs = {B.WHEEL_CENTER: (B.POSE_STAMPED, {"pose.position.x": run.x, "pose.position.z": run.z,
-                                                "pose.orientation.w": 1.0})}
+    inputs = {B.WHEEL_CENTER: (B.POSE_STAMPED, B.pose_columns(run))}
     if run.fz is not None:
         inputs[B.MEASURED_FORCE] = (B.WRENCH_STAMPED, {"wrench.force.z": run.fz})
     frames = run.frame_id if run.frame_ids is None else np.asarray(run.frame_ids, dtype=object)
-    mask = out.processed_mask
     with B.BagWriter(path, "auto", overwrite=overwrite) as w:
         for p in run.profiles:
             w.write_msg(B.ROAD_PROFILE, B.profile_message(p))

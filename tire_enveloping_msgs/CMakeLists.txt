@@ -9,6 +9,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RoadProfile.msg"
   "msg/EffectiveRoadPlane.msg"
   "msg/EnvelopingState.msg"
+  "msg/RoadSurface.msg"
   DEPENDENCIES std_msgs
 )
 

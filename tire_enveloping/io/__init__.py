@@ -3,6 +3,7 @@
 See :mod:`tire_enveloping.io.bags` for the formats, the pairing policy and truncation handling.
 """
 from .bags import (
+    CONTACT_FORCE,
     EFFECTIVE_ROAD_PLANE,
     EFFECTIVE_ROAD_PLANE_TYPE,
     ENVELOPING_STATE,
@@ -12,6 +13,8 @@ from .bags import (
     POSE_STAMPED,
     ROAD_PROFILE,
     ROAD_PROFILE_TYPE,
+    ROAD_SURFACE,
+    ROAD_SURFACE_TYPE,
     VERTICAL_FORCE,
     WHEEL_CENTER,
     WRENCH_STAMPED,
@@ -23,6 +26,7 @@ from .bags import (
     message_definitions,
     open_bag,
     pack_cdr,
+    pose_columns,
     profile_message,
     read_run,
     seconds_to_ns,
@@ -32,7 +36,7 @@ from .bags import (
 from .errors import BagError, BagWarning
 
 __all__ = [
-    'EFFECTIVE_ROAD_PLANE', 'EFFECTIVE_ROAD_PLANE_TYPE', 'ENVELOPING_STATE', 'ENVELOPING_STATE_TYPE',
+    'CONTACT_FORCE', 'ROAD_SURFACE', 'ROAD_SURFACE_TYPE', 'pose_columns', 'EFFECTIVE_ROAD_PLANE', 'EFFECTIVE_ROAD_PLANE_TYPE', 'ENVELOPING_STATE', 'ENVELOPING_STATE_TYPE',
     'MEASURED_FORCE', 'PAIRING_TOLERANCE_NS', 'POSE_STAMPED', 'ROAD_PROFILE', 'ROAD_PROFILE_TYPE',
     'VERTICAL_FORCE', 'WHEEL_CENTER', 'WRENCH_STAMPED', 'Bag', 'BagError', 'BagWarning', 'BagWriter',
     'ProfileSample', 'Run', 'TopicInfo', 'message_definitions', 'open_bag', 'pack_cdr', 'profile_message', 'read_run',

@@ -59,36 +59,24 @@ from .errors import BagError, BagWarning
 __all__ = [
     'BagError', 'BagWarning', 'Bag', 'TopicInfo', 'Run', 'ProfileSample', 'BagWriter',
     'open_bag', 'read_run', 'write_run', 'typestore', 'message_definitions',
-    'pack_cdr', 'seconds_to_ns', 'profile_message',
-    'WHEEL_CENTER', 'ROAD_PROFILE', 'MEASURED_FORCE', 'EFFECTIVE_ROAD_PLANE', 'VERTICAL_FORCE',
-    'ENVELOPING_STATE', 'POSE_STAMPED', 'WRENCH_STAMPED', 'ROAD_PROFILE_TYPE',
-    'EFFECTIVE_ROAD_PLANE_TYPE', 'ENVELOPING_STATE_TYPE', 'PAIRING_TOLERANCE_NS',
+    'pack_cdr', 'seconds_to_ns', 'profile_message', 'pose_columns',
+    'WHEEL_CENTER', 'ROAD_PROFILE', 'ROAD_SURFACE', 'MEASURED_FORCE', 'EFFECTIVE_ROAD_PLANE',
+    'VERTICAL_FORCE', 'CONTACT_FORCE', 'ENVELOPING_STATE', 'POSE_STAMPED', 'WRENCH_STAMPED',
+    'ROAD_PROFILE_TYPE', 'ROAD_SURFACE_TYPE', 'EFFECTIVE_ROAD_PLANE_TYPE', 'ENVELOPING_STATE_TYPE',
+    'PAIRING_TOLERANCE_NS',
 ]
 
-# --------------------------------------------------------------------------------------
-# Names from CONTRACT.md
-# --------------------------------------------------------------------------------------
-WHEEL_CENTER = '/wheel_center'
-ROAD_PROFILE = '/road_profile'
-MEASURED_FORCE = '/measured_force'
-EFFECTIVE_ROAD_PLANE = '/effective_road_plane'
-VERTICAL_FORCE = '/vertical_force'
-ENVELOPING_STATE = '/enveloping_state'
-
-POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
-WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
-ROAD_PROFILE_TYPE = 'tire_enveloping_msgs/msg/RoadProfile'
-EFFECTIVE_ROAD_PLANE_TYPE = 'tire_enveloping_msgs/msg/EffectiveRoadPlane'
-ENVELOPING_STATE_TYPE = 'tire_enveloping_msgs/msg/EnvelopingState'
+from . import codec
+from .names import (CONTACT_FORCE, CUSTOM_TYPES, DEFAULT_FRAME_ID, EFFECTIVE_ROAD_PLANE,
+                    EFFECTIVE_ROAD_PLANE_TYPE, ENVELOPING_STATE, ENVELOPING_STATE_TYPE,
+                    MEASURED_FORCE, MSG_PACKAGE, POSE_STAMPED, ROAD_PROFILE, ROAD_PROFILE_TYPE,
+                    ROAD_SURFACE, ROAD_SURFACE_TYPE, VERTICAL_FORCE, WHEEL_CENTER, WRENCH_STAMPED)
 
 PAIRING_TOLERANCE_NS = 1000          # pose/force pairing by header stamp, to 1 us
 MIN_PAIRED_FRACTION = 0.5            # below this the stamps are from different clocks
 LOAD_FRACTION = 0.05                 # load = mean force over the first 5 % of samples
-DEFAULT_FRAME_ID = 'road'
 DEFAULT_CHUNK_SIZE = 4 << 20
-
-_MSG_PACKAGE = 'tire_enveloping_msgs'
-_CUSTOM_TYPES = ('RoadProfile', 'EffectiveRoadPlane', 'EnvelopingState')
+_MSG_PACKAGE = MSG_PACKAGE
 
 # QoS written to the channel metadata and metadata.yaml so that `ros2 bag play` offers the
 # contract's QoS (road_profile latched for late subscribers).
@@ -120,7 +108,7 @@ def message_definitions() -> dict[str, str]:
     ``AMENT_PREFIX_PATH`` entry (an installed message package).
     """
     for folder in _msg_dirs():
-        files = {name: folder / f'{name}.msg' for name in _CUSTOM_TYPES}
+        files = {name: folder / f'{name}.msg' for name in CUSTOM_TYPES}
         if all(f.is_file() for f in files.values()):
             return {f'{_MSG_PACKAGE}/msg/{name}': f.read_text(encoding='utf-8')
                     for name, f in files.items()}
@@ -147,23 +135,18 @@ def _nodetype() -> Any:
 
 
 # --------------------------------------------------------------------------------------
-# CDR layout of messages whose only variable parts are strings
+# CDR layout of a message type from a typestore (the offsets themselves: codec.layout)
 # --------------------------------------------------------------------------------------
-_PRIMITIVES = {  # ROS type -> (numpy dtype, size == alignment in CDR)
-    'bool': ('u1', 1), 'byte': ('u1', 1), 'char': ('u1', 1), 'int8': ('i1', 1),
-    'uint8': ('u1', 1), 'int16': ('<i2', 2), 'uint16': ('<u2', 2), 'int32': ('<i4', 4),
-    'uint32': ('<u4', 4), 'int64': ('<i8', 8), 'uint64': ('<u8', 8), 'float32': ('<f4', 4),
-    'float64': ('<f8', 8),
-}
-_CDR_LE = b'\x00\x01\x00\x00'    # encapsulation header of little-endian plain CDR
+_PRIMITIVES = codec.PRIMITIVES
+_CDR_LE = codec.ENCAPSULATION
 _PATH_RE = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?')
 
 
 def _leaves(store: Any, msgtype: str, prefix: str = '') -> list[tuple[str, str]] | None:
-    """(dotted path, ROS primitive or 'string') of every scalar in wire order.
+    """(dotted path, ROS primitive, 'string' or '<primitive>[]') of every leaf in wire order.
 
-    ``None`` when the message has a sequence, a wstring or another part whose size is not
-    fixed apart from string lengths.
+    ``None`` when the message has a wstring, a sequence of strings or messages, or another
+    part the column codec does not lay out (those go through rosbags message by message).
     """
     nodetype = _nodetype()
     out: list[tuple[str, str]] = []
@@ -193,6 +176,11 @@ def _leaves(store: Any, msgtype: str, prefix: str = '') -> list[tuple[str, str]]
                     out += sub
                 else:
                     return None
+        elif kind == nodetype.SEQUENCE:
+            (ekind, espec), _bound = spec
+            if ekind != nodetype.BASE or espec[0] not in _PRIMITIVES or espec[0] == 'bool':
+                return None
+            out.append((path, f'{espec[0]}[]'))
         else:
             return None
     return out
@@ -203,7 +191,7 @@ _FIELD_DEFAULTS = {('geometry_msgs/msg/Quaternion', 'w'): 1.0}
 
 
 def _leaf_defaults(store: Any, msgtype: str, prefix: str = '') -> dict[str, float]:
-    """Dotted path -> non-zero default value, for the scalars of a fixed-size message."""
+    """Dotted path -> non-zero default value, for the scalars of a message."""
     nodetype = _nodetype()
     out = {}
     for name, (kind, spec) in store.fielddefs[msgtype][1]:
@@ -214,67 +202,26 @@ def _leaf_defaults(store: Any, msgtype: str, prefix: str = '') -> dict[str, floa
     return out
 
 
-class _Layout(NamedTuple):
-    """Byte offsets (from the start of the serialized message, 4-byte encapsulation included)."""
-
-    fields: dict[str, tuple[str, int]]       # path -> (numpy dtype, offset)
-    strings: dict[str, tuple[int, int]]      # path -> (offset of the uint32 length, length incl. NUL)
-    size: int
+_layout_of_message = codec.layout_of_message
 
 
-def _layout(leaves: list[tuple[str, str]], string_lengths: Iterable[int]) -> _Layout:
-    lengths = iter(string_lengths)
-    fields: dict[str, tuple[str, int]] = {}
-    strings: dict[str, tuple[int, int]] = {}
-    pos = 0
-    for path, typ in leaves:
-        if typ == 'string':
-            pos = (pos + 3) & ~3
-            n = next(lengths)
-            strings[path] = (4 + pos, n)
-            pos += 4 + n
-        else:
-            dtype, size = _PRIMITIVES[typ]
-            pos = (pos + size - 1) & ~(size - 1)
-            fields[path] = (dtype, 4 + pos)
-            pos += size
-    return _Layout(fields, strings, 4 + pos)
-
-
-def _layout_of_message(leaves: list[tuple[str, str]], raw: bytes | memoryview) -> _Layout | None:
-    """The layout of one serialized message, reading its string lengths; None if malformed."""
-    if len(raw) < 4 or bytes(raw[:2]) != _CDR_LE[:2]:
-        return None
-    lengths = []
-    pos = 0
-    for _path, typ in leaves:
-        if typ == 'string':
-            pos = (pos + 3) & ~3
-            if 4 + pos + 4 > len(raw):
-                return None
-            (n,) = struct.unpack_from('<I', raw, 4 + pos)
-            if n == 0 or 4 + pos + 4 + n > len(raw):
-                return None
-            lengths.append(n)
-            pos += 4 + n
-        else:
-            size = _PRIMITIVES[typ][1]
-            pos = (pos + size - 1) & ~(size - 1)
-            pos += size
-    layout = _layout(leaves, lengths)
-    return layout if layout.size <= len(raw) else None
+def _sequence_counts(leaves: list[tuple[str, str]], columns: Mapping[str, Any]) -> dict[str, int]:
+    """Element count of every sequence leaf from its column (last axis), 0 when not given."""
+    return {p: (int(np.shape(columns[p])[-1]) if p in columns and np.ndim(columns[p]) else 0)
+            for p, t in leaves if t.endswith('[]')}
 
 
 class _Packer:
-    """CDR bytes of one fixed-size message type with given string values, as a numpy template."""
+    """CDR bytes of one message type with given strings and sequence counts, as a template."""
 
     def __init__(self, store: Any, msgtype: str, strings: Mapping[str, str] | None = None, *,
-                 frame_id: str | None = None) -> None:
+                 frame_id: str | None = None, counts: Mapping[str, int] | None = None) -> None:
         if msgtype not in store.fielddefs:
             raise BagError(None, f'unknown message type {msgtype}')
         leaves = _leaves(store, msgtype)
         if leaves is None:
-            raise BagError(None, f'{msgtype} is not a fixed-size message; write it message by message')
+            raise BagError(None, f'{msgtype} is not a message of scalars, strings and numeric '
+                                 'sequences; write it message by message')
         strings = dict(strings or {})
         if frame_id is not None and any(p == 'header.frame_id' for p, _ in leaves):
             strings.setdefault('header.frame_id', frame_id)
@@ -283,52 +230,52 @@ class _Packer:
         unknown = set(strings) - set(encoded)
         if unknown:
             raise BagError(None, f'{msgtype} has no string field {sorted(unknown)[0]!r}')
+        counts = dict(counts or {})
+        lengths = [len(encoded[p]) if t == 'string' else counts.get(p, 0)
+                   for p, t in leaves if t == 'string' or t.endswith('[]')]
         self.msgtype = msgtype
-        self.layout = _layout(leaves, [len(encoded[p]) for p, t in leaves if t == 'string'])
-        template = bytearray(self.layout.size)
-        template[:4] = _CDR_LE
-        for path, (off, n) in self.layout.strings.items():
-            template[off:off + 4] = struct.pack('<I', n)
-            template[off + 4:off + 4 + n] = encoded[path]
-        for path, value in _leaf_defaults(store, msgtype).items():
-            dtype, off = self.layout.fields[path]
-            template[off:off + np.dtype(dtype).itemsize] = np.asarray(value, dtype=dtype).tobytes()
-        self.template = bytes(template)
+        self.leaves = leaves
+        self.layout = codec.layout(leaves, lengths)
+        self.template = codec.template(self.layout, encoded, _leaf_defaults(store, msgtype))
         self.has_stamp = 'header.stamp.sec' in self.layout.fields
 
 
 def pack_cdr(msgtype: str, columns: Mapping[str, Any], *, stamps_ns: Any = None,
              frame_id: str = DEFAULT_FRAME_ID, strings: Mapping[str, str] | None = None,
              store: Any = None) -> np.ndarray:
-    """Serialize n fixed-size messages at once: an (n, size) uint8 array of CDR messages.
+    """Serialize n messages at once: an (n, size) uint8 array of CDR messages.
 
     ``columns`` maps dotted field paths (``'wrench.force.z'``, ``'x'``) to arrays of length
-    n or scalars; fields not given get the .msg default (0; a quaternion's w is 1).
-    ``stamps_ns`` (int ns) fills ``header.stamp``, ``frame_id`` fills ``header.frame_id``.
-    Row i equals rosbags' ``serialize_cdr`` of the same message byte for byte.
+    n or scalars, and a sequence (``'row_heights'``) to an ``(n, k)`` array or one ``(k,)``
+    sequence for all (k fixed per call); fields not given get the .msg default (0, an empty
+    sequence; a quaternion's w is 1). ``stamps_ns`` (int ns) fills ``header.stamp``,
+    ``frame_id`` fills ``header.frame_id``. Row i equals rosbags' ``serialize_cdr`` of the
+    same message byte for byte.
     """
     store = typestore() if store is None else store
-    packer = _Packer(store, msgtype, strings, frame_id=frame_id)
-    n = _series_length(msgtype, columns, stamps_ns)
+    leaves = _leaves(store, msgtype) if msgtype in store.fielddefs else []
+    packer = _Packer(store, msgtype, strings, frame_id=frame_id,
+                     counts=_sequence_counts(leaves or [], columns))
+    n = _series_length(msgtype, columns, stamps_ns, packer.layout)
     out = np.empty((n, packer.layout.size), dtype=np.uint8)
     out[:] = np.frombuffer(packer.template, dtype=np.uint8)
-    names, formats, offsets = [], [], []
-    for path, (dtype, off) in packer.layout.fields.items():
-        names.append(path)
-        formats.append(dtype)
-        offsets.append(off)
+    spec = codec.record_dtype(packer.layout)
+    names, formats, offsets = (list(v) for v in zip(*spec)) if spec else ([], [], [])
     view = out.view(np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
                               'itemsize': packer.layout.size})).reshape(n)
     _fill_columns(view, '', packer, columns, stamps_ns)
     return out
 
 
-def _series_length(msgtype: str, columns: Mapping[str, Any], stamps_ns: Any) -> int:
+def _series_length(msgtype: str, columns: Mapping[str, Any], stamps_ns: Any,
+                   lay: codec.Layout | None = None) -> int:
     n = None
     if stamps_ns is not None:
         n = np.shape(stamps_ns)[0]
     for path, value in columns.items():
         shape = np.shape(value)
+        if lay is not None and path in lay.sequences and len(shape) < 2:
+            continue            # one sequence for every message
         if shape:
             if n is not None and shape[0] != n:
                 raise BagError(None, f'{msgtype}: column {path!r} has {shape[0]} values, expected {n}')
@@ -349,13 +296,18 @@ def _check_stamps(stamps: Any, what: str) -> np.ndarray:
 
 def _fill_columns(view: np.ndarray, prefix: str, packer: _Packer, columns: Mapping[str, Any],
                   stamps_ns: Any) -> None:
-    fields = packer.layout.fields
+    lay = packer.layout
+    fields = lay.fields
     for path, value in columns.items():
+        if path in lay.sequences:
+            if lay.sequences[path][3]:
+                view[prefix + path] = value
+            continue
         if path not in fields:
-            if path in packer.layout.strings:
+            if path in lay.strings:
                 raise BagError(None, f'{packer.msgtype}: string field {path!r} is set per series '
                                      '(frame_id= / strings=), not as a column')
-            valid = ', '.join(fields)
+            valid = ', '.join([*fields, *lay.sequences])
             raise BagError(None, f'{packer.msgtype} has no numeric field {path!r} (fields: {valid})')
         view[prefix + path] = value
     if stamps_ns is not None:
@@ -625,7 +577,8 @@ class BagWriter:
         self._out = _AtomicOutput(self.path, self.layout == 'rosbag2', overwrite)
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, tuple[int, str]] = {}
-        self._packers: dict[tuple[str, str, str], _Packer] = {}
+        self._packers: dict[tuple[Any, ...], _Packer] = {}
+        self._leaves: dict[str, list[tuple[str, str]] | None] = {}
         self._done = False
         try:
             if self.layout == 'rosbag2':
@@ -736,22 +689,24 @@ class BagWriter:
             cuts = np.flatnonzero(ids[1:] != ids[:-1]) + 1
             bounds = [0, *cuts.tolist(), n]
             for a, b in zip(bounds[:-1], bounds[1:]):
-                sub = {t: (m, {k: (v[a:b] if np.ndim(v) else v) for k, v in c.items()})
+                sub = {t: (m, {k: (v[a:b] if self._per_message(m, k, v) else v) for k, v in c.items()})
                        for t, (m, c) in topics.items()}
                 self.write_series(stamps[a:b], sub, frame_id=str(ids[a]), log_times=logs[a:b])
             return
         series = []
         for topic, (msgtype, columns) in topics.items():
             cid = self.add_topic(topic, msgtype)
-            key = (msgtype, frame_id, topic)
+            counts = _sequence_counts(self._leaves_of(msgtype) or [], columns)
+            key = (msgtype, frame_id, topic, tuple(sorted(counts.items())))
             packer = self._packers.get(key)
             if packer is None:
                 try:
-                    packer = self._packers[key] = _Packer(self.store, msgtype, frame_id=frame_id)
+                    packer = self._packers[key] = _Packer(self.store, msgtype, frame_id=frame_id,
+                                                          counts=counts)
                 except BagError as exc:
                     raise BagError(self.path, str(exc), topic=topic) from None
             for path, value in columns.items():
-                if np.ndim(value) and len(value) != n:
+                if self._per_message(msgtype, path, value) and len(value) != n:
                     raise BagError(self.path, f'column {path!r} has {len(value)} values, '
                                               f'stamps_ns {n}', topic=topic)
             series.append(_Series(cid, packer, columns))
@@ -770,10 +725,11 @@ class BagWriter:
                 names.append(name)
                 formats.append(fmt)
                 offsets.append(base + off)
-            for path, (fmt, off) in s.packer.layout.fields.items():
-                names.append(f'{k}:{path}')
+            for name, fmt, off in codec.record_dtype(s.packer.layout, prefix=f'{k}:',
+                                                     base=base + _MSG_HEADER):
+                names.append(name)
                 formats.append(fmt)
-                offsets.append(base + _MSG_HEADER + off)
+                offsets.append(off)
         group = len(template)
         dtype = np.dtype({'names': names, 'formats': formats, 'offsets': offsets, 'itemsize': group})
         per_chunk = max(1, self._sink.chunk_size // group)
@@ -792,7 +748,8 @@ class BagWriter:
                 view[f'{k}:seq'] = (np.arange(first, first + m) & 0xFFFFFFFF).astype(np.uint32)
                 view[f'{k}:log'] = logs[start:stop]
                 view[f'{k}:pub'] = logs[start:stop]
-                cols = {p: (v[start:stop] if np.ndim(v) else v) for p, v in s.columns.items()}
+                cols = {p: (v[start:stop] if self._per_message(s.packer.msgtype, p, v) else v)
+                        for p, v in s.columns.items()}
                 try:
                     _fill_columns(view, f'{k}:', s.packer, cols, stamps[start:stop]
                                   if s.packer.has_stamp else None)
@@ -802,6 +759,23 @@ class BagWriter:
                               np.arange(m, dtype=np.int64) * group + rec_offsets[k]))
             self._sink.add_records(block, index)
             start = stop
+
+    def _leaves_of(self, msgtype: str) -> list[tuple[str, str]] | None:
+        if msgtype not in self._leaves:
+            self._leaves[msgtype] = (_leaves(self.store, msgtype) if msgtype in self.store.fielddefs
+                                     else None)
+        return self._leaves[msgtype]
+
+    def _per_message(self, msgtype: str, path: str, value: Any) -> bool:
+        """Whether a column holds one value per message (a 1-D sequence column is one
+        sequence for all of them)."""
+        ndim = np.ndim(value)
+        if not ndim:
+            return False
+        if ndim == 1:
+            leaves = self._leaves_of(msgtype) or []
+            return not any(p == path and t.endswith('[]') for p, t in leaves)
+        return True
 
     def _topic_of(self, cid: int) -> str:
         return next(t for t, (c, _m) in self._topics.items() if c == cid)
@@ -1470,7 +1444,7 @@ class Bag:
         layout = _layout_of_message(leaves, t.raw(0)) if leaves is not None and n else None
         if layout is not None:
             known = {'header.stamp'} if 'header.stamp.sec' in layout.fields else set()
-            known |= set(layout.fields) | set(layout.strings)
+            known |= set(layout.fields) | set(layout.strings) | set(layout.sequences)
             missing = [p for p in wanted if p not in known]
             if missing:
                 raise BagError(self.path, f'{t.msgtype} has no field {missing[0]!r}', topic=t.name)
@@ -1479,6 +1453,8 @@ class Bag:
             ok &= (head[:, 0] == 0) & (head[:, 1] == 1)
             for off, length in layout.strings.values():
                 ok &= t.gather(off, '<u4') == length
+            for _dt, off, _data, count in layout.sequences.values():
+                ok &= t.gather(off, '<u4') == count
             for p in wanted:
                 if p == 'header.stamp':
                     s_dt, s_off = layout.fields['header.stamp.sec']
@@ -1488,6 +1464,11 @@ class Bag:
                 elif p in layout.fields:
                     dt, off = layout.fields[p]
                     out[p] = t.gather(off, dt)
+                elif p in layout.sequences:
+                    dt, _off, data_off, count = layout.sequences[p]
+                    size = np.dtype(dt).itemsize
+                    rows = np.ascontiguousarray(t.gather_bytes(data_off, count * size))
+                    out[p] = rows.view(dt).reshape(n, count).astype(np.dtype(dt).newbyteorder('='))
                 else:
                     off, length = layout.strings[p]
                     out[p] = _decode_strings(t.gather_bytes(off + 4, length - 1))
@@ -1507,6 +1488,10 @@ class Bag:
                 if p not in out:
                     out[p] = col if len(slow) == n else np.empty(n, dtype=col.dtype)
                 if len(slow) != n:
+                    if out[p].ndim == 2:        # a sequence decoded fast: one array per message
+                        rows = np.empty(n, dtype=object)
+                        rows[:] = list(out[p])
+                        out[p] = rows
                     if out[p].dtype != col.dtype and col.dtype == object:
                         out[p] = out[p].astype(object)
                     out[p][slow] = col
@@ -1735,6 +1720,8 @@ class Run:
     stamped at or before it); ``profiles`` keeps every RoadProfile with its stamp.
     ``stamp_ns`` are the exact header stamps (``t`` is the same in float seconds);
     ``frame_ids`` is set only when the poses' frame ids differ (else all are ``frame_id``).
+    ``y`` is the pose's lateral position (zeros when not given); ``orientation`` the poses'
+    quaternions as an (n, 4) array x, y, z, w, or None when every pose has the identity.
     """
 
     name: str
@@ -1751,10 +1738,15 @@ class Run:
     frame_ids: np.ndarray | None = None
     topics: dict[str, str] = field(default_factory=dict)
     truncated: bool = False
+    y: np.ndarray | None = None
+    orientation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.x = np.asarray(self.x, dtype=np.float64)
         self.z = np.asarray(self.z, dtype=np.float64)
+        self.y = (np.zeros(len(self.x)) if self.y is None else np.asarray(self.y, dtype=np.float64))
+        if self.orientation is not None:
+            self.orientation = np.asarray(self.orientation, dtype=np.float64).reshape(-1, 4)
         self.t = np.asarray(self.t, dtype=np.float64)
         if self.fz is not None:
             self.fz = np.asarray(self.fz, dtype=np.float64)
@@ -1764,7 +1756,7 @@ class Run:
                          else np.asarray(self.stamp_ns, dtype=np.int64))
         n = len(self.x)
         for label, arr in (('z', self.z), ('t', self.t), ('stamp_ns', self.stamp_ns),
-                           ('fz', self.fz)):
+                           ('fz', self.fz), ('y', self.y), ('orientation', self.orientation)):
             if arr is not None and len(arr) != n:
                 raise BagError(self.source, f'run {self.name}: {label} has {len(arr)} samples, x has {n}')
         if not self.profiles:
@@ -1882,14 +1874,19 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
     if force_topic is not None:
         _expect_type(bag, force_topic, WRENCH_STAMPED)
 
+    quat = ['pose.orientation.x', 'pose.orientation.y', 'pose.orientation.z', 'pose.orientation.w']
     cols = bag.columns(pose_topic, ['header.stamp', 'header.frame_id', 'pose.position.x',
-                                    'pose.position.z'])
+                                    'pose.position.y', 'pose.position.z', *quat])
     stamps = cols['header.stamp']
     if len(stamps) == 0:
         raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''),
                        topic=pose_topic)
     x = np.asarray(cols['pose.position.x'], dtype=np.float64)
     z = np.asarray(cols['pose.position.z'], dtype=np.float64)
+    y = np.asarray(cols['pose.position.y'], dtype=np.float64)
+    q = np.stack([np.asarray(cols[k], dtype=np.float64) for k in quat], axis=1)
+    identity = bool(np.all(q[:, :3] == 0.0) and np.all(q[:, 3] == 1.0))
+    orientation = None if identity else q
     _check_series(src, pose_topic, stamps, {'x': x, 'z': z}, allow_nonfinite, notes)
     frame_ids = cols['header.frame_id']
 
@@ -1911,7 +1908,9 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
             else:
                 fz = force[jf]
                 if len(ip) != len(stamps):
-                    stamps, x, z, frame_ids = stamps[ip], x[ip], z[ip], frame_ids[ip]
+                    stamps, x, y, z, frame_ids = stamps[ip], x[ip], y[ip], z[ip], frame_ids[ip]
+                    if orientation is not None:
+                        orientation = orientation[ip]
 
     profiles = _read_profiles(bag, profile_topic)
     if not profiles:
@@ -1937,7 +1936,7 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
               frame_ids=frame_ids if varying else None,
               topics={'wheel_center': pose_topic, 'road_profile': profile_topic,
                       **({'measured_force': force_topic} if force_topic else {})},
-              truncated=bag.truncated)
+              truncated=bag.truncated, y=y, orientation=orientation)
     _emit(notes)
     return run
 
@@ -1982,10 +1981,11 @@ def _as_run(run_or_arrays: Run | Mapping[str, Any]) -> Run:
                 'frame_id': d.pop('frame_id', DEFAULT_FRAME_ID)}
     except KeyError as exc:
         raise BagError(None, f'write_run: missing {exc.args[0]!r}') from None
-    extra = set(d) - {'profiles', 'frame_ids', 'source', 'warnings', 'topics', 'truncated'}
+    extra = set(d) - {'profiles', 'frame_ids', 'source', 'warnings', 'topics', 'truncated', 'y',
+                      'orientation'}
     if extra:
-        raise BagError(None, f'write_run: unknown key {sorted(extra)[0]!r} (expected x, z, t or '
-                             'stamp_ns, fz, profile, frame_id, name)')
+        raise BagError(None, f'write_run: unknown key {sorted(extra)[0]!r} (expected x, y, z, t or '
+                             'stamp_ns, fz, profile, frame_id, orientation, name)')
     return Run(t=t, profile=profile, stamp_ns=stamp_ns, **main, **d)
 
 
@@ -2007,7 +2007,7 @@ def write_run(path: str | Path, run_or_arrays: Run | Mapping[str, Any], *, layou
     stamps = _check_stamps(run.stamp_ns, 'pose stamps')
     frame = run.frame_id if run.frame_ids is None else run.frame_ids
     store = typestore()
-    pose_cols = {'pose.position.x': run.x, 'pose.position.z': run.z}
+    pose_cols = pose_columns(run)
     series: dict[str, tuple[str, Mapping[str, Any]]] = {WHEEL_CENTER: (POSE_STAMPED, pose_cols)}
     if run.fz is not None:
         series[MEASURED_FORCE] = (WRENCH_STAMPED, {'wrench.force.z': run.fz})
@@ -2045,6 +2045,16 @@ def write_run(path: str | Path, run_or_arrays: Run | Mapping[str, Any], *, layou
     else:
         raise BagError(path, f"backend must be 'fast', 'rosbags' or 'mcap_ros2', not {backend!r}")
     return path
+
+
+def pose_columns(run: Run) -> dict[str, Any]:
+    """``wheel_center`` columns of a run (position x y z, the orientation when not the identity)."""
+    cols: dict[str, Any] = {'pose.position.x': run.x, 'pose.position.y': run.y,
+                            'pose.position.z': run.z}
+    if run.orientation is not None:
+        for i, a in enumerate('xyzw'):
+            cols[f'pose.orientation.{a}'] = run.orientation[:, i]
+    return cols
 
 
 def profile_message(sample: ProfileSample, store: Any = None) -> Any:

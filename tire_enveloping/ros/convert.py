@@ -21,7 +21,8 @@ from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 
 from ..model.paramspec import ParamInfo
 from ..model.road import RoadProfile
-from ..model.tandem import PLANE_FIELDS, STATE_FIELDS  # noqa: F401 (field order re-exported)
+from ..io.names import PLANE_SCALAR_FIELDS as PLANE_FIELDS  # noqa: F401 (message field order)
+from ..io.names import STATE_FIELDS  # noqa: F401 (message field order)
 
 NS_PER_S = 1_000_000_000
 INT64_MIN, INT64_MAX = -(2 ** 63), 2 ** 63 - 1
@@ -85,6 +86,7 @@ def profile_from_msg(msg: RoadProfileMsg) -> RoadProfile:
 # --- outputs -------------------------------------------------------------------------------
 
 def plane_values(msg: EffectiveRoadPlane) -> tuple[float, ...]:
+    """The plane's scalar fields in message order (``row_heights`` is separate)."""
     return tuple(getattr(msg, f) for f in PLANE_FIELDS)
 
 

@@ -13,8 +13,8 @@ unless given or set in ``ROS_DOMAIN_ID``); the node runs either in this process,
 its own executor in a daemon thread, or as ``tire_enveloping_node --ros-args
 --params-file F`` with ``ROS_DOMAIN_ID`` in its environment.
 
-Lockstep: each pose is published only after the previous pose's three outputs
-(``vertical_force``, ``enveloping_state``, ``effective_road_plane``) arrived, each matched
+Lockstep: each pose is published only after the previous pose's four outputs
+(``vertical_force``, ``contact_force``, ``enveloping_state``, ``effective_road_plane``) arrived, each matched
 by stamp; a timeout raises :class:`CrossingError` naming the topics that did not arrive
 (and what the node's /diagnostics last said). Because each DDS writer delivers in order,
 an output for a pose that should have produced none (a rejected pose published before a
@@ -65,7 +65,8 @@ from ..model.road import RoadProfile
 from . import convert
 from .node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
 
-OUTPUT_TOPICS = ("vertical_force", "enveloping_state", "effective_road_plane")
+OUTPUT_TOPICS = ("vertical_force", "contact_force", "enveloping_state", "effective_road_plane")
+OUTPUT_TYPES = (WrenchStamped, WrenchStamped, EnvelopingState, EffectiveRoadPlane)
 # The client's output readers are deep so that a slow client never loses an output (the
 # node's writers are depth 10; a reliable reader takes whatever its history can hold).
 CLIENT_OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -91,13 +92,14 @@ class NodeExited(CrossingError):
 
 @dataclass
 class Outputs:
-    """The three outputs of one pose and the latencies [s] from publishing the pose."""
+    """The four outputs of one pose and the latencies [s] from publishing the pose."""
 
     force: WrenchStamped
     state: EnvelopingState
     plane: EffectiveRoadPlane
     latency_force: float
-    latency: float          # to the last of the three
+    latency: float          # to the last of the four
+    contact: WrenchStamped | None = None
 
 
 @dataclass
@@ -107,11 +109,12 @@ class CrossingResult:
     stamp_ns: np.ndarray
     t: np.ndarray                      # the stamps as the node's float seconds
     frame_id: list[str]
-    plane: dict[str, np.ndarray]       # EffectiveRoadPlane fields
+    plane: dict[str, np.ndarray]       # EffectiveRoadPlane scalar fields (+ row_heights: objects)
     state: dict[str, np.ndarray]       # EnvelopingState fields
     wrench: np.ndarray                 # (n, 6): force x y z, torque x y z
     latency_force: np.ndarray          # pose published -> vertical_force received [s]
-    latency: np.ndarray                # pose published -> last of the three received [s]
+    latency: np.ndarray                # pose published -> last of the four received [s]
+    contact: np.ndarray | None = None  # (n, 6): contact_force's force x y z, torque x y z
 
     def __getattr__(self, name: str) -> np.ndarray:
         for d in ("plane", "state"):
@@ -135,7 +138,7 @@ class StreamResult:
 
     @property
     def dropped(self) -> int:
-        """Poses for which at least one of the three outputs never arrived."""
+        """Poses for which at least one of the outputs never arrived."""
         missing = np.zeros(self.n, dtype=bool)
         for v in self.latency.values():
             missing |= np.isnan(v)
@@ -259,7 +262,7 @@ class CrossingClient:
         self.pub_profile = c.create_publisher(RoadProfileMsg, "road_profile", ROAD_PROFILE_QOS)
         self._queues: dict[str, deque] = {t: deque() for t in OUTPUT_TOPICS}
         self.subs = []
-        for topic, typ in zip(OUTPUT_TOPICS, (WrenchStamped, EnvelopingState, EffectiveRoadPlane)):
+        for topic, typ in zip(OUTPUT_TOPICS, OUTPUT_TYPES):
             q = self._queues[topic]
             self.subs.append(c.create_subscription(
                 typ, topic, lambda m, q=q: q.append((time.perf_counter_ns(), m)), CLIENT_OUTPUT_QOS))
@@ -344,7 +347,7 @@ class CrossingClient:
 
     def wait_outputs(self, stamp: Time, frame_id: str | None = None, t_sent: int | None = None,
                      timeout: float | None = None, label: str = "") -> Outputs:
-        """Wait for the three outputs stamped ``stamp``; anything else arriving first is an error."""
+        """Wait for the four outputs stamped ``stamp``; anything else arriving first is an error."""
         ns = convert.stamp_to_ns(stamp)
         got: dict[str, tuple[int, Any]] = {}
 
@@ -367,13 +370,13 @@ class CrossingClient:
                                 + (f" (arrived: {', '.join(got)})" if got else ""))
         t0 = t_sent if t_sent is not None else min(v[0] for v in got.values())
         return Outputs(force=got["vertical_force"][1], state=got["enveloping_state"][1],
-                       plane=got["effective_road_plane"][1],
+                       plane=got["effective_road_plane"][1], contact=got["contact_force"][1],
                        latency_force=(got["vertical_force"][0] - t0) * 1e-9,
                        latency=(max(v[0] for v in got.values()) - t0) * 1e-9)
 
     def send(self, x: float, z: float, stamp: Time | float, frame_id: str = "road",
              label: str = "") -> Outputs:
-        """Publish one pose and wait for its three outputs (lockstep)."""
+        """Publish one pose and wait for its four outputs (lockstep)."""
         if not isinstance(stamp, Time):
             stamp = convert.sec_to_stamp(stamp)
         t0 = self.publish_pose(x, z, stamp, frame_id)
@@ -390,8 +393,10 @@ class CrossingClient:
         stamps = stamps_of(t)
         n = x.size
         plane = {f: np.empty(n) for f in convert.PLANE_FIELDS}
+        rows = np.empty(n, dtype=object)
         state = {f: np.empty(n) for f in convert.STATE_FIELDS}
         wrench = np.empty((n, 6))
+        contact = np.empty((n, 6))
         lat_f, lat = np.empty(n), np.empty(n)
         frames: list[str] = []
         for i in range(n):
@@ -399,14 +404,17 @@ class CrossingClient:
                           label=f"pose {i} (x={x[i]:.6g} m)")
             for f, v in zip(convert.PLANE_FIELDS, convert.plane_values(o.plane)):
                 plane[f][i] = v
+            rows[i] = np.array(o.plane.row_heights, dtype=float)
             for f, v in zip(convert.STATE_FIELDS, convert.state_values(o.state)):
                 state[f][i] = v
             wrench[i] = convert.wrench_values(o.force)
+            contact[i] = convert.wrench_values(o.contact)
             lat_f[i], lat[i] = o.latency_force, o.latency
             frames.append(o.force.header.frame_id)
         ns = np.array([convert.stamp_to_ns(s) for s in stamps], dtype=np.int64)
         t_node = np.array([convert.stamp_to_sec(s) for s in stamps])
-        return CrossingResult(ns, t_node, frames, plane, state, wrench, lat_f, lat)
+        plane["row_heights"] = rows
+        return CrossingResult(ns, t_node, frames, plane, state, wrench, lat_f, lat, contact)
 
     def stream(self, x: Sequence[float], z: Sequence[float] | float, t: Sequence[float],
                rate_hz: float, settle: float = 2.0, frame_id: str = "road") -> "StreamResult":

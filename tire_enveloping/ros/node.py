@@ -12,9 +12,12 @@ Interfaces
   bound). x = ``pose.position.x``, z = ``pose.position.z`` in the road frame, t = the stamp.
 * sub ``road_profile`` (tire_enveloping_msgs/RoadProfile): reliable, transient local, depth 1.
 * pub ``vertical_force`` (WrenchStamped: force.z = fz, every other component 0),
-  ``enveloping_state`` (EnvelopingState), ``effective_road_plane`` (EffectiveRoadPlane): reliable,
-  depth 10, exactly one of each per processed pose, published in that order, each with the
-  pose's header (stamp and frame_id) copied.
+  ``contact_force`` (WrenchStamped: the force the road applies along the plane's normal,
+  fz (-tan(beta), 0, 1) on a 2D road, torque 0), ``enveloping_state`` (EnvelopingState),
+  ``effective_road_plane`` (EffectiveRoadPlane; on a 2D road y = the pose's y, heading =
+  inclination = banking = 0, normal (-sin(beta), 0, cos(beta)), row_heights = [height]):
+  reliable, depth 10, exactly one of each per processed pose, published in that order, each
+  with the pose's header (stamp and frame_id) copied.
 * pub ``/diagnostics`` (DiagnosticArray) every ``node.diagnostics_period`` s (1 s) on the
   steady clock (so it also ticks under ``use_sim_time`` without a ``/clock``); levels and
   reasons are documented in :mod:`tire_enveloping.ros.diagnostics`.
@@ -106,8 +109,8 @@ bad parameters end it with status 2. The loop instead of ``executor.spin()``: rc
 ``spin_once(timeout)`` sleeps and raises on shutdown like the other executors.
 
 Threading and speed: everything runs in one executor thread, so callbacks never overlap.
-The pose arrives raw (``raw=True``) and is decoded by ros/cdr.py; the three outputs are
-encoded by ros/cdr.py straight to CDR bytes and published as serialised messages (rclpy's
+The pose arrives raw (``raw=True``) and is decoded by io/codec.py; the four outputs are
+encoded by io/codec.py straight to CDR bytes and published as serialised messages (rclpy's
 ``publish(bytes)``). Per pose: decode, the model step (~10 us), three encodes (~1.5 us each)
 and three publishes; that cut the node's CPU from ~400 to ~260 us per pose at 1 kHz with a
 subscriber in another process (benchmarks/bench_publish.py measures the publish side).
@@ -149,8 +152,8 @@ from ..model.paramspec import ParameterError, ParamInfo, Spec, coerce
 from ..model.road import ProfileError, RoadProfile
 from ..model.simulate import POSE_LIMIT, Model, Stepper, pose_ok
 from . import convert
-from .cdr import (decode_pose_stamped, encode_effective_road_plane, encode_enveloping_state,
-                  encode_vertical_force)
+from ..io.codec import (decode_pose_stamped, encode_contact_force, encode_effective_road_plane,
+                        encode_enveloping_state, encode_vertical_force)
 from .diagnostics import Health, diagnostic_array
 
 NODE_NAME = "tire_enveloping"
@@ -266,6 +269,7 @@ class EnvelopingNode(Node):
         self._hardware_id = self.get_fully_qualified_name()
 
         self._pub_force = self.create_publisher(WrenchStamped, "vertical_force", OUTPUT_QOS)
+        self._pub_contact = self.create_publisher(WrenchStamped, "contact_force", OUTPUT_QOS)
         self._pub_state = self.create_publisher(EnvelopingState, "enveloping_state", OUTPUT_QOS)
         self._pub_plane = self.create_publisher(EffectiveRoadPlane, "effective_road_plane", OUTPUT_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
@@ -443,7 +447,7 @@ class EnvelopingNode(Node):
         self._count_arrivals()
         self._handled += 1
         try:
-            sec, nsec, frame_id, x, _, z, _, _, _, _ = decode_pose_stamped(data)
+            sec, nsec, frame_id, x, y, z, _, _, _, _ = decode_pose_stamped(data)
         except ValueError as e:
             return self._reject_pose(f"undecodable PoseStamped ({e})")
         if not (math.isfinite(x) and math.isfinite(z)):
@@ -473,14 +477,19 @@ class EnvelopingNode(Node):
         self._last_ns = ns
 
         fz = tick.fz
+        pl = tick.plane
+        slope = pl.slope
         self._pub_force.publish(encode_vertical_force(sec, nsec, frame_id, fz))
+        # 2D road: heading = banking = 0, so F = fz (-tan(beta) h + e_z) (CONTRACT.md).
+        self._pub_contact.publish(encode_contact_force(sec, nsec, frame_id,
+                                                       -fz * math.tan(slope), 0.0, fz))
         self._pub_state.publish(encode_enveloping_state(
             sec, nsec, frame_id, fz, tick.fz_symmetric, tick.stiffness, tick.cycle_count,
             tick.stiffness_scale))
-        pl = tick.plane
         self._pub_plane.publish(encode_effective_road_plane(
-            sec, nsec, frame_id, pl.x, pl.height, pl.slope, pl.curvature, pl.deflection,
-            pl.contact_half_length, pl.tandem_base, pl.front_cam_z, pl.rear_cam_z))
+            sec, nsec, frame_id, pl.x, pl.height, slope, pl.curvature, pl.deflection,
+            pl.contact_half_length, pl.tandem_base, pl.front_cam_z, pl.rear_cam_z,
+            y, 0.0, 0.0, 0.0, -math.sin(slope), 0.0, math.cos(slope), (pl.height,)))
 
         h.processed += 1
         if tick.off_profile:

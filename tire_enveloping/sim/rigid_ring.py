@@ -53,12 +53,12 @@ pub ``wheel_center`` (PoseStamped, reliable depth 10), ``road_profile`` (reliabl
 local, depth 1: a restarted node gets it again), ``rim_center`` (PoseStamped: the axle),
 ``axle_force`` (WrenchStamped: the sidewall force on the rim, what a hub load cell measures,
 force.x and force.z; these two are always recorded, and sent over DDS only while someone
-subscribes, checked every 0.5 s); sub ``effective_road_plane``, ``enveloping_state``, ``vertical_force``
+subscribes, checked every 0.5 s); sub ``effective_road_plane``, ``enveloping_state``, ``vertical_force``, ``contact_force``
 (raw, deep) and ``/diagnostics``. Stamps are simulated time ``t0 + k dt``.
 
 Modes
 -----
-* ``lockstep``: pose k is published, the peer waits until all three answers for pose k
+* ``lockstep``: pose k is published, the peer waits until all four answers for pose k
   arrived (matched by stamp), then integrates step k. Deterministic; the rate reached
   (steps per wall second) is reported. If nothing comes within ``answer_timeout`` (1 s) the
   gap is reported (log + :attr:`PeerStats.gaps`) and pose k re-sent every ``resend_period``
@@ -70,8 +70,8 @@ Modes
   and the newest answer is held (zero-order hold); the peer never waits. Answers that never
   come (after a short settle at the end) are *lost*. A silence longer than ``answer_timeout``
   that ends is reported as a gap too; one longer than ``node_timeout`` is a NodeTimeout.
-  Per-pose latency (publish to the reader's reception stamp of the last of the three
-  answers) is kept. For speed the answers are taken straight from the three readers
+  Per-pose latency (publish to the reader's reception stamp of the last of the four
+  answers) is kept. For speed the answers are taken straight from the four readers
   (``_poll_answers``, ~2 us a take against ~40 us per executor ``spin_once`` on this VM), the
   pose goes out as pre-encoded CDR right after the ring step, and the pacing sleeps to 250 us
   before each step and busy-waits the rest (a sleep overshoots by 0.1-0.2 ms here); the
@@ -97,7 +97,6 @@ from __future__ import annotations
 import gc
 import math
 import os
-import struct
 import sys
 import time
 from collections import OrderedDict
@@ -108,7 +107,10 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 import yaml
 
-from ..ros.cdr import encode_pose_stamped, encode_wrench_stamped
+from ..io.codec import (decode_effective_road_plane, decode_enveloping_state, decode_stamp,
+                        encode_pose_stamped, encode_wrench_stamped)
+from ..io.names import (CONTACT_FORCE, EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE,
+                        ENVELOPING_STATE, ENVELOPING_STATE_TYPE, VERTICAL_FORCE, WRENCH_STAMPED)
 
 
 def expm(m: np.ndarray) -> np.ndarray:
@@ -402,6 +404,8 @@ class PeerStats:
 
 
 class PlaneValues(NamedTuple):
+    """The EffectiveRoadPlane fields after the header (names.PLANE_FIELDS order)."""
+
     x: float
     height: float
     slope: float
@@ -411,6 +415,14 @@ class PlaneValues(NamedTuple):
     tandem_base: float
     front_cam_z: float
     rear_cam_z: float
+    y: float
+    heading: float
+    inclination: float
+    banking: float
+    normal_x: float
+    normal_y: float
+    normal_z: float
+    row_heights: np.ndarray
 
 
 class StateValues(NamedTuple):
@@ -421,28 +433,13 @@ class StateValues(NamedTuple):
     stiffness_scale: float
 
 
-_F9, _F5 = struct.Struct("<9d"), struct.Struct("<5d")
-
-
 def parse_after_header(raw: bytes, kind: str) -> PlaneValues | StateValues:
-    """The float64 fields after the std_msgs/Header of a CDR (little endian) message.
-
-    Layout: 4 bytes encapsulation, stamp (int32 sec, uint32 nanosec), frame_id (uint32
-    length incl. NUL, the bytes), padding to 8 (relative to the data), then the float64s.
-    About 20x faster than rclpy's deserialize_message; big-endian data falls back to it.
-    """
-    if raw[1] != 1:
-        from rclpy.serialization import deserialize_message
-        from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
-        m = deserialize_message(raw, EffectiveRoadPlane if kind == "plane" else EnvelopingState)
-        if kind == "plane":
-            return PlaneValues(*(getattr(m, f) for f in PlaneValues._fields))
-        return StateValues(*(getattr(m, f) for f in StateValues._fields))
-    n = int.from_bytes(raw[12:16], "little")
-    off = (12 + n + 7) & ~7
+    """The fields after the std_msgs/Header of an EffectiveRoadPlane (``kind='plane'``) or an
+    EnvelopingState (``'state'``), decoded by :mod:`tire_enveloping.io.codec` (either byte
+    order; about 20x faster than rclpy's deserialize_message)."""
     if kind == "plane":
-        return PlaneValues(*_F9.unpack_from(raw, 4 + off))
-    return StateValues(*_F5.unpack_from(raw, 4 + off))
+        return PlaneValues(*decode_effective_road_plane(raw)[3:])
+    return StateValues(*decode_enveloping_state(raw)[3:])
 
 
 @dataclass
@@ -450,12 +447,13 @@ class _Answer:
     plane: Any = None
     state: Any = None
     force: bool = False
+    contact: bool = False
     t_done: int = 0
     t_last: int = 0
 
     @property
     def complete(self) -> bool:
-        return self.plane is not None and self.state is not None and self.force
+        return self.plane is not None and self.state is not None and self.force and self.contact
 
 
 RUN_FIELDS = ("t", "x_rim", "z_rim", "x_ring", "z_ring", "vz_ring", "u_ring", "z_sprung",
@@ -519,7 +517,7 @@ class RigidRingPeer:
         self.recording = False           # off during the start-up probes (their answers too)
         self._rim_listeners = True       # rim_center/axle_force go out over DDS only when
         n.create_timer(0.5, self._check_listeners)   # someone listens (saves ~0.15 ms a step)
-        # The three answer readers sit on their own node: the executor delivers them in lockstep
+        # The four answer readers sit on their own node: the executor delivers them in lockstep
         # and start-up; free running takes them directly (see _poll_answers).
         self.rx_node = rx = Node(f"{n.get_name()}_rx", context=context)
         self.subs = [
@@ -529,8 +527,10 @@ class RigidRingPeer:
                                    lambda raw: self._on_output("state", raw), deep, raw=True),
             rx.create_subscription(WrenchStamped, "vertical_force",
                                    lambda raw: self._on_output("force", raw), deep, raw=True),
+            rx.create_subscription(WrenchStamped, "contact_force",
+                                   lambda raw: self._on_output("contact", raw), deep, raw=True),
         ]
-        self._rx = list(zip(("plane", "state", "force"), self.subs))
+        self._rx = list(zip(("plane", "state", "force", "contact"), self.subs))
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=50), raw=True)
         self.cli_reset = n.create_client(Trigger, f"/{cfg.node_name}/reset")
         self.cli_get = n.create_client(GetParameters, f"/{cfg.node_name}/get_parameters")
@@ -557,7 +557,7 @@ class RigidRingPeer:
                 return
 
     def _poll_answers(self, wall_to_perf: int) -> int:
-        """Take every answer waiting in the three readers, without the executor (free running).
+        """Take every answer waiting in the four readers, without the executor (free running).
 
         ~2 us per take against ~40 us per EventsExecutor.spin_once on this machine; the arrival
         time is the reader's reception stamp (system clock, moved to perf_counter by
@@ -576,19 +576,16 @@ class RigidRingPeer:
                     self._on_output(kind, r[0], r[1]["received_timestamp"] + wall_to_perf)
         return n
 
+    _OUTPUTS = {"plane": (EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE),
+                "state": (ENVELOPING_STATE, ENVELOPING_STATE_TYPE),
+                "force": (VERTICAL_FORCE, WRENCH_STAMPED), "contact": (CONTACT_FORCE, WRENCH_STAMPED)}
+
     def _on_output(self, kind: str, raw: bytes, t_rx: int | None = None) -> None:
         self._events += 1
         if t_rx is None:
             t_rx = time.perf_counter_ns()
-        typ = {"plane": "tire_enveloping_msgs/msg/EffectiveRoadPlane",
-               "state": "tire_enveloping_msgs/msg/EnvelopingState",
-               "force": "geometry_msgs/msg/WrenchStamped"}[kind]
-        topic = {"plane": "/effective_road_plane", "state": "/enveloping_state",
-                 "force": "/vertical_force"}[kind]
-        # The stamp sits right after the 4-byte CDR encapsulation header: int32 sec, uint32 nsec.
-        sec = int.from_bytes(raw[4:8], "little", signed=True)
-        nsec = int.from_bytes(raw[8:12], "little")
-        ns = sec * 1_000_000_000 + nsec
+        topic, typ = self._OUTPUTS[kind]
+        ns = decode_stamp(raw)
         if ns >= self._t0_ns:            # not the start-up probes' (stamped from 1 us)
             self._record(topic, typ, ns, raw)
         if ns < self._awaited_min:
@@ -599,10 +596,10 @@ class RigidRingPeer:
             a = self._answers[ns] = _Answer()
             while len(self._answers) > 2000:        # bounded: never grows with a flood
                 self._answers.popitem(last=False)
-        if kind == "force":
-            if a.force:
+        if kind == "force" or kind == "contact":
+            if getattr(a, kind):
                 self.stats.stale += 1
-            a.force = True
+            setattr(a, kind, True)
         elif getattr(a, kind) is not None:
             self.stats.stale += 1
         else:
@@ -610,7 +607,7 @@ class RigidRingPeer:
         if t_rx > a.t_last:
             a.t_last = t_rx
         if a.complete and not a.t_done:
-            a.t_done = a.t_last        # the last of the three to arrive (taken in any order)
+            a.t_done = a.t_last        # the last of the four to arrive (taken in any order)
 
     def _check_listeners(self) -> None:
         self._rim_listeners = (self.pub_rim.get_subscription_count() > 0
@@ -640,7 +637,7 @@ class RigidRingPeer:
         self.pub_profile.publish(raw)
 
     def publish_pose(self, x: float, z: float, ns: int, record: bool = True) -> int:
-        """Publish ``wheel_center`` (pre-encoded CDR, ros/cdr.py: no rclpy message conversion)."""
+        """Publish ``wheel_center`` (pre-encoded CDR, io/codec.py: no rclpy message conversion)."""
         sec, nsec = divmod(int(ns), 1_000_000_000)
         raw = encode_pose_stamped(sec, nsec, "road", float(x), 0.0, float(z))
         if record:
@@ -696,7 +693,7 @@ class RigidRingPeer:
 
     def exchange(self, x: float, z: float, ns: int, timeout: float, what: str,
                  resend: float | None = None) -> _Answer:
-        """Publish a pose and wait for its three answers, re-sending every ``resend`` s."""
+        """Publish a pose and wait for its four answers, re-sending every ``resend`` s."""
         self._awaited_min = ns
         t_end = time.monotonic() + timeout
         while True:
