@@ -89,7 +89,7 @@ def test_bad_profile_is_rejected_and_the_previous_one_kept(bad, reason):
         c.publish_profile(bad)
         status = wait_counts(c, "the bad profile", rejected_profiles=1)
         assert reason in values_of(status)["last_profile_rejection"]
-        assert "previous profile kept" in status.message and status.level == DiagnosticStatus.ERROR
+        assert "previous road kept" in status.message and status.level == DiagnosticStatus.ERROR
         res = c.cross(x, z, t)
     np.testing.assert_allclose(res.fz, simulate(x, z, t, road).fz, rtol=0, atol=1e-9)
 
@@ -135,7 +135,7 @@ def test_poses_before_any_profile_are_dropped_with_a_warn_diagnostic():
         for i in range(5):
             c.publish_pose(0.01 * i, Z, convert.sec_to_stamp(i * 0.01))
         status = wait_counts(c, "five dropped poses", dropped_poses=5, processed=0)
-        assert status.level == DiagnosticStatus.WARN and "no road profile yet" in status.message
+        assert status.level == DiagnosticStatus.WARN and "no road yet" in status.message
         assert c.drain()["vertical_force"] == []
         road = trapezoidal_cleat()
         c.publish_profile(road)
@@ -165,16 +165,16 @@ def test_poses_overwritten_in_the_full_input_queue_are_counted_as_dropped():
     """Stall the node's executor (in-process) while a burst arrives: depth 10 keeps the last 10."""
     with ready_client() as c:
         stepper = c.node._stepper
-        real_step = stepper.step
+        real_step = stepper.step_pose
         release = threading.Event()
         entered = threading.Event()
 
         def stalled_step(*a):
             entered.set()
             release.wait(10.0)
-            stepper.step = real_step
+            stepper.step_pose = real_step
             return real_step(*a)
-        stepper.step = stalled_step
+        stepper.step_pose = stalled_step
         before = counts(c.wait_diagnostics(lambda s: True, since_now=True))
         n = 60
         c.publish_pose(-0.2, Z, convert.sec_to_stamp(1.0))           # this one stalls the node

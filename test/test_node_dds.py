@@ -54,8 +54,9 @@ def test_cleat_crossing_outputs_equal_model_simulate_with_pose_headers():
     np.testing.assert_array_equal(res.plane["y"], 0.0)
     for f in ("heading", "inclination", "banking", "normal_y"):
         np.testing.assert_array_equal(res.plane[f], 0.0, err_msg=f)
-    np.testing.assert_array_equal(res.plane["normal_x"], -np.sin(res.plane["slope"]))
-    np.testing.assert_array_equal(res.plane["normal_z"], np.cos(res.plane["slope"]))
+    # n = (-tan(beta), 0, 1) / sqrt(1 + tan^2 beta) (CONTRACT.md), i.e. (-sin, 0, cos) to rounding
+    np.testing.assert_allclose(res.plane["normal_x"], -np.sin(res.plane["slope"]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.plane["normal_z"], np.cos(res.plane["slope"]), rtol=0, atol=1e-15)
     assert [r.tolist() for r in res.plane["row_heights"]] == [[h] for h in res.plane["height"]]
     for f in ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale"):
         np.testing.assert_allclose(res.state[f], getattr(sim, f), rtol=0, atol=1e-9, err_msg=f)

@@ -87,7 +87,7 @@ def test_the_arrival_counter_is_in_the_graph_remapped_but_no_executor_sees_it(ct
     probe = Node("graph_probe", context=ctx)
     try:
         subs = list(node.subscriptions)
-        assert sorted(s.topic_name for s in subs) == ["/rig/wc", "/road_profile"]
+        assert sorted(s.topic_name for s in subs) == ["/rig/wc", "/road_profile", "/road_surface"]
         assert node._counter.get_topic_name() == "/rig/wc"
         assert _wait(lambda: len(_subs_of_node(probe, "/rig/wc")) == 2), _subs_of_node(probe, "/rig/wc")
         assert _subs_of_node(probe, "/wheel_center") == []

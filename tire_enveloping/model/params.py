@@ -143,7 +143,7 @@ class ModelParams:
 
 MODEL_PREFIXES = tuple(g.PREFIX for g in all_groups())
 # Keys the node owns (see ros/node.py); any other top-level prefix is a typo and an error.
-NODE_KEYS = ("qos.", "node.", "use_sim_time")
+NODE_KEYS = ("qos.", "node.", "road.", "use_sim_time")
 
 
 def check_unknown_prefixes(flat: Mapping[str, Any], source: str) -> None:

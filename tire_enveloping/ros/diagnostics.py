@@ -7,11 +7,12 @@ them into one ``DiagnosticStatus`` with :func:`diagnostic_array`.
 Level of a report, from what happened since the previous report (a "window") and the
 node's standing state:
 
-* ERROR: inputs were rejected in the window (non-finite pose, stamp went backwards, a road
-  profile that failed validation), or no usable profile exists and the last one received
-  was rejected.
-* WARN: no road profile yet (poses are dropped); poses beyond the profile's ends (road
-  taken flat at its end heights); the a_c loop did not converge; poses faster than
+* ERROR: inputs were rejected in the window (non-finite pose, a bad quaternion, stamp went
+  backwards, no road height under the tyre, a road (profile, grid, OpenCRG file) that failed
+  validation), or no usable road exists and the last one received was rejected.
+* WARN: no road yet (poses are dropped); poses off the road's area (a profile taken flat at
+  its end heights, a grid flat at its edge, an OpenCRG file's border mode); the a_c loop did
+  not converge; poses faster than
   ``softening.max_speed`` (outside the quasi-static domain).
 * OK: otherwise.
 
@@ -50,7 +51,8 @@ class Health:
     resets: int = 0
     last_pose_rejection: str = ""
     last_profile_rejection: str = ""
-    profile_ok: bool = False          # a validated profile is in use
+    profile_ok: bool = False          # a validated road is in use (profile, grid or OpenCRG)
+    road_source: str = ""             # 'profile', 'grid' or 'crg'; '' before the first road
     profile_points: int = 0
     profile_x_min: float = 0.0
     profile_x_max: float = 0.0
@@ -72,17 +74,20 @@ def assess(h: Health, d: dict[str, int]) -> tuple[bytes, str]:
     if d["rejected_poses"]:
         errors.append(f"{d['rejected_poses']} poses rejected (last: {h.last_pose_rejection})")
     if d["rejected_profiles"]:
-        kept = "previous profile kept" if h.profile_ok else "no usable profile"
-        errors.append(f"road profile rejected: {h.last_profile_rejection} ({kept})")
+        kept = "previous road kept" if h.profile_ok else "no usable road"
+        errors.append(f"road rejected: {h.last_profile_rejection} ({kept})")
     elif not h.profile_ok and h.rejected_profiles:
-        errors.append(f"no usable road profile (last rejected: {h.last_profile_rejection})")
+        errors.append(f"no usable road (last rejected: {h.last_profile_rejection})")
     if not h.profile_ok:
-        warns.append(f"no road profile yet: {d['dropped_poses']} poses dropped since the last report")
+        warns.append(f"no road yet: {d['dropped_poses']} poses dropped since the last report")
     elif d["dropped_poses"]:
         warns.append(f"{d['dropped_poses']} poses dropped")
-    if d["off_profile"]:
+    if d["off_profile"] and h.road_source == "profile":
         warns.append(f"{d['off_profile']} poses beyond the road profile [{h.profile_x_min:g}, "
                      f"{h.profile_x_max:g}] m: road taken flat at its end heights")
+    elif d["off_profile"]:
+        rule = "flat at its edge heights" if h.road_source == "grid" else "its border mode applied"
+        warns.append(f"{d['off_profile']} poses off the road's area ({h.road_source}): {rule}")
     if d["not_converged"]:
         warns.append(f"a_c loop not converged at {d['not_converged']} poses")
     if d["out_of_domain"]:

@@ -146,15 +146,19 @@ from rcl_interfaces.msg import SetParametersResult
 from std_srvs.srv import Trigger
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
 from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
+from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 
 from ..model.params import ModelParams, all_infos, check_unknown_prefixes
 from ..model.paramspec import ParameterError, ParamInfo, Spec, coerce
+from ..model.pose import PoseError, heading_inclination
 from ..model.road import ProfileError, RoadProfile
+from ..model.tandem3d import RoadHeightError
 from ..model.simulate import POSE_LIMIT, Model, Stepper, pose_ok
 from . import convert
 from ..io.codec import (decode_pose_stamped, encode_contact_force, encode_effective_road_plane,
                         encode_enveloping_state, encode_vertical_force)
 from .diagnostics import Health, diagnostic_array
+from .roads import BORDER_MODES, Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text
 
 NODE_NAME = "tire_enveloping"
 PROG = "tire_enveloping_node"
@@ -176,7 +180,17 @@ NODE_INFOS: tuple[ParamInfo, ...] = (
               Spec("-", "executor used by main(): events (rclpy's C++ EventsExecutor) or "
                         "single_threaded", choices=("events", "single_threaded"))),
 )
-NODE_KEYS = frozenset(i.key for i in NODE_INFOS)
+# The road source from a file (settable at run time: validated on set, previous road kept on failure).
+ROAD_INFOS: tuple[ParamInfo, ...] = (
+    ParamInfo("road.crg_file", str, "", Spec("-", "OpenCRG road file (path; empty = none): loaded at "
+                                             "start or when set, replacing any other road source")),
+    ParamInfo("road.crg_border_mode_u", str, "", Spec("-", "OpenCRG border mode along u ('' = the "
+              "file's)", choices=BORDER_MODES)),
+    ParamInfo("road.crg_border_mode_v", str, "", Spec("-", "OpenCRG border mode along v ('' = the "
+              "file's)", choices=BORDER_MODES)),
+)
+NODE_KEYS = frozenset(i.key for i in NODE_INFOS + ROAD_INFOS)
+ROAD_KEYS = frozenset(i.key for i in ROAD_INFOS)
 
 COUNTER_DEPTH = 2000   # the arrival counter's history: deeper than any allowed queue (<= 1000)
 
@@ -216,10 +230,11 @@ def received_overrides(node: Node) -> dict[str, Any]:
 def validate_node_keys(flat: Mapping[str, Any], source: str) -> dict[str, Any]:
     """Values of the node's own keys (defaults filled in); unknown qos./node. keys raise."""
     for key in flat:
-        if key.startswith(("qos.", "node.")) and key not in NODE_KEYS:
+        if key.startswith(("qos.", "node.", "road.")) and key not in NODE_KEYS:
             raise ParameterError(f"{source}: unknown parameter '{key}' "
                                  f"(node keys: {', '.join(sorted(NODE_KEYS))})")
-    return {i.key: coerce(i, flat[i.key], source) if i.key in flat else i.default for i in NODE_INFOS}
+    return {i.key: coerce(i, flat[i.key], source) if i.key in flat else i.default
+            for i in NODE_INFOS + ROAD_INFOS}
 
 
 class EnvelopingNode(Node):
@@ -228,12 +243,13 @@ class EnvelopingNode(Node):
     def __init__(self, node_name: str = NODE_NAME, *, namespace: str | None = None,
                  context: rclpy.context.Context | None = None, cli_args: list[str] | None = None,
                  parameter_overrides: Iterable[Parameter] | None = None,
-                 poses_by_executor: bool = True, **kwargs: Any) -> None:
+                 poses_by_executor: bool = True, shared_road: bool = False, **kwargs: Any) -> None:
         """``poses_by_executor=False`` (composition): the ``wheel_center`` reader is hidden
         from executors and served only by :meth:`process_pending`, which the host calls
         after each pose it publishes (an executor would otherwise queue one event per pose
         that nothing consumes)."""
         self._poses_by_executor = poses_by_executor
+        self._shared_road = shared_road
         super().__init__(node_name, namespace=namespace, context=context, cli_args=cli_args,
                          parameter_overrides=list(parameter_overrides) if parameter_overrides else None,
                          **kwargs)
@@ -260,7 +276,8 @@ class EnvelopingNode(Node):
 
         self._health = Health(effects=",".join(params.enabled_effects()) or "none")
         self._stepper: Stepper | None = None
-        self._road: RoadProfile | None = None
+        self._road: Road | None = None
+        self._pending_road: Road | None = None
         self._last_ns: int | None = None
         self._throttle = float(own["node.warn_throttle"])
         log = self.get_logger()
@@ -273,7 +290,17 @@ class EnvelopingNode(Node):
         self._pub_state = self.create_publisher(EnvelopingState, "enveloping_state", OUTPUT_QOS)
         self._pub_plane = self.create_publisher(EffectiveRoadPlane, "effective_road_plane", OUTPUT_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(RoadProfileMsg, "road_profile", self._on_profile, ROAD_PROFILE_QOS)
+        if not self._shared_road:
+            self.create_subscription(RoadProfileMsg, "road_profile", self._on_profile, ROAD_PROFILE_QOS)
+            self.create_subscription(RoadSurfaceMsg, "road_surface", self._on_surface, ROAD_PROFILE_QOS)
+            if own["road.crg_file"]:
+                try:
+                    road = from_crg_file(own["road.crg_file"], border_mode_u=own["road.crg_border_mode_u"],
+                                         border_mode_v=own["road.crg_border_mode_v"])
+                except RoadRejected as e:
+                    raise StartupError(f"road.crg_file: {e}") from None
+                if not self._use_road(road):
+                    raise StartupError(f"road.crg_file: {self._health.last_profile_rejection}")
         pose_qos = wheel_center_qos(own["qos.wheel_center"], own["qos.wheel_center_depth"])
         if self._poses_by_executor:
             self._sub_pose = self.create_subscription(PoseStamped, "wheel_center", self._on_pose,
@@ -300,12 +327,15 @@ class EnvelopingNode(Node):
         t = params.tire
         log.info(f"ready: R0={t.unloaded_radius:g} m, C_z0={t.vertical_stiffness:g} N/m, "
                  f"effects: {self._health.effects}; wheel_center {own['qos.wheel_center']} depth "
-                 f"{own['qos.wheel_center_depth']}; waiting for road_profile")
+                 f"{own['qos.wheel_center_depth']}; "
+                 + (f"road: {self._road.summary}" if self._road is not None else
+                    "waiting for a road (road_profile, road_surface or road.crg_file)"))
 
     def _declare(self, params: ModelParams, own: Mapping[str, Any]) -> None:
         values = params.to_flat()
         todo = [(i, values[i.key], False) for i in all_infos()]
         todo += [(i, own[i.key], True) for i in NODE_INFOS]
+        todo += [(i, own[i.key], False) for i in ROAD_INFOS]
         for info, value, read_only in todo:
             if info.type is float:
                 value = float(value)
@@ -331,13 +361,39 @@ class EnvelopingNode(Node):
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         try:
             self._candidate(parameters)
-        except ParameterError as e:
+            self._pending_road = self._road_candidate(parameters)
+        except (ParameterError, RoadRejected) as e:
             self._health.rejected_parameter_changes += 1
             self.get_logger().warning(f"parameter change rejected: {e}")
             return SetParametersResult(successful=False, reason=str(e))
         return SetParametersResult(successful=True)
 
+    def _road_candidate(self, parameters: Iterable[Parameter]) -> Road | None:
+        """The OpenCRG road a change of ``road.*`` asks for, loaded and checked (None: no change)."""
+        changes = {p.name: convert.python_value(p.value) for p in parameters if p.name in ROAD_KEYS}
+        if not changes or self._shared_road:
+            return None
+        info = {i.key: i for i in ROAD_INFOS}
+        cur = {k: self.get_parameter(k).value for k in ROAD_KEYS}
+        for k, v in changes.items():
+            try:
+                cur[k] = coerce(info[k], v, "set_parameters")
+            except ParameterError as e:
+                raise RoadRejected(str(e)) from None
+        if not cur["road.crg_file"]:
+            raise RoadRejected("road.crg_file: empty; to change the road publish road_profile or road_surface")
+        road = from_crg_file(cur["road.crg_file"], border_mode_u=cur["road.crg_border_mode_u"],
+                             border_mode_v=cur["road.crg_border_mode_v"])
+        try:
+            Model(self._params, road.road)       # the enabled effects can run on it
+        except ParameterError as e:
+            raise RoadRejected(str(e)) from None
+        return road
+
     def _apply_parameters(self, parameters: list[Parameter]) -> None:
+        road, self._pending_road = self._pending_road, None
+        if road is not None:
+            self._use_road(road)
         new = self._candidate(parameters)   # validated a moment ago by _validate_parameters
         if new is None or new == self._params:
             return
@@ -447,20 +503,28 @@ class EnvelopingNode(Node):
         self._count_arrivals()
         self._handled += 1
         try:
-            sec, nsec, frame_id, x, y, z, _, _, _, _ = decode_pose_stamped(data)
+            sec, nsec, frame_id, x, y, z, qx, qy, qz, qw = decode_pose_stamped(data)
         except ValueError as e:
             return self._reject_pose(f"undecodable PoseStamped ({e})")
-        if not (math.isfinite(x) and math.isfinite(z)):
-            return self._reject_pose(f"non-finite pose x={x!r} z={z!r} at stamp {sec}.{nsec:09d}")
-        if not pose_ok(x, z):
-            return self._reject_pose(f"pose x={x!r} z={z!r} beyond +-{POSE_LIMIT:g} m at stamp {sec}.{nsec:09d}")
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            return self._reject_pose(f"non-finite pose x={x!r} y={y!r} z={z!r} at stamp {sec}.{nsec:09d}")
+        if not (pose_ok(x, z) and abs(y) <= POSE_LIMIT):
+            return self._reject_pose(f"pose x={x!r} y={y!r} z={z!r} beyond +-{POSE_LIMIT:g} m at stamp "
+                                     f"{sec}.{nsec:09d}")
         if nsec >= 1_000_000_000:
             return self._reject_pose(f"malformed stamp sec={sec} nanosec={nsec} (nanosec >= 1e9)")
+        if qw == 1.0 and qx == 0.0 and qy == 0.0 and qz == 0.0:
+            psi = gamma = 0.0                      # the rig's identity orientation
+        else:
+            try:
+                psi, gamma = heading_inclination(qx, qy, qz, qw)
+            except PoseError as e:
+                return self._reject_pose(f"{e} at stamp {sec}.{nsec:09d}")
         stepper = self._stepper
         h = self._health
         if stepper is None:
             h.dropped_poses += 1
-            self._warn("no road profile yet: pose dropped (publish road_profile first)",
+            self._warn("no road yet: pose dropped (publish road_profile or road_surface, or set road.crg_file)",
                        throttle_duration_sec=self._throttle)
             return
         ns = sec * 1_000_000_000 + nsec
@@ -469,63 +533,96 @@ class EnvelopingNode(Node):
             return self._reject_pose(f"stamp went backwards ({sec}.{nsec:09d} s after "
                                      f"{last // 1_000_000_000}.{last % 1_000_000_000:09d} s)")
         try:
-            tick = stepper.step(x, z, sec + nsec * 1e-9)
+            tick = stepper.step_pose(x, y, z, psi, gamma, sec + nsec * 1e-9)
+        except RoadHeightError as e:
+            return self._reject_pose(f"{e} (stamp {sec}.{nsec:09d})")
         except Exception as e:  # a model bug must not take the node down
-            self.get_logger().error(f"model step failed at x={x!r} z={z!r}: {e!r}",
+            self.get_logger().error(f"model step failed at x={x!r} y={y!r} z={z!r}: {e!r}",
                                     throttle_duration_sec=self._throttle)
             return self._reject_pose(f"model error: {e!r}")
         self._last_ns = ns
 
         fz = tick.fz
         pl = tick.plane
-        slope = pl.slope
+        tb = math.tan(pl.slope)
+        tp = math.tan(pl.banking)
+        ch = math.cos(pl.heading)
+        sh = math.sin(pl.heading)
         self._pub_force.publish(encode_vertical_force(sec, nsec, frame_id, fz))
-        # 2D road: heading = banking = 0, so F = fz (-tan(beta) h + e_z) (CONTRACT.md).
-        self._pub_contact.publish(encode_contact_force(sec, nsec, frame_id,
-                                                       -fz * math.tan(slope), 0.0, fz))
+        # F = fz (-tan(beta) h - tan(phi) l + e_z), h = (cos psi, sin psi, 0), l = (-sin psi, cos psi, 0)
+        self._pub_contact.publish(encode_contact_force(sec, nsec, frame_id, fz * (tp * sh - tb * ch),
+                                                       -fz * (tb * sh + tp * ch), fz))
         self._pub_state.publish(encode_enveloping_state(
             sec, nsec, frame_id, fz, tick.fz_symmetric, tick.stiffness, tick.cycle_count,
             tick.stiffness_scale))
         self._pub_plane.publish(encode_effective_road_plane(
-            sec, nsec, frame_id, pl.x, pl.height, slope, pl.curvature, pl.deflection,
+            sec, nsec, frame_id, pl.x, pl.height, pl.slope, pl.curvature, pl.deflection,
             pl.contact_half_length, pl.tandem_base, pl.front_cam_z, pl.rear_cam_z,
-            y, 0.0, 0.0, 0.0, -math.sin(slope), 0.0, math.cos(slope), (pl.height,)))
+            y, pl.heading, pl.inclination, pl.banking, pl.normal_x, pl.normal_y, pl.normal_z, pl.row_heights))
 
         h.processed += 1
         if tick.off_profile:
             h.off_profile += 1
-            self._warn(f"pose x={x:g} m beyond the road profile [{h.profile_x_min:g}, {h.profile_x_max:g}] m: "
-                       "road taken flat at its end heights", throttle_duration_sec=self._throttle)
-        if not tick.plane.converged:
+            road = self._road
+            if road is not None:
+                self._warn(off_road_text(road, x, y), throttle_duration_sec=self._throttle)
+        if not pl.converged:
             h.not_converged += 1
         if tick.out_of_domain:
             h.out_of_domain += 1
         return None
 
     def _on_profile(self, msg: RoadProfileMsg) -> None:
+        self._road_message(from_profile_msg, msg, "road_profile")
+
+    def _on_surface(self, msg: RoadSurfaceMsg) -> None:
+        self._road_message(from_surface_msg, msg, "road_surface")
+
+    def _road_message(self, build: Any, msg: Any, topic: str) -> None:
+        try:
+            road = build(msg)
+        except RoadRejected as e:
+            self._reject_road(f"{topic} rejected: {e}", str(e))
+            return
+        self._use_road(road)
+
+    def _reject_road(self, text: str, reason: str) -> None:
+        h = self._health
+        h.rejected_profiles += 1
+        h.last_profile_rejection = reason
+        kept = "previous road kept" if self._road is not None else "no road in use yet"
+        self.get_logger().error(f"{text} ({kept})")
+
+    def use_road(self, road: Road) -> bool:
+        """Run on ``road`` from now on (a vehicle host shares one road between its wheels): the
+        tyre keeps its memory. False (previous road kept, reason on /diagnostics) when the enabled
+        effects cannot run on it."""
+        return self._use_road(road)
+
+    def _use_road(self, road: Road) -> bool:
         h = self._health
         try:
-            road = convert.profile_from_msg(msg)
             if self._stepper is None:
-                stepper = Model(self._params, road).stepper()
+                stepper = Model(self._params, road.road).stepper()
             else:
-                self._stepper.set_road(road)
+                self._stepper.set_road(road.road)
                 stepper = self._stepper
-        except Exception as e:  # ProfileError says what is wrong; anything else is reported too
-            if not isinstance(e, ProfileError) and self._stepper is not None and self._road is not None:
-                self._stepper.set_road(self._road)   # a half-done set_road: back to the old road
-            h.rejected_profiles += 1
-            h.last_profile_rejection = str(e) if isinstance(e, ProfileError) else f"model error: {e!r}"
-            kept = "previous profile kept" if self._road is not None else "no profile in use yet"
-            self.get_logger().error(f"road_profile rejected: {h.last_profile_rejection} ({kept})")
-            return
+        except Exception as e:  # ParameterError says why; anything else is reported too
+            if not isinstance(e, ParameterError) and self._stepper is not None and self._road is not None:
+                self._stepper.set_road(self._road.road)   # a half-done set_road: back to the old road
+            reason = str(e) if isinstance(e, ParameterError) else f"model error: {e!r}"
+            self._reject_road(f"{road.source} road rejected: {reason}", reason)
+            return False
         self._stepper = stepper
         self._road = road
         h.accepted_profiles += 1
         h.profile_ok = True
-        h.profile_points = int(road.x.size)
-        h.profile_x_min, h.profile_x_max = road.x_min, road.x_max
-        self.get_logger().info(f"road_profile: {road.x.size} points over [{road.x_min:g}, {road.x_max:g}] m")
+        h.road_source = road.source
+        if isinstance(road.road, RoadProfile):
+            h.profile_points = int(road.road.x.size)
+            h.profile_x_min, h.profile_x_max = road.road.x_min, road.road.x_max
+        self.get_logger().info(road.summary)
+        return True
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if self._stepper is not None:
@@ -534,7 +631,7 @@ class EnvelopingNode(Node):
         self._health.resets += 1
         response.success = True
         response.message = ("softening memory and last stamp cleared" if self._stepper is not None
-                            else "last stamp cleared (no road profile yet, no model state)")
+                            else "last stamp cleared (no road yet, no model state)")
         self.get_logger().info(f"reset: {response.message}")
         return response
 
