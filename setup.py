@@ -30,6 +30,7 @@ setup(
     entry_points={
         'console_scripts': [
             'tire_enveloping_node = tire_enveloping.ros.node:main',
+            'tire_enveloping_vehicle = tire_enveloping.ros.vehicle:main',
             'tire-enveloping = tire_enveloping.cli.main:main',
             'tire_enveloping_rigid_ring = tire_enveloping.sim.rigid_ring:main',
         ],
