@@ -28,3 +28,14 @@ class BagWarning(UserWarning):
     The same text is also kept in ``Run.warnings`` / ``Bag.warnings``; filter this category
     (``warnings.simplefilter('ignore', BagWarning)``) to print those lists yourself.
     """
+
+
+class CrgError(ValueError):
+    """An OpenCRG road file cannot be used: missing, unreadable, referencing a missing file, or
+    carrying absurd heights. The message is one line naming the file, e.g.
+    ``road.crg: references ../data/road_data.crg, which does not exist``.
+    """
+
+    def __init__(self, path: str | Path, message: str) -> None:
+        self.path = Path(path)
+        super().__init__(' '.join(f'{path}: {message}'.split('\n')))
