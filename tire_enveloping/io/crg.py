@@ -59,7 +59,8 @@ def _mode(value: str | int | None, what: str, path: Path) -> int | None:
 
 
 def _reason(exc: pycrg.OpenCRGError) -> str:
-    fatal = [t.strip() for lvl, t in getattr(exc, 'messages', ()) if lvl <= pycrg.MSG_LEVEL_FATAL]
+    fatal = [t.strip().rstrip('.') for lvl, t in getattr(exc, 'messages', ())
+             if lvl <= pycrg.MSG_LEVEL_FATAL and 'error loading <' not in t]
     return '; '.join(fatal) or str(exc)
 
 
