@@ -45,6 +45,8 @@ class RefGeometry:
         self.clen = np.hypot(cx, cy)
         self.cx, self.cy = cx, cy
         self.ex, self.ey = cx / self.clen, cy / self.clen
+        self.pt = self.px * self.tx + self.py * self.ty          # P_k . T_k
+        self.ce = self.ex * self.py[:-1] - self.ey * self.px[:-1]  # e_c x P_c
         self.heading = np.arctan2(cy, cx)
         i0, i3 = np.maximum(i - 1, 0), np.minimum(i + 2, n - 1)
         self.ax, self.ay = self.px[i + 1] - self.px[i0], self.py[i + 1] - self.py[i0]
@@ -198,6 +200,14 @@ def _sampled(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo:
     return s, road.height(x0 + s * hx, y0 + s * hy)
 
 
+def _span(k0: int, count: int, step: int, hi: int) -> slice | None:
+    """The slice of indices k0, k0 + step, ..., count of them, if all lie in [0, hi]."""
+    last = k0 + step * (count - 1)
+    if min(k0, last) < 0 or max(k0, last) > hi:
+        return None
+    return slice(k0, last + 1) if step > 0 else slice(k0, (last - 1) if last > 0 else None, -1)
+
+
 def _node_run(geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: float,
               s_lo: float, s_hi: float) -> tuple[IntArray, FloatArray, int] | None:
     """Node lines crossed in (s_lo, s_hi) from cell c0 on: indices, s, direction (+1 forward,
@@ -210,27 +220,34 @@ def _node_run(geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: fl
         exits.append((ht, ((float(Px[j]) - x0) * tx + (float(Py[j]) - y0) * ty) / ht if ht else math.inf))
     fwd = exits[0][0] > 0.0 and exits[0][1] < s_hi
     bwd = exits[1][0] < 0.0 and exits[1][1] < s_hi
-    s_ex = (exits[0][1], exits[1][1])
     if not (fwd or bwd):
         return np.empty(0, dtype=np.intp), np.empty(0), 0
-    direction = 1 if fwd and (not bwd or s_ex[0] <= s_ex[1]) else -1
+    direction = 1 if fwd and (not bwd or exits[0][1] <= exits[1][1]) else -1
+    k0 = c0 + 1 if direction > 0 else c0
     m = int(1.25 * (s_hi - s_lo) / geo.du) + 8
     while True:
-        cand = (c0 + 1 + np.arange(m, dtype=np.intp)) if direction > 0 else (c0 - np.arange(m, dtype=np.intp))
-        Px, Py, Tx, Ty = geo.nodes(cand)
-        hT = Tx * hx + Ty * hy
-        hT[hT == 0.0] = 1e-300
-        s_all = ((Px - x0) * Tx + (Py - y0) * Ty) / hT
+        sl = _span(k0, m, direction, geo.n - 1)
+        if sl is not None:                  # real nodes only: views, no gathers
+            Tx, Ty, PT = geo.tx[sl], geo.ty[sl], geo.pt[sl]
+        else:
+            Px, Py, Tx, Ty = geo.nodes(k0 + direction * np.arange(m, dtype=np.intp))
+            PT = Px * Tx + Py * Ty
+        hT = hx * Tx + hy * Ty
+        num = PT - (x0 * Tx + y0 * Ty)
+        s_all = np.divide(num, hT, out=np.full(m, np.inf), where=hT != 0.0)
         beyond = s_all >= s_hi
-        if beyond[-1] or beyond.any() or m > 64 * (geo.n + (s_hi - s_lo) / geo.du):
+        stop = int(np.argmax(beyond))
+        if beyond[stop] or m > 64 * (geo.n + (s_hi - s_lo) / geo.du):
             break
         m *= 4
-    stop = int(np.argmax(beyond)) if beyond.any() else m
-    ks, sk = cand[:stop], s_all[:stop]
-    ok = stop == 0 or (sk[0] >= s_lo - 1e-9 and bool((direction * hT[:stop]).min() > 0.0)
-                       and (stop == 1 or bool((sk[1:] - sk[:-1]).min() > 0.0)))
-    if ok and geo.closed:
-        ok = bool(np.all((ks >= 1) & (ks <= geo.n - 2)))
+    if not beyond[stop]:
+        stop = m
+    sk = s_all[:stop]
+    ok = stop == 0 or (sk[0] >= s_lo - 1e-9 and (stop == 1 or bool((sk[1:] - sk[:-1]).min() > 0.0))
+                       and bool((hT[:stop].min() > 0.0) if direction > 0 else (hT[:stop].max() < 0.0)))
+    ks = k0 + direction * np.arange(stop, dtype=np.intp)
+    if ok and geo.closed and stop:
+        ok = min(ks[0], ks[-1]) >= 1 and max(ks[0], ks[-1]) <= geo.n - 2
     return (ks, sk, direction) if ok else None
 
 
@@ -246,11 +263,17 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
         return _sampled(road, x0, y0, hx, hy, s_lo, s_hi)
     ks, sk, direction = run
     n, du = geo.n, geo.du
-    segs = np.concatenate([np.array([c0], dtype=np.intp), ks if direction >= 0 else ks - 1])
+    step = direction or 1
+    segs = c0 + step * np.arange(ks.size + 1, dtype=np.intp)      # the cells passed, in order
     bounds = np.concatenate([[s_lo], sk, [s_hi]])
     # -- v(s) = v0 + s g in each cell; the long sections crossed there
-    ox, oy, ex, ey = geo.cell_frames(segs)
-    v0 = ex * (y0 - oy) - ey * (x0 - ox)
+    sl = _span(c0, segs.size, step, n - 2)
+    if sl is not None:
+        ex, ey, ce = geo.ex[sl], geo.ey[sl], geo.ce[sl]
+    else:
+        ox, oy, ex, ey = geo.cell_frames(segs)
+        ce = ex * oy - ey * ox
+    v0 = (ex * y0 - ey * x0) - ce
     g = ex * hy - ey * hx
     va, vb = v0 + bounds[:-1] * g, v0 + bounds[1:] * g
     lo, hi = np.minimum(va, vb), np.maximum(va, vb)
@@ -275,7 +298,11 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
         s_v = (vj - v0[rep]) / g[rep]
         seg_v = segs[rep]
         parts_s.append(s_v)
-        parts_u.append(geo.uv(seg_v, x0 + s_v * hx, y0 + s_v * hy)[0])
+        if total <= 8:                       # the usual few: cheaper one by one
+            parts_u.append(np.array([geo.uv1(int(c), x0 + q * hx, y0 + q * hy)[0]
+                                     for c, q in zip(seg_v, s_v)]))
+        else:
+            parts_u.append(geo.uv(seg_v, x0 + s_v * hx, y0 + s_v * hy)[0])
         parts_v.append(vj)
     # -- height jumps (repeat seams, ex_zero/none borders, border offsets): a point either
     #    side, so that the step is 2 _TWIN wide
