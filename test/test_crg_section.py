@@ -156,3 +156,38 @@ def test_a_section_of_a_general_grid_written_here_matches_the_c_api(tmp_path: Pa
         s, zs = road.section(x0, y0, hx, hy, lo, hi)
         zr = ref.xy2z(x0 + s * hx, y0 + s * hy)
         assert np.max(np.abs(zs - zr)) < 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('modes', [(None, None), ('repeat', 'repeat'), ('none', 'ex_zero'), ('reflect', 'none')],
+                         ids=['file', 'repeat', 'none-ex_zero', 'reflect-none'])
+@pytest.mark.parametrize('path', SAMPLES, ids=[p.name for p in SAMPLES])
+def test_sections_of_parallel_rows_equal_section_row_by_row(path: Path, modes: tuple) -> None:
+    road = load_crg(path, border_mode_u=modes[0], border_mode_v=modes[1])
+    rng = np.random.default_rng(len(path.name) + 11)
+    for t in range(12):
+        u0 = rng.uniform(road.u_first - 1.0, road.u_last + 1.0)
+        v0 = rng.uniform(road.v_first, road.v_last)
+        head = float(road.reference_line(np.array([u0]))[2][0]) + rng.normal(0.0, 0.2) + math.pi * (t % 3 == 0)
+        hx, hy = math.cos(head), math.sin(head)
+        lateral = np.linspace(-0.05, 0.05, 10) * (road.v_last - road.v_first)
+        x, y = road.uv_to_xy(u0, v0)
+        xs, ys = x - lateral * hy, y + lateral * hx
+        half = rng.uniform(0.15, 1.5)
+        rows = road.sections(xs, ys, hx, hy, -half, half)
+        assert len(rows) == 10
+        for k, (s2, z2) in enumerate(rows):
+            s1, z1 = road.section(float(xs[k]), float(ys[k]), hx, hy, -half, half)
+            assert s1.size == s2.size and np.max(np.abs(s1 - s2)) < 1e-12
+            assert np.array_equal(np.isnan(z1), np.isnan(z2))
+            assert np.nanmax(np.abs(z1 - z2), initial=0.0) < 1e-12
+
+
+def test_a_crg_surface_is_a_model_surface() -> None:
+    from tire_enveloping.model.surface import Surface
+    road = load_crg(DATA / 'crg-txt' / 'handmade_curved_banked_sloped.crg')
+    assert isinstance(road, Surface)
+    assert road.resolution == pytest.approx(0.25)     # its narrowest long-section spacing
+    with road:
+        pass
+    road.close()                                        # closing twice is fine

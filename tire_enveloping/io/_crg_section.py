@@ -194,6 +194,28 @@ def _vlines(road: CrgSurface, lo: float, hi: float) -> FloatArray:
     return np.unique(out[(out >= lo - W) & (out <= hi + W)])
 
 
+def u_jumps(road: CrgSurface, k: npt.NDArray[np.integer]) -> npt.NDArray[np.bool_] | None:
+    """Which cross sections k (extended indices) carry a height jump: the seams of a repeated
+    road, ex_zero / none borders, a border offset; None when none can."""
+    mode, n = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_U], road.n
+    if mode == _REPEAT:
+        return np.remainder(k, n - 1) == 0
+    if mode in _JUMPY or (road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_U] or 0.0) != 0.0:
+        return (k == 0) | (k == n - 1)
+    return None
+
+
+def v_jumps(road: CrgSurface, vj: FloatArray) -> npt.NDArray[np.bool_] | None:
+    """Which long sections at v = vj carry a height jump (as :func:`u_jumps`)."""
+    mode = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_V]
+    if mode == _REPEAT:
+        W = road.v_last - road.v_first
+        return np.abs(np.remainder(vj - road.v_first + 0.5 * W, W) - 0.5 * W) < 1e-9
+    if mode in _JUMPY or (road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0) != 0.0:
+        return (np.abs(vj - road.v_first) < 1e-9) | (np.abs(vj - road.v_last) < 1e-9)
+    return None
+
+
 def _sampled(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: float,
              s_hi: float) -> tuple[FloatArray, FloatArray]:
     s = np.linspace(s_lo, s_hi, max(2, math.ceil((s_hi - s_lo) / road.resolution) + 1))
@@ -306,26 +328,15 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
         parts_v.append(vj)
     # -- height jumps (repeat seams, ex_zero/none borders, border offsets): a point either
     #    side, so that the step is 2 _TWIN wide
-    off_u = road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_U] or 0.0
-    off_v = road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0
-    jump = None
-    if ks.size and mode_u == _REPEAT:
-        jump = (ks % (n - 1)) == 0
-    elif ks.size and (mode_u in _JUMPY or off_u != 0.0):
-        jump = (ks == 0) | (ks == n - 1)
+    jump = u_jumps(road, ks) if ks.size else None
     if jump is not None and jump.any():             # the twins replace the crossing itself
-        if parts_s[1].size == ks.size:
-            parts_s[1], parts_u[1], parts_v[1] = sk[~jump], parts_u[1][~jump], parts_v[1][~jump]
+        kept = np.isin(parts_s[1], sk[jump], invert=True)
+        parts_s[1], parts_u[1], parts_v[1] = parts_s[1][kept], parts_u[1][kept], parts_v[1][kept]
         st = np.concatenate([sk[jump] - _TWIN, sk[jump] + _TWIN])
         ct = np.concatenate([segs[:-1][jump], segs[1:][jump]])
         ut, vt = geo.uv(ct, x0 + st * hx, y0 + st * hy)
         parts_s.append(st), parts_u.append(ut), parts_v.append(vt)
-    vjump = None
-    if total and mode_v == _REPEAT:
-        W = road.v_last - road.v_first
-        vjump = np.abs(np.remainder(vj - road.v_first + 0.5 * W, W) - 0.5 * W) < 1e-9
-    elif total and (mode_v in _JUMPY or off_v != 0.0):
-        vjump = (np.abs(vj - road.v_first) < 1e-9) | (np.abs(vj - road.v_last) < 1e-9)
+    vjump = v_jumps(road, vj) if total else None
     if vjump is not None and vjump.any():
         parts_s[2], parts_u[2], parts_v[2] = s_v[~vjump], parts_u[2][~vjump], vj[~vjump]
         st = np.concatenate([s_v[vjump] - _TWIN, s_v[vjump] + _TWIN])

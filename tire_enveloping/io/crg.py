@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 import pycrg
 
-from . import _crg_section
+from . import _crg_section, _crg_sections
 from .errors import CrgError
 
 __all__ = ['BORDER_MODES', 'MAX_ABS_HEIGHT', 'CrgSurface', 'load_crg']
@@ -150,6 +150,8 @@ class CrgSurface:
         self.du = float(ds.increments()[0])
         self._vnodes = np.ascontiguousarray(g.v, dtype=float)
         self._vnodes.flags.writeable = False
+        dvs = np.diff(self._vnodes)
+        self._v_uniform = bool(np.ptp(dvs) <= 1e-9 * float(np.mean(dvs)))
         self.closed = bool(ds.closed_track_data()[1])
         self.n = int(g.x.size)
         self._geo = _crg_section.RefGeometry(g.x, g.y, float(g.phi[0]), float(g.phi[-1]),
@@ -285,3 +287,9 @@ class CrgSurface:
         heights sampled at the road's resolution instead."""
         return _crg_section.section(self, float(x0), float(y0), float(hx), float(hy),
                                     float(s_lo), float(s_hi))
+
+    def sections(self, x0: npt.ArrayLike, y0: npt.ArrayLike, hx: float, hy: float, s_lo: float,
+                 s_hi: float) -> list[tuple[FloatArray, FloatArray]]:
+        """:meth:`section` of several parallel lines (x0[r] + s hx, y0[r] + s hy) at once (the
+        cam rows across the tread): the same breakpoints and heights, vectorised over the rows."""
+        return _crg_sections.sections(self, x0, y0, float(hx), float(hy), float(s_lo), float(s_hi))
