@@ -10,7 +10,9 @@ border mode set to repeat as the 3D-cam benchmark drives it:
   point through pycrg's scalar call (``ContactPoint.xy_to_z``);
 * ``uv_height()`` of N points vs ``crgEvaluv2z`` per point;
 * ``section()`` of 2 m and 3 m lines along the reference line at v = +-0.8 m (also across a
-  repeat seam), vs sampling ``height()`` on the same line at the road's resolution (1 cm).
+  repeat seam), vs sampling ``height()`` on the same line at the road's resolution (1 cm);
+* ``sections()`` of 10 parallel rows 2 cm apart (a 0.2 m wide tread at v = +-0.8 m, 2 m and
+  3 m long) vs ``section()`` row by row.
 
 Best of R repeats, times per call; CPU time of this process (``time.process_time``), so that a
 busy machine inflates the figures less than wall time would. The ratio column is the baseline
@@ -88,6 +90,14 @@ def main() -> int:
         seam = ', across the repeat seam' if u0 + length > road.u_last else ''
         row(f'section() {length:g} m at u0 {u0:g}, v {v0:+g}{seam}: {s.size} pts',
             cpu(lambda: road.section(*args), a.sections, a.repeat), base, 'height() at 1 cm')
+    for v0, length in ((0.8, 2.0), (-0.8, 2.0), (0.8, 3.0)):
+        xr, yr, head = road.reference_line(np.array([733.0]))
+        hx, hy = math.cos(head[0]), math.sin(head[0])
+        xs, ys = road.uv_to_xy(np.full(10, 733.0), v0 + np.linspace(-0.1, 0.1, 10))
+        one = cpu(lambda: [road.section(float(p), float(q), hx, hy, 0.0, length) for p, q in zip(xs, ys)],
+                  max(1, a.sections // 10), a.repeat)
+        row(f'sections() 10 rows x {length:g} m at v {v0:+g}', cpu(lambda: road.sections(
+            xs, ys, hx, hy, 0.0, length), max(1, a.sections // 10), a.repeat), one, '10 x section()')
     return 0
 
 
