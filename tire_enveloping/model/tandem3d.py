@@ -62,9 +62,15 @@ class Tandem3D:
     def __init__(self, surface: Surface, tire: TireParams, cams: CamParams, env: EnvelopingParams) -> None:
         self.surface = surface
         self.n_rows = int(cams.n_width)
-        spec: KernelSpec = surface.kernel_spec()
         r0 = tire.unloaded_radius
-        self._args = (*spec,)
+        self._args: tuple | None = None
+        spec_of = getattr(surface, "kernel_spec", None)
+        if spec_of is not None:
+            try:
+                spec: KernelSpec = spec_of()
+                self._args = (*spec,)
+            except NotImplementedError:       # a road the compiled sampler cannot read
+                self._args = None
         self._tyre = (r0, tire.q_ra1, tire.q_ra2, cams.a_e, cams.b_e, cams.c_e, 2.0 * cams.p_ls,
                       env.deflection == "penetration", env.loop_tolerance, int(env.max_iterations), 2.0 * r0,
                       float(tire.width), FD_STEP)
@@ -77,12 +83,39 @@ class Tandem3D:
         """The plane for the wheel centre (x, y, z) [m] at heading and inclination [rad]; raises
         RoadHeightError where the road has no height under the tyre."""
         rows = self._rows
-        r = _rows.tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front, self._rear)
+        if self._args is not None:
+            r = _rows.tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front,
+                           self._rear)
+        else:
+            r = self._tick_python(x, y, z, heading, inclination)
         if r[0] != _rows.STATUS_OK:
             raise RoadHeightError(f"the road gives no height under the tyre at x={x:g}, y={y:g} m")
         (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r
         return Plane(x, w, math.atan(tb), kappa, rho, a, ls, zf, zr, it, ok, y, heading, inclination,
                      math.atan(tphi), nx, ny, nz, tuple(rows.tolist()))
+
+    def _tick_python(self, x: float, y: float, z: float, heading: float, inclination: float) -> tuple:
+        """The tick on a road without a compiled sampler: its own ``sections`` (or ``section`` row
+        by row), then the compiled loop."""
+        r0, q1, q2, a_e, b_e, c_e, p2, pen, tol, max_it, a_cap, width, fd_h = self._tyre
+        z_under = float(self.surface.height(np.array([x]), np.array([y]))[0])
+        if z_under != z_under:
+            return (_rows.STATUS_NO_HEIGHT,)
+        lat, x0, y0, reach, rho0 = _rows.row_lines(x, y, z, z_under, heading, inclination, r0, q1, q2, a_e, p2,
+                                                   width, self.n_rows)
+        ch, sh = math.cos(heading), math.sin(heading)
+        many = getattr(self.surface, "sections", None)
+        secs = (many(x0, y0, ch, sh, -reach, reach) if many is not None else
+                [self.surface.section(float(a), float(b), ch, sh, -reach, reach) for a, b in zip(x0, y0)])
+        m = max(len(sv) for sv, _ in secs)
+        sb = np.zeros((self.n_rows, m))
+        zb = np.zeros((self.n_rows, m))
+        npts = np.empty(self.n_rows, dtype=np.int64)
+        for i, (sv, zv) in enumerate(secs):
+            sb[i, :sv.size], zb[i, :sv.size], npts[i] = sv, zv, sv.size
+        return _rows.tick_on_sections(sb, zb, npts, lat, rho0, z, heading, inclination, r0, q1, q2, a_e, b_e, c_e,
+                                      p2, pen, tol, max_it, a_cap, fd_h, self._tab, self._rows, self._front,
+                                      self._rear)
 
     def row_sections(self, x: float, y: float, z: float, heading: float,
                      inclination: float) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:

@@ -397,26 +397,14 @@ def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F
 
 
 @njit(cache=True)
-def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
-         x: float, y: float, z: float, psi: float, gamma: float,
-         r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
-         pen: bool, tol: float, max_it: int, a_cap: float, width: float, fd_h: float,
-         tab: F1, row_heights: F1, front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
-                                                             float, float, float, float, float, float,
-                                                             int, bool, float]:
-    """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
-    gamma [rad] on a surface (docs/enveloping_3d.md). Fills ``row_heights`` (w_i, right to
-    left), ``front_z``/``rear_z`` (each row's Z_f, Z_r) and returns
-    (status, a_c, rho, l_s, Z_f, Z_r, w, tan(beta), curvature, tan(phi), n_x, n_y, n_z,
-    iterations, converged, lateral offset of the contact centre)."""
-    n = row_heights.size
+def row_lines(x: float, y: float, z: float, z_under: float, psi: float, gamma: float, r0: float, q1: float,
+              q2: float, a_e: float, p2: float, width: float, n: int) -> tuple[F1, F1, F1, float, float]:
+    """The rows' lines for a pose (docs/enveloping_3d.md "Rows"): (lateral positions lat_i,
+    line origins x0_i, y0_i, the section reach [m] on either side, the flat-road deflection)."""
     ch = math.cos(psi)
     sh = math.sin(psi)
     cg = math.cos(gamma)
     sg = math.sin(gamma)
-    z_under = surface_height(kind, fp, ip, va, vb, z2, x, y)
-    if z_under != z_under:
-        return (STATUS_NO_HEIGHT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, False, 0.0)
     r = (z - z_under) * cg
     if r < 0.0:
         r = 0.0
@@ -426,9 +414,64 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
     a_hi = contact_half_length(q1, q2, r0, min(r0, rho0 + 0.05))
     reach = 0.5 * p2 * a_hi + a_e + 0.01
     lat = np.empty(n)
+    x0 = np.empty(n)
+    y0 = np.empty(n)
     for i in range(n):
         eta = -0.5 * width + (i + 0.5) * width / n if n > 1 else 0.0
         lat[i] = eta * cg + r * sg
+        x0[i] = x - lat[i] * sh
+        y0[i] = y + lat[i] * ch
+    return lat, x0, y0, reach, rho0
+
+
+_FAIL = (STATUS_NO_HEIGHT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, False, 0.0)
+
+
+@njit(cache=True)
+def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
+         x: float, y: float, z: float, psi: float, gamma: float,
+         r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
+         pen: bool, tol: float, max_it: int, a_cap: float, width: float, fd_h: float,
+         tab: F1, row_heights: F1, front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
+                                                             float, float, float, float, float, float,
+                                                             int, bool, float]:
+    """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
+    gamma [rad] on a surface (docs/enveloping_3d.md): its rows' sections sampled here, then
+    :func:`tick_on_sections`. Fills ``row_heights`` (w_i, right to left), ``front_z``/``rear_z``
+    (each row's Z_f, Z_r) and returns (status, a_c, rho, l_s, Z_f, Z_r, w, tan(beta),
+    curvature, tan(phi), n_x, n_y, n_z, iterations, converged, lateral offset of the contact
+    centre)."""
+    n = row_heights.size
+    z_under = surface_height(kind, fp, ip, va, vb, z2, x, y)
+    if z_under != z_under:
+        return _FAIL
+    lat, x0, y0, reach, rho0 = row_lines(x, y, z, z_under, psi, gamma, r0, q1, q2, a_e, p2, width, n)
+    ch = math.cos(psi)
+    sh = math.sin(psi)
+    m = section_size(kind, fp, ip, va, -reach, reach)
+    sb = np.empty((n, m))
+    zb = np.empty((n, m))
+    npts = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        npts[i] = surface_section(kind, fp, ip, va, vb, z2, x0[i], y0[i], ch, sh, -reach, reach, sb[i], zb[i])
+    return tick_on_sections(sb, zb, npts, lat, rho0, z, psi, gamma, r0, q1, q2, a_e, b_e, c_e, p2, pen, tol,
+                            max_it, a_cap, fd_h, tab, row_heights, front_z, rear_z)
+
+
+@njit(cache=True)
+def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, psi: float, gamma: float,
+                     r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
+                     pen: bool, tol: float, max_it: int, a_cap: float, fd_h: float, tab: F1, row_heights: F1,
+                     front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
+                                                       float, float, float, float, float, float,
+                                                       int, bool, float]:
+    """The loop and the plane on given row sections (sb, zb)[i, :npts[i]] (:func:`tick`; a road
+    without a compiled sampler hands its sections in from Python)."""
+    n = lat.size
+    ch = math.cos(psi)
+    sh = math.sin(psi)
+    cg = math.cos(gamma)
+    sg = math.sin(gamma)
     lat_mean = 0.0
     for i in range(n):
         lat_mean += lat[i]
@@ -436,24 +479,17 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
     lat_ss = 0.0
     for i in range(n):
         lat_ss += (lat[i] - lat_mean) ** 2
-    m = section_size(kind, fp, ip, va, -reach, reach)
-    sb = np.empty((n, m))
-    zb = np.empty((n, m))
+    m = sb.shape[1]
     slope = np.empty((n, m))
     sstar = np.full((n, m), np.nan)
     lift = np.empty((n, m))
     pmax = np.empty((n, m))
     smax = np.empty((n, m))
-    npts = np.empty(n, dtype=np.int64)
     for i in range(n):
-        x0 = x - lat[i] * sh
-        y0 = y + lat[i] * ch
-        k = surface_section(kind, fp, ip, va, vb, z2, x0, y0, ch, sh, -reach, reach, sb[i], zb[i])
-        npts[i] = k
+        k = npts[i]
         for j in range(k):
             if zb[i, j] != zb[i, j]:
-                return (STATUS_NO_HEIGHT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0,
-                        False, 0.0)
+                return _FAIL
         for j in range(k - 1):
             slope[i, j] = (zb[i, j + 1] - zb[i, j]) / (sb[i, j + 1] - sb[i, j])
         pmax[i, 0] = zb[i, 0]
