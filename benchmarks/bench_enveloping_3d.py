@@ -1,0 +1,141 @@
+"""The tandem cam per tick, 2D and 3D, side by side in one run (issue 10, item 5).
+
+1. Over the cleat itself (Tire A 3500 N, x -0.1..0.1 m at 0.1 mm, fixed axle height): the
+   node's path (Stepper.step: enveloping, a_c loop, force, softening) with ``fast`` (the exact
+   basic curve, compiled loop) and ``reference`` (the thesis' App. E.2 grid every tick), the
+   ratio of their medians.
+2. The Belgian block (data/opencrg/crg-bin/belgian_block.crg, u border mode repeat), driven
+   along its reference line at v = +0.8 and -0.8 m, 1 kHz, the wheel centre at the static
+   deflection above the road under it: per tick (Stepper.step_pose, n_width 10) median and p99
+   at each speed, the share of finite outputs, and every row's front and rear cam height
+   against a direct evaluation (tandem3d.direct_cam_height, brute force over the row's section
+   from the road's own ``section``) on a sample of ticks (``--check-every``).
+
+    .venv/bin/python benchmarks/bench_enveloping_3d.py [--ticks 20000] [--speeds 1 30 100] [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tire_enveloping.io.crg import load_crg
+from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
+from tire_enveloping.model.tandem3d import direct_cam_height
+
+ROOT = Path(__file__).resolve().parents[1]
+BELGIAN = ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg"
+
+
+def per_tick_2d(params, x: np.ndarray, z: float) -> np.ndarray:
+    st = Model(params, trapezoidal_cleat()).stepper()
+    st.step(float(x[0]), z, 0.0)
+    cost = np.empty(x.size)
+    for i, xi in enumerate(x.tolist()):
+        t0 = time.perf_counter_ns()
+        st.step(xi, z, i * 1e-3)
+        cost[i] = time.perf_counter_ns() - t0
+    return cost / 1e3
+
+
+def cleat(quick: bool) -> None:
+    p = load_params(ROOT / "config" / "thesis" / "tire_a_3500.yaml")
+    z = fixed_axle_height(3500, p)
+    x = np.arange(-0.1, 0.1 + 1e-12, 1e-4)
+    ref_x = x[:: (20 if quick else 4)]
+    gc.disable()
+    try:
+        fast = np.concatenate([per_tick_2d(p, x, z) for _ in range(1 if quick else 3)])
+        ref = per_tick_2d(p.with_values(**{"enveloping.algorithm": "reference"}), ref_x, z)
+    finally:
+        gc.enable()
+    print(f"1. over the cleat (Tire A 3500 N, x -0.1..0.1 m at 0.1 mm; reference on every "
+          f"{x.size // ref_x.size}th pose)")
+    print(f"   {'algorithm':<28}{'median us':>11}{'p99 us':>10}")
+    for name, c in (("reference (App. E.2)", ref), ("fast (compiled loop)", fast)):
+        print(f"   {name:<28}{np.median(c):>11.1f}{np.percentile(c, 99):>10.1f}")
+    print(f"   ratio of medians: {np.median(ref) / np.median(fast):.0f}x")
+
+
+def drive(crg, u0: float, v: float, speed: float, ticks: int, rate: float = 1000.0):
+    """Poses along the reference line at lateral offset v [m], `speed` [m/s], at `rate` [Hz]."""
+    u = u0 + speed / rate * np.arange(ticks)
+    x, y, hd = crg.reference_line(u)
+    xs, ys = x - v * np.sin(hd), y + v * np.cos(hd)
+    return xs, ys, hd, np.arange(ticks) / rate
+
+
+def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> None:
+    crg = load_crg(BELGIAN, border_mode_u="repeat")
+    p = load_params(ROOT / "config" / "tire_a.yaml").with_values(
+        **{"cam.n_width": n_width, "tire.width": 0.195, "softening.form": "nested"})
+    defl = 3500.0 / p.tire.vertical_stiffness
+    print(f"\n2. Belgian block ({crg.u_range[1] - crg.u_range[0]:g} m, repeated), n_width {n_width}, "
+          f"{ticks} ticks per speed and side at 1 kHz, compiled road sampler: "
+          f"{'yes' if getattr(crg, 'kernel_spec', None) and _has_kernel(crg) else 'no (Python sections)'}")
+    print(f"   {'km/h':>6}{'v m':>6}{'median us':>11}{'p99 us':>9}{'max us':>9}{'finite':>8}"
+          f"{'cam checks':>12}{'max |dZ| um':>13}")
+    for kmh in speeds:
+        for v in (0.8, -0.8):
+            xs, ys, hd, t = drive(crg, crg.u_range[0] + 0.5, v, kmh / 3.6, ticks)
+            zr = crg.height(xs, ys)
+            z = zr + p.tire.unloaded_radius - defl
+            model = Model(p, crg)
+            st = model.stepper()
+            s3 = model.solver3d
+            cost = np.empty(ticks)
+            finite = 0
+            worst = 0.0
+            checks = 0
+            gc.disable()
+            try:
+                for i in range(ticks):
+                    t0 = time.perf_counter_ns()
+                    tk = st.step_pose(float(xs[i]), float(ys[i]), float(z[i]), float(hd[i]), 0.0, float(t[i]))
+                    cost[i] = time.perf_counter_ns() - t0
+                    pl = tk.plane
+                    finite += bool(np.isfinite([tk.fz, pl.height, pl.slope, pl.banking, pl.curvature]).all())
+                    if check_every and i % check_every == 0:
+                        secs = s3.row_sections(float(xs[i]), float(ys[i]), float(z[i]), float(hd[i]), 0.0)
+                        for r, (sv, zv) in enumerate(secs):
+                            for xc, got in ((0.5 * pl.tandem_base, s3._front[r]), (-0.5 * pl.tandem_base, s3._rear[r])):
+                                want = direct_cam_height(sv, zv, p.cam.a_e, p.cam.b_e, p.cam.c_e, xc)
+                                worst = max(worst, abs(got - want))
+                                checks += 1
+            finally:
+                gc.enable()
+            cost /= 1e3
+            print(f"   {kmh:>6g}{v:>6g}{np.median(cost):>11.1f}{np.percentile(cost, 99):>9.1f}{cost.max():>9.0f}"
+                  f"{finite / ticks:>8.3f}{checks:>12d}{worst * 1e6:>13.4f}")
+
+
+def _has_kernel(crg) -> bool:
+    try:
+        crg.kernel_spec()
+        return True
+    except NotImplementedError:
+        return False
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--ticks", type=int, default=20000)
+    ap.add_argument("--speeds", type=float, nargs="+", default=[1.0, 30.0, 100.0])
+    ap.add_argument("--check-every", type=int, default=50, help="direct cam check every N ticks (0: none)")
+    ap.add_argument("--n-width", type=int, default=10)
+    ap.add_argument("--quick", action="store_true", help="2,000 ticks per speed (a smoke run)")
+    a = ap.parse_args()
+    print(f"# tandem cam per tick ({platform.processor() or platform.machine()}, python "
+          f"{platform.python_version()}, load {os.getloadavg()[0]:.1f})")
+    cleat(a.quick)
+    belgian(2000 if a.quick else a.ticks, a.speeds, a.check_every, a.n_width)
+
+
+if __name__ == "__main__":
+    main()
