@@ -1,0 +1,81 @@
+"""The 3D tandem cam on OpenCRG roads: the 2D limit on a CRG whose reference line is rotated
+with the path, and the banking of the standard's handmade_banked.crg against the C API's
+heights (issue 10, "Checks that must hold")."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tire_enveloping.io.crg import load_crg
+from tire_enveloping.io.crg_write import write_profile_crg
+from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
+
+from conftest import thesis_params
+
+ROOT = Path(__file__).resolve().parents[1]
+LOAD = 3500
+D = np.arange(-0.25, 0.25 + 1e-9, 1e-3)
+
+
+def params(n_width: int = 1, **over: object):
+    p = thesis_params("a", LOAD, **{"softening.enabled": False, **over})
+    return p.with_values(**{"cam.n_width": n_width, "tire.width": 0.2}) if n_width > 1 else p
+
+
+@pytest.fixture(scope="module")
+def fz_2d() -> np.ndarray:
+    """The 2D model's fz, its basic curve tabulated at 10 um (test_enveloping_3d.py says why)."""
+    p = params(**{"enveloping.grid_step": 1e-5})
+    z = fixed_axle_height(LOAD, p)
+    return Model(p, trapezoidal_cleat()).simulate(D, np.full_like(D, z)).fz
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_width", [1, 10])
+@pytest.mark.parametrize("heading_deg", [0.0, 30.0, 90.0, 180.0])
+def test_crg_uniform_across_v_gives_the_2d_force_at_any_heading(tmp_path, fz_2d, n_width, heading_deg):
+    psi = math.radians(heading_deg)
+    x0, y0 = 3.0, -2.0                  # the profile's x = 0 at (x0, y0), growing along psi
+    path = write_profile_crg(tmp_path / "cleat.crg", trapezoidal_cleat(), du=0.005, heading=psi, x0=x0, y0=y0,
+                             width=3.0)
+    crg = load_crg(path)
+    p = params(n_width)
+    z = fixed_axle_height(LOAD, p)
+    st = Model(p, crg).stepper()
+    fz = np.array([st.step_pose(x0 + d * math.cos(psi), y0 + d * math.sin(psi), z, psi, 0.0, k * 1e-3).fz
+                   for k, d in enumerate(D)])
+    err = np.abs(fz - fz_2d).max()
+    assert err < 0.1, f"CRG at {heading_deg} deg: fz departs from the 2D profile's by {err:.3f} N"
+
+
+@pytest.mark.slow
+def test_banking_on_handmade_banked_follows_the_c_api_heights():
+    """Banking within 2e-3 rad of the mean dz/dl over |s| <= a_c, |l| <= width/2 of the C API's
+    heights on a 5 mm grid; effective height within 2 mm of their mean."""
+    crg = load_crg(ROOT / "data" / "opencrg" / "crg-txt" / "handmade_banked.crg")
+    p = load_params(ROOT / "config" / "tire_a.yaml").with_values(
+        **{"cam.n_width": 10, "tire.width": 0.195, "softening.enabled": False})
+    width = p.tire.width
+    defl = 3500.0 / p.tire.vertical_stiffness
+    st = Model(p, crg).stepper()
+    checked = 0
+    for u in np.arange(2.0, 20.0, 0.37):
+        x, y, hd = (float(a[0]) for a in crg.reference_line(np.array([u])))
+        zc = float(crg.height(np.array([x]), np.array([y]))[0]) + p.tire.unloaded_radius - defl
+        tk = st.step_pose(x, y, zc, hd, 0.0, u)
+        pl = tk.plane
+        ac = pl.contact_half_length
+        s = np.arange(-ac, ac + 1e-9, 0.005)
+        lat = np.arange(-width / 2, width / 2 + 1e-9, 0.005)
+        S, L = np.meshgrid(s, lat)
+        gx = x + S * math.cos(hd) - L * math.sin(hd)
+        gy = y + S * math.sin(hd) + L * math.cos(hd)
+        gz = crg.height(gx.ravel(), gy.ravel()).reshape(S.shape)
+        dzdl = np.mean((gz[-1] - gz[0]) / (lat[-1] - lat[0]))
+        assert pl.banking == pytest.approx(math.atan(dzdl), abs=2e-3), f"u = {u:.2f} m"
+        assert pl.height == pytest.approx(gz.mean(), abs=2e-3), f"u = {u:.2f} m"
+        checked += 1
+    assert checked >= 40
