@@ -8,7 +8,11 @@
 2. The closed loop: the node beside the reference rigid-ring peer (tire_enveloping.sim) at
    20 km/h, lockstep in simulated time, every topic recorded into OUT/closed_loop/*.mcap,
    the ring's dynamics against the quasi-static answer plotted into OUT/closed_loop.png.
-3. The diagnosis of the bundled sample bags (bags/), when that module is present, into
+3. A vehicle on the measured Belgian block road (demo_vehicle.py): ``tire_enveloping_vehicle``
+   with config/vehicle_example.yaml, the front-left wheel driven along the road at 30 km/h over
+   DDS, checked against the model core, recorded to OUT/vehicle_belgian_block.mcap and plotted
+   (effective height, banking, contact force vs distance) to OUT/vehicle_belgian_block.png.
+4. The diagnosis of the bundled sample bags (bags/), when that module is present, into
    OUT/diagnosis.html and OUT/diagnosis.json.
 """
 from __future__ import annotations
@@ -54,6 +58,10 @@ def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -
     print(f"demo: recorded {bag}")
     print(f"demo: plot     {png}")
     rc = _closed_loop(out, params_path)
+    if rc:
+        return rc
+    from .demo_vehicle import run_vehicle_demo
+    rc = run_vehicle_demo(out)
     if rc:
         return rc
     return _diagnose(out)
