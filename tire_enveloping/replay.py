@@ -17,6 +17,8 @@ import numpy as np
 from .model import Model, ModelParams, RoadProfile, SimResult
 from .model.simulate import POSE_LIMIT
 from .io.names import PLANE_SCALAR_FIELDS, STATE_FIELDS
+from .model.pose import heading_inclination_array
+from .model.surface import Surface
 from .model.tandem import PlaneArrays
 
 
@@ -42,54 +44,92 @@ def processed_mask(x: np.ndarray, z: np.ndarray, stamp_ns: np.ndarray) -> np.nda
     return finite & (stamp_ns >= last)
 
 
-def replay_run(params: ModelParams, run: Any) -> ReplayOutput:
-    """Run the model over a bag's Run (x, z, t, stamp_ns, profiles)."""
+def pose_angles(run: Any, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """(heading, inclination, ok, reasons) of a run's poses, by the node's rules (model.pose):
+    the identity for a run without orientations; ok is False where a quaternion is rejected."""
+    q = getattr(run, "orientation", None)
+    if q is None:
+        return np.zeros(n), np.zeros(n), np.ones(n, dtype=bool), []
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    ident = (q[:, 0] == 0.0) & (q[:, 1] == 0.0) & (q[:, 2] == 0.0) & (q[:, 3] == 1.0)
+    psi, gam = np.zeros(n), np.zeros(n)
+    ok = np.ones(n, dtype=bool)
+    reasons: list[str] = []
+    idx = np.flatnonzero(~ident)
+    if idx.size:
+        p, g, good, why = heading_inclination_array(q[idx])
+        psi[idx], gam[idx], ok[idx] = np.where(good, p, 0.0), np.where(good, g, 0.0), good
+        reasons = why
+    return psi, gam, ok, reasons
+
+
+def replay_run(params: ModelParams, run: Any, *, road: RoadProfile | Surface | None = None) -> ReplayOutput:
+    """Run the model over a bag's Run (poses, stamps, roads) as the node would.
+
+    ``road``: a road for the whole run (``replay --road FILE.crg``), instead of the bag's
+    road_profile messages. A run whose poses are all the rig's (y = 0, the identity) on a
+    profile runs the 2D batch path; any other runs every pose as the node's ``step_pose``.
+    """
     stamps = np.asarray(run.stamp_ns, dtype=np.int64)
-    ok = processed_mask(run.x, run.z, stamps)
-    profiles = sorted(run.profiles, key=lambda p: p.stamp_ns)
-    first = profiles[0].stamp_ns if profiles else np.iinfo(np.int64).max
-    early = stamps < first
+    n = stamps.size
+    y = np.zeros(n) if getattr(run, "y", None) is None else np.asarray(run.y, dtype=float)
+    psi, gam, q_ok, q_why = pose_angles(run, n)
+    finite = processed_mask(run.x, run.z, stamps) & (np.abs(y) <= POSE_LIMIT) & q_ok
+    s = np.where(finite, stamps, np.iinfo(np.int64).min)
+    last = np.maximum.accumulate(np.concatenate(([np.iinfo(np.int64).min], s[:-1])))
+    valid = finite & (stamps >= last)
+    ok = valid.copy()
+    warnings = []
+    if road is not None:
+        roads: list[RoadProfile | Surface] = [road]
+        starts = [np.iinfo(np.int64).min]
+    else:
+        profiles = sorted(run.profiles, key=lambda p: p.stamp_ns)
+        roads, starts = [], []
+        for p in profiles:
+            try:
+                roads.append(RoadProfile(p.x, p.z))
+                starts.append(p.stamp_ns)
+            except ValueError as e:       # the node rejects such a profile and keeps the previous one
+                warnings.append(f"road profile stamped {p.stamp_ns} ns rejected: {e}")
+        if not roads:
+            raise ValueError("no usable road_profile in the bag (give one with --road FILE.crg)")
+    early = stamps < starts[0]
     dropped = int((ok & early).sum())
     ok &= ~early
-    rejected = int((~processed_mask(run.x, run.z, stamps)).sum())
-    warnings = []
+    rejected = int((~valid).sum())
     if rejected:
-        warnings.append(f"{rejected} poses rejected (non-finite or absurd values, or a stamp going backwards)")
+        warnings.append(f"{rejected} poses rejected (non-finite or absurd values, a bad quaternion, or a stamp "
+                        "going backwards)" + (f"; first quaternion rejection: {q_why[0]}" if q_why else ""))
     if dropped:
         warnings.append(f"{dropped} poses before the first road_profile dropped")
-    roads, kept = [], []
-    for p in profiles:
-        try:
-            roads.append(RoadProfile(p.x, p.z))
-            kept.append(p)
-        except ValueError as e:       # the node rejects such a profile and keeps the previous one
-            warnings.append(f"road profile stamped {p.stamp_ns} ns rejected: {e}")
-    if not roads:
-        raise ValueError("no usable road_profile in the bag")
-    profiles = kept
-    x, z, t, st = run.x[ok], run.z[ok], run.t[ok], stamps[ok]
+    x, yy, z, t, st = run.x[ok], y[ok], run.z[ok], run.t[ok], stamps[ok]
+    hp, gp = psi[ok], gam[ok]
     model = Model(params, roads[0])
-    changes = [p.stamp_ns for p in profiles[1:]]
-    if not changes or not x.size or st[-1] < changes[0]:
-        sim = model.simulate(x, z, t)
+    rig = model.planar and not (yy.any() or hp.any() or gp.any())
+    if len(roads) == 1 or not x.size or st[-1] < starts[1]:
+        sim = model.simulate(x, z, t) if rig else model.simulate_poses(x, yy, z, hp, gp, t)
     else:
-        sim = _stepped(model, roads, [p.stamp_ns for p in profiles], x, z, t, st)
+        sim = _stepped(model, roads, starts, x, yy, z, hp, gp, t, st, rig)
     warnings += sim.warnings
     return ReplayOutput(ok, sim, rejected, dropped, warnings)
 
 
-def _stepped(model: Model, roads: list[RoadProfile], starts: list[int], x, z, t, st) -> SimResult:
+def _stepped(model: Model, roads: list, starts: list[int], x, y, z, psi, gam, t, st, rig: bool) -> SimResult:
+    """Tick by tick where the road changes during the run (the effects keep their memory)."""
     stepper = model.stepper()
     ticks = []
     k = 0
-    for xi, zi, ti, si in zip(x.tolist(), z.tolist(), t.tolist(), st.tolist()):
+    for xi, yi, zi, hi, gi, ti, si in zip(x.tolist(), y.tolist(), z.tolist(), psi.tolist(), gam.tolist(),
+                                          t.tolist(), st.tolist()):
         while k + 1 < len(starts) and starts[k + 1] <= si:
             k += 1
             stepper.set_road(roads[k])
-        ticks.append(stepper.step(xi, zi, ti))
-    return SimResult(np.asarray(t), PlaneArrays.from_planes([tk.plane for tk in ticks]), *(np.array([getattr(tk, f) for tk in ticks]) for f in
-                     ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale", "off_profile",
-                      "out_of_domain")))
+        ticks.append(stepper.step(xi, zi, ti) if rig else stepper.step_pose(xi, yi, zi, hi, gi, ti))
+    return SimResult(np.asarray(t), PlaneArrays.from_planes([tk.plane for tk in ticks]),
+                     *(np.array([getattr(tk, f) for tk in ticks]) for f in
+                       ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale", "off_profile",
+                        "out_of_domain")))
 
 
 def plane_columns(plane: Any, y: np.ndarray) -> dict[str, np.ndarray]:
