@@ -53,6 +53,7 @@ class Health:
     last_profile_rejection: str = ""
     profile_ok: bool = False          # a validated road is in use (profile, grid or OpenCRG)
     road_source: str = ""             # 'profile', 'grid' or 'crg'; '' before the first road
+    model_time_s: float = 0.0         # CPU time (this thread) in the model's step; the rest of a pose is ROS
     profile_points: int = 0
     profile_x_min: float = 0.0
     profile_x_max: float = 0.0

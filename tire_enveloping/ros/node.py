@@ -126,6 +126,7 @@ from __future__ import annotations
 import gc
 import math
 import sys
+from time import thread_time
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -532,6 +533,7 @@ class EnvelopingNode(Node):
         if last is not None and ns < last:
             return self._reject_pose(f"stamp went backwards ({sec}.{nsec:09d} s after "
                                      f"{last // 1_000_000_000}.{last % 1_000_000_000:09d} s)")
+        t_model = thread_time()
         try:
             tick = stepper.step_pose(x, y, z, psi, gamma, sec + nsec * 1e-9)
         except RoadHeightError as e:
@@ -541,6 +543,7 @@ class EnvelopingNode(Node):
                                     throttle_duration_sec=self._throttle)
             return self._reject_pose(f"model error: {e!r}")
         self._last_ns = ns
+        h.model_time_s += thread_time() - t_model
 
         fz = tick.fz
         pl = tick.plane
