@@ -177,3 +177,43 @@ def test_on_road_is_the_data_area() -> None:
     inside = (r.u >= road.u_first) & (r.u <= road.u_last) & (r.v >= road.v_first) & (r.v <= road.v_last)
     ok = r.unique
     assert np.array_equal(road.on_road(r.x, r.y)[ok], inside[ok])
+
+
+# --- the compiled kernel (model/kernels/crg.py) the 3D tick runs, against the same reference
+def _kernel(road: CrgSurface):
+    from tire_enveloping.model.kernels import crg as kc
+    _, fp, ip, va, _, z2 = road.kernel_spec()
+    uvz = lambda u, v: np.array([kc.uv_z(fp, ip, va, z2, a, b) for a, b in zip(u, v)])   # noqa: E731
+    xyz = lambda x, y: np.array([kc.xy_z(fp, ip, va, z2, a, b) for a, b in zip(x, y)])   # noqa: E731
+    xyuv = lambda x, y: np.array([kc.xy_uv(fp, ip, va, a, b)[:2] for a, b in zip(x, y)]).T  # noqa: E731
+    return uvz, xyz, xyuv
+
+
+_UB = ('the C API 1.2.0 keeps an empty v range [0, 0] for files that number their long sections; '
+       'repeating or reflecting it is undefined behaviour (the kernel answers NaN)')
+KERNEL_MODES = [(None, None)] + MODES
+KERNEL_CASES = [pytest.param(name, m, id=f'{name}-{m[0]}/{m[1]}',
+                             marks=[pytest.mark.xfail(strict=True, reason=_UB)]
+                             if name == 'handmade_straight_minimalist.crg' and m[1] in ('repeat', 'reflect') else [])
+                for name in IDS for m in KERNEL_MODES]
+
+
+@pytest.mark.parametrize(('name', 'modes'), KERNEL_CASES)
+def test_the_compiled_uv_to_z_matches_the_c_api(name: str, modes: tuple) -> None:
+    r = reference(name)
+    k = slice(0, 3000)
+    ds = reference_api().load(next(p for p in SAMPLES if p.name == name))
+    assert ds is not None
+    ref = ds.with_options(border_u=modes[0], border_v=modes[1]).uv2z(r.u[k], r.v[k]) if modes[0] else r.z[k]
+    uvz, _, _ = _kernel(surface(name, modes))
+    assert_close(uvz(r.u[k], r.v[k]), ref, TOL, f'{name} {modes} compiled uv -> z')
+
+
+@pytest.mark.parametrize('name', IDS)
+def test_the_compiled_xy_to_uv_and_z_match_a_fresh_c_api_contact_point_where_unique(name: str) -> None:
+    r = reference(name)
+    ok = r.unique
+    _, xyz, xyuv = _kernel(surface(name))
+    u, v = xyuv(r.x[ok], r.y[ok])
+    assert np.max(np.hypot(u - r.uu[ok], v - r.vv[ok])) <= TOL
+    assert_close(xyz(r.x[ok], r.y[ok]), r.zxy[ok], TOL, f'{name} compiled xy -> z')

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from crg_capi import reference_api
+from crg_section_reference import section as reference_section
 from tire_enveloping.io.crg import CrgSurface, load_crg
 from tire_enveloping.io.crg_write import write_banked_crg, write_crg, write_profile_crg
 from tire_enveloping.model import trapezoidal_cleat
@@ -40,9 +41,20 @@ def on_a_data_line(road: CrgSurface, x: np.ndarray, y: np.ndarray) -> np.ndarray
         np.min(np.abs(v[:, None] - road.v_nodes[None, :]), axis=1) < 1e-9)
 
 
-@pytest.mark.parametrize('modes', [(None, None), ('repeat', 'repeat'), ('none', 'ex_zero')],
-                         ids=['file', 'repeat', 'none-ex_zero'])
-@pytest.mark.parametrize('path', SAMPLES, ids=[p.name for p in SAMPLES])
+# The C API keeps the v range [0, 0] for files that number their long sections instead of
+# placing them (the 'minimalist' samples): every v != 0 lies beyond the border there, and a v
+# border mode of repeat or reflect divides by that empty range (undefined behaviour in C; the
+# kernel answers NaN). Strict: these fail, and must be revisited, once they agree.
+MINIMALIST_V_REPEAT = ('the C API 1.2.0 keeps an empty v range [0, 0] for files that number their long '
+                       'sections; repeating it is undefined behaviour there (the kernel answers NaN)')
+HEIGHT_CASES = [pytest.param(p, m, id=f'{p.name}-{tag}',
+                             marks=[pytest.mark.xfail(strict=True, reason=MINIMALIST_V_REPEAT)]
+                             if p.name == 'handmade_straight_minimalist.crg' and m[1] == 'repeat' else [])
+                for p in SAMPLES for m, tag in (((None, None), 'file'), (('repeat', 'repeat'), 'repeat'),
+                                                (('none', 'ex_zero'), 'none-ex_zero'))]
+
+
+@pytest.mark.parametrize(('path', 'modes'), HEIGHT_CASES)
 def test_section_breakpoints_carry_the_heights_height_gives(path: Path, modes: tuple) -> None:
     road = load_crg(path, border_mode_u=modes[0], border_mode_v=modes[1])
     for x0, y0, hx, hy, lo, hi in random_lines(road, 25, seed=len(path.name)):
@@ -158,29 +170,25 @@ def test_a_section_of_a_general_grid_written_here_matches_the_c_api(tmp_path: Pa
         assert np.max(np.abs(zs - zr)) < 1e-6
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize('modes', [(None, None), ('repeat', 'repeat'), ('none', 'ex_zero'), ('reflect', 'none')],
-                         ids=['file', 'repeat', 'none-ex_zero', 'reflect-none'])
-@pytest.mark.parametrize('path', SAMPLES, ids=[p.name for p in SAMPLES])
-def test_sections_of_parallel_rows_equal_section_row_by_row(path: Path, modes: tuple) -> None:
+KERNEL_CASES = [pytest.param(p, m, id=f'{p.name}-{tag}',
+                             marks=[pytest.mark.xfail(strict=True, reason=MINIMALIST_V_REPEAT)]
+                             if p.name == 'handmade_straight_minimalist.crg' and m[1] == 'repeat' else [])
+                for p in SAMPLES for m, tag in (((None, None), 'file'), (('repeat', 'repeat'), 'repeat'),
+                                                (('none', 'ex_zero'), 'none-ex_zero'),
+                                                (('reflect', 'none'), 'reflect-none'))]
+
+
+@pytest.mark.parametrize(('path', 'modes'), KERNEL_CASES)
+def test_the_compiled_section_equals_the_numpy_reference(path: Path, modes: tuple) -> None:
+    """Two implementations of the same crossings (model/kernels/crg.py and
+    test/crg_section_reference.py: loops vs vectorised closed forms) agree point for point."""
     road = load_crg(path, border_mode_u=modes[0], border_mode_v=modes[1])
-    rng = np.random.default_rng(len(path.name) + 11)
-    for t in range(12):
-        u0 = rng.uniform(road.u_first - 1.0, road.u_last + 1.0)
-        v0 = rng.uniform(road.v_first, road.v_last)
-        head = float(road.reference_line(np.array([u0]))[2][0]) + rng.normal(0.0, 0.2) + math.pi * (t % 3 == 0)
-        hx, hy = math.cos(head), math.sin(head)
-        lateral = np.linspace(-0.05, 0.05, 10) * (road.v_last - road.v_first)
-        x, y = road.uv_to_xy(u0, v0)
-        xs, ys = x - lateral * hy, y + lateral * hx
-        half = rng.uniform(0.15, 1.5)
-        rows = road.sections(xs, ys, hx, hy, -half, half)
-        assert len(rows) == 10
-        for k, (s2, z2) in enumerate(rows):
-            s1, z1 = road.section(float(xs[k]), float(ys[k]), hx, hy, -half, half)
-            assert s1.size == s2.size and np.max(np.abs(s1 - s2)) < 1e-12
-            assert np.array_equal(np.isnan(z1), np.isnan(z2))
-            assert np.nanmax(np.abs(z1 - z2), initial=0.0) < 1e-12
+    for x0, y0, hx, hy, lo, hi in random_lines(road, 30, seed=len(path.name) + 11):
+        s1, z1 = road.section(x0, y0, hx, hy, lo, hi)
+        s2, z2 = reference_section(road, x0, y0, hx, hy, lo, hi)
+        assert s1.size == s2.size and np.max(np.abs(s1 - s2)) < 1e-11
+        assert np.array_equal(np.isnan(z1), np.isnan(z2))
+        assert np.nanmax(np.abs(z1 - z2), initial=0.0) < 1e-11
 
 
 def test_a_crg_surface_is_a_model_surface() -> None:

@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from . import crg as _crg
 from .tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM, contact_half_length
 
 F1 = npt.NDArray[np.float64]
@@ -36,6 +37,7 @@ I1 = npt.NDArray[np.int64]
 
 KIND_PROFILE = 0
 KIND_GRID = 1
+KIND_CRG = 2              # an OpenCRG road (kernels/crg.py; io/crg.py packs it)
 
 STATUS_OK = 0
 STATUS_NO_HEIGHT = 1      # the road gives no height (NaN) somewhere under the tyre
@@ -209,6 +211,8 @@ def section_grid(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z
 def surface_height(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: float, y: float) -> float:
     if kind == KIND_PROFILE:
         return float(np.interp(x, va, vb))
+    if kind == KIND_CRG:
+        return _crg.xy_z(fp, ip, va, z2, x, y)
     return grid_height(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x, y)
 
 
@@ -216,6 +220,8 @@ def surface_height(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: float, 
 def section_size(kind: int, fp: F1, ip: I1, va: F1, s_lo: float, s_hi: float) -> int:
     if kind == KIND_PROFILE:
         return va.size + 4
+    if kind == KIND_CRG:
+        return _crg.section_size(fp, s_lo, s_hi)
     return grid_section_size(fp[2], fp[3], s_lo, s_hi)
 
 
@@ -224,6 +230,8 @@ def surface_section(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float
                     hy: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
     if kind == KIND_PROFILE:
         return section_profile(va, vb, x0, hx, s_lo, s_hi, s_out, z_out)
+    if kind == KIND_CRG:
+        return _crg.section(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
     return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi,
                         s_out, z_out)
 

@@ -1,4 +1,7 @@
-"""Sections of an OpenCRG road along straight lines (the hot path of the 3D tandem cam).
+"""The numpy reference of the compiled OpenCRG section (model/kernels/crg.py), for the tests.
+
+An independent implementation of the same algorithm (vectorised, geometry in closed form,
+heights by the C API through pycrg): test/test_crg_section.py holds the kernel to it.
 
 The geometry is the ASAM C API's (``crgEvalxy2uv.c``, ``crgEvaluv2xy.c``), in an extended node
 index k: real nodes 0..n-1 of the reference line, and beyond its ends virtual nodes u_first +
@@ -18,14 +21,14 @@ import numpy as np
 import numpy.typing as npt
 import pycrg
 
-if TYPE_CHECKING:          # typing only: crg.py imports this module, not the other way round
-    from .crg import CrgSurface
+if TYPE_CHECKING:
+    from tire_enveloping.io.crg import CrgSurface
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
 _TWIN = 1e-7      # [m] half width of the step put at a height jump
-_NODUP = 1e-12    # [m] breakpoints closer than this are one
+_NODUP = 1e-9     # [m] breakpoints closer than this are one (as the kernels)
 _REPEAT, _REFLECT = pycrg.BORDER_MODE_REPEAT, pycrg.BORDER_MODE_REFLECT
 _JUMPY = (pycrg.BORDER_MODE_NONE, pycrg.BORDER_MODE_EX_ZERO)
 
@@ -184,7 +187,8 @@ def _vlines(road: CrgSurface, lo: float, hi: float) -> FloatArray:
     or reflects the data."""
     V = road._vnodes
     mode = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_V]
-    if mode not in (_REPEAT, _REFLECT) or (lo >= road.v_first and hi <= road.v_last):
+    c0, c1 = road.kernel_spec()[1][3:5]          # the C API's core v range: empty, no images
+    if mode not in (_REPEAT, _REFLECT) or not c1 > c0 or (lo >= road.v_first and hi <= road.v_last):
         return V
     W = road.v_last - road.v_first
     base = V if mode == _REPEAT else np.concatenate([V, 2.0 * road.v_last - V[-2::-1]])
@@ -212,7 +216,8 @@ def v_jumps(road: CrgSurface, vj: FloatArray) -> npt.NDArray[np.bool_] | None:
         W = road.v_last - road.v_first
         return np.abs(np.remainder(vj - road.v_first + 0.5 * W, W) - 0.5 * W) < 1e-9
     if mode in _JUMPY or (road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0) != 0.0:
-        return (np.abs(vj - road.v_first) < 1e-9) | (np.abs(vj - road.v_last) < 1e-9)
+        v0, v1 = road.kernel_spec()[1][3:5]       # the C API's core v range (F_V0, F_V1)
+        return (np.abs(vj - v0) < 1e-9) | (np.abs(vj - v1) < 1e-9)
     return None
 
 
@@ -273,12 +278,23 @@ def _node_run(geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: fl
     return (ks, sk, direction) if ok else None
 
 
+def geometry(road: CrgSurface) -> RefGeometry:
+    """The road's reference-line geometry (built once per road)."""
+    geo = getattr(road, '_ref_geo', None)
+    if geo is None:
+        g = road._ds.grid()
+        geo = RefGeometry(g.x, g.y, float(g.phi[0]), float(g.phi[-1]), road.u_first, road.u_last,
+                          road.du, road.closed)
+        road._ref_geo = geo
+    return geo
+
+
 def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: float,
             s_hi: float) -> tuple[FloatArray, FloatArray]:
-    """See :meth:`CrgSurface.section`."""
+    """The reference section: as :meth:`CrgSurface.section`."""
     if not s_hi >= s_lo:
         raise ValueError(f'section: s_hi ({s_hi}) must be >= s_lo ({s_lo})')
-    geo = road._geo
+    geo = geometry(road)
     c0 = geo.locate(x0 + s_lo * hx, y0 + s_lo * hy) if s_hi > s_lo else None
     run = None if c0 is None else _node_run(geo, c0, x0, y0, hx, hy, s_lo, s_hi)
     if c0 is None or run is None:
