@@ -9,10 +9,11 @@ border mode set to repeat as the 3D-cam benchmark drives it:
   at v = 0.8 m (the C API's contact-point history helps there), vs one ``crgEvalxy2z`` per
   point through pycrg's scalar call (``ContactPoint.xy_to_z``);
 * ``uv_height()`` of N points vs ``crgEvaluv2z`` per point;
-* ``section()`` of 2 m and 3 m lines along the reference line at v = +-0.8 m (also across a
-  repeat seam), vs sampling ``height()`` on the same line at the road's resolution (1 cm);
-* ``sections()`` of 10 parallel rows 2 cm apart (a 0.2 m wide tread at v = +-0.8 m, 2 m and
-  3 m long) vs ``section()`` row by row.
+* ``section()`` (the compiled kernel the 3D tick runs, called from Python: allocation and
+  copies included) of 2 m and 3 m lines along the reference line at v = +-0.8 m (also across
+  a repeat seam), vs sampling ``height()`` (the C API) on the same line at 1 cm;
+* the kernel alone (``model.kernels.crg.section`` into preallocated arrays, as the tick
+  calls it) on the 2 m line, and a 0.6 m line (about a cam row's reach).
 
 Best of R repeats, times per call; CPU time of this process (``time.process_time``), so that a
 busy machine inflates the figures less than wall time would. The ratio column is the baseline
@@ -90,14 +91,18 @@ def main() -> int:
         seam = ', across the repeat seam' if u0 + length > road.u_last else ''
         row(f'section() {length:g} m at u0 {u0:g}, v {v0:+g}{seam}: {s.size} pts',
             cpu(lambda: road.section(*args), a.sections, a.repeat), base, 'height() at 1 cm')
-    for v0, length in ((0.8, 2.0), (-0.8, 2.0), (0.8, 3.0)):
+    from tire_enveloping.model.kernels import crg as kc
+    _, fp, ip, va, _, z2 = road.kernel_spec()
+    for length in (2.0, 0.6):
         xr, yr, head = road.reference_line(np.array([733.0]))
+        px, py = road.uv_to_xy(733.0, 0.8)
         hx, hy = math.cos(head[0]), math.sin(head[0])
-        xs, ys = road.uv_to_xy(np.full(10, 733.0), v0 + np.linspace(-0.1, 0.1, 10))
-        one = cpu(lambda: [road.section(float(p), float(q), hx, hy, 0.0, length) for p, q in zip(xs, ys)],
-                  max(1, a.sections // 10), a.repeat)
-        row(f'sections() 10 rows x {length:g} m at v {v0:+g}', cpu(lambda: road.sections(
-            xs, ys, hx, hy, 0.0, length), max(1, a.sections // 10), a.repeat), one, '10 x section()')
+        m = int(kc.section_size(fp, 0.0, length))
+        so, zo = np.empty(m), np.empty(m)
+        args = (fp, ip, va, z2, float(px), float(py), hx, hy, 0.0, length, so, zo)
+        npts = kc.section(*args)
+        row(f'kernel section {length:g} m at v +0.8 (preallocated): {npts} pts',
+            cpu(lambda: kc.section(*args), 10 * a.sections, a.repeat))
     return 0
 
 

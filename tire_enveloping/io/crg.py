@@ -346,8 +346,8 @@ class CrgSurface:
         ok, _closed, ucmin, ucmax = ds.closed_track_data()
         du, dv_inc = ds.increments()
         px, py = np.asarray(g.x, float), np.asarray(g.y, float)
-        # bucket grid over the reference line: a node within one bucket of any point on the road
-        B = max(4.0 * du, 0.5 * (self.v_last - self.v_first) + 1.0)
+        # bucket grid over the reference line nodes (nearest node: rings of buckets outwards)
+        B = max(4.0 * du, 0.25)
         bx0, by0 = float(px.min()), float(py.min())
         while True:
             nbx = int((px.max() - bx0) // B) + 1

@@ -315,17 +315,27 @@ def nearest_node(fp: F1, ip: I1, va: F1, x: float, y: float) -> int:
     by = int(math.floor((y - fp[F_BY]) / B))
     best = -1
     best_d = math.inf
-    for i in range(max(bx - 1, 0), min(bx + 2, nbx)):
-        for j in range(max(by - 1, 0), min(by + 2, nby)):
-            cell = i * nby + j
-            for q in range(starts[cell], starts[cell + 1]):
-                k = idx[q]
-                d = (px[k] - x) ** 2 + (py[k] - y) ** 2
-                if d < best_d or (d == best_d and k < best):
-                    best_d = d
-                    best = k
-    if best >= 0 and best_d <= B * B:
-        return best
+    r_max = max(nbx, nby)
+    for r in range(0, r_max + 1):      # rings of buckets around the point's own
+        for i in range(bx - r, bx + r + 1):
+            if i < 0 or i >= nbx:
+                continue
+            ring_only = i != bx - r and i != bx + r
+            j = by - r
+            while j <= by + r:
+                if 0 <= j < nby:
+                    cell = i * nby + j
+                    for q in range(starts[cell], starts[cell + 1]):
+                        k = idx[q]
+                        d = (px[k] - x) ** 2 + (py[k] - y) ** 2
+                        if d < best_d or (d == best_d and k < best):
+                            best_d = d
+                            best = k
+                j = j + 2 * r if (ring_only and r > 0 and j == by - r) else j + 1
+        if best >= 0 and best_d <= (r * B) ** 2:
+            return best        # nothing beyond r buckets' distance can be nearer
+        if r >= 8:
+            break
     for k in range(n):
         d = (px[k] - x) ** 2 + (py[k] - y) ** 2
         if d < best_d:
@@ -612,6 +622,8 @@ def section(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy:
     u_buf[0], v_buf[0] = _uv_cell(fp, ip, va, c, xs, ys)
     np_ = 1
     s_enter = s_lo
+    j_cur = 0
+    have_j = False
     while True:
         s_k = math.inf
         if d != 0:
@@ -630,9 +642,17 @@ def section(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy:
         va_, vb_ = v0 + s_enter * g, v0 + s_exit * g
         if va_ != vb_:
             lo, hi = min(va_, vb_), max(va_, vb_)
-            j_lo = _vline_above(fp, ip, vd, lo)
-            j_hi = j_lo
             rep_v = _vrep(fp, ip)
+            if not have_j:
+                j_cur = _vline_above(fp, ip, vd, lo)
+                have_j = True
+            else:                      # from the last cell's: first line above lo
+                while (rep_v or j_cur > 0) and _vline(fp, ip, vd, j_cur - 1) > lo:
+                    j_cur -= 1
+                while (rep_v or j_cur < nv) and _vline(fp, ip, vd, j_cur) <= lo:
+                    j_cur += 1
+            j_lo = j_cur
+            j_hi = j_lo
             while (rep_v or j_hi < nv) and _vline(fp, ip, vd, j_hi) < hi:
                 j_hi += 1
             cnt = j_hi - j_lo
