@@ -16,6 +16,7 @@ from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezo
 from conftest import thesis_params
 
 ROOT = Path(__file__).resolve().parents[1]
+BELGIAN = ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg"
 LOAD = 3500
 D = np.arange(-0.25, 0.25 + 1e-9, 1e-3)
 
@@ -79,3 +80,21 @@ def test_banking_on_handmade_banked_follows_the_c_api_heights():
         assert pl.height == pytest.approx(gz.mean(), abs=2e-3), f"u = {u:.2f} m"
         checked += 1
     assert checked >= 40
+
+
+@pytest.mark.slow
+def test_driving_the_belgian_block_repeatedly_gives_finite_outputs() -> None:
+    """Along the reference line at v = +-0.8 m, past the end of the 10 m data (u repeats)."""
+    road = load_crg(BELGIAN, border_mode_u="repeat")
+    p = params(10)
+    z = fixed_axle_height(LOAD, p)
+    u = np.arange(737.0, 743.0, 0.002)                # 6 m: across the repeat seam at 740 m
+    for v in (0.8, -0.8):
+        x, y = road.uv_to_xy(u, np.full_like(u, v))
+        _, _, head = road.reference_line(u)
+        st = Model(p, road).stepper()
+        ticks = [st.step_pose(float(a), float(b), z, float(h), 0.0, k * 1e-3)
+                 for k, (a, b, h) in enumerate(zip(x, y, head))]
+        fz = np.array([t.fz for t in ticks])
+        assert np.isfinite(fz).all() and np.isfinite([t.plane.banking for t in ticks]).all()
+        assert np.ptp(fz) > 100.0                        # a rough road, really felt (lift-offs too)
