@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tire_enveloping.io import bags
-from tire_enveloping.io.bags import (
+from tire_enveloping.io import msgtypes
+from tire_enveloping.io import (
     EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE, ENVELOPING_STATE, ENVELOPING_STATE_TYPE,
     VERTICAL_FORCE, WRENCH_STAMPED, BagWriter, read_run, seconds_to_ns, typestore, write_run,
 )
@@ -82,7 +82,7 @@ def naive_write(path: Path, stamps: np.ndarray, topics: dict) -> int:
                 values = {k: float(v[i]) for k, v in cols.items()}
                 header = Header(stamp=Time(sec=sec, nanosec=nsec), frame_id='road')
                 if msgtype == WRENCH_STAMPED:
-                    msg = bags._build_msg(store, msgtype, {
+                    msg = msgtypes.build_msg(store, msgtype, {
                         'header': header, 'wrench': {'force': {'z': values['wrench.force.z']}}})
                 else:
                     msg = store.types[msgtype](header=header, **values)

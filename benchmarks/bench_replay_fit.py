@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tire_enveloping.identify import FitOptions, fit_tyre
-from tire_enveloping.io.bags import read_run, write_run
+from tire_enveloping.io import read_run, write_run
 from tire_enveloping.model import Model, load_params, trapezoidal_cleat
 from tire_enveloping.replay import replay_run, write_replay
 from tire_enveloping.synth import RunSpec, generate_run

@@ -41,7 +41,7 @@ from tire_enveloping.io import (
     typestore,
     write_run,
 )
-from tire_enveloping.io import bags as bagmod
+from tire_enveloping.io import msgtypes as bagmod
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -72,18 +72,18 @@ def store():
 
 
 def pose_msg(stamp_ns: int, x: float, z: float, frame_id: str = 'road'):
-    return bagmod._build_msg(store(), POSE_STAMPED, {
+    return bagmod.build_msg(store(), POSE_STAMPED, {
         'header': _header(stamp_ns, frame_id),
         'pose': {'position': {'x': x, 'z': z}}})
 
 
 def force_msg(stamp_ns: int, fz: float, frame_id: str = 'road'):
-    return bagmod._build_msg(store(), WRENCH_STAMPED, {
+    return bagmod.build_msg(store(), WRENCH_STAMPED, {
         'header': _header(stamp_ns, frame_id), 'wrench': {'force': {'z': fz}}})
 
 
 def profile_msg(stamp_ns: int, x=PROFILE[0], z=PROFILE[1]):
-    return bagmod._build_msg(store(), ROAD_PROFILE_TYPE, {
+    return bagmod.build_msg(store(), ROAD_PROFILE_TYPE, {
         'header': _header(stamp_ns, 'road'), 'x': np.asarray(x, float), 'z': np.asarray(z, float)})
 
 
@@ -256,7 +256,7 @@ def test_replay_outputs_written_as_series_decode_with_rosbags(tmp_path):
     with AnyReader([tmp_path / 'out'], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         for conn, log_time, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
-            assert log_time == bagmod._stamp_of(msg)
+            assert log_time == bagmod.stamp_of(msg)
             got[conn.topic].append(msg)
     assert [len(m) for m in got.values()] == [n, n, n]
     for name, col in plane.items():
@@ -265,7 +265,7 @@ def test_replay_outputs_written_as_series_decode_with_rosbags(tmp_path):
         assert np.array_equal([getattr(m, name) for m in got[ENVELOPING_STATE]], col)
     assert np.array_equal([m.wrench.force.z for m in got[VERTICAL_FORCE]], v[0])
     assert all(m.wrench.force.x == 0 and m.wrench.torque.z == 0 for m in got[VERTICAL_FORCE])
-    assert [bagmod._stamp_of(m) for m in got[ENVELOPING_STATE]] == stamps.tolist()
+    assert [bagmod.stamp_of(m) for m in got[ENVELOPING_STATE]] == stamps.tolist()
     assert {m.header.frame_id for ms in got.values() for m in ms} == {'road'}
     # ... and through this module's column reader
     bag = open_bag(tmp_path / 'out')
@@ -722,7 +722,7 @@ finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
        stamp=st.integers(0, 2**31 * 10**9 - 1), data=st.data())
 def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, data):
     s = store()
-    leaves = [(p, t) for p, t in bagmod._leaves(s, msgtype) if t != 'string' and not p.startswith('header.')]
+    leaves = [(p, t) for p, t in bagmod.leaves(s, msgtype) if t != 'string' and not p.startswith('header.')]
     values = {p: (np.array(data.draw(st.lists(finite_or_not, max_size=5)), dtype=float)
                   if t.endswith('[]') else data.draw(finite_or_not)) for p, t in leaves}
     packed = pack_cdr(msgtype, {p: [v] for p, v in values.items()}, stamps_ns=[stamp], frame_id=frame_id)
@@ -733,14 +733,14 @@ def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, da
         for part in head:
             node = node.setdefault(part, {})
         node[last] = v
-    msg = bagmod._build_msg(s, msgtype, nested)
+    msg = bagmod.build_msg(s, msgtype, nested)
     ref = s.serialize_cdr(msg, msgtype)
     assert packed.shape == (1, len(ref))
     assert packed[0].tobytes() == bytes(ref)          # byte for byte, padding included
     back = s.deserialize_cdr(packed[0].tobytes(), msgtype)
-    assert back.header.frame_id == frame_id and bagmod._stamp_of(back) == stamp
+    assert back.header.frame_id == frame_id and bagmod.stamp_of(back) == stamp
     for p, v in values.items():
-        got = np.asarray(bagmod._get_path(back, p), dtype=float)
+        got = np.asarray(bagmod.get_path(back, p), dtype=float)
         assert got.shape == np.shape(v) and np.all((got == v) | (np.isnan(got) & np.isnan(v)))
 
 
@@ -748,7 +748,7 @@ def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, da
 def test_fast_cdr_packing_fills_unset_fields_like_the_message_writer(msgtype):
     s = store()
     packed = pack_cdr(msgtype, {}, stamps_ns=[123], frame_id='road')
-    msg = bagmod._build_msg(s, msgtype, {'header': _header(123, 'road')})
+    msg = bagmod.build_msg(s, msgtype, {'header': _header(123, 'road')})
     assert packed[0].tobytes() == bytes(s.serialize_cdr(msg, msgtype))
     if msgtype == POSE_STAMPED:
         assert s.deserialize_cdr(packed[0].tobytes(), msgtype).pose.orientation.w == 1.0
@@ -865,3 +865,130 @@ def test_road_surface_messages_are_written_and_read_as_their_type(tmp_path):
     assert (got.origin_x, got.resolution_x, got.size_x, got.size_y) == (-1.0, 0.5, 4, 3)
     np.testing.assert_array_equal(got.z, z)
     assert raw == codec.encode_road_surface(0, 5, 'road', -1.0, 0.0, 0.5, 0.25, 4, 3, z)
+
+
+# ----------------------------------------------------------------------------------------
+# MCAP framing: checked by the mcap package itself
+# ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize('comp', ['none', 'zstd', 'lz4'])
+def test_every_crc_and_the_summary_check_out_with_the_mcap_package(tmp_path, comp):
+    """Chunk CRCs through mcap's StreamReader(validate_crcs=True), the summary
+    (statistics, chunk indexes) through its seeking reader, and the summary CRC by hand."""
+    import zlib
+
+    from mcap.reader import make_reader
+    from mcap.records import DataEnd, Footer, Message
+    from mcap.stream_reader import StreamReader
+
+    ref = make_run(2000)
+    path = tmp_path / 'crc.mcap'
+    with BagWriter(path, chunk_size=8 << 10, compression=comp) as w:
+        w.write_msg(ROAD_PROFILE, profile_msg(0))
+        w.write_series(seconds_to_ns(ref['t']), {
+            WHEEL_CENTER: (POSE_STAMPED, {'pose.position.x': ref['x']}),
+            MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']})})
+    with open(path, 'rb') as fh:
+        records = list(StreamReader(fh, validate_crcs=True).records)
+    messages = [r for r in records if isinstance(r, Message)]
+    assert len(messages) == 4001
+    assert [r.data_section_crc for r in records if isinstance(r, DataEnd)] == [0]   # not computed
+    for cid in (2, 3):                                   # sequence numbers count per channel
+        assert [m.sequence for m in messages if m.channel_id == cid] == list(range(2000))
+    with open(path, 'rb') as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary.statistics.message_count == 4001
+    assert summary.statistics.channel_message_counts == {1: 1, 2: 2000, 3: 2000}
+    assert len(summary.chunk_indexes) == summary.statistics.chunk_count > 10
+    assert all(ci.compression == ('' if comp == 'none' else comp) for ci in summary.chunk_indexes)
+    footer = next(r for r in records if isinstance(r, Footer))
+    data = path.read_bytes()
+    assert zlib.crc32(data[footer.summary_start:-8 - 4]) == footer.summary_crc
+
+
+STREAM_SCRIPT = r'''
+import os, sys, time
+from tire_enveloping.io import BagWriter
+from tire_enveloping.io.codec import encode_pose_stamped
+w = BagWriter(sys.argv[1], 'mcap', streaming=True, flush_period=0.05, overwrite=True)
+i = 0
+while True:
+    w.write_raw('/wheel_center', 'geometry_msgs/msg/PoseStamped', i * 1000,
+                encode_pose_stamped(0, i * 1000, 'road', float(i), 0.0, 0.3))
+    i += 1
+    if i == 3000:
+        print('ready', flush=True)
+    time.sleep(0.0002)
+'''
+
+
+def test_a_streaming_bag_killed_mid_run_reads_up_to_its_last_flushed_chunk(tmp_path):
+    """The recorder's mode (replaces sim/closed_loop.StreamingBag): SIGKILL leaves a bag
+    that reads with a truncation warning, every pose in it intact and in order."""
+    import signal
+
+    path = tmp_path / 'killed.mcap'
+    env = {**os.environ, 'PYTHONPATH': str(Path(__file__).resolve().parents[1])}
+    proc = subprocess.Popen([sys.executable, '-c', STREAM_SCRIPT, str(path)], env=env,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'ready'
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert path.is_file() and not [p for p in tmp_path.iterdir() if p.name.startswith('.')]
+    with pytest.warns(BagWarning, match='truncated or damaged'):
+        bag = open_bag(path)
+    cols = bag.columns(WHEEL_CENTER, ['pose.position.x', 'header.stamp'])
+    n = len(cols['pose.position.x'])
+    assert n >= 2000                                   # flushed every 50 ms: most of the 3000
+    np.testing.assert_array_equal(cols['pose.position.x'], np.arange(n, dtype=float))
+    np.testing.assert_array_equal(cols['header.stamp'], np.arange(n) * 1000)
+    with pytest.raises(BagError, match='strict mode'):
+        open_bag(path, strict=True)
+
+
+def test_a_streaming_bag_that_is_closed_or_left_by_an_exception_is_complete(tmp_path):
+    from tire_enveloping.io.codec import encode_pose_stamped
+
+    for name, fail in (('closed.mcap', False), ('raised.mcap', True)):
+        path = tmp_path / name
+        try:
+            with BagWriter(path, streaming=True, overwrite=True) as w:
+                assert path.is_file()                  # written in place from the start
+                for i in range(500):
+                    w.write_raw(WHEEL_CENTER, POSE_STAMPED, i, encode_pose_stamped(0, i, 'road', i, 0.0, 0.0))
+                if fail:
+                    raise RuntimeError('the simulation failed')
+        except RuntimeError:
+            pass
+        with warnings.catch_warnings():
+            warnings.simplefilter('error', BagWarning)   # finished properly: no warning
+            bag = open_bag(path, strict=True)
+        assert bag.topics[WHEEL_CENTER].count == 500
+    with pytest.raises(BagError, match='exists already'):
+        BagWriter(tmp_path / 'closed.mcap', streaming=True)
+
+
+def test_why_the_record_loop_is_ours_mcaps_stream_reader_loses_the_cut_chunk(tmp_path, long_bags):
+    """mcap's StreamReader stops at a cut without the complete messages of the chunk the file
+    ends inside; open_bag keeps them (so at most the cut message itself is lost)."""
+    from mcap.exceptions import McapError
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+
+    ref, data = long_bags
+    full = data['none']
+    chunk = next(p for p in top_level_record_starts(full) if p > len(full) // 2 and full[p] == 0x06)
+    cut = chunk + 9 + int.from_bytes(full[chunk + 1:chunk + 9], 'little') // 2   # mid-chunk
+    path = tmp_path / 'mid.mcap'
+    path.write_bytes(full[:cut])
+    seen = 0
+    with open(path, 'rb') as fh, pytest.raises(McapError):
+        for rec in StreamReader(fh).records:
+            seen += isinstance(rec, Message)
+    run = quiet_read(path, unpaired='nan')
+    poses_theirs = (seen - 1) // 2                   # the profile, then pose + force per sample
+    assert len(run) > poses_theirs + 10
+    assert np.array_equal(run.x, ref['x'][:len(run)])

@@ -83,7 +83,7 @@ def test_fit_with_a_bad_start_yaml_names_the_key(synth_dir, tmp_path, capsys):
 
 
 def test_replay_writes_the_node_outputs_beside_the_inputs(synth_dir, tmp_path):
-    from tire_enveloping.io.bags import open_bag, read_run
+    from tire_enveloping.io import open_bag, read_run
     bag = synth_dir / "run_6000N_0.01mps.mcap"
     out = tmp_path / "replayed.mcap"
     assert main(["replay", str(bag), "--params", str(CONFIG / "tire_a.yaml"), "--out", str(out)]) == 0
@@ -129,7 +129,7 @@ def write_csv(path, header, rows):
 
 
 def test_import_csv_makes_a_bag_that_fit_and_replay_read(tmp_path):
-    from tire_enveloping.io.bags import read_run
+    from tire_enveloping.io import read_run
     x = np.linspace(-0.3, 0.3, 301)
     write_csv(tmp_path / "m.csv", ["x", "z", "fz"], [(v, 0.28, 3500.0) for v in x])
     write_csv(tmp_path / "p.csv", ["x", "z"], [(-1, 0), (-0.025, 0), (-0.015, 0.01), (0.015, 0.01), (0.025, 0), (1, 0)])

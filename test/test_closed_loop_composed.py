@@ -16,7 +16,7 @@ import pytest
 import rclpy
 from rclpy.qos import QoSProfile
 
-from tire_enveloping.io.bags import open_bag
+from tire_enveloping.io import open_bag
 from tire_enveloping.model import fixed_axle_height, load_params
 from tire_enveloping.io.codec import encode_pose_stamped
 from tire_enveloping.sim.closed_loop import run_closed_loop

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tire_enveloping.io.bags import open_bag
+from tire_enveloping.io import open_bag
 from tire_enveloping.model import trapezoidal_cleat
 from tire_enveloping.sim.closed_loop import NodeProcess, random_domain_id, run_closed_loop
 from tire_enveloping.sim.rigid_ring import NodeTimeout

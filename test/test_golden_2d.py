@@ -14,7 +14,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent / "golden"))
 import make_golden_2d as G  # noqa: E402
 
-from tire_enveloping.io.bags import read_run  # noqa: E402
+from tire_enveloping.io import read_run  # noqa: E402
 from tire_enveloping.model import Model, load_params, trapezoidal_cleat  # noqa: E402
 from tire_enveloping.replay import replay_run  # noqa: E402
 

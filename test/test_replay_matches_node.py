@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tire_enveloping.cli.main import main
-from tire_enveloping.io.bags import open_bag, read_run
+from tire_enveloping.io import open_bag, read_run
 from tire_enveloping.model import RoadProfile
 from tire_enveloping.ros.crossing import run_crossing
 
@@ -18,7 +18,7 @@ def test_replay_output_equals_the_node_output_over_dds(tmp_path):
     sel = slice(300, 1300, 4)                       # 250 poses across the cleat
     x, z, t = run.x[sel], run.z[sel], run.t[sel]
     sub = tmp_path / "sub.mcap"
-    from tire_enveloping.io.bags import write_run
+    from tire_enveloping.io import write_run
     write_run(sub, {"x": x, "z": z, "t": t, "fz": run.fz[sel], "profile": run.profile})
     out = tmp_path / "replayed.mcap"
     assert main(["replay", str(sub), "--params", str(CONFIG / "tire_a.yaml"), "--out", str(out)]) == 0

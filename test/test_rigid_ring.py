@@ -209,7 +209,7 @@ def test_lockstep_is_deterministic(loop_dir, axle_height):
 
 
 def test_quarter_car_and_bag(loop_dir):
-    from tire_enveloping.io.bags import open_bag
+    from tire_enveloping.io import open_bag
     from tire_enveloping.sim.closed_loop import run_closed_loop
     r = run_closed_loop(loop_dir, TIRE_A, RING_A, 20.0, axle="quarter_car", quiet=True, bag_name="qc.mcap")
     assert r.fz[0] == pytest.approx(LOAD, rel=1e-4)               # static equilibrium found

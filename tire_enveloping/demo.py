@@ -107,7 +107,7 @@ def _diagnose(out: Path) -> int:
 
 
 def _record(path: Path, road, x: np.ndarray, z: np.ndarray, res) -> None:
-    from .io import bags as B
+    from . import io as B
     from .io.names import PLANE_SCALAR_FIELDS
     plane = {f: res.plane[f] for f in PLANE_SCALAR_FIELDS}
     plane["row_heights"] = np.stack(list(res.plane["row_heights"]))

@@ -129,7 +129,7 @@ def contact_force_columns(fz: np.ndarray, plane_cols: dict[str, np.ndarray]) -> 
 def write_replay(path: Path, run: Any, out: ReplayOutput, overwrite: bool = False) -> None:
     """Inputs plus effective_road_plane, vertical_force, contact_force and enveloping_state,
     stamped like the poses."""
-    from .io import bags as B
+    from . import io as B
     s = out.sim
     mask = out.processed_mask
     y = np.zeros(len(run.x)) if getattr(run, "y", None) is None else np.asarray(run.y, dtype=float)

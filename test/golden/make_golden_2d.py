@@ -21,7 +21,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from tire_enveloping.io.bags import read_run  # noqa: E402
+from tire_enveloping.io import read_run  # noqa: E402
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat  # noqa: E402
 from tire_enveloping.replay import replay_run  # noqa: E402
 

@@ -14,7 +14,7 @@ def warn(cmd: str, msg: str) -> None:
 
 def read_measurements(paths: list[Path], cmd: str, strict: bool = False) -> list[Measurement]:
     """Every bag as a Measurement (x, z, t, fz, road); errors name the file and topic."""
-    from ..io.bags import BagError, read_run
+    from ..io import BagError, read_run
     out = []
     names: set[str] = set()
     for p in paths:

@@ -58,7 +58,7 @@ def read_columns(path: Path, required: tuple[str, ...], optional: tuple[str, ...
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..io.bags import write_run
+    from ..io import write_run
     from ..model import RoadProfile
     from .common import refuse_existing
 

@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..model.road import ProfileError
     known: tuple[type[BaseException], ...] = (CliError, ParameterError, ProfileError, ValueError, OSError)
     try:
-        from ..io.bags import BagError  # noqa: F401  (part of the known errors when present)
+        from ..io import BagError  # noqa: F401  (part of the known errors when present)
         known += (BagError,)
     except ImportError:
         pass

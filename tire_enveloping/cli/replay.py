@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from ..io.bags import read_run
+    from ..io import read_run
     from ..replay import replay_run, write_replay
     from ..model import load_params
     from .common import warn

@@ -42,7 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from ..io.bags import write_run
+    from ..io import write_run
     from ..model import load_params, trapezoidal_cleat
     from ..model.effects import REGISTRY
     from ..synth import RunSpec, generate_run

@@ -17,116 +17,35 @@ simulated time (the header stamps; /diagnostics at the peer's simulated time on 
 ``/axle_force``: ``read_run(bag, topic_choice={'wheel_center': '/rim_center',
 'measured_force': '/axle_force'})``.
 
-The bag is written in place as it goes (:class:`StreamingBag`): chunks are flushed to the
-file every ``flush_period`` (0.2 s wall) so a run that is killed leaves a bag readable up to
-the last flushed chunk (:func:`tire_enveloping.io.bags.open_bag` reads a cut file with a
-warning); a finished run has the full MCAP summary and footer.
+The bag is written in place as it goes (:class:`tire_enveloping.io.BagWriter` in streaming
+mode, :func:`recorder`): chunks are flushed to the file every 0.2 s (wall) so a run that is
+killed leaves a bag readable up to the last flushed chunk (:func:`tire_enveloping.io.open_bag`
+reads a cut file with a warning); a finished run has the full MCAP summary and footer.
 """
 from __future__ import annotations
 
 import argparse
 import os
-import struct
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..io.bags import OP_MESSAGE, BagWriter
+from ..io import BagWriter
 from ..ros.crossing import random_domain_id  # noqa: F401 (re-exported for tests and scripts)
 from .rigid_ring import NodeTimeout, PeerStats, RigidRingPeer, RingParams, load_ring_yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-class _InPlace:
-    """Stands in for BagWriter's atomic temporary output: the file IS the final path."""
-
-    def __init__(self, path: Path) -> None:
-        self.final = self.tmp = path
-
-    def commit(self) -> None:
-        pass
-
-    def abort(self) -> None:   # keep what was recorded: it is readable up to the last chunk
-        pass
-
-
-class StreamingBag(BagWriter):
-    """A BagWriter that writes at its final path and flushes chunks as it goes.
-
-    (BagWriter proper writes a temporary sibling and renames it on success; a recording must
-    instead survive a kill, so the file is renamed to its final name at once.)
-    """
-
-    def __init__(self, path: str | os.PathLike[str], flush_period: float = 0.2,
-                 chunk_size: int = 256 * 1024) -> None:
-        path = Path(path)
-        if path.exists():
-            path.unlink()
-        super().__init__(path, layout="mcap", chunk_size=chunk_size)
-        os.rename(self._out.tmp, path)
-        self._out = _InPlace(path)
-        self._file = path
-        self.flush_period = flush_period
-        self._last_flush = time.monotonic()
-        self._pending: list[tuple[int, int, int]] = []
-        self._buf = bytearray()
-        self._seq: dict[int, int] = {}
-
-    _REC = struct.Struct("<BQHIQQ")     # MCAP message record header: op, length, channel, seq, log, pub
-
-    def write_raw(self, topic: str, msgtype: str, log_time: int, data: bytes) -> None:
-        """Buffer one serialized message (~2 us); :meth:`flush` hands the buffer to the chunk."""
-        known = self._topics.get(topic)
-        cid = known[0] if known is not None and known[1] == msgtype else self.add_topic(topic, msgtype)
-        seq = self._seq.get(cid, 0)
-        self._seq[cid] = seq + 1
-        log = int(log_time)
-        self._pending.append((cid, log, len(self._buf)))
-        self._buf += self._REC.pack(OP_MESSAGE, 22 + len(data), cid, seq & 0xFFFFFFFF, log, log)
-        self._buf += data
-        if len(self._buf) >= self._sink.chunk_size:
-            self.flush()
-
-    def _hand_over(self) -> None:
-        if not self._pending:
-            return
-        arr = np.array(self._pending, dtype=np.int64)
-        index = []
-        for cid in np.unique(arr[:, 0]):
-            sel = arr[:, 0] == cid
-            index.append((int(cid), arr[sel, 1], arr[sel, 2]))
-        self._sink.add_records(bytes(self._buf), index)
-        self._pending = []
-        self._buf = bytearray()
-
-    def flush(self) -> None:
-        self._hand_over()
-        self._sink.flush_chunk()
-        self._fh.flush()
-        self._last_flush = time.monotonic()
-
-    def maybe_flush(self) -> None:
-        if time.monotonic() - self._last_flush >= self.flush_period:
-            self.flush()
-
-    def close(self) -> Path:
-        if not self._done:
-            self._hand_over()
-        return super().close()
-
-    def abort(self) -> None:
-        try:
-            self.close()             # finish the file properly: nothing recorded is discarded
-        except Exception:
-            self._done = True
-            self._fh.close()
+def recorder(path: str | os.PathLike[str], flush_period: float = 0.2) -> BagWriter:
+    """The loop's recorder: a streaming bare-MCAP BagWriter at ``path`` (replaced if it exists),
+    chunks flushed every ``flush_period`` s, so a killed run leaves a readable bag."""
+    return BagWriter(path, "mcap", streaming=True, overwrite=True, flush_period=flush_period)
 
 
 @dataclass
@@ -319,7 +238,7 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
     except BaseException:
         rclpy.try_shutdown(context=ctx)
         raise
-    recorder = StreamingBag(bag_path)
+    rec = recorder(bag_path)
     peer = None
     rss: list[int] = []
     try:
@@ -338,7 +257,7 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
                     h(p, k)
             for k in range(0, cfg.steps, every):
                 all_hooks[k] = sample
-        peer = RigidRingPeer(ring, cfg, context=ctx, road=road, recorder=recorder, logger=logger,
+        peer = RigidRingPeer(ring, cfg, context=ctx, road=road, recorder=rec, logger=logger,
                              hooks=all_hooks,
                              serve=node.node.process_pending if isinstance(node, InProcessNode) else None)
         if isinstance(node, InProcessNode):
@@ -361,7 +280,7 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
                                 rate_hz=st.rate_hz, wall_time=st.wall_time, late_count=st.late,
                                 lost_count=st.lost, stats=st, node_rss_kb=rss)
     finally:
-        recorder.close()
+        rec.close()
         if peer is not None:
             peer.close()
         node.close()

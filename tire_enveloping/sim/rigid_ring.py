@@ -1042,8 +1042,8 @@ def main(argv: list[str] | None = None) -> int:
     peer = None
     try:
         if cfg.bag:
-            from .closed_loop import StreamingBag
-            recorder = StreamingBag(cfg.bag)
+            from ..io import BagWriter
+            recorder = BagWriter(cfg.bag, "mcap", streaming=True, overwrite=True)
         peer = RigidRingPeer(ring, cfg, recorder=recorder)
         peer.run()
         st = peer.stats
