@@ -992,3 +992,20 @@ def test_why_the_record_loop_is_ours_mcaps_stream_reader_loses_the_cut_chunk(tmp
     poses_theirs = (seen - 1) // 2                   # the profile, then pose + force per sample
     assert len(run) > poses_theirs + 10
     assert np.array_equal(run.x, ref['x'][:len(run)])
+
+
+def test_the_vectorised_records_are_the_mcap_record_classes_bytes():
+    """ArrayMessageIndex and chunk_head write what mcap.records.MessageIndex / Chunk write."""
+    from mcap.records import Chunk, MessageIndex
+
+    from tire_enveloping.io.mcap_sink import ArrayMessageIndex, chunk_head, record_bytes
+
+    pairs = [(10 * i + 7, 31 * i) for i in range(50)]
+    assert (record_bytes(ArrayMessageIndex(channel_id=3, records=np.array(pairs, dtype=np.uint64)))
+            == record_bytes(MessageIndex(channel_id=3, records=pairs)))
+    cid, got = ArrayMessageIndex.read_body(record_bytes(MessageIndex(3, pairs)), 9, 9 + 6 + 16 * 50)
+    assert cid == 3 and got.tolist() == [list(p) for p in pairs]
+    for comp, data in (('', bytes(range(256)) * 3), ('zstd', b'\x28\xb5\x2f\xfd' + bytes(40)), ('', b'')):
+        chunk = Chunk(compression=comp, data=data, message_end_time=9, message_start_time=2,
+                      uncompressed_crc=1234, uncompressed_size=len(data) + 5)
+        assert chunk_head(chunk) + data == record_bytes(chunk)

@@ -28,6 +28,7 @@ Writer leaves it by default.
 """
 from __future__ import annotations
 
+import dataclasses
 import struct
 import zlib
 from collections.abc import Mapping, Sequence
@@ -39,7 +40,8 @@ from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, McapRecord,
                           MessageIndex, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 
-__all__ = ["MAGIC", "MSG_HEADER", "COMPRESSIONS", "McapSink", "ArrayMessageIndex", "record_bytes"]
+__all__ = ["MAGIC", "MSG_HEADER", "COMPRESSIONS", "McapSink", "ArrayMessageIndex", "record_bytes",
+           "chunk_head"]
 
 MAGIC = b"\x89MCAP0\r\n"
 MSG_HEADER = 31          # Message record: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8)
@@ -72,6 +74,18 @@ class ArrayMessageIndex(MessageIndex):
             raise struct.error("message index entries beyond the record")
         pairs = np.frombuffer(buf, dtype="<u8", count=nbytes // 8, offset=pos + 6)
         return cid, pairs.reshape(-1, 2)
+
+
+def chunk_head(chunk: Chunk) -> bytes:
+    """The bytes of ``chunk``'s record up to its payload: ``record_bytes(chunk) == chunk_head(chunk)
+    + chunk.data``. (The record class writes the payload through a BytesIO, two copies of a
+    4 MiB payload per chunk; its payload is its last field, so the head is the record of an
+    empty chunk with the two lengths, the record's and the payload's, made the full ones.)"""
+    head = bytearray(record_bytes(dataclasses.replace(chunk, data=b"")))
+    n = len(chunk.data)
+    head[1:9] = (int.from_bytes(head[1:9], "little") + n).to_bytes(8, "little")
+    head[-8:] = n.to_bytes(8, "little")
+    return bytes(head)
 
 
 # =============================================================================================
@@ -201,15 +215,16 @@ class McapSink:
         self._hand_over()
         if not self._size:
             return
-        raw = b"".join(self._parts)
+        raw = self._parts[0] if len(self._parts) == 1 else b"".join(self._parts)
         logs_all = [np.concatenate([p[0] for p in parts]) for parts in self._index.values()]
         t0 = min(int(v.min()) for v in logs_all)
         t1 = max(int(v.max()) for v in logs_all)
         data = _compress(self.compression, raw)
         chunk_start = self.offset
-        self._write(record_bytes(Chunk(compression=self.compression, data=data, message_end_time=t1,
-                                        message_start_time=t0, uncompressed_crc=zlib.crc32(raw),
-                                        uncompressed_size=len(raw))))
+        chunk = Chunk(compression=self.compression, data=data, message_end_time=t1,
+                      message_start_time=t0, uncompressed_crc=zlib.crc32(raw), uncompressed_size=len(raw))
+        self._write(chunk_head(chunk))
+        self._write(data)
         chunk_length = self.offset - chunk_start
         index_offsets: dict[int, int] = {}
         for cid, parts in sorted(self._index.items()):

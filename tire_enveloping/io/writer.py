@@ -311,7 +311,8 @@ class BagWriter:
         tmpl = np.frombuffer(bytes(template), dtype=np.uint8)
         start = 0
         while start < n:
-            stop = min(n, start + min(max(1, sink.room() // group), per_chunk))
+            # A block fills the open chunk to just past chunk_size: one payload piece per chunk.
+            stop = min(n, start + min(max(1, -(-sink.room() // group)), per_chunk))
             m = stop - start
             block = np.empty((m, group), dtype=np.uint8)
             block[:] = tmpl
