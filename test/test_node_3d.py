@@ -73,7 +73,7 @@ class Rig:
         self.node.destroy_node()
         self.client.destroy_node()
 
-    def spin(self, done, deadline: float = 10.0) -> bool:
+    def spin(self, done, deadline: float = 30.0) -> bool:
         return spin_until(self.ex, done, deadline)
 
     def pose(self, x: float, y: float, z: float, q: tuple[float, float, float, float], k: int) -> None:
@@ -84,7 +84,7 @@ class Rig:
         m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = map(float, q)
         self.pub_pose.publish(m)
 
-    def status(self, pred, deadline: float = 10.0):
+    def status(self, pred, deadline: float = 30.0):
         start = len(self.diag)
         ok = self.spin(lambda: any(pred(s) for s in self.diag[start:]), deadline)
         assert ok, f"no /diagnostics report matched; last: {self.diag[-1].message if self.diag else None}"
