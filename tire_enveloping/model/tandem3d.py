@@ -74,7 +74,8 @@ class Tandem3D:
         self._tyre = (r0, tire.q_ra1, tire.q_ra2, cams.a_e, cams.b_e, cams.c_e, 2.0 * cams.p_ls,
                       env.deflection == "penetration", env.loop_tolerance, int(env.max_iterations), 2.0 * r0,
                       float(tire.width), FD_STEP)
-        self._tab = _rows.contour_table(cams.a_e, cams.b_e, cams.c_e)
+        self._tab = np.ascontiguousarray(np.stack([_rows.contour_table(cams.a_e, cams.b_e, cams.c_e),
+                                                   _rows.contour_slope_table(cams.a_e, cams.b_e, cams.c_e)]))
         self._rows = np.empty(self.n_rows)
         self._front = np.empty(self.n_rows)
         self._rear = np.empty(self.n_rows)

@@ -260,6 +260,30 @@ def _ze(tab: F1, a: float, b: float, c: float, s: float) -> float:
     return t0 + (f - k) * (tab[k + 1] - t0)
 
 
+FD_H = 1e-4              # [m] the curvature's central difference (the 2D basic curve's grid step)
+BLOCK = 8                 # segments per block of the scan's block maxima (bmax)
+SLOPE_MARGIN = 1e-3       # [-] the tabulated contour slope decides a segment's peak beyond this margin
+
+
+def contour_slope_table(a: float, b: float, c: float) -> F1:
+    """z_e'(s) at s = u a, u = k / CONTOUR_TABLE (for s >= 0; odd in s), steep end clipped."""
+    u = np.minimum(np.linspace(0.0, 1.0, CONTOUR_TABLE + 1), 1.0 - 1e-12)
+    return np.asarray(-(b / a) * u ** (c - 1.0) * (1.0 - u ** c) ** (1.0 / c - 1.0), dtype=np.float64)
+
+
+@njit(cache=True, inline="always")
+def _zs(dtab: F1, a: float, b: float, c: float, s: float) -> float:
+    """z_e'(s) [-] from the table (exact near the edge)."""
+    u = abs(s) / a
+    if u >= TABLE_EXACT_FROM:
+        return contour_slope(a, b, c, s)
+    f = u * CONTOUR_TABLE
+    k = int(f)
+    t0 = dtab[k]
+    v = t0 + (f - k) * (dtab[k + 1] - t0)
+    return v if s >= 0.0 else -v
+
+
 @njit(cache=True, inline="always")
 def _ze_upper(tab: F1, a: float, d: float) -> float:
     """An upper bound of z_e at distance d >= 0 (the table node before d: z_e decreases)."""
@@ -270,9 +294,9 @@ def _ze_upper(tab: F1, a: float, d: float) -> float:
 
 
 @njit(cache=True)
-def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1, smax: F1, tab: F1,
-               a: float, b: float, c: float, x: float) -> tuple[float, float]:
-    """(Z(X), dZ/dX) of one cam centred at X = x on the section (sb, zb)[:n] (module doc).
+def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1, smax: F1, bmax: F1,
+               tab: F1, dtab: F1, a: float, b: float, c: float, x: float) -> tuple[float, float, float]:
+    """(Z(X), dZ/dX, d2Z/dX2) of one cam centred at X = x on the section (sb, zb)[:n] (module doc).
 
     ``sstar``/``lift`` cache the tangent offset and contour depth per segment (NaN = not yet
     computed this tick); ``pmax``/``smax`` are the prefix/suffix maxima of zb; ``tab`` is
@@ -326,82 +350,127 @@ def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1,
                 zup = pmax[k + 1] + (b if s1 >= 0.0 else _ze_upper(tab, a, -s1))
             if zup + 1e-12 < best:
                 break
+            # a whole block of BLOCK segments that cannot win is stepped over in one test
+            if side == 0 and k % BLOCK == 0 and k > j:
+                if bmax[k // BLOCK] + (b if s0 <= 0.0 else _ze_upper(tab, a, s0)) + 1e-12 < best:
+                    k += BLOCK
+                    continue
+            elif side == 1 and k % BLOCK == BLOCK - 1 and k < j - 1:
+                if bmax[k // BLOCK] + (b if s1 >= 0.0 else _ze_upper(tab, a, -s1)) + 1e-12 < best:
+                    k -= BLOCK
+                    continue
             m = slope[k]
-            if sstar[k] != sstar[k]:      # NaN: not computed yet this tick
-                sstar[k] = tangent_offset(a, b, c, m)
-                lift[k] = contour(a, b, c, sstar[k])
             lo_s = s0 if s0 > -a else -a
             hi_s = s1 if s1 < a else a
-            ss = sstar[k]
-            if lo_s <= ss <= hi_s:
-                v = zb[k] + m * (x + ss - sb[k]) + lift[k]
+            # phi(s) = line + z_e(s) is concave on the segment: phi' = m + z_e'(s) decreases, so
+            # it peaks at lo_s when phi'(lo_s) <= 0, at hi_s when phi'(hi_s) >= 0, else at the
+            # tangent offset s*. The tabulated slope decides the clear cases; s* (exact) only
+            # where it may lie on the segment.
+            d_lo = m + _zs(dtab, a, b, c, lo_s)
+            d_hi = m + _zs(dtab, a, b, c, hi_s)
+            if d_lo <= -SLOPE_MARGIN:
+                ss = lo_s
+            elif d_hi >= SLOPE_MARGIN:
+                ss = hi_s
+            else:
+                if sstar[k] != sstar[k]:      # NaN: not computed yet this tick
+                    sstar[k] = tangent_offset(a, b, c, m)
+                    lift[k] = contour(a, b, c, sstar[k])
+                ss = sstar[k]
+                if lo_s <= ss <= hi_s:
+                    v = zb[k] + m * (x + ss - sb[k]) + lift[k]
+                    if v > best:
+                        best, kind, dslope = v, 0, m
+                    k += step
+                    continue
+                ss = lo_s if ss < lo_s else hi_s
+            if ss == s0:
+                v = zb[k] + _ze(tab, a, b, c, s0)
+                if v > best:
+                    best, kind, s_win = v, 1, s0
+            elif ss == s1:
+                v = zb[k + 1] + _ze(tab, a, b, c, s1)
+                if v > best:
+                    best, kind, s_win = v, 1, s1
+            else:                             # a window edge inside the segment (z_e = 0 there)
+                v = zb[k] + m * (x + ss - sb[k])
                 if v > best:
                     best, kind, dslope = v, 0, m
-            elif ss < lo_s:
-                if lo_s == s0:
-                    v = zb[k] + _ze(tab, a, b, c, s0)
-                    if v > best:
-                        best, kind, s_win = v, 1, s0
-                else:
-                    v = zb[k] + m * (x + lo_s - sb[k])
-                    if v > best:
-                        best, kind, dslope = v, 0, m
-            else:
-                if hi_s == s1:
-                    v = zb[k + 1] + _ze(tab, a, b, c, s1)
-                    if v > best:
-                        best, kind, s_win = v, 1, s1
-                else:
-                    v = zb[k] + m * (x + hi_s - sb[k])
-                    if v > best:
-                        best, kind, dslope = v, 0, m
             k += step
-    if kind == 1:
-        return best, -contour_slope(a, b, c, s_win)
-    return best, dslope
+    if kind == 1:       # a vertex at offset s_win: d2Z/dX2 = z_e''(s_win), over +-FD_H (the 2D grid step)
+        return (best, -contour_slope(a, b, c, s_win),
+                (contour_slope(a, b, c, s_win + FD_H) - contour_slope(a, b, c, s_win - FD_H)) / (2.0 * FD_H))
+    return best, dslope, 0.0
 
 
 # --- the n-row tandem loop -------------------------------------------------------------------------
 @njit(cache=True)
-def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F2, smax: F2, tab: F1,
-               lat: F1, lat_mean: float, lat_ss: float, a_e: float, b_e: float, c_e: float, p2: float,
-               r0: float, pen: bool, cg: float, sg: float, z: float, a: float,
-               zf_out: F1, zr_out: F1) -> tuple[float, float, float, float, float, float, float]:
-    """One evaluation of the plane for a half contact length a [m]:
-    (rho, l_s, mean Z_f, mean Z_r, w, tan(beta), tan(phi)); the rows' cam heights in zf_out/zr_out."""
+def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F2, smax: F2, bmax: F2, tab: F1,
+               dtab: F1, lat: F1, lat_mean: float, lat_ss: float, a_e: float, b_e: float, c_e: float, p2: float,
+               r0: float, pen: bool, cg: float, sg: float, z: float, a: float, zf_out: F1, zr_out: F1,
+               df_out: F1, dr_out: F1, cf_out: F1, cr_out: F1) -> tuple[float, float, float, float, float, float,
+                                                                        float, float]:
+    """One evaluation of the plane for a half contact length a [m]: (rho, l_s, mean Z_f, mean
+    Z_r, w, tan(beta), tan(phi), d rho / d a); the rows' cam heights and slopes dZ/dX in
+    zf_out/zr_out and df_out/dr_out (the winning terms' slopes: d rho / d a for Newton's step)."""
     ls = p2 * a
+    dls = p2
     if ls < LS_MIN:
         ls = LS_MIN
+        dls = 0.0
     n = lat.size
     sw = 0.0
     st = 0.0
     sf = 0.0
     sr = 0.0
+    dsw = 0.0
+    dst = 0.0
     for i in range(n):
-        zf = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
-                        tab, a_e, b_e, c_e, 0.5 * ls)[0]
-        zr = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
-                        tab, a_e, b_e, c_e, -0.5 * ls)[0]
+        zf, df, cf = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
+                                bmax[i], tab, dtab, a_e, b_e, c_e, 0.5 * ls)
+        zr, dr, cr = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
+                                bmax[i], tab, dtab, a_e, b_e, c_e, -0.5 * ls)
+        cf_out[i] = cf
+        cr_out[i] = cr
         zf_out[i] = zf
         zr_out[i] = zr
+        df_out[i] = df
+        dr_out[i] = dr
         sf += zf
         sr += zr
         sw += 0.5 * (zf + zr) - b_e
         st += (zf - zr) / ls
+        dzf = 0.5 * df * dls
+        dzr = -0.5 * dr * dls
+        dsw += 0.5 * (dzf + dzr)
+        dst += ((dzf - dzr) * ls - (zf - zr) * dls) / (ls * ls)
     w = sw / n
     tb = st / n
+    dw = dsw / n
+    dtb = dst / n
     tphi = 0.0
+    dtphi = 0.0
     if n > 1:
         num = 0.0
+        dnum = 0.0
         for i in range(n):
             num += (lat[i] - lat_mean) * (0.5 * (zf_out[i] + zr_out[i]) - b_e - w)
+            dwi = 0.25 * dls * (df_out[i] - dr_out[i])
+            dnum += (lat[i] - lat_mean) * (dwi - dw)
         tphi = num / lat_ss
+        dtphi = dnum / lat_ss
     gap = z - w + lat_mean * tphi          # (C - P0) . (-tan(beta) h - tan(phi) l + e_z)
+    dgap = -dw + lat_mean * dtphi
     if pen:
-        rho = r0 - gap / math.sqrt(1.0 + tb * tb + tphi * tphi)
+        nn = math.sqrt(1.0 + tb * tb + tphi * tphi)
+        rho = r0 - gap / nn
+        drho = -(dgap - gap * (tb * dtb + tphi * dtphi) / (nn * nn)) / nn
     else:
-        rho = (r0 - gap / (cg + sg * tphi)) * math.sqrt(1.0 + tb * tb)
-    return rho, ls, sf / n, sr / n, w, tb, tphi
+        den = cg + sg * tphi
+        sec = math.sqrt(1.0 + tb * tb)
+        rho = (r0 - gap / den) * sec
+        drho = -(dgap * den - gap * sg * dtphi) / (den * den) * sec + (r0 - gap / den) * tb * dtb / sec
+    return rho, ls, sf / n, sr / n, w, tb, tphi, drho
 
 
 @njit(cache=True)
@@ -440,7 +509,7 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
          x: float, y: float, z: float, psi: float, gamma: float,
          r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
          pen: bool, tol: float, max_it: int, a_cap: float, width: float, fd_h: float,
-         tab: F1, row_heights: F1, front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
+         tab: F2, row_heights: F1, front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
                                                              float, float, float, float, float, float,
                                                              int, bool, float]:
     """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
@@ -469,13 +538,15 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
 @njit(cache=True)
 def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, psi: float, gamma: float,
                      r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
-                     pen: bool, tol: float, max_it: int, a_cap: float, fd_h: float, tab: F1, row_heights: F1,
+                     pen: bool, tol: float, max_it: int, a_cap: float, fd_h: float, tab: F2, row_heights: F1,
                      front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
                                                        float, float, float, float, float, float,
                                                        int, bool, float]:
     """The loop and the plane on given row sections (sb, zb)[i, :npts[i]] (:func:`tick`; a road
     without a compiled sampler hands its sections in from Python)."""
     n = lat.size
+    ztab = tab[0]
+    dtab = tab[1]
     ch = math.cos(psi)
     sh = math.sin(psi)
     cg = math.cos(gamma)
@@ -493,6 +564,7 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
     lift = np.empty((n, m))
     pmax = np.empty((n, m))
     smax = np.empty((n, m))
+    bmax = np.full((n, m // BLOCK + 2), -np.inf)
     for i in range(n):
         k = npts[i]
         for j in range(k):
@@ -506,9 +578,22 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
         smax[i, k - 1] = zb[i, k - 1]
         for j in range(k - 2, -1, -1):
             smax[i, j] = max(smax[i, j + 1], zb[i, j])
+        for j in range(k):                  # block q holds segments qB..qB+B-1: vertices qB..qB+B
+            q = j // BLOCK
+            if zb[i, j] > bmax[i, q]:
+                bmax[i, q] = zb[i, j]
+            if j % BLOCK == 0 and q > 0 and zb[i, j] > bmax[i, q - 1]:
+                bmax[i, q - 1] = zb[i, j]
 
-    # the a_c loop: secant from the flat-road a_c, restart from the rounded result, bisection
-    # fallback (as the 2D loop, kernels/tandem2d.py)
+    # The a_c loop g(a) = a_c(rho(a)) - a = 0 (5.1, 5.2): Newton's step with the rows' own
+    # dZ/dX (a secant step where Newton's is not a descent), from the flat-road a_c at this
+    # height, then restarted from its result rounded to RESTART_QUANTUM (equal local geometry,
+    # bit-equal output), bisection as the fallback; as the 2D loop (kernels/tandem2d.py) but
+    # quadratic.
+    df = np.empty(n)
+    dr = np.empty(n)
+    c2f = np.empty(n)
+    c2r = np.empty(n)
     a0 = contact_half_length(q1, q2, r0, rho0)
     best_a = a0
     ok = False
@@ -516,55 +601,57 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
     start = a0
     for phase in range(2):
         a = start
-        ev = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat, lat_mean, lat_ss, a_e, b_e, c_e,
-                        p2, r0, pen, cg, sg, z, a, front_z, rear_z)
-        g = contact_half_length(q1, q2, r0, ev[0]) - a
-        it = 1
-        ok = abs(g) <= tol
+        a_prev = a
+        g_prev = 0.0
+        it = 0
         a_eval = a
-        if not ok:
+        while it < max_it:
+            ev = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab, dtab, lat, lat_mean, lat_ss,
+                            a_e, b_e, c_e, p2, r0, pen, cg, sg, z, a, front_z, rear_z, df, dr, c2f, c2r)
+            a_eval = a
+            rho_a = ev[0]
+            g = contact_half_length(q1, q2, r0, rho_a) - a
+            it += 1
+            if abs(g) <= tol:
+                ok = True
+                break
+            dac = q2 + 0.5 * q1 * math.sqrt(r0 / rho_a) if rho_a > 0.0 else 0.0
+            dg = dac * ev[7] - 1.0
+            if dg < -1e-12:
+                a_new = a - g / dg
+            elif it > 1 and g != g_prev:
+                a_new = a - g * (a - a_prev) / (g - g_prev)
+            else:
+                a_new = a + g
+            if not (0.0 <= a_new <= a_cap):
+                a_new = a + g
+                if a_new < 0.0:
+                    a_new = 0.0
             a_prev = a
             g_prev = g
-            a = a + g
-            while it < max_it:
-                ev = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat, lat_mean, lat_ss, a_e, b_e,
-                                c_e, p2, r0, pen, cg, sg, z, a, front_z, rear_z)
-                a_eval = a
-                g = contact_half_length(q1, q2, r0, ev[0]) - a
-                it += 1
-                if abs(g) <= tol:
-                    ok = True
-                    break
-                den = g - g_prev
-                a_new = a - g * (a - a_prev) / den if den != 0.0 else a + g
-                if not (0.0 <= a_new <= a_cap):
-                    a_new = a + g
-                    if a_new < 0.0:
-                        a_new = 0.0
-                a_prev = a
-                g_prev = g
-                a = a_new
+            a = a_new
         it_total += it
         best_a = a if ok else a_eval
         if phase == 0:
             if it <= 1:
                 break
             start = math.floor(best_a / RESTART_QUANTUM + 0.5) * RESTART_QUANTUM
+            ok = False
     if not ok:                         # bisection on g(a) = a_c(rho(a)) - a
         lo = 0.0
         hi = a0
-        g0 = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat,
-                                 lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, a0, front_z,
-                                 rear_z)[0]) - a0
+        g0 = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab,
+                                 dtab, lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, a0, front_z,
+                                 rear_z, df, dr, c2f, c2r)[0]) - a0
         it_total += 1
         done = False
         if g0 >= 0.0:
             lo = a0
             hi = a_cap
             it_total += 1
-            ghi = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat,
-                                      lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, hi, front_z,
-                                      rear_z)[0]) - hi
+            ghi = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab,
+                                      dtab, lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, hi,
+                                      front_z, rear_z, df, dr, c2f, c2r)[0]) - hi
             if ghi >= 0.0:
                 best_a = hi
                 done = True
@@ -573,9 +660,9 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
             while hi - lo > tol and cnt < BISECT_MAX:
                 mid = 0.5 * (lo + hi)
                 cnt += 1
-                gm = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab,
-                                         lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, mid,
-                                         front_z, rear_z)[0]) - mid
+                gm = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax,
+                                         ztab, dtab, lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z,
+                                         mid, front_z, rear_z, df, dr, c2f, c2r)[0]) - mid
                 if gm >= 0.0:
                     lo = mid
                 else:
@@ -583,25 +670,16 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
             it_total += cnt
             best_a = lo
             ok = hi - lo <= tol
-    rho, ls, zf, zr, w, tb, tphi = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, tab, lat, lat_mean,
-                                              lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, best_a,
-                                              front_z, rear_z)
-    # curvature along h: central differences of each row's dZ/dX at the two cams
+    rho, ls, zf, zr, w, tb, tphi, _d = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab, dtab, lat,
+                                                  lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, best_a,
+                                                  front_z, rear_z, df, dr, c2f, c2r)
+    # curvature along h: the rows' mean dZ/dX and d2Z/dX2 of the winning contacts at the two cams
     w1 = 0.0
     w2 = 0.0
     for i in range(n):
         row_heights[i] = 0.5 * (front_z[i] + rear_z[i]) - b_e
-        d = 0.0
-        dd = 0.0
-        for xc in (0.5 * ls, -0.5 * ls):
-            dp = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
-                            tab, a_e, b_e, c_e, xc + fd_h)[1]
-            dm = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
-                            tab, a_e, b_e, c_e, xc - fd_h)[1]
-            d += 0.25 * (dp + dm)
-            dd += 0.5 * (dp - dm) / (2.0 * fd_h)
-        w1 += d / n
-        w2 += dd / n
+        w1 += 0.5 * (df[i] + dr[i]) / n
+        w2 += 0.5 * (c2f[i] + c2r[i]) / n
     kappa = w2 / (1.0 + w1 * w1) ** 1.5
     nn = math.sqrt(1.0 + tb * tb + tphi * tphi)
     nx = (-tb * ch + tphi * sh) / nn
