@@ -91,7 +91,7 @@ def main() -> int:
         seam = ', across the repeat seam' if u0 + length > road.u_last else ''
         row(f'section() {length:g} m at u0 {u0:g}, v {v0:+g}{seam}: {s.size} pts',
             cpu(lambda: road.section(*args), a.sections, a.repeat), base, 'height() at 1 cm')
-    from tire_enveloping.model.kernels import crg as kc
+    from tire_enveloping.model.kernels import crg_section as kc
     _, fp, ip, va, _, z2 = road.kernel_spec()
     for length in (2.0, 0.6):
         xr, yr, head = road.reference_line(np.array([733.0]))

@@ -33,6 +33,7 @@ import numpy.typing as npt
 import pycrg
 
 from ..model.kernels import crg as _kc
+from ..model.kernels import crg_section as _ks
 from ..model.kernels import rows as _rows
 from .errors import CrgError
 
@@ -289,9 +290,9 @@ class CrgSurface:
         xy -> uv mapping is unique (or crosses a closed track's seam), the section is the
         heights sampled at the road's resolution instead."""
         fp, ip, va, z2 = self._spec[1], self._spec[2], self._spec[3], self._spec[5]
-        m = int(_kc.section_size(fp, float(s_lo), float(s_hi)))
+        m = int(_ks.section_size(fp, float(s_lo), float(s_hi)))
         s, z = np.empty(m), np.empty(m)
-        k = _kc.section(fp, ip, va, z2, float(x0), float(y0), float(hx), float(hy), float(s_lo),
+        k = _ks.section(fp, ip, va, z2, float(x0), float(y0), float(hx), float(hy), float(s_lo),
                         float(s_hi), s, z)
         return s[:k].copy(), z[:k].copy()
 

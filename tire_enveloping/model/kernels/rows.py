@@ -29,6 +29,7 @@ import numpy.typing as npt
 from numba import njit
 
 from . import crg as _crg
+from . import crg_section as _crg_section
 from .tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM, contact_half_length
 
 F1 = npt.NDArray[np.float64]
@@ -221,7 +222,7 @@ def section_size(kind: int, fp: F1, ip: I1, va: F1, s_lo: float, s_hi: float) ->
     if kind == KIND_PROFILE:
         return va.size + 4
     if kind == KIND_CRG:
-        return _crg.section_size(fp, s_lo, s_hi)
+        return _crg_section.section_size(fp, s_lo, s_hi)
     return grid_section_size(fp[2], fp[3], s_lo, s_hi)
 
 
@@ -231,7 +232,7 @@ def surface_section(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float
     if kind == KIND_PROFILE:
         return section_profile(va, vb, x0, hx, s_lo, s_hi, s_out, z_out)
     if kind == KIND_CRG:
-        return _crg.section(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
+        return _crg_section.section(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
     return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi,
                         s_out, z_out)
 
