@@ -56,6 +56,33 @@ def uv_z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
     vfirst, vlast, vinc = fp[F_V0], fp[F_V1], fp[F_VINC]
     if u != u or v != v:
         return math.nan
+    if (first <= u <= last and vfirst <= v <= vlast and ip[I_VCONST] == 1 and ip[I_SMB] == 0
+            and ip[I_SME] == 0 and not (ip[I_CLOSED] == 1 and ip[I_CLOSE_TRACK] == 1)):
+        # inside the data, the common case: the general path's operations without its branches
+        fu = (u - first) / inc
+        iu = int(fu)
+        if iu >= n - 1:
+            iu = n - 2
+            fu = 1.0
+        else:
+            fu -= iu
+        fv = (v - vfirst) / vinc
+        iv = int(fv)
+        if iv >= nv - 1:
+            iv = nv - 2
+            fv = 1.0
+        else:
+            fv -= iv
+        z00 = z2[iu, iv]
+        z10 = z2[iu + 1, iv] - z00
+        z01 = z2[iu, iv + 1]
+        z11 = z2[iu + 1, iv + 1] - (z10 + z01)
+        z01 -= z00
+        z = (z11 * fv + z10) * fu + z01 * fv + z00
+        z += refz[iu] + fu * (refz[iu + 1] - refz[iu])
+        if ip[I_BANK] == 1:
+            z += (bank_[iu] + fu * (bank_[iu + 1] - bank_[iu])) * v
+        return z
     index_u = 0
     index_v = 0
     calc_index = True
