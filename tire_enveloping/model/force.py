@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import TireParams
+from .core_params import TireParams
 
 
 def symmetric_force(rho: np.ndarray, tire: TireParams) -> tuple[np.ndarray, np.ndarray]:

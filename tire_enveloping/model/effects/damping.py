@@ -24,11 +24,13 @@ speed, and no residual force). Stiffness: k_in (1 + alpha drho/dt).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParamGroup, param
+from ..road import RoadProfile
 from .base import EffectTrace
 
 
@@ -93,7 +95,8 @@ class Damping:
     Params: ClassVar[type[ParamGroup]] = DampingParams
     STATE: ClassVar[tuple[str, ...]] = ("deflection_rate",)
 
-    def __init__(self, params: DampingParams, tire: Any = None, road: Any = None) -> None:
+    def __init__(self, params: DampingParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
         self.p = params
 
     def stepper(self) -> DampingStepper:

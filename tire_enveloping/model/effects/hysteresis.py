@@ -58,11 +58,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParamGroup, param
+from ..road import RoadProfile
 from .base import EffectTrace
 
 
@@ -183,7 +185,8 @@ class Hysteresis:
     Params: ClassVar[type[ParamGroup]] = HysteresisParams
     STATE: ClassVar[tuple[str, ...]] = ("residual_deflection",)
 
-    def __init__(self, params: HysteresisParams, tire: Any = None, road: Any = None) -> None:
+    def __init__(self, params: HysteresisParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
         self.p = params
 
     def stepper(self) -> HysteresisStepper | LeadStepper:

@@ -45,7 +45,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParamGroup, ParameterError, param
+from ..road import RoadProfile
 from .base import EffectTrace
 
 
@@ -250,9 +252,10 @@ class Softening:
     Params: ClassVar[type[ParamGroup]] = SofteningParams
     STATE: ClassVar[tuple[str, ...]] = ("cycle_count", "stiffness_scale")
 
-    def __init__(self, params: SofteningParams, tire: Any = None, road: Any = None) -> None:
-        """``tire`` (TireParams): needed by the rolling and strain variants; ``road``
-        (RoadProfile): by the strain variants (they take the axle height z in apply/step)."""
+    def __init__(self, params: SofteningParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
+        """``tire``: needed by the rolling and strain variants; ``road``: by the strain
+        variants (they take the axle height z in apply/step)."""
         self.p = params
         self._rolling: Any = None
         self.uses_pose = False

@@ -67,16 +67,13 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParameterError
 from .base import EffectTrace
 from .softening import SofteningParams, ValleyDetector
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..params import TireParams
 
 GRID_STEP = 1e-3        # [m] arc spacing of the material points (about; 2 pi R0 / N exactly)
 STACK_LIMIT = 4096      # fold the suffix-maximum stack into the points beyond this length
@@ -94,7 +91,7 @@ def _wsum(p: int, q: int, c: float, alpha2: float) -> float:
 class RollingSofteningStepper:
     """One tick of the rolling softening; ``RollingSoftening.apply`` runs exactly this."""
 
-    def __init__(self, p: SofteningParams, tire: "TireParams") -> None:
+    def __init__(self, p: SofteningParams, tire: TireParams) -> None:
         self.p = p
         self.nested = p.form == "nested"
         self.identity = self.nested and p.b == 0.0      # s(N) constant: F = F_in exactly
@@ -397,7 +394,7 @@ class RollingSofteningStepper:
 class RollingSoftening:
     """Batch form of the rolling variant: the stepper, sample by sample."""
 
-    def __init__(self, params: SofteningParams, tire: "TireParams | None") -> None:
+    def __init__(self, params: SofteningParams, tire: TireParams | None) -> None:
         if tire is None:
             raise ParameterError("softening.variant rolling needs the tyre parameters (R0, q_Ra1, "
                                  "q_Ra2 for the contact length, eq. 5.1): construct the effect with "

@@ -63,16 +63,14 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParameterError
+from ..road import RoadProfile
 from .base import EffectTrace
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..params import TireParams
-    from ..road import RoadProfile
 
 GRID_STEP = 1e-3        # [m] arc spacing of the tread points (about; 2 pi R0 / N exactly)
 STRAIN_SCALE = 1e-3     # [m] strain unit of the damage law (C per mm of excess strain)
@@ -84,7 +82,7 @@ CACHE_BYTES = 512 << 20  # ... and at most this many bytes of them (the oldest g
 class _Geometry:
     """The tread grid and each point's compression at a pose."""
 
-    def __init__(self, tire: "TireParams", road: "RoadProfile") -> None:
+    def __init__(self, tire: TireParams, road: RoadProfile) -> None:
         self.r0 = float(tire.unloaded_radius)
         circ = 2.0 * math.pi * self.r0
         self.n = max(16, int(round(circ / GRID_STEP)))
@@ -144,7 +142,7 @@ class _Geometry:
 class StrainStepper:
     """One tick of the strain variants; the batch form gives the same numbers."""
 
-    def __init__(self, p: Any, tire: "TireParams", road: "RoadProfile") -> None:
+    def __init__(self, p: Any, tire: TireParams, road: RoadProfile) -> None:
         self.p = p
         self.shared = p.variant == "strain_global"
         self.r = p.b / p.a if p.a > 0 else 0.0
@@ -164,7 +162,7 @@ class StrainStepper:
         self.t: float | None = None
         self.g = 1.0
 
-    def set_road(self, road: "RoadProfile") -> None:
+    def set_road(self, road: RoadProfile) -> None:
         """A new road under the same tyre: the memory stays."""
         self.geo.road = road
         self.geo.z_top = float(np.max(road.z))
@@ -265,7 +263,7 @@ def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> tuple | 
 class StrainSoftening:
     """Batch form of the strain variants (the stepper when it cannot be vectorised)."""
 
-    def __init__(self, p: Any, tire: "TireParams | None", road: "RoadProfile | None") -> None:
+    def __init__(self, p: Any, tire: TireParams | None, road: RoadProfile | None) -> None:
         if tire is None or road is None:
             raise ParameterError(f"softening.variant {p.variant} needs the tyre (R0) and the road "
                                  "profile: construct the effect with Softening(params, tire=..., road=...)")
