@@ -23,6 +23,7 @@ speed, and no residual force). Stiffness: k_in (1 + alpha drho/dt).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -60,7 +61,8 @@ class DampingStepper:
         self._prev: tuple[float, float] | None = None   # (rho, t) of the previous sample
         self.rate = 0.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         prev = self._prev
         if prev is not None and t > prev[1]:
             self.rate = (rho - prev[0]) / (t - prev[1])
@@ -70,6 +72,9 @@ class DampingStepper:
 
     def state(self) -> dict[str, float]:
         return {"deflection_rate": self.rate}
+
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this effect does not read the road."""
 
 
 def deflection_rate(rho: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -94,6 +99,7 @@ class Damping:
     NAME: ClassVar[str] = "damping"
     Params: ClassVar[type[ParamGroup]] = DampingParams
     STATE: ClassVar[tuple[str, ...]] = ("deflection_rate",)
+    uses_pose: ClassVar[bool] = False
 
     def __init__(self, params: DampingParams, *, tire: TireParams | None = None,
                  road: RoadProfile | None = None) -> None:
@@ -102,8 +108,8 @@ class Damping:
     def stepper(self) -> DampingStepper:
         return DampingStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-              fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
+              z: np.ndarray | None = None) -> EffectTrace:
         rate = deflection_rate(np.asarray(rho, dtype=float), np.asarray(t, dtype=float))
         g = 1.0 + self.p.alpha * rate
         return EffectTrace(fz * g, kz * g, {"deflection_rate": rate})

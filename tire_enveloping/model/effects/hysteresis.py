@@ -109,7 +109,8 @@ class HysteresisStepper:
         self.pl: float | None = None    # play output p [m]
         self.e = 0.0                    # residual deflection [m]
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         pl = self.pl
         if pl is None:
             self.pl = rho - self.r
@@ -124,6 +125,9 @@ class HysteresisStepper:
     def state(self) -> dict[str, float]:
         return {"residual_deflection": self.e}
 
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this effect does not read the road."""
+
 
 class LeadStepper:
     """One tick of the ``lead`` variant; ``Hysteresis.apply`` gives the same numbers."""
@@ -136,7 +140,8 @@ class LeadStepper:
         self.anchor: tuple[float, float] | None = None
         self.slope = 0.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         if self.anchor is None:
             self.anchor = (rho, x)
         else:
@@ -148,6 +153,9 @@ class LeadStepper:
 
     def state(self) -> dict[str, float]:
         return {"residual_deflection": 0.0}
+
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this effect does not read the road."""
 
 
 LEAD_BASE = 2.5e-4   # [m] travel over which the lead variant's slope drho/ds is taken (noise-proof)
@@ -184,6 +192,7 @@ class Hysteresis:
     NAME: ClassVar[str] = "hysteresis"
     Params: ClassVar[type[ParamGroup]] = HysteresisParams
     STATE: ClassVar[tuple[str, ...]] = ("residual_deflection",)
+    uses_pose: ClassVar[bool] = False
 
     def __init__(self, params: HysteresisParams, *, tire: TireParams | None = None,
                  road: RoadProfile | None = None) -> None:
@@ -192,8 +201,8 @@ class Hysteresis:
     def stepper(self) -> HysteresisStepper | LeadStepper:
         return LeadStepper(self.p) if self.p.variant == "lead" else HysteresisStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-              fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
+              z: np.ndarray | None = None) -> EffectTrace:
         if self.p.variant == "lead":
             f = fz + kz * (self.p.lead * lead_slope(rho, x))
             return EffectTrace(f, np.array(kz, dtype=float, copy=True),

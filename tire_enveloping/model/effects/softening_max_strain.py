@@ -17,17 +17,19 @@ Published state: cycle_count 1 (no cycle counting here), stiffness_scale D_kz (1
 from __future__ import annotations
 
 import math
-from typing import Any
-
 import numpy as np
 
+from ..road import RoadProfile
 from .base import EffectTrace
+from .softening_base import SofteningParams, SofteningVariant
 
 RHO_FLOOR = 1e-6  # [m] reference deflection floor (a run starting without contact)
 
 
 class MaxStrainStepper:
-    def __init__(self, p: Any) -> None:
+    """One tick of ``max_strain``; ``MaxStrainSoftening.apply`` gives the same numbers."""
+
+    def __init__(self, p: SofteningParams) -> None:
         self.r = p.b / p.a if p.a > 0 else 0.0
         self.c = p.c
         self.tau = p.recovery_time
@@ -40,7 +42,8 @@ class MaxStrainStepper:
         self.t: float | None = None
         self.g = 1.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         if self.ref is None:
             self.ref = max(rho, RHO_FLOOR)
             self.rmax = self.ref
@@ -59,15 +62,18 @@ class MaxStrainStepper:
     def state(self) -> dict[str, float]:
         return {"cycle_count": 1.0, "stiffness_scale": self.dkz * self.g}
 
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this variant does not read the road."""
 
-class MaxStrainSoftening:
-    def __init__(self, p: Any) -> None:
-        self.p = p
+
+class MaxStrainSoftening(SofteningVariant):
+    """``max_strain``: the pseudo-elastic law of the largest past deflection, batch and stepwise."""
 
     def stepper(self) -> MaxStrainStepper:
         return MaxStrainStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
+              z: np.ndarray | None = None) -> EffectTrace:
         n = rho.size
         if self.p.recovery_time > 0.0 or n == 0:
             st = self.stepper()

@@ -72,8 +72,9 @@ import numpy as np
 
 from ..core_params import TireParams
 from ..paramspec import ParameterError
+from ..road import RoadProfile
 from .base import EffectTrace
-from .softening import SofteningParams, ValleyDetector
+from .softening_base import SofteningParams, SofteningVariant, ValleyDetector
 
 GRID_STEP = 1e-3        # [m] arc spacing of the material points (about; 2 pi R0 / N exactly)
 STACK_LIMIT = 4096      # fold the suffix-maximum stack into the points beyond this length
@@ -134,6 +135,9 @@ class RollingSofteningStepper:
 
     def state(self) -> dict[str, float]:
         return {"cycle_count": self.cycle_count, "stiffness_scale": self.stiffness_scale}
+
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this variant does not read the road (a_c comes from rho)."""
 
     # ---------------------------------------------------------------- helpers
     def _segments(self, j_lo: int, j_hi: int) -> list[tuple[int, int, int]]:
@@ -281,7 +285,8 @@ class RollingSofteningStepper:
         self.run_ends = ends
 
     # ---------------------------------------------------------------- tick
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         a = self.q2 * rho + self.q1 * math.sqrt(rho * self.r0) if rho > 0.0 else 0.0
         if a > self.a_max:
             a = self.a_max
@@ -391,10 +396,11 @@ class RollingSofteningStepper:
         return g_mean * f0 + d_mean, g_mean * self.kv
 
 
-class RollingSoftening:
-    """Batch form of the rolling variant: the stepper, sample by sample."""
+class RollingSoftening(SofteningVariant):
+    """``rolling``: batch form of the rolling variant, the stepper sample by sample."""
 
-    def __init__(self, params: SofteningParams, tire: TireParams | None) -> None:
+    def __init__(self, params: SofteningParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
         if tire is None:
             raise ParameterError("softening.variant rolling needs the tyre parameters (R0, q_Ra1, "
                                  "q_Ra2 for the contact length, eq. 5.1): construct the effect with "
@@ -404,8 +410,8 @@ class RollingSoftening:
     def stepper(self) -> RollingSofteningStepper:
         return RollingSofteningStepper(self.p, self.tire)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-              fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
+              z: np.ndarray | None = None) -> EffectTrace:
         st = self.stepper()
         step = st.step
         out_f, out_k, m, dk = [], [], [], []

@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 
@@ -71,6 +71,7 @@ from ..core_params import TireParams
 from ..paramspec import ParameterError
 from ..road import RoadProfile
 from .base import EffectTrace
+from .softening_base import SofteningParams, SofteningVariant
 
 GRID_STEP = 1e-3        # [m] arc spacing of the tread points (about; 2 pi R0 / N exactly)
 STRAIN_SCALE = 1e-3     # [m] strain unit of the damage law (C per mm of excess strain)
@@ -142,7 +143,7 @@ class _Geometry:
 class StrainStepper:
     """One tick of the strain variants; the batch form gives the same numbers."""
 
-    def __init__(self, p: Any, tire: TireParams, road: RoadProfile) -> None:
+    def __init__(self, p: SofteningParams, tire: TireParams, road: RoadProfile) -> None:
         self.p = p
         self.shared = p.variant == "strain_global"
         self.r = p.b / p.a if p.a > 0 else 0.0
@@ -151,8 +152,6 @@ class StrainStepper:
         self.dkz = p.d_kz if p.d_kz > 0.0 else 1.0
         self.geo = _Geometry(tire, road)
         self.reset()
-
-    uses_pose = True
 
     def reset(self) -> None:
         self.ref: float | None = None
@@ -170,7 +169,10 @@ class StrainStepper:
     def state(self) -> dict[str, float]:
         return {"cycle_count": 1.0, "stiffness_scale": self.dkz * self.g}
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
+        if z != z:
+            raise ValueError(f"softening.variant {self.p.variant}: step needs the axle height z")
         j, u = self.geo.points(x, z)
         if self.shared and self.ref is not None and self.tau > 0.0 and self.t is not None and t > self.t:
             # the shared memory relaxes at every tick, in contact or not (a lifted wheel recovers too)
@@ -260,18 +262,20 @@ def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> tuple | 
     return (ref, contact, md - ref, w, s1)
 
 
-class StrainSoftening:
-    """Batch form of the strain variants (the stepper when it cannot be vectorised)."""
+class StrainSoftening(SofteningVariant):
+    """``strain_rolling`` and ``strain_global`` (one memory per point or one shared): batch form
+    (the stepper when it cannot be vectorised)."""
 
-    def __init__(self, p: Any, tire: TireParams | None, road: RoadProfile | None) -> None:
+    uses_pose: ClassVar[bool] = True
+
+    def __init__(self, params: SofteningParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
         if tire is None or road is None:
-            raise ParameterError(f"softening.variant {p.variant} needs the tyre (R0) and the road "
+            raise ParameterError(f"softening.variant {params.variant} needs the tyre (R0) and the road "
                                  "profile: construct the effect with Softening(params, tire=..., road=...)")
-        self.p, self.tire, self.road = p, tire, road
-        self.shared = p.variant == "strain_global"
+        self.p, self.tire, self.road = params, tire, road
+        self.shared = params.variant == "strain_global"
         self.geo = _Geometry(tire, road)
-
-    uses_pose = True
 
     def stepper(self) -> StrainStepper:
         return StrainStepper(self.p, self.tire, self.road)
