@@ -75,7 +75,7 @@ def run(mode: str, seconds: float, rate: float, replies: int) -> dict[str, float
     from rclpy.qos import QoSProfile
 
     from tire_enveloping.io.codec import encode_pose_stamped
-    from tire_enveloping.ros.crossing import random_domain_id
+    from tire_enveloping.ros.domain import random_domain_id
     domain = random_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     child = subprocess.Popen([sys.executable, __file__, "--echo", mode, "--replies", str(replies)], env=env)

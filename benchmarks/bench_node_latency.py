@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tire_enveloping.model import fixed_axle_height, load_params, trapezoidal_cleat  # noqa: E402
-from tire_enveloping.ros.crossing import CrossingClient, StreamResult  # noqa: E402
+from tire_enveloping.testing.crossing import CrossingClient, StreamResult  # noqa: E402
 from tire_enveloping.ros.diagnostics import values_of  # noqa: E402
 
 

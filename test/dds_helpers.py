@@ -8,7 +8,7 @@ import uuid
 import pytest
 import rclpy
 
-from tire_enveloping.ros.crossing import random_domain_id
+from tire_enveloping.ros.domain import random_domain_id
 
 DEADLINE_S = 10.0
 

@@ -117,3 +117,11 @@ def test_package_has_no_import_cycle_outside_the_known_sim_one() -> None:
 def test_model_core_has_no_import_cycle() -> None:
     root = SCRIPT.parent.parent / "tire_enveloping" / "model"
     assert [cic.format_cycle(c, root) for c in cic.find_cycles([root])] == []
+
+
+def test_only_the_demo_uses_the_test_harness_and_the_node_package_ships_none() -> None:
+    root = SCRIPT.parent.parent / "tire_enveloping"
+    modules = cic.modules_under([root])
+    users = {e.src for e in cic.import_edges(modules) if e.dst.startswith("tire_enveloping.testing")}
+    assert users - {"tire_enveloping.testing", "tire_enveloping.testing.crossing"} == {"tire_enveloping.demo"}
+    assert not [m for m in modules if m.startswith("tire_enveloping.ros.") and "crossing" in m]

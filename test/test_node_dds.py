@@ -2,7 +2,7 @@
 
 The node runs in this process (its own executor thread) on a random domain; the client
 publishes the profile (transient local) and the poses in lockstep, matching each pose's
-three outputs by stamp (tire_enveloping.ros.crossing).
+three outputs by stamp (tire_enveloping.testing.crossing).
 """
 import signal
 from pathlib import Path
@@ -13,7 +13,8 @@ import pytest
 from tire_enveloping.io.names import PLANE_2D_FIELDS
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
-from tire_enveloping.ros.crossing import CrossingClient, node_times, random_domain_id, run_crossing
+from tire_enveloping.ros.domain import random_domain_id
+from tire_enveloping.testing.crossing import CrossingClient, node_times, run_crossing
 
 pytestmark = pytest.mark.timeout(60)
 

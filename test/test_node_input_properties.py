@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from tire_enveloping.model import load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
-from tire_enveloping.ros.crossing import OUTPUT_TOPICS, CrossingClient
+from tire_enveloping.testing.crossing import OUTPUT_TOPICS, CrossingClient
 
 from conftest import CONFIG
 

@@ -13,7 +13,8 @@ from rclpy.node import Node
 
 from tire_enveloping.model import fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
-from tire_enveloping.ros.crossing import CrossingClient, random_domain_id
+from tire_enveloping.ros.domain import random_domain_id
+from tire_enveloping.testing.crossing import CrossingClient
 from tire_enveloping.ros.diagnostics import values_of
 from tire_enveloping.ros.node import NODE_NAME, EnvelopingNode
 

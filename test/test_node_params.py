@@ -18,7 +18,8 @@ from rclpy.qos import ReliabilityPolicy
 
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.model.params import all_infos, read_parameter_file
-from tire_enveloping.ros.crossing import CrossingClient, node_times, random_domain_id
+from tire_enveloping.ros.domain import random_domain_id
+from tire_enveloping.testing.crossing import CrossingClient, node_times
 from tire_enveloping.ros.node import EnvelopingNode, StartupError
 
 pytestmark = pytest.mark.timeout(60)

@@ -7,7 +7,7 @@ import numpy as np
 from tire_enveloping.cli.main import main
 from tire_enveloping.io import open_bag, read_run
 from tire_enveloping.model import RoadProfile
-from tire_enveloping.ros.crossing import run_crossing
+from tire_enveloping.testing.crossing import run_crossing
 
 from conftest import CONFIG, ROOT
 

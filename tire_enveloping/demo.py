@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -> int:
     from .model import Model, fixed_axle_height, load_params, trapezoidal_cleat
-    from .ros.crossing import run_crossing
+    from .testing.crossing import run_crossing
 
     params_path = params_path or ROOT / "config" / "tire_a.yaml"
     params = load_params(params_path)

@@ -1,8 +1,8 @@
 """A small DDS client that runs a crossing through a ``tire_enveloping`` node.
 
-Used by the demo, the node tests and the benchmark::
+Used by the demo, the node tests and the benchmark (a test harness: the node never imports it)::
 
-    from tire_enveloping.ros.crossing import run_crossing
+    from tire_enveloping.testing.crossing import run_crossing
     res = run_crossing("config/tire_a.yaml", road, x, z, t)             # node in-process
     res = run_crossing(params, road, x, z, t, mode="subprocess")        # tire_enveloping_node
     res.fz, res.deflection, res.latency                                  # numpy arrays
@@ -30,7 +30,6 @@ time, each with a later stamp) until one comes back, which proves the whole path
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -62,8 +61,9 @@ from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 
 from ..model.params import ModelParams, dump_params
 from ..model.road import RoadProfile
-from . import convert
-from .node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
+from ..ros import convert
+from ..ros.domain import random_domain_id
+from ..ros.node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
 
 OUTPUT_TOPICS = ("vertical_force", "contact_force", "enveloping_state", "effective_road_plane")
 OUTPUT_TYPES = (WrenchStamped, WrenchStamped, EnvelopingState, EffectiveRoadPlane)
@@ -143,10 +143,6 @@ class StreamResult:
         for v in self.latency.values():
             missing |= np.isnan(v)
         return int(missing.sum())
-
-
-def random_domain_id() -> int:
-    return random.randint(1, 200)
 
 
 def stamps_of(t: Iterable[float]) -> list[Time]:
