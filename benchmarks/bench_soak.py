@@ -23,7 +23,10 @@ For each deployment (``--deployment both``, the default):
         [--deployment two|composed|both] [--node-depth D] [--json OUT.json]
 
 The latency includes the peer's own rclpy receive path; the machine's other load shows
-directly in late/lost (2 cores here: the node, the peer and anything else share them).
+directly in late/lost (2 cores here: the node, the peer and anything else share them), and in
+the pace reached. The pace and the latency are measured here, not asserted in the tests
+(``test_closed_loop_composed.py`` pins only that the composed 1 kHz loop loses no answer and
+has none late, which holds under any load).
 ``bench_dds_floor.py`` measures what a do-nothing echo gets over the same path.
 """
 from __future__ import annotations

@@ -1,21 +1,13 @@
-"""Shared fixtures: the thesis' Tire A parameter sets and the trapezoidal cleat of Fig. 2.5."""
+"""Shared fixtures: the trapezoidal cleat of Fig. 2.5 and an isolated rclpy context.
+(Importable helpers: helpers.py, dds_helpers.py.)"""
 from __future__ import annotations
 
-from pathlib import Path
+from collections.abc import Iterator
+from typing import Any
 
-import numpy as np
 import pytest
 
-from tire_enveloping.model import ModelParams, RoadProfile, load_params, trapezoidal_cleat
-
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "config"
-
-
-def thesis_params(tyre: str, load: int, **overrides: object) -> ModelParams:
-    """Table 5.2's per-load set (config/thesis/tire_<tyre>_<load>.yaml) with dotted overrides."""
-    p = load_params(CONFIG / "thesis" / f"tire_{tyre}_{load}.yaml")
-    return p.with_values(**overrides) if overrides else p
+from tire_enveloping.model import RoadProfile, trapezoidal_cleat
 
 
 @pytest.fixture(scope="session")
@@ -24,7 +16,16 @@ def cleat() -> RoadProfile:
     return trapezoidal_cleat(0.010, 0.050, 45.0, x_center=0.0, x_start=-1.0, x_end=1.0)
 
 
-def crossing(x0: float = -0.3, x1: float = 0.3, dx: float = 1e-4) -> np.ndarray:
-    """Wheel-centre positions of a crossing, symmetric about the cleat centre [m]."""
-    n = int(round((x1 - x0) / dx)) + 1
-    return x0 + dx * np.arange(n)
+@pytest.fixture
+def ctx() -> Iterator[Any]:
+    """An rclpy Context on a random domain id, shut down after the test (rclpy is imported
+    here, so tests that do not ask for it run without ROS)."""
+    import rclpy
+
+    from tire_enveloping.ros.domain import random_domain_id
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=random_domain_id())
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -1,26 +1,12 @@
-"""DDS helpers shared by the message and CDR tests: an isolated rclpy context on a random
-domain id, spinning until a condition holds, unique topic names."""
+"""DDS helpers shared by the DDS tests: spinning until a condition holds, unique topic names.
+(The isolated rclpy context on a random domain id is conftest.py's ``ctx`` fixture.)"""
 from __future__ import annotations
 
 import time
 import uuid
 
-import pytest
-import rclpy
-
-from tire_enveloping.ros.domain import random_domain_id
 
 DEADLINE_S = 10.0
-
-
-@pytest.fixture
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=random_domain_id())
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
 
 
 def spin_until(executor, done, deadline_s=DEADLINE_S):

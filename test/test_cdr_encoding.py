@@ -31,7 +31,7 @@ from tire_enveloping.io import codec as cdr
 from tire_enveloping.io.names import PLANE_SCALAR_FIELDS, POSE_FIELDS, STATE_FIELDS, WRENCH_FIELDS
 from tire_enveloping.ros.node import OUTPUT_QOS, wheel_center_qos
 
-from dds_helpers import ctx, spin_until, unique_topic  # noqa: F401 (ctx is a fixture)
+from dds_helpers import spin_until, unique_topic
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -451,6 +451,7 @@ def test_decoder_rejects_malformed_bytes():
 # --- over DDS -------------------------------------------------------------------------------------
 
 
+@pytest.mark.dds
 def test_published_bytes_arrive_as_the_messages(ctx):
     """publish(our bytes) on the three output types -> ordinary subscribers get equal messages;
     and a raw=True PoseStamped subscription's bytes decode to the published pose."""

@@ -13,7 +13,7 @@ import pytest
 from tire_enveloping.cli.main import main
 from tire_enveloping.model import load_params
 
-from conftest import CONFIG, ROOT
+from helpers import CONFIG, ROOT
 
 DATA = Path(__file__).parent / "data"
 

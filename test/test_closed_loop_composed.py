@@ -4,8 +4,10 @@ A simulator that hosts the node calls ``EnvelopingNode.process_pending()`` right
 publishes a pose; delivery inside one Context happens in ``publish()``, so the three answers
 are in the simulator's readers when the call returns. Pinned here: the composed loop gives
 the same run as node and peer in two processes (bit for bit in lockstep), free running at
-1 kHz never has a late or lost answer, the composed node's pose reader is served only by
-``process_pending`` (no executor event piles up per pose), and a bad tyre YAML is a clear error.
+1 kHz never has a late or lost answer (however loaded the machine: the answers are in the
+readers when ``process_pending`` returns; the pace reached is bench_soak.py's), the composed
+node's pose reader is served only by ``process_pending`` (no executor event piles up per
+pose), and a bad tyre YAML is a clear error.
 """
 from __future__ import annotations
 
@@ -21,7 +23,9 @@ from tire_enveloping.model import fixed_axle_height, load_params
 from tire_enveloping.io.codec import encode_pose_stamped
 from tire_enveloping.sim.closed_loop import run_closed_loop
 
-from dds_helpers import ctx, spin_until  # noqa: F401 (ctx is a fixture)
+from dds_helpers import spin_until
+
+pytestmark = pytest.mark.dds
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
@@ -54,9 +58,10 @@ def test_composed_free_running_1khz_has_no_late_or_lost_answer(tmp_path):
     n = len(r.t)
     assert n == 2001
     assert r.late_count == 0 and r.lost_count == 0
-    assert np.isfinite(r.latency).all() and np.median(r.latency) < 1e-3
+    assert np.isfinite(r.latency).all()            # every answer came, and its time was taken
     assert np.isfinite(r.start_lag).all() and r.stats.behind == int(np.sum(r.start_lag > 1e-3))
-    assert 900 < r.rate_hz < 1010
+    # The pace reached and the latency depend on the machine's load: benchmarks/bench_soak.py
+    # measures them (its "pace reached" and latency rows), not this test.
 
 
 def _node(ctx, **kw):

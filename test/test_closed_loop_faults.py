@@ -23,6 +23,8 @@ from tire_enveloping.model import trapezoidal_cleat
 from tire_enveloping.sim.closed_loop import NodeProcess, random_domain_id, run_closed_loop
 from tire_enveloping.sim.rigid_ring import NodeTimeout
 
+pytestmark = pytest.mark.dds
+
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
 RING_A = ROOT / "config" / "rigid_ring_tire_a.yaml"

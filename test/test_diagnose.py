@@ -24,7 +24,7 @@ from tire_enveloping.model import Model, flat, load_params, trapezoidal_cleat
 from tire_enveloping.model.effects import REGISTRY
 from tire_enveloping.synth import RunSpec, generate_run
 
-from conftest import CONFIG
+from helpers import CONFIG
 
 ROAD = trapezoidal_cleat(0.010, 0.050, 45.0, 0.0, -0.8, 0.8)
 LOADS = (3500.0, 5000.0, 6000.0)
@@ -235,16 +235,10 @@ def test_every_registered_effect_is_a_candidate_and_zero_strength_is_the_baselin
     space = baseline_space(p)
     m = none_runs[0]
     f0 = Model(space.base, m.road).simulate(m.x, m.z, m.t).fz
-    checked = 0
-    for c in cands:
+    for c in cands:          # every candidate runs, and at zero strength it is the baseline
         sp, u = model_space(space, space.read(space.base), [c])
-        try:
-            f = Model(sp.params(u), m.road).simulate(m.x, m.z, m.t).fz
-        except Exception:  # noqa: BLE001 - an effect under construction is left out by diagnose
-            continue
+        f = Model(sp.params(u), m.road).simulate(m.x, m.z, m.t).fz
         assert np.abs(f - f0).max() < 0.05, c.label
-        checked += 1
-    assert checked >= 1
 
 
 # ----------------------------------------------------------------------------- bad input

@@ -13,7 +13,7 @@ from tire_enveloping.model.effects.damping import Damping, DampingParams, deflec
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.signatures import crossing_signatures
 
-from conftest import CONFIG, crossing, thesis_params
+from helpers import CONFIG, crossing, thesis_params
 
 ALPHA = 0.05          # [s/m]: 250 N s/m at 5000 N
 

@@ -14,7 +14,7 @@ from tire_enveloping.model.effects.hysteresis import Hysteresis, HysteresisParam
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.signatures import crossing_signatures
 
-from conftest import CONFIG, crossing, thesis_params
+from helpers import CONFIG, crossing, thesis_params
 
 ON = {"softening.enabled": False, "hysteresis.enabled": True,
       "hysteresis.residual_deflection": 3e-4, "hysteresis.travel": 5e-3}

@@ -10,7 +10,7 @@ from tire_enveloping.model.effects.hysteresis import lead_slope
 from tire_enveloping.model.road import trapezoidal_cleat
 from tire_enveloping.model.simulate import Model, fixed_axle_height
 
-from conftest import CONFIG
+from helpers import CONFIG
 
 
 def _params(lead: float):

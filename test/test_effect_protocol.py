@@ -15,7 +15,7 @@ from tire_enveloping.model.effects.softening import (VARIANTS, GlobalSoftening, 
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.model.paramspec import ParameterError
 
-from conftest import thesis_params
+from helpers import thesis_params
 
 CHOICES = next(i for i in all_infos() if i.key == "softening.variant").spec.choices
 

@@ -8,7 +8,7 @@ import pytest
 from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.signatures import crossing_signatures
 
-from conftest import crossing, thesis_params
+from helpers import crossing, thesis_params
 
 OVR = {"softening.form": "nested", "softening.variant": "max_strain"}
 

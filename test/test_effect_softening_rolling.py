@@ -18,7 +18,7 @@ from tire_enveloping.model.effects.softening import Softening, SofteningParams
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.signatures import crossing_signatures
 
-from conftest import CONFIG, crossing, thesis_params
+from helpers import CONFIG, crossing, thesis_params
 
 LOAD = 5000
 
@@ -166,21 +166,9 @@ def test_recovery_restores_the_rubber_before_it_comes_round_again():
     assert crossing_signatures(fz[second]).peak_asymmetry == pytest.approx(pa1, rel=1e-3)
 
 
-def _model_passes_the_tyre() -> bool:
-    p = thesis_params("a", LOAD, **{"softening.variant": "rolling"})
-    try:
-        Model(p, trapezoidal_cleat())
-    except ParameterError:
-        return False
-    return True
-
-
-needs_tyre = pytest.mark.skipif(not _model_passes_the_tyre(),
-                                reason="Model does not yet build effects with tire=params.tire")
-
-
-@needs_tyre
 def test_model_runs_the_rolling_variant_and_its_stepper_equals_batch():
+    """The model builds the rolling variant with the tyre (a ParameterError here if it stops
+    passing ``tire=params.tire``), and its stepper gives the batch numbers."""
     p = thesis_params("a", LOAD, **{"softening.variant": "rolling", "softening.form": "nested"})
     x = crossing(dx=2e-4)
     rng = np.random.default_rng(1)

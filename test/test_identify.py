@@ -18,7 +18,7 @@ from tire_enveloping.identify.stages import STAGES, read, writer
 from tire_enveloping.model import Model, load_params, trapezoidal_cleat
 from tire_enveloping.synth import RunSpec, axle_height, generate_run
 
-from conftest import CONFIG, thesis_params
+from helpers import CONFIG, thesis_params
 
 ROAD = trapezoidal_cleat()
 

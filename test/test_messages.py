@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState, RoadProfile, RoadSurface
 
-from dds_helpers import ctx, spin_until, unique_topic  # noqa: F401 (ctx is a fixture)
+from dds_helpers import spin_until, unique_topic
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -142,6 +142,7 @@ def test_road_profile_field_types_are_checked():
 
 # --- over DDS -----------------------------------------------------------------------------
 
+@pytest.mark.dds
 def test_road_profile_reaches_late_transient_local_subscriber(ctx):
     """Published before any subscriber exists; a late TRANSIENT_LOCAL subscriber gets it."""
     topic = unique_topic('road_profile')
@@ -169,6 +170,7 @@ def test_road_profile_reaches_late_transient_local_subscriber(ctx):
         pub_node.destroy_node()
 
 
+@pytest.mark.dds
 def test_effective_road_plane_round_trip(ctx):
     topic = unique_topic('effective_road_plane')
     sent = make_effective_road_plane()

@@ -16,11 +16,11 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 from tire_enveloping.model import Model, RoadProfile, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
+from tire_enveloping.ros.diagnostics import values_of
 from tire_enveloping.ros.domain import random_domain_id
 from tire_enveloping.testing.crossing import CrossingClient, node_times
-from tire_enveloping.ros.diagnostics import values_of
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"

@@ -16,7 +16,7 @@ from tire_enveloping.ros import convert
 from tire_enveloping.ros.domain import random_domain_id
 from tire_enveloping.testing.crossing import CrossingClient, node_times, run_crossing
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"

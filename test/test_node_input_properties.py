@@ -23,7 +23,9 @@ from tire_enveloping.model import load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
 from tire_enveloping.testing.crossing import OUTPUT_TOPICS, CrossingClient
 
-from conftest import CONFIG
+from helpers import CONFIG
+
+pytestmark = pytest.mark.dds
 
 finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False)
 special = st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 5e-324, -0.0])

@@ -13,14 +13,12 @@ from rclpy.node import Node
 
 from tire_enveloping.model import fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.ros import convert
-from tire_enveloping.ros.domain import random_domain_id
-from tire_enveloping.testing.crossing import CrossingClient
 from tire_enveloping.ros.diagnostics import values_of
+from tire_enveloping.ros.domain import random_domain_id
 from tire_enveloping.ros.node import NODE_NAME, EnvelopingNode
+from tire_enveloping.testing.crossing import CrossingClient
 
-from dds_helpers import ctx  # noqa: F401 (a fixture)
-
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(90)]
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"

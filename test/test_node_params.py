@@ -19,10 +19,10 @@ from rclpy.qos import ReliabilityPolicy
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.model.params import all_infos, read_parameter_file
 from tire_enveloping.ros.domain import random_domain_id
-from tire_enveloping.testing.crossing import CrossingClient, node_times
 from tire_enveloping.ros.node import EnvelopingNode, StartupError
+from tire_enveloping.testing.crossing import CrossingClient, node_times
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
@@ -42,14 +42,6 @@ def run_node(params_file, timeout=30):
     env = dict(os.environ, ROS_DOMAIN_ID=str(random_domain_id()))
     return subprocess.run([str(NODE_EXE), "--ros-args", "--params-file", str(params_file)], env=env,
                           capture_output=True, text=True, timeout=timeout)
-
-
-@pytest.fixture
-def ctx():
-    context = rclpy.Context()
-    rclpy.init(args=["test"], context=context, domain_id=random_domain_id())
-    yield context
-    rclpy.try_shutdown(context=context)
 
 
 def test_subprocess_node_uses_the_yaml_values(tmp_path):

@@ -10,7 +10,7 @@ import pytest
 from tire_enveloping.model import ModelParams, ParameterError, load_params, save_params
 from tire_enveloping.model.params import all_infos, dump_params
 
-from conftest import CONFIG
+from helpers import CONFIG
 
 CONTRACT_EXAMPLE = """\
 /**:
@@ -88,8 +88,14 @@ def test_unknown_top_level_prefix_is_named(tmp_path):
         load_params(write(tmp_path, CONTRACT_EXAMPLE + "    softenning.a: 1.0\n"))
 
 
-def test_node_keys_are_accepted_by_the_model_loader(tmp_path):
-    load_params(write(tmp_path, CONTRACT_EXAMPLE + "    qos.wheel_center: best_effort\n    use_sim_time: true\n"))
+def test_node_keys_are_accepted_by_the_model_loader_and_stay_out_of_the_model(tmp_path):
+    node_keys = "    qos.wheel_center: best_effort\n    node.warn_throttle: 2.0\n    use_sim_time: true\n"
+    p = load_params(write(tmp_path, CONTRACT_EXAMPLE + node_keys))
+    assert p == load_params(write(tmp_path, CONTRACT_EXAMPLE))
+    flat = p.to_flat()
+    assert not [k for k in flat if k.startswith(("qos.", "node.")) or k == "use_sim_time"]
+    assert not [i.key for i in all_infos() if i.key.startswith(("qos.", "node.")) or i.key == "use_sim_time"]
+    assert "qos.wheel_center" not in dump_params(p)
 
 
 def test_out_of_range_value_is_named_with_its_range(tmp_path):

@@ -3,13 +3,16 @@ the node over real DDS and through `tire-enveloping replay`."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tire_enveloping.cli.main import main
 from tire_enveloping.io import open_bag, read_run
 from tire_enveloping.model import RoadProfile
 from tire_enveloping.testing.crossing import run_crossing
 
-from conftest import CONFIG, ROOT
+from helpers import CONFIG, ROOT
+
+pytestmark = pytest.mark.dds
 
 
 def test_replay_output_equals_the_node_output_over_dds(tmp_path):

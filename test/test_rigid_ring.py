@@ -145,6 +145,7 @@ def quasi_static(loop_dir, axle_height):
                            bag_name="qs.mcap")
 
 
+@pytest.mark.dds
 def test_quasi_static_stiff_sidewall_reproduces_fixed_axle(loop_dir, axle_height):
     from tire_enveloping.sim.closed_loop import run_closed_loop
     ring, _ = load_ring_yaml(RING_A)
@@ -159,6 +160,7 @@ def test_quasi_static_stiff_sidewall_reproduces_fixed_axle(loop_dir, axle_height
     assert core.fz.max() - core.fz[0] > 1000.0                  # the cleat is really there
 
 
+@pytest.mark.dds
 def test_tyre_sidewall_is_in_series_quasi_statically(quasi_static, axle_height):
     """Quasi-static, the tyre's sidewall in series with the node's law: a softer tyre."""
     r = quasi_static
@@ -177,6 +179,7 @@ def test_tyre_sidewall_is_in_series_quasi_statically(quasi_static, axle_height):
     np.testing.assert_allclose(r.axle_fz[1:], r.fz[:-1] - ring.ring_mass * 9.81, atol=8.0)
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("speed, min_axle_dev, min_ring_osc", [(10.0, 80.0, 40e-6), (40.0, 400.0, 400e-6)])
 def test_dynamics_show_at_speed(loop_dir, quasi_static, axle_height, speed, min_axle_dev, min_ring_osc):
     from tire_enveloping.sim.closed_loop import run_closed_loop
@@ -197,6 +200,7 @@ def test_dynamics_show_at_speed(loop_dir, quasi_static, axle_height, speed, min_
     assert np.abs(r.vz_ring[after]).max() > 1e-3
 
 
+@pytest.mark.dds
 def test_lockstep_is_deterministic(loop_dir, axle_height):
     from tire_enveloping.sim.closed_loop import run_closed_loop
     a = run_closed_loop(loop_dir, TIRE_A, RING_A, 30.0, axle_height=axle_height, quiet=True,
@@ -208,6 +212,7 @@ def test_lockstep_is_deterministic(loop_dir, axle_height):
     assert a.rate_hz > 100
 
 
+@pytest.mark.dds
 def test_quarter_car_and_bag(loop_dir):
     from tire_enveloping.io import open_bag
     from tire_enveloping.sim.closed_loop import run_closed_loop
@@ -223,6 +228,7 @@ def test_quarter_car_and_bag(loop_dir):
     assert counts["/road_profile"] == 1 and counts.get("/diagnostics", 0) >= 1
 
 
+@pytest.mark.dds
 def test_free_running_short(loop_dir):
     """Free running, paced on the wall clock (250 Hz here so a busy CI machine keeps up; the
     1 kHz soak is benchmarks/bench_soak.py): nothing lost, late answers counted, not waited for."""
@@ -261,6 +267,7 @@ def test_cdr_parse_matches_rclpy():
         assert list(parse_after_header(serialize_message(s), "state")) == [1.0, 2.0, 3.0, 4.0, 5.0]
 
 
+@pytest.mark.dds
 def test_tire_b_quarter_car(loop_dir):
     from tire_enveloping.sim.closed_loop import run_closed_loop
     r = run_closed_loop(loop_dir, ROOT / "config" / "tire_b.yaml", RING_B, 30.0, axle="quarter_car",

@@ -10,7 +10,7 @@ from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.model.effects.softening import Softening, SofteningParams, cycle_starts
 from tire_enveloping.signatures import crossing_signatures
 
-from conftest import crossing, thesis_params
+from helpers import crossing, thesis_params
 
 
 def e1_triangular_deflection() -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ from tire_enveloping.model.road import flat, trapezoidal_cleat
 from tire_enveloping.model.simulate import Model, fixed_axle_height
 from tire_enveloping.model.effects.softening_strain import StrainStepper, _Geometry
 
-from conftest import CONFIG  # noqa: F401  (the repository's config folder)
+from helpers import CONFIG  # noqa: F401  (the repository's config folder)
 
 
 def _params(variant: str, ratio: float = 0.05, c: float = 2.0, **extra) -> ModelParams:

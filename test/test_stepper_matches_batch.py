@@ -6,7 +6,7 @@ import pytest
 
 from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
 
-from conftest import crossing, thesis_params
+from helpers import crossing, thesis_params
 
 CONFIGS = {
     "thesis_verbatim": {"softening.deadband": 0.0},
@@ -69,12 +69,20 @@ def test_a_new_stepper_has_its_per_tick_tables_built_before_the_first_tick(algor
     60 m road that tick took ~10 ms: a stall in a 1 kHz loop)."""
     from tire_enveloping.model.road import RoadProfile
     p = thesis_params("a", 5000, **{"enveloping.algorithm": algorithm})
+    z = fixed_axle_height(5000, p)
     m = Model(p, trapezoidal_cleat())
     st = m.stepper()
     if algorithm == "fast":
         assert m.cam._lists is not None
-    st.set_road(RoadProfile(np.array([-60.0, 60.0]), np.zeros(2)))
+    on_cleat = st.step(0.0, z, 0.0)
+    assert on_cleat.fz == pytest.approx(Model(p, trapezoidal_cleat()).simulate([0.0], [z], [0.0]).fz[0], abs=1e-9)
+    long_flat = RoadProfile(np.array([-60.0, 60.0]), np.zeros(2))
+    st.set_road(long_flat)
     if algorithm == "fast":
         assert m.cam._lists is not None
-    tick = st.step(0.0, fixed_axle_height(5000, p), 0.0)
-    assert np.isfinite(tick.fz) and tick.fz > 0
+    st.reset()
+    tick = st.step(0.0, z, 0.0)            # the ticks run on the new road, as the batch does
+    batch = Model(p, long_flat).simulate([0.0], [z], [0.0])
+    assert tick.fz == pytest.approx(batch.fz[0], abs=1e-9)
+    assert tick.plane.height == batch.plane.height[0] == 0.0
+    assert on_cleat.fz > tick.fz + 500.0 and tick.fz > 1000.0     # the cleat was under the tyre before

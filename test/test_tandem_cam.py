@@ -8,7 +8,7 @@ from tire_enveloping.model import (BasicCurve, CamShape, Model, ReferenceCam, Ro
                                    fixed_axle_height, load_params, rectangular_cleat, step,
                                    trapezoidal_cleat)
 
-from conftest import CONFIG, crossing
+from helpers import CONFIG, crossing
 
 TIRE_A = load_params(CONFIG / "tire_a.yaml").with_values(**{"softening.enabled": False})
 

@@ -15,7 +15,7 @@ import pytest
 from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.signatures import crossing_signatures
 
-from conftest import crossing, thesis_params
+from helpers import crossing, thesis_params
 
 LOADS = (3500, 5000, 6000)
 CYCLES_AT_PEAKS = {3500: (1, 2, 2), 5000: (1, 2, 3), 6000: (1, 2, 3)}
