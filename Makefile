@@ -5,11 +5,21 @@ SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: setup test demo bench clean
+.PHONY: setup lint test demo bench clean
 
 # Idempotent: seconds when everything is already built.
 setup:
 	@bash scripts/bootstrap.sh
+
+# Static checks (configured in pyproject.toml): lint, format, types of the model core, and
+# import cycles (module-level and function-local imports). All four run; any failure fails.
+LINT := "$(VENV)/bin/ruff check ." \
+        "$(VENV)/bin/ruff format --check --output-format concise ." \
+        "$(VENV)/bin/mypy --strict tire_enveloping/model" \
+        "$(PY) scripts/check_import_cycles.py"
+
+lint: setup
+	@status=0; for cmd in $(LINT); do echo "lint: $$cmd"; $$cmd || status=1; done; exit $$status
 
 # A random ROS_DOMAIN_ID (unless one is set) keeps parallel runs on one machine apart.
 # pytest's exit code is make's: 5 ("no tests collected") fails the target too.

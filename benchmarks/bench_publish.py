@@ -210,10 +210,22 @@ class PublishBench:
         for i in range(n):
             if mode == "msg":
                 self._fill(i)
-                t0 = thread_ns(); pf(mf); t1 = thread_ns(); ps(ms); t2 = thread_ns(); pp(mp); t3 = thread_ns()
+                t0 = thread_ns()
+                pf(mf)
+                t1 = thread_ns()
+                ps(ms)
+                t2 = thread_ns()
+                pp(mp)
+                t3 = thread_ns()
             elif mode == "bytes":
                 bf, bs, bp = data[i]
-                t0 = thread_ns(); pf(bf); t1 = thread_ns(); ps(bs); t2 = thread_ns(); pp(bp); t3 = thread_ns()
+                t0 = thread_ns()
+                pf(bf)
+                t1 = thread_ns()
+                ps(bs)
+                t2 = thread_ns()
+                pp(bp)
+                t3 = thread_ns()
             elif mode == "enc+bytes":
                 sec, nsec = stamps[i]
                 v = vals[i]
@@ -319,7 +331,9 @@ def bench_subscribe(ctx, node: Node, domain: int, n: int, rate: float, rounds: i
                     raise RuntimeError(f"pose publisher: {line!r}")
                 if r > 0:
                     t = tot[kind]
-                    t[0] += cpu; t[1] += wall; t[2] += got[kind] - before
+                    t[0] += cpu
+                    t[1] += wall
+                    t[2] += got[kind] - before
                     out.setdefault(f"cb_{kind}", 0)
                     out[f"cb_{kind}"] += cb_ns[kind] - cb_before
         for kind, (cpu, wall, k) in tot.items():

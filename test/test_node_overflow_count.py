@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from rclpy.node import Node
 
 from tire_enveloping.model import fixed_axle_height, load_params, trapezoidal_cleat

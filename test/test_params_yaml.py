@@ -7,7 +7,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from tire_enveloping.model import ModelParams, ParameterError, load_params, save_params
+from tire_enveloping.model import ParameterError, load_params, save_params
 from tire_enveloping.model.params import all_infos, dump_params
 
 from helpers import CONFIG
@@ -72,7 +72,7 @@ def test_exponent_without_a_dot_reads_as_a_number_as_ros_does(tmp_path):
 
 @pytest.mark.parametrize("key", ["tire.q_fz2", "cam.p_ls"])
 def test_missing_required_key_is_named(tmp_path, key):
-    text = "\n".join(l for l in CONTRACT_EXAMPLE.splitlines() if not l.strip().startswith(key + ":"))
+    text = "\n".join(ln for ln in CONTRACT_EXAMPLE.splitlines() if not ln.strip().startswith(key + ":"))
     with pytest.raises(ParameterError, match=f"missing required parameter '{key}'"):
         load_params(write(tmp_path, text))
 

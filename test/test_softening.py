@@ -1,8 +1,6 @@
 """Stress softening (eq. 4.9, 4.10, App. E.1): cycle rule, continuity, nesting, deadband, recovery."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tire_enveloping.model import (BasicCurve, CamShape, Model, ReferenceCam, RoadProfile, flat,
+from tire_enveloping.model import (BasicCurve, CamShape, Model, RoadProfile, flat,
                                    fixed_axle_height, load_params, rectangular_cleat, step,
                                    trapezoidal_cleat)
 

@@ -41,19 +41,23 @@ class CamShape:
     def height(self, s: np.ndarray) -> np.ndarray:
         """Contour depth z_e(s) [m]: how far below the centre the contour lies at offset s [m]."""
         u = np.minimum(np.abs(s) / self.a, 1.0)
-        return self.b * (1.0 - u ** self.c) ** (1.0 / self.c)
+        z: np.ndarray = self.b * (1.0 - u ** self.c) ** (1.0 / self.c)
+        return z
 
     def slope(self, s: np.ndarray) -> np.ndarray:
         """dz_e/ds [-] (finite: |s| is kept a hair inside a)."""
         u = np.minimum(np.abs(s) / self.a, 1.0 - 1e-12)
-        return -(self.b / self.a) * np.sign(s) * u ** (self.c - 1.0) * (1.0 - u ** self.c) ** (1.0 / self.c - 1.0)
+        dz: np.ndarray = (-(self.b / self.a) * np.sign(s) * u ** (self.c - 1.0)
+                          * (1.0 - u ** self.c) ** (1.0 / self.c - 1.0))
+        return dz
 
     def tangent_offset(self, m: np.ndarray) -> np.ndarray:
         """Offset s* [m] where the contour has slope -m, i.e. where a road segment of slope m
         touches the cam: u/v = (|m| a/b)^(1/(c-1)), u^c + v^c = 1, s* = sign(m) a u."""
         r = (np.abs(m) * self.a / self.b) ** (1.0 / (self.c - 1.0))
         v = (1.0 + r ** self.c) ** (-1.0 / self.c)
-        return np.sign(m) * self.a * np.minimum(r * v, 1.0)
+        s: np.ndarray = np.sign(m) * self.a * np.minimum(r * v, 1.0)
+        return s
 
 
 class CamCurve(Protocol):
@@ -196,7 +200,7 @@ class BasicCurve:
         i = np.clip(np.floor(u), 0, tab.size - 2).astype(np.intp)
         f = u - i
         ti = tab[i]
-        out = ti + f * (tab[i + 1] - ti)
+        out: np.ndarray = ti + f * (tab[i + 1] - ti)
         out[low] = tab[0]
         out[high] = tab[-1]
         return out

@@ -8,8 +8,8 @@ written exactly once. No ROS import here.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
+import typing
 from dataclasses import MISSING, dataclass, field
 from typing import Any, ClassVar, Iterator, Mapping, TypeVar
 
@@ -131,8 +131,13 @@ def coerce(info: ParamInfo, value: Any, source: str) -> Any:
     return number
 
 
-@functools.cache
+_FIELD_TYPES: dict[type, dict[str, type]] = {}
+
+
 def _field_types(cls: type) -> dict[str, type]:
-    import typing
-    hints = typing.get_type_hints(cls)
-    return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
+    """Field name -> type of a parameter group (annotations resolved once per class)."""
+    hit = _FIELD_TYPES.get(cls)
+    if hit is None:
+        hints = typing.get_type_hints(cls)
+        hit = _FIELD_TYPES[cls] = {f.name: hints[f.name] for f in dataclasses.fields(cls)}
+    return hit

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -53,9 +54,16 @@ class RoadProfile:
     def x_max(self) -> float:
         return float(self.x[-1])
 
-    def height(self, x: np.ndarray | float) -> np.ndarray:
+    @overload
+    def height(self, x: float) -> float: ...
+
+    @overload
+    def height(self, x: np.ndarray) -> np.ndarray: ...
+
+    def height(self, x: np.ndarray | float) -> np.ndarray | float:
         """Road height at x [m], flat beyond the ends."""
-        return np.interp(x, self.x, self.z)
+        h: np.ndarray | float = np.interp(x, self.x, self.z)
+        return h
 
     def contains(self, x: float) -> bool:
         return self.x_min <= x <= self.x_max

@@ -76,7 +76,10 @@ class Tick(NamedTuple):
     out_of_domain: bool
 
 
-def _cam_key(p: ModelParams) -> tuple:
+_CamKey = tuple[float, float, float, str, float, float]
+
+
+def _cam_key(p: ModelParams) -> _CamKey:
     e = p.enveloping
     return (p.cam.a_e, p.cam.b_e, p.cam.c_e, e.algorithm, e.d_step, e.grid_step)
 
@@ -96,7 +99,7 @@ class Model:
         """``x_range`` [m]: wheel-centre positions the caller will simulate (a fit's runs);
         the fast cam curve is then tabulated only there, plus ``RANGE_MARGIN``."""
         self._cam: CamCurve | None = None
-        self._cam_for: tuple | None = None
+        self._cam_for: tuple[int, _CamKey] | None = None
         self._x_range = None if x_range is None else (x_range[0] - RANGE_MARGIN, x_range[1] + RANGE_MARGIN)
         self.params = params
         self._set_road(road)

@@ -91,7 +91,8 @@ class ProfileSurface:
     def on_road(self, x: FloatArray, y: FloatArray) -> BoolArray:
         x = np.asarray(x, dtype=float)
         inside = (x >= self.profile.x_min) & (x <= self.profile.x_max)
-        return inside & np.isfinite(np.asarray(y, dtype=float))
+        ok: BoolArray = inside & np.isfinite(np.asarray(y, dtype=float))
+        return ok
 
     def section(self, x0: float, y0: float, hx: float, hy: float, s_lo: float,
                 s_hi: float) -> tuple[FloatArray, FloatArray]:

@@ -30,6 +30,10 @@ from .kernels import tandem2d as _k2
 from .kernels.tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM
 from .params import CamParams, EnvelopingParams, TireParams
 
+_Ev = tuple[float, float, float, float, float, float]    # (rho, ls, zf, zr, w, t) of one evaluation
+_Kernel = tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float, float, float, float, float,
+                bool, float, int, float]                  # the constant arguments of kernels.tandem2d.solve
+
 __all__ = ["BISECT_MAX", "LS_MIN", "RESTART_QUANTUM", "PLANE_FIELDS", "STATE_FIELDS", "Plane", "PlaneArrays",
            "TandemSolver"]
 
@@ -135,7 +139,7 @@ class TandemSolver:
         self.a_cap = 2.0 * self.r0
         # The per-tick loop on a tabulated basic curve runs compiled (kernels/tandem2d.py, the
         # same operations as _secant/_bisect/_plane below); other cams run the Python loop.
-        self._kernel: tuple | None = None
+        self._kernel: _Kernel | None = None
         if isinstance(cam, BasicCurve):
             self._kernel = (cam.z_tab, cam.dz_tab, cam.d2z_tab, cam.x0, cam.inv_h, float(cam.grid.size - 1),
                             self.p2, self.b, self.r0, self.q1, self.q2, self.penetration, self.tol,
@@ -146,7 +150,7 @@ class TandemSolver:
         """a_c [m] of eq. 5.1 for a deflection rho [m] (0 without contact)."""
         return self.q2 * rho + self.q1 * math.sqrt(rho * self.r0) if rho > 0.0 else 0.0
 
-    def _eval(self, x: float, zc: float, a: float) -> tuple[float, float, float, float, float, float]:
+    def _eval(self, x: float, zc: float, a: float) -> _Ev:
         ls = self.p2 * a
         if ls < LS_MIN:
             ls = LS_MIN
@@ -186,7 +190,7 @@ class TandemSolver:
             it += it3
         return self._plane(x, a, *ev, it, ok)
 
-    def _bisect(self, x: float, zc: float, a0: float) -> tuple[float, int, bool, tuple]:
+    def _bisect(self, x: float, zc: float, a0: float) -> tuple[float, int, bool, _Ev]:
         """Fallback when the secant loop does not converge (a near-tangent fixed point, e.g. at
         the edge of a steep pit where the tyre is about to lift off): bisection of
         g(a) = a_c(rho(a)) - a on the bracket from the flat-road a0 towards 0 (g(0) >= 0) or
@@ -214,7 +218,7 @@ class TandemSolver:
                 hi = mid
         return lo, it, hi - lo <= self.tol, self._eval(x, zc, lo)
 
-    def _secant(self, x: float, zc: float, a: float) -> tuple[float, int, bool, tuple]:
+    def _secant(self, x: float, zc: float, a: float) -> tuple[float, int, bool, _Ev]:
         ev = self._eval(x, zc, a)
         g = self.contact_half_length(ev[0]) - a
         it, a_prev, g_prev = 1, a, g
@@ -286,11 +290,13 @@ class TandemSolver:
             xi, zi = float(x[i]), float(zc[i])
             ai, it3, ok, evi = self._bisect(xi, zi, float(a0[i]))
             a[i], its[i], conv[i] = ai, its[i] + it3, ok
-            for arr, val in zip(ev, evi):
-                arr[i] = val
-        return self._planes(x, a, *ev, its, conv)
+            for arr, v in zip(ev, evi):
+                arr[i] = v
+        rho, ls, zf, zr, w, t = ev
+        return self._planes(x, a, rho, ls, zf, zr, w, t, its, conv)
 
-    def _secant_array(self, x: np.ndarray, zc: np.ndarray, a: np.ndarray) -> tuple:
+    def _secant_array(self, x: np.ndarray, zc: np.ndarray,
+                      a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
         ev = list(self._eval_array(x, zc, a))
         g = self.contact_half_length_array(ev[0]) - a
         its = np.ones(x.size, dtype=np.int64)

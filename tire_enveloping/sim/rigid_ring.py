@@ -760,7 +760,6 @@ class RigidRingPeer:
         fixed_rim = cfg.axle == "rig" and math.isfinite(cfg.axle_height)
         z = (cfg.axle_height + cfg.load / self.ring.c_bz if fixed_rim else r0 - cfg.load / cz)
         a = probe(z, cfg.start_timeout, resend=0.2)     # proves the whole path (volatile topics)
-        mg = self.ring.ring_mass * self.ring.gravity
         for _ in range(50):
             f, k = a.state.fz, a.state.stiffness
             if fixed_rim:
@@ -869,7 +868,6 @@ class RigidRingPeer:
         held = contact
         start = clock() + 5_000_000
         last_answer_wall = time.monotonic()
-        prev_ns = None
         self._awaited_min = -1
         # The answer readers leave the executor for the run (taken directly, _poll_answers); the
         # executor still serves /diagnostics, the listener timer and the clients, every

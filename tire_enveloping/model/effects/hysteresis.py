@@ -207,7 +207,7 @@ class Hysteresis:
             f = fz + kz * (self.p.lead * lead_slope(rho, x))
             return EffectTrace(f, np.array(kz, dtype=float, copy=True),
                                {"residual_deflection": np.zeros(rho.size)})
-        st = self.stepper()
+        st = HysteresisStepper(self.p)
         step = st.step
         out_f, e = [], []
         for r, f, k in zip(rho.tolist(), fz.tolist(), kz.tolist()):

@@ -79,6 +79,7 @@ from .softening_base import SofteningParams, SofteningVariant, ValleyDetector
 GRID_STEP = 1e-3        # [m] arc spacing of the material points (about; 2 pi R0 / N exactly)
 STACK_LIMIT = 4096      # fold the suffix-maximum stack into the points beyond this length
 _NEG = -math.inf
+_Run = tuple[int, int, float, float, float, float, float]   # equal points j0..j1: g, d, m, dkz, tref
 
 
 def _wsum(p: int, q: int, c: float, alpha2: float) -> float:
@@ -122,7 +123,7 @@ class RollingSofteningStepper:
         self.tcm = np.zeros(n)              # ... as of this time (recovery)
         self.entry = np.zeros(n, dtype=np.int64)   # tick of the latest entry into the patch
         self.touched = np.zeros(n, dtype=bool)
-        self.runs: list[tuple] = []         # recovery: (j0, j1, g, d, m, dkz, tref), sorted, disjoint
+        self.runs: list[_Run] = []          # recovery: (j0, j1, g, d, m, dkz, tref), sorted, disjoint
         self.run_ends: list[int] = []
         self.pre: np.ndarray | None = None  # no recovery: prefix sums of (g-1, d, N-1, D-D0) x j^0..2
         self.tpre: list[int] = []           # ... and of the touched points
@@ -192,7 +193,8 @@ class RollingSofteningStepper:
         cm = self.cm[idx]
         if self.tau > 0.0:
             cm = cm * np.exp(-np.maximum(t - self.tcm[idx], 0.0) / self.tau)
-        return np.maximum(cm, self._query_array(self.entry[idx]))
+        seen: np.ndarray = np.maximum(cm, self._query_array(self.entry[idx]))
+        return seen
 
     def _fold_into(self, idx: np.ndarray, t: float) -> None:
         """Move the current visit of points idx into cm (exact; they re-enter at the next tick)."""

@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -209,24 +210,43 @@ class StrainStepper:
         return fz * self.g, kz * self.g
 
 
+@dataclass(frozen=True)
+class _RunTable:
+    """The parameter-free arrays of a run (``_pre``): the conditioning level ``ref`` [m] (None:
+    no sample touches the road), the contact mask per sample, and three arrays: shared memory
+    (m, sum u, sum u^2 per sample), memory per point (m - ref, u (1 - u/m) of the damaged
+    points, sum u per sample)."""
+
+    ref: float | None
+    contact: np.ndarray
+    arrays: tuple[np.ndarray, ...] = ()
+
+    @property
+    def nbytes(self) -> int:
+        return self.contact.nbytes + sum(a.nbytes for a in self.arrays)
+
+
+_RunKey = tuple[int, int, float, bool, int, int, int]    # road id, grid, R0, shared, samples, hashes of x, z
+_RunEntry = tuple[RoadProfile, _RunTable | None]        # the road kept alive (its id stays unique), the table
+
+
 class _RunCache:
     """Parameter-free arrays of runs (keyed by road identity, tyre grid, poses, variant)."""
 
     def __init__(self) -> None:
-        self._d: OrderedDict[tuple, tuple] = OrderedDict()
+        self._d: OrderedDict[_RunKey, _RunEntry] = OrderedDict()
 
-    def get(self, key: tuple) -> tuple | None:
+    def get(self, key: _RunKey) -> _RunEntry | None:
         hit = self._d.get(key)
         if hit is not None:
             self._d.move_to_end(key)
         return hit
 
     @staticmethod
-    def _size(value: tuple) -> int:
-        pre = value[1]
-        return sum(a.nbytes for a in (pre or ()) if isinstance(a, np.ndarray))
+    def _size(value: _RunEntry) -> int:
+        return value[1].nbytes if value[1] is not None else 0
 
-    def put(self, key: tuple, value: tuple) -> None:
+    def put(self, key: _RunKey, value: _RunEntry) -> None:
         self._d[key] = value
         self._d.move_to_end(key)
         total = sum(self._size(v) for v in self._d.values())
@@ -238,8 +258,8 @@ class _RunCache:
 _CACHE = _RunCache()
 
 
-def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> tuple | None:
-    """(ref, first contact row, contact mask, arrays) of a run, or None (stepper needed)."""
+def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> _RunTable | None:
+    """The parameter-free arrays of a run, or None (it wraps a revolution: stepper needed)."""
     tab = geo.table(x, z)
     if tab is None:
         return None
@@ -247,19 +267,19 @@ def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> tuple | 
     s1 = u.sum(axis=1)
     contact = s1 > 0.0
     if not contact.any():
-        return (None, contact)
+        return _RunTable(None, contact)
     first = int(np.argmax(contact))
     ref = geo.conditioning(float(x[first]), float(z[first]), float(u[first].max()))
     if shared:
         top = np.where(contact, u.max(axis=1), 0.0)
         m = np.maximum(np.maximum.accumulate(top), ref)
         s2 = (u * u).sum(axis=1)
-        return (ref, contact, m, s1, s2)
+        return _RunTable(ref, contact, (m, s1, s2))
     m = np.maximum(np.maximum.accumulate(u, axis=0), ref)
     dam = np.flatnonzero((m[-1] > ref))                       # points ever above the conditioning
     ud, md = u[:, dam], m[:, dam]
     w = np.where(ud > 0.0, ud * (1.0 - ud / md), 0.0)         # u (1 - u/m) of the damaged points
-    return (ref, contact, md - ref, w, s1)
+    return _RunTable(ref, contact, (md - ref, w, s1))
 
 
 class StrainSoftening(SofteningVariant):
@@ -299,21 +319,22 @@ class StrainSoftening(SofteningVariant):
                 return self._from_pre(pre, fz, kz)
         return self._stepwise(rho, x, t, fz, kz, z)
 
-    def _from_pre(self, pre: tuple, fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def _from_pre(self, pre: _RunTable, fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
         p = self.p
         r = p.b / p.a if p.a > 0 else 0.0
         dkz = p.d_kz if p.d_kz > 0.0 else 1.0
         n = fz.size
-        if pre[0] is None or r == 0.0:
+        ref, contact = pre.ref, pre.contact
+        if ref is None or r == 0.0:
             g = np.ones(n)
         elif self.shared:
-            ref, contact, m, s1, s2 = pre
+            m, s1, s2 = pre.arrays
             delta = r * np.tanh(p.c * (m - ref) / STRAIN_SCALE)
             with np.errstate(invalid="ignore", divide="ignore"):
                 red = delta * (1.0 - s2 / (m * s1))
             g = np.where(contact, 1.0 - red, 1.0)
         else:
-            ref, contact, e, w, s1 = pre
+            e, w, s1 = pre.arrays
             num = (np.tanh(p.c / STRAIN_SCALE * e) * w).sum(axis=1) * r
             with np.errstate(invalid="ignore", divide="ignore"):
                 g = np.where(contact, 1.0 - num / s1, 1.0)
