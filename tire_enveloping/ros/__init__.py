@@ -2,8 +2,7 @@
 
 ``node``: the ``tire_enveloping`` node (console script ``tire_enveloping_node``); its module
 docstring documents every behaviour. ``convert``: messages <-> model types. ``diagnostics``:
-the /diagnostics report. ``cdr``: the fixed messages' bytes. ``domain``: a random
-ROS_DOMAIN_ID for isolated runs. The DDS test client that runs poses through a node is
+the /diagnostics report. ``domain``: a random ROS_DOMAIN_ID for isolated runs. The DDS test client that runs poses through a node is
 ``tire_enveloping.testing.crossing``.
 Nothing here is imported by the model core, so the offline tools work without rclpy.
 """
