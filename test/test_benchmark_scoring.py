@@ -128,6 +128,7 @@ def test_diagnose_never_imports_the_truth():
     assert out.returncode == 0, out.stdout + out.stderr
 
 
+@pytest.mark.slow
 def test_small_benchmark_runs_end_to_end(tmp_path):
     """One generated case (short runs) through `benchmark` with the quick diagnosis; the
     outputs exist and follow the contract; an oracle report scores as right."""

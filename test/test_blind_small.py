@@ -7,9 +7,12 @@ from __future__ import annotations
 import argparse
 import json
 
+import pytest
+
 from tire_enveloping.cli import benchmark
 
 
+@pytest.mark.slow
 def test_first_five_tuning_cases_are_each_diagnosed_right(tmp_path):
     p = argparse.ArgumentParser()
     benchmark.add_arguments(p)

@@ -68,6 +68,7 @@ def none_result(none_runs):
 
 # ----------------------------------------------------------------------------- verdicts
 
+@pytest.mark.slow
 def test_effect_free_runs_are_diagnosed_as_none(none_result):
     js = none_result.to_json()
     assert js["diagnosis"]["effects"] == []
@@ -76,6 +77,7 @@ def test_effect_free_runs_are_diagnosed_as_none(none_result):
     assert none_result.extended_params.enabled_effects() == []
 
 
+@pytest.mark.slow
 def test_report_follows_the_contract(none_result):
     js = json.loads(json.dumps(none_result.to_json(), allow_nan=False))
     assert js["scoring"] == "heldout"
@@ -107,6 +109,7 @@ def test_report_follows_the_contract(none_result):
     assert set(d) >= {"effects", "ambiguous", "heldout_error_before_pct", "heldout_error_after_pct"}
 
 
+@pytest.mark.slow
 def test_softening_is_found_and_the_heldout_error_shrinks(soft_runs):
     res = diagnose_runs(soft_runs, tyre(), QUICK)
     d = res.to_json()["diagnosis"]
@@ -121,6 +124,7 @@ def test_softening_is_found_and_the_heldout_error_shrinks(soft_runs):
         assert abs(m.value - e) < 4 * m.std + 3.0
 
 
+@pytest.mark.slow
 def test_a_drifting_load_cell_is_not_an_effect(none_runs):
     rng = np.random.default_rng(3)
     drifting = []
@@ -163,6 +167,7 @@ def test_folds_without_a_second_load():
     assert single.scoring == "in_sample" and single.folds == ()
 
 
+@pytest.mark.slow
 def test_a_single_run_is_scored_in_sample_and_flagged(soft_runs):
     res = diagnose_runs(soft_runs[1:2], tyre(), QUICK)
     js = res.to_json()
@@ -243,6 +248,7 @@ def test_every_registered_effect_is_a_candidate_and_zero_strength_is_the_baselin
 
 # ----------------------------------------------------------------------------- bad input
 
+@pytest.mark.slow
 def test_a_run_without_obstacle_is_left_out_and_reported(none_runs):
     flat_run = make_runs(tyre(), loads=(5000.0,), seed=9, road=flat(-1.0, 1.0), prefix="flat")[0]
     res = diagnose_runs(none_runs[:2] + [flat_run], tyre(), QUICK)
@@ -291,6 +297,7 @@ def _bags(tmp_path, runs):
     return paths
 
 
+@pytest.mark.slow
 def test_cli_writes_json_html_and_the_extended_tyre(tmp_path, soft_runs, cli, capsys):
     bags = _bags(tmp_path, soft_runs)
     yaml_in = tmp_path / "start.yaml"

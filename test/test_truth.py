@@ -79,6 +79,7 @@ def test_global_softening_lowers_the_last_peak_and_the_force_after():
     assert np.mean(e[x > 0.15]) < -10.0
 
 
+@pytest.mark.slow
 def test_hysteresis_is_loading_unloading_and_rate_independent():
     fx = TruthEffects(hysteresis=HysteresisLaw(True, 3e-4, 0.3))
     x, f, e = crossing(fx, speed=0.02)
@@ -90,6 +91,7 @@ def test_hysteresis_is_loading_unloading_and_rate_independent():
     assert np.sqrt(np.mean((e_fast - e) ** 2)) < 0.05 * np.sqrt(np.mean(e ** 2))
 
 
+@pytest.mark.slow
 def test_damping_grows_with_speed():
     fx = TruthEffects(damping=DampingLaw(True, 0.02))
     x, _, e_slow = crossing(fx, speed=0.02)
@@ -108,6 +110,7 @@ def test_static_press_is_deterministic_and_phase_independent():
     assert a[0] == pytest.approx(static_flat(TYRE, 0.02, shifts=7)[0], rel=2e-4)
 
 
+@pytest.mark.slow
 def test_cases_are_deterministic_by_seed():
     a, b = sample_case("tuning", 3), sample_case("tuning", 3)
     assert a == b
@@ -134,6 +137,7 @@ FROZEN = {"tuning": "ac57bdd4a479e700445a1def5e069bb01bd392439d250dc7286e306d3bd
           "holdout": "3a91a84f7fa8300db5e6c617855f898dcabf82a34174f2791deedcabc7513106"}
 
 
+@pytest.mark.slow
 def test_bags_carry_no_hint_of_the_effect(tmp_path):
     """An effect-free and a softening case: same file names, same topics, types, message
     counts and MCAP header; start.yaml with the same keys and every effect off."""
