@@ -20,7 +20,6 @@ simulator needs; ``--all-topics`` subscribes to every output). Side by side in o
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import subprocess
 import sys

@@ -325,7 +325,6 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
     parts_u = [np.array([u_lo]), geo.u_first + ks * du]
     parts_v = [np.array([v_lo]), vb[:-1]]     # v at a node line: the end of the cell before it
     mode_u = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_U]
-    mode_v = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_V]
     if ks.size and mode_u not in (_REPEAT, _REFLECT) and (min(ks[0], ks[-1]) < 0 or max(ks[0], ks[-1]) > n - 1):
         keep = (ks >= 0) & (ks <= n - 1)       # virtual node lines matter only where u repeats
         parts_s[1], parts_u[1], parts_v[1] = sk[keep], parts_u[1][keep], parts_v[1][keep]

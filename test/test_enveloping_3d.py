@@ -12,7 +12,7 @@ from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.model.pose import heading_inclination, quaternion_from
 from tire_enveloping.model.surface import GridSurface
 
-from conftest import thesis_params
+from helpers import thesis_params
 
 LOAD = 3500
 WIDTH = 0.2

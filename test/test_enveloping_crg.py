@@ -13,7 +13,7 @@ from tire_enveloping.io.crg import load_crg
 from tire_enveloping.io.crg_write import write_profile_crg
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 
-from conftest import thesis_params
+from helpers import thesis_params
 
 ROOT = Path(__file__).resolve().parents[1]
 BELGIAN = ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg"

@@ -103,15 +103,9 @@ def test_missing_directory_and_syntax_error_exit_2_naming_the_file(tmp_path: Pat
     assert out.returncode == 2 and "bad.py:1: syntax error" in out.stderr
 
 
-# The ring dynamics / closed loop cycle of sim/ is issue 12 item 3(c), split on another branch;
-# empty this once it has landed. Any other cycle anywhere in the package fails here.
-ALLOWED_UNTIL_RING_SPLIT = frozenset({"tire_enveloping.sim.closed_loop", "tire_enveloping.sim.rigid_ring"})
-
-
-def test_package_has_no_import_cycle_outside_the_known_sim_one() -> None:
+def test_package_has_no_import_cycle() -> None:
     root = SCRIPT.parent.parent / "tire_enveloping"
-    found = cic.find_cycles([root])
-    assert [cic.format_cycle(c, root) for c in found if not set(c.modules) <= ALLOWED_UNTIL_RING_SPLIT] == []
+    assert [cic.format_cycle(c, root) for c in cic.find_cycles([root])] == []
 
 
 def test_model_core_has_no_import_cycle() -> None:

@@ -16,13 +16,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState, RoadSurface
 
-from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
+from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.model.pose import quaternion_from
 from tire_enveloping.model.surface import GridSurface
 from tire_enveloping.ros.diagnostics import values_of
 from tire_enveloping.ros.node import EnvelopingNode
 
-from dds_helpers import ctx, spin_until  # noqa: F401  (fixture)
+from dds_helpers import spin_until
 
 pytestmark = pytest.mark.dds
 

@@ -15,7 +15,6 @@ from tire_enveloping.io.crg_write import write_crg
 from tire_enveloping.model import fixed_axle_height
 from tire_enveloping.ros.diagnostics import values_of
 
-from dds_helpers import ctx  # noqa: F401  (fixture)
 from test_node_3d import Rig
 
 pytestmark = pytest.mark.dds

@@ -17,7 +17,6 @@ from tire_enveloping.model import fixed_axle_height, load_params, trapezoidal_cl
 from tire_enveloping.model.pose import quaternion_from
 from tire_enveloping.replay import replay_run
 
-from dds_helpers import ctx  # noqa: F401  (fixture)
 from test_node_3d import Rig
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -3,7 +3,6 @@
 one line naming the key."""
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -20,7 +19,7 @@ from tire_enveloping.model import Model, fixed_axle_height, load_params
 from tire_enveloping.ros.node import StartupError
 from tire_enveloping.ros.vehicle import VehicleHost
 
-from dds_helpers import ctx, spin_until  # noqa: F401  (fixture)
+from dds_helpers import spin_until
 from test_node_3d import LATCHED, cleat_grid
 
 pytestmark = pytest.mark.dds

@@ -152,7 +152,7 @@ from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 from ..model.params import ModelParams, all_infos, check_unknown_prefixes
 from ..model.paramspec import ParameterError, ParamInfo, Spec, coerce
 from ..model.pose import PoseError, heading_inclination
-from ..model.road import ProfileError, RoadProfile
+from ..model.road import RoadProfile
 from ..model.tandem3d import RoadHeightError
 from ..model.simulate import POSE_LIMIT, Model, Stepper, pose_ok
 from . import convert
