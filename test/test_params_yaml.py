@@ -7,10 +7,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from tire_enveloping.model import ModelParams, ParameterError, load_params, save_params
+from tire_enveloping.model import ParameterError, load_params, save_params
 from tire_enveloping.model.params import all_infos, dump_params
 
-from conftest import CONFIG
+from helpers import CONFIG
 
 CONTRACT_EXAMPLE = """\
 /**:
@@ -72,7 +72,7 @@ def test_exponent_without_a_dot_reads_as_a_number_as_ros_does(tmp_path):
 
 @pytest.mark.parametrize("key", ["tire.q_fz2", "cam.p_ls"])
 def test_missing_required_key_is_named(tmp_path, key):
-    text = "\n".join(l for l in CONTRACT_EXAMPLE.splitlines() if not l.strip().startswith(key + ":"))
+    text = "\n".join(ln for ln in CONTRACT_EXAMPLE.splitlines() if not ln.strip().startswith(key + ":"))
     with pytest.raises(ParameterError, match=f"missing required parameter '{key}'"):
         load_params(write(tmp_path, text))
 
@@ -88,8 +88,14 @@ def test_unknown_top_level_prefix_is_named(tmp_path):
         load_params(write(tmp_path, CONTRACT_EXAMPLE + "    softenning.a: 1.0\n"))
 
 
-def test_node_keys_are_accepted_by_the_model_loader(tmp_path):
-    load_params(write(tmp_path, CONTRACT_EXAMPLE + "    qos.wheel_center: best_effort\n    use_sim_time: true\n"))
+def test_node_keys_are_accepted_by_the_model_loader_and_stay_out_of_the_model(tmp_path):
+    node_keys = "    qos.wheel_center: best_effort\n    node.warn_throttle: 2.0\n    use_sim_time: true\n"
+    p = load_params(write(tmp_path, CONTRACT_EXAMPLE + node_keys))
+    assert p == load_params(write(tmp_path, CONTRACT_EXAMPLE))
+    flat = p.to_flat()
+    assert not [k for k in flat if k.startswith(("qos.", "node.")) or k == "use_sim_time"]
+    assert not [i.key for i in all_infos() if i.key.startswith(("qos.", "node.")) or i.key == "use_sim_time"]
+    assert "qos.wheel_center" not in dump_params(p)
 
 
 def test_out_of_range_value_is_named_with_its_range(tmp_path):

@@ -4,11 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tire_enveloping.model import (BasicCurve, CamShape, Model, ReferenceCam, RoadProfile, flat,
+from tire_enveloping.model import (BasicCurve, CamShape, Model, RoadProfile, flat,
                                    fixed_axle_height, load_params, rectangular_cleat, step,
                                    trapezoidal_cleat)
 
-from conftest import CONFIG, crossing
+from helpers import CONFIG, crossing
 
 TIRE_A = load_params(CONFIG / "tire_a.yaml").with_values(**{"softening.enabled": False})
 

@@ -23,12 +23,15 @@ speed, and no residual force). Stiffness: k_in (1 + alpha drho/dt).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParamGroup, param
+from ..road import RoadProfile
 from .base import EffectTrace
 
 
@@ -58,7 +61,8 @@ class DampingStepper:
         self._prev: tuple[float, float] | None = None   # (rho, t) of the previous sample
         self.rate = 0.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         prev = self._prev
         if prev is not None and t > prev[1]:
             self.rate = (rho - prev[0]) / (t - prev[1])
@@ -68,6 +72,9 @@ class DampingStepper:
 
     def state(self) -> dict[str, float]:
         return {"deflection_rate": self.rate}
+
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this effect does not read the road."""
 
 
 def deflection_rate(rho: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -92,15 +99,17 @@ class Damping:
     NAME: ClassVar[str] = "damping"
     Params: ClassVar[type[ParamGroup]] = DampingParams
     STATE: ClassVar[tuple[str, ...]] = ("deflection_rate",)
+    uses_pose: ClassVar[bool] = False
 
-    def __init__(self, params: DampingParams, tire: Any = None, road: Any = None) -> None:
+    def __init__(self, params: DampingParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
         self.p = params
 
     def stepper(self) -> DampingStepper:
         return DampingStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-              fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
+              z: np.ndarray | None = None) -> EffectTrace:
         rate = deflection_rate(np.asarray(rho, dtype=float), np.asarray(t, dtype=float))
         g = 1.0 + self.p.alpha * rate
         return EffectTrace(fz * g, kz * g, {"deflection_rate": rate})

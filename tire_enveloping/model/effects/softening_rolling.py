@@ -67,20 +67,19 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..core_params import TireParams
 from ..paramspec import ParameterError
+from ..road import RoadProfile
 from .base import EffectTrace
-from .softening import SofteningParams, ValleyDetector
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..params import TireParams
+from .softening_base import SofteningParams, SofteningVariant, ValleyDetector
 
 GRID_STEP = 1e-3        # [m] arc spacing of the material points (about; 2 pi R0 / N exactly)
 STACK_LIMIT = 4096      # fold the suffix-maximum stack into the points beyond this length
 _NEG = -math.inf
+_Run = tuple[int, int, float, float, float, float, float]   # equal points j0..j1: g, d, m, dkz, tref
 
 
 def _wsum(p: int, q: int, c: float, alpha2: float) -> float:
@@ -94,7 +93,7 @@ def _wsum(p: int, q: int, c: float, alpha2: float) -> float:
 class RollingSofteningStepper:
     """One tick of the rolling softening; ``RollingSoftening.apply`` runs exactly this."""
 
-    def __init__(self, p: SofteningParams, tire: "TireParams") -> None:
+    def __init__(self, p: SofteningParams, tire: TireParams) -> None:
         self.p = p
         self.nested = p.form == "nested"
         self.identity = self.nested and p.b == 0.0      # s(N) constant: F = F_in exactly
@@ -124,7 +123,7 @@ class RollingSofteningStepper:
         self.tcm = np.zeros(n)              # ... as of this time (recovery)
         self.entry = np.zeros(n, dtype=np.int64)   # tick of the latest entry into the patch
         self.touched = np.zeros(n, dtype=bool)
-        self.runs: list[tuple] = []         # recovery: (j0, j1, g, d, m, dkz, tref), sorted, disjoint
+        self.runs: list[_Run] = []          # recovery: (j0, j1, g, d, m, dkz, tref), sorted, disjoint
         self.run_ends: list[int] = []
         self.pre: np.ndarray | None = None  # no recovery: prefix sums of (g-1, d, N-1, D-D0) x j^0..2
         self.tpre: list[int] = []           # ... and of the touched points
@@ -137,6 +136,9 @@ class RollingSofteningStepper:
 
     def state(self) -> dict[str, float]:
         return {"cycle_count": self.cycle_count, "stiffness_scale": self.stiffness_scale}
+
+    def set_road(self, road: RoadProfile) -> None:
+        """Nothing to do: this variant does not read the road (a_c comes from rho)."""
 
     # ---------------------------------------------------------------- helpers
     def _segments(self, j_lo: int, j_hi: int) -> list[tuple[int, int, int]]:
@@ -191,7 +193,8 @@ class RollingSofteningStepper:
         cm = self.cm[idx]
         if self.tau > 0.0:
             cm = cm * np.exp(-np.maximum(t - self.tcm[idx], 0.0) / self.tau)
-        return np.maximum(cm, self._query_array(self.entry[idx]))
+        seen: np.ndarray = np.maximum(cm, self._query_array(self.entry[idx]))
+        return seen
 
     def _fold_into(self, idx: np.ndarray, t: float) -> None:
         """Move the current visit of points idx into cm (exact; they re-enter at the next tick)."""
@@ -284,7 +287,8 @@ class RollingSofteningStepper:
         self.run_ends = ends
 
     # ---------------------------------------------------------------- tick
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
+             z: float = math.nan) -> tuple[float, float]:
         a = self.q2 * rho + self.q1 * math.sqrt(rho * self.r0) if rho > 0.0 else 0.0
         if a > self.a_max:
             a = self.a_max
@@ -394,10 +398,11 @@ class RollingSofteningStepper:
         return g_mean * f0 + d_mean, g_mean * self.kv
 
 
-class RollingSoftening:
-    """Batch form of the rolling variant: the stepper, sample by sample."""
+class RollingSoftening(SofteningVariant):
+    """``rolling``: batch form of the rolling variant, the stepper sample by sample."""
 
-    def __init__(self, params: SofteningParams, tire: "TireParams | None") -> None:
+    def __init__(self, params: SofteningParams, *, tire: TireParams | None = None,
+                 road: RoadProfile | None = None) -> None:
         if tire is None:
             raise ParameterError("softening.variant rolling needs the tyre parameters (R0, q_Ra1, "
                                  "q_Ra2 for the contact length, eq. 5.1): construct the effect with "
@@ -407,8 +412,8 @@ class RollingSoftening:
     def stepper(self) -> RollingSofteningStepper:
         return RollingSofteningStepper(self.p, self.tire)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-              fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
+              z: np.ndarray | None = None) -> EffectTrace:
         st = self.stepper()
         step = st.step
         out_f, out_k, m, dk = [], [], [], []
