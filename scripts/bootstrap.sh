@@ -7,6 +7,7 @@
 #   4. cmake build + install of tire_enveloping_msgs into .venv/
 #                                                   (only when the message package changed)
 #   5. pip install -e . --no-deps                   (only when setup.py & co. changed)
+#   6. compile the numba kernels into their cache    (only when a kernel changed)
 #
 # Each step keeps a stamp in .venv/ holding a hash of its inputs, so a second run with
 # nothing changed only hashes a few files. Run it as `make setup`.
@@ -155,6 +156,18 @@ if ! stamp_ok "$VENV/.stamp-editable" "$SELF_HASH" || [ ! -x "$VENV/bin/tire-env
     # --no-build-isolation: build with the venv's pinned setuptools instead of fetching one.
     pip_q install --no-deps --no-build-isolation -e "$ROOT"
     echo "$SELF_HASH" > "$VENV/.stamp-editable"
+    changed=1
+fi
+
+# --- 6. the compiled kernels --------------------------------------------------------------
+# numba compiles the model's hot paths (tire_enveloping/model/kernels/) on first use and caches
+# them beside their sources; compiling here keeps that minute out of the first node start or
+# test. Redone when a kernel's source changes.
+KERNEL_HASH="$( (hash_files tire_enveloping/model/kernels/*.py tire_enveloping/warm_kernels.py; echo "$REQ_HASH") | sha256sum | cut -d' ' -f1)"
+if ! stamp_ok "$VENV/.stamp-kernels" "$KERNEL_HASH"; then
+    say "compiling the model's kernels (numba cache)"
+    "$VPY" -m tire_enveloping.warm_kernels || die "compiling the kernels failed"
+    echo "$KERNEL_HASH" > "$VENV/.stamp-kernels"
     changed=1
 fi
 

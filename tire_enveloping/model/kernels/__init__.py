@@ -1,7 +1,7 @@
 """The project's own hot paths, compiled with numba, in one place.
 
 Everything here is a plain function over floats and numpy arrays (no objects), compiled on
-first use and cached on disk (``cache=True``; ``make setup`` warms the cache). The Python
+first use and cached on disk (``cache=True``; ``make setup`` warms the cache: tire_enveloping/warm_kernels.py). The Python
 classes of the model (``tandem.TandemSolver``, ``tandem3d.Tandem3D``) hold the data and call
 these; each kernel repeats the IEEE operations of the reference formulas in the docstrings of
 those classes, so results do not depend on which path computed them.
