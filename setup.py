@@ -32,7 +32,7 @@ setup(
             'tire_enveloping_node = tire_enveloping.ros.node:main',
             'tire_enveloping_vehicle = tire_enveloping.ros.vehicle:main',
             'tire-enveloping = tire_enveloping.cli.main:main',
-            'tire_enveloping_rigid_ring = tire_enveloping.sim.rigid_ring:main',
+            'tire_enveloping_rigid_ring = tire_enveloping.cli.rigid_ring:main',
         ],
     },
 )

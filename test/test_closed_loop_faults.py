@@ -21,7 +21,7 @@ import pytest
 from tire_enveloping.io import open_bag
 from tire_enveloping.model import trapezoidal_cleat
 from tire_enveloping.sim.closed_loop import NodeProcess, random_domain_id, run_closed_loop
-from tire_enveloping.sim.rigid_ring import NodeTimeout
+from tire_enveloping.sim.peer import NodeTimeout
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
@@ -93,7 +93,8 @@ def test_node_gone_is_a_clear_error(tmp_path):
 def test_no_node_is_a_clear_error(tmp_path):
     import rclpy
 
-    from tire_enveloping.sim.rigid_ring import RigidRingPeer, load_ring_yaml
+    from tire_enveloping.sim.peer import RigidRingPeer
+    from tire_enveloping.sim.ring import load_ring_yaml
     ring, cfg = load_ring_yaml(RING_A, start_timeout=1.0)
     ctx = rclpy.Context()
     rclpy.init(args=["t"], context=ctx, domain_id=random_domain_id())
@@ -166,7 +167,7 @@ def test_peer_killed_mid_run_leaves_a_readable_bag(tmp_path):
     bag_path = tmp_path / "cut.mcap"
     node.start()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    peer = subprocess.Popen([sys.executable, "-m", "tire_enveloping.sim.rigid_ring", "--ros-args",
+    peer = subprocess.Popen([sys.executable, "-m", "tire_enveloping.cli.rigid_ring", "--ros-args",
                              "--params-file", str(RING_A), "-p", "sim.speed_kmh:=0.036", "-p", "sim.x_end:=100.0",
                              "-p", f"sim.bag:={bag_path}"], env=env, stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)

@@ -17,8 +17,9 @@ import pytest
 import scipy.linalg
 
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
-from tire_enveloping.sim.rigid_ring import (IZA, IZB, IZS, Contact, PeerConfig, RigidRingDynamics,
-                                            expm, load_ring_yaml, params_from_flat)
+from tire_enveloping.ros.crossing import random_domain_id
+from tire_enveloping.sim.ring import (IZA, IZB, IZS, Contact, PeerConfig, RigidRingDynamics, expm,
+                                      load_ring_yaml, params_from_flat)
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
@@ -97,6 +98,40 @@ def test_yaml_keys_and_errors():
         params_from_flat({"ring.masss": 1.0})
     with pytest.raises(ValueError, match="sim.mode"):
         params_from_flat({"sim.mode": "fast"})
+
+
+def test_peer_parameters_are_the_model_s_paramgroup_specs():
+    """ring.*, rim.*, suspension.*, sim.* are ParamGroups: typed, bounded, one-line errors naming
+    the key; the old files' bare 'gravity' is sim.gravity; round trip through ring_to_flat."""
+    from tire_enveloping.model.paramspec import ParameterError, ParamGroup
+    from tire_enveloping.sim.ring import RING_GROUPS, ring_infos, ring_to_flat
+
+    assert all(issubclass(g, ParamGroup) for g in RING_GROUPS)
+    keys = [i.key for i in ring_infos()]
+    assert {"ring.mass", "rim.mass", "suspension.stiffness", "sim.speed_kmh", "sim.gravity"} <= set(keys)
+    ring, cfg = load_ring_yaml(RING_A)
+    assert params_from_flat(ring_to_flat(ring, cfg)) == (ring, cfg)
+    assert params_from_flat({"gravity": 9.0})[0].gravity == 9.0
+    for flat, match in (({"ring.c_bz": -1.0}, r"'ring.c_bz' = -1.0 is outside its range"),
+                        ({"ring.longitudinal": 1}, "'ring.longitudinal' must be true or false"),
+                        ({"ring.mass": 0.0}, "'ring.mass' must be > 0"),
+                        ({"sim.speed_kmh": 0.0}, "'sim.speed_kmh' must be > 0"),
+                        ({"sim.axle": "car"}, "'sim.axle' must be one of rig, quarter_car")):
+        with pytest.raises(ParameterError, match=match):
+            params_from_flat(flat, "f.yaml")
+    assert params_from_flat({"tire.nominal_load": 1.0, "use_sim_time": False}) == params_from_flat({})
+    with pytest.raises(ParameterError, match="'sim.rate_hz'"):
+        load_ring_yaml(RING_A, rate_hz=-1.0)
+    assert load_ring_yaml(RING_A, axle_height=0.27)[1].axle_height == 0.27
+
+
+def test_the_ring_dynamics_import_no_ros():
+    import subprocess
+    import sys
+    code = ("import sys; import tire_enveloping.sim.ring as r; r.load_ring_yaml(sys.argv[1]); "
+            "bad = [m for m in sys.modules if m.startswith(('rclpy', 'tire_enveloping.ros'))]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code, str(RING_A)], check=True, timeout=60, cwd=ROOT)
 
 
 # The published in-plane belt modes the two ring YAMLs cite (FREQ_LONG [Hz], DAMP_LONG [-],
@@ -241,7 +276,7 @@ def test_cdr_parse_matches_rclpy():
     from rclpy.serialization import serialize_message
 
     from tire_enveloping.io.names import PLANE_SCALAR_FIELDS
-    from tire_enveloping.sim.rigid_ring import parse_after_header
+    from tire_enveloping.sim.peer import parse_after_header
     from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
     for frame in ("", "r", "road", "a_longer_frame_id"):
         for rows in ([], [0.01], [0.01, -0.02, 0.03]):
@@ -276,3 +311,41 @@ def test_peer_console_script_prints_help_without_waiting_for_a_node():
     exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
     r = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--params-file" in r.stdout
+
+
+@pytest.mark.dds
+def test_peer_reads_its_parameters_through_rclpy_and_declares_them(tmp_path):
+    """--params-file then -p (later wins), parsed by rclpy; every key declared read-only with
+    its spec's descriptor; a bad key is one line and exit 2 from the console script."""
+    import subprocess
+    import sys
+
+    import rclpy
+    from rcl_interfaces.msg import ParameterType
+
+    from tire_enveloping.sim.peer import RigidRingPeer
+
+    ctx = rclpy.Context()
+    rclpy.init(args=["x", "--ros-args", "--params-file", str(RING_A), "-p", "sim.speed_kmh:=7.5",
+                     "-p", "ring.mass:=8"], context=ctx, domain_id=random_domain_id())
+    peer = RigidRingPeer(context=ctx, logger=lambda s: None)
+    try:
+        ring, cfg = load_ring_yaml(RING_A)
+        assert peer.cfg.speed_kmh == 7.5 and peer.ring.ring_mass == 8.0
+        assert peer.ring.c_bz == ring.c_bz and peer.cfg.load == cfg.load
+        node = peer.node
+        assert node.get_parameter("sim.speed_kmh").value == 7.5
+        d = node.describe_parameter("ring.c_bz")
+        assert d.read_only and d.type == ParameterType.PARAMETER_DOUBLE and "[N/m]" in d.description
+        assert d.floating_point_range[0].from_value == 0.0
+        assert node.describe_parameter("sim.mode").additional_constraints == "one of: lockstep, free_running"
+    finally:
+        peer.close()
+        rclpy.try_shutdown(context=ctx)
+    exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
+    r = subprocess.run([str(exe), "--ros-args", "--params-file", str(RING_A), "-p", "suspension.damping:=-3.0"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip().splitlines() == [
+        "tire_enveloping_rigid_ring: error: parameters: 'suspension.damping' = -3.0 is outside its range "
+        "[0.0, None] N s/m"]

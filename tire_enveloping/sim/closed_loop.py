@@ -37,7 +37,8 @@ import numpy as np
 
 from ..io import BagWriter
 from ..ros.crossing import random_domain_id  # noqa: F401 (re-exported for tests and scripts)
-from .rigid_ring import NodeTimeout, PeerStats, RigidRingPeer, RingParams, load_ring_yaml
+from .peer import NodeTimeout, PeerStats, RigidRingPeer
+from .ring import RingParams, load_ring_yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 
