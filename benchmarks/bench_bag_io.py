@@ -84,8 +84,8 @@ def naive_write(path: Path, stamps: np.ndarray, topics: dict) -> int:
                 if msgtype == WRENCH_STAMPED:
                     msg = msgtypes.build_msg(store, msgtype, {
                         'header': header, 'wrench': {'force': {'z': values['wrench.force.z']}}})
-                else:
-                    msg = store.types[msgtype](header=header, **values)
+                else:       # (build_msg fills the fields not given: the 3D plane's)
+                    msg = msgtypes.build_msg(store, msgtype, {'header': header, **values})
                 writer.write(conns[topic], stamp, store.serialize_cdr(msg, msgtype))
                 count += 1
     return count

@@ -1,7 +1,7 @@
 """Offline speed, side by side in one run: replay end to end and the identification.
 
 * replay: a long bag (default 200k poses) through `tire-enveloping replay`'s library path,
-  bag in and bag out (three output messages per pose), against the batch core alone;
+  bag in and bag out (four output messages per pose: plane, vertical and contact force, state), against the batch core alone;
 * fit: the thesis' two stages (cam, then softening) of three runs (Tire A 5000 N set, nested
   softening, 5 N noise, cam started from Tire B), then the joint stage; wall time per stage.
 
@@ -43,7 +43,7 @@ def bench_replay(n: int) -> None:
         t3 = time.perf_counter()
         core = min(_timed(lambda: Model(p, road).simulate(x, z, t)) for _ in range(2))
     total = t3 - t0
-    print(f"replay of {n} poses (bag in -> 3 outputs per pose -> bag out)")
+    print(f"replay of {n} poses (bag in -> 4 outputs per pose -> bag out)")
     print(f"{'stage':<24}{'s':>8}{'poses/s':>14}")
     for name, dt in (("read bag", t1 - t0), ("model (replay_run)", t2 - t1), ("write bag", t3 - t2),
                      ("end to end", total), ("batch core alone", core)):
