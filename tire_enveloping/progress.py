@@ -16,6 +16,7 @@ class Progress:
         self.done = 0
         self.t0 = time.monotonic()
         self._last = 0.0
+        self._note = ""
 
     def __enter__(self) -> "Progress":
         return self
@@ -31,7 +32,19 @@ class Progress:
             self._last = now
             self._draw(note)
 
+    def write(self, line: str, stream: TextIO | None = None) -> None:
+        """Print a line (default: stdout) above the bar: the bar is cleared first and redrawn."""
+        out = stream or sys.stdout
+        if self.enabled:
+            self.stream.write("\r" + " " * 120 + "\r")
+            self.stream.flush()
+        out.write(line + "\n")
+        out.flush()
+        if self.enabled:
+            self._draw(self._note)
+
     def _draw(self, note: str, final: bool = False) -> None:
+        self._note = note
         frac = self.done / self.total
         bar = "#" * int(24 * frac)
         line = f"\r{self.label:<18} [{bar:<24}] {100 * frac:5.1f}% {time.monotonic() - self.t0:6.1f}s {note}"

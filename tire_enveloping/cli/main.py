@@ -16,6 +16,7 @@ SUBCOMMANDS = {
     "synth": "synth",
     "fit": "fit",
     "diagnose": "diagnose",
+    "batch": "batch",
     "import-csv": "import_csv",
     "import-tir": "import_tir",
     "benchmark": "benchmark",

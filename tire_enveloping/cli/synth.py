@@ -9,6 +9,13 @@ configured in TYRE.yaml; `none` for the symmetric model). Load definition: `forc
 the axle where the flat-road symmetric force equals the load, `axle` uses the thesis'
 z = R0 - F_zi / C_z0 (eq. 2.6); MODEL.md explains why they differ. One bag per load and
 speed, named <prefix>_<load>N_<speed>mps; a runs.yaml beside them says how each was made.
+
+    tire-enveloping synth --fleet N --out DIR [--seed S] [--loads-per-tyre 3] [--speeds 0.01,1]
+
+--fleet writes a catalogue for `tire-enveloping batch`: N tyres drawn around Tire A and Tire B
+(--params: around that tyre instead): static law, cam and softening varied, some tyres with
+hysteresis or damping, some without softening; DIR/<tyre>/start.yaml (the true tire.* group,
+the base's cam, effects off) and its runs, and DIR/fleet.json, the answer key.
 """
 from __future__ import annotations
 
@@ -23,10 +30,11 @@ def _floats(s: str) -> list[float]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--params", type=Path, required=True, help="tyre YAML of the simulated tyre")
+    p.add_argument("--params", type=Path, help="tyre YAML of the simulated tyre (--fleet: the base tyre; "
+                   "default Tire A and Tire B)")
     p.add_argument("--out", type=Path, required=True, help="directory to create")
     p.add_argument("--loads", type=_floats, default=[3500.0, 5000.0, 6000.0], help="N, comma-separated")
-    p.add_argument("--speeds", type=_floats, default=[0.01], help="m/s, comma-separated")
+    p.add_argument("--speeds", type=_floats, help="m/s, comma-separated (default 0.01; --fleet: 0.01,1)")
     p.add_argument("--effects", default="softening", help="comma-separated, or none")
     p.add_argument("--noise", type=float, default=5.0, help="force noise sigma [N]")
     p.add_argument("--load-definition", choices=("force", "axle"), default="force")
@@ -37,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--prefix", default="run")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--fleet", type=int, metavar="N", help="write a catalogue of N synthetic tyres (see above)")
+    p.add_argument("--loads-per-tyre", type=int, default=3,
+                   help="--fleet: loads per tyre, spread over 0.8-1.36 x its nominal load (1: 1.14 x)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,6 +58,10 @@ def run(args: argparse.Namespace) -> int:
     from ..model.effects import REGISTRY
     from ..synth import RunSpec, generate_run
 
+    if args.fleet is not None:
+        return _fleet(args)
+    if args.params is None:
+        raise ValueError("--params is required (the tyre to simulate), unless --fleet is given")
     if args.out.exists():
         raise FileExistsError(f"{args.out} exists")
     params = load_params(args.params)
@@ -61,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         index = []
         k = 0
-        for speed in args.speeds:
+        for speed in args.speeds or [0.01]:
             for load in args.loads:
                 name = f"{args.prefix}_{load:.0f}N_{speed:g}mps"
                 spec = RunSpec(load, speed, -args.span, args.span, args.dx, args.noise, args.load_definition,
@@ -83,4 +98,25 @@ def run(args: argparse.Namespace) -> int:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     print(f"wrote {args.out}")
+    return 0
+
+
+def _fleet(args: argparse.Namespace) -> int:
+    from ..batch.fleet import FleetOptions, write_fleet
+
+    if args.effects != "softening" or args.loads != [3500.0, 5000.0, 6000.0] or args.layout != "mcap":
+        raise ValueError("--fleet draws each tyre's effects and loads itself (--effects, --loads and --layout "
+                         "do not apply; see --loads-per-tyre)")
+    cleat = tuple(_floats(args.cleat))
+    if len(cleat) != 3:
+        raise ValueError("--cleat is height [m], base [m], bevel [deg]")
+    opts = FleetOptions(loads_per_tyre=args.loads_per_tyre, speeds=tuple(args.speeds or (0.01, 1.0)), dx=args.dx,
+                        span=args.span, noise=args.noise, load_definition=args.load_definition,
+                        cleat=cleat, compression=args.compression)  # type: ignore[arg-type]
+    key = write_fleet(args.out, args.fleet, seed=args.seed, options=opts,
+                      bases=[args.params] if args.params else None)
+    for t in key["tyres"]:
+        print(f"{t['name']}: around {t['base']}, effects {'+'.join(t['effects']) or 'none'}, "
+              f"{len(t['runs'])} runs")
+    print(f"wrote {args.out} ({len(key['tyres'])} tyres; answer key {args.out / 'fleet.json'})")
     return 0
