@@ -37,6 +37,7 @@ from .outputs import clean_stale, is_current, make_record, record_of, write_tyre
 TOPIC = "tire-enveloping-batch"
 PROBE_MODULES = ("tire_enveloping.batch.engine", "tire_enveloping.cli.common", "tire_enveloping.identify",
                  "tire_enveloping.diagnose", "tire_enveloping.diagnose.report_html")
+NOT_RUN = "not run"
 IDLE_MEMORY_SHARE = 0.8           # a worker above this share of its limit before any tyre cannot run one
 
 
@@ -59,6 +60,7 @@ class BatchReport:
     total: int
     ok: int = 0
     failed: int = 0
+    not_run: int = 0
     skipped: int = 0
     ran: int = 0
     interrupted: bool = False
@@ -66,7 +68,7 @@ class BatchReport:
 
     @property
     def exit_code(self) -> int:
-        return 130 if self.interrupted else (1 if self.failed else 0)
+        return 130 if self.interrupted else (1 if self.failed or self.not_run else 0)
 
 
 # ----------------------------------------------------------------------------- on the workers
@@ -164,6 +166,9 @@ def connect(opts: EngineOptions, say: Callable[[str], None]) -> Iterator[Any]:
         if memory <= 0:
             raise BatchError("--memory-limit must be positive")
     config = {"distributed.scheduler.allowed-failures": opts.retries,
+              # one task per single-threaded worker at a time: a tyre queued on a worker behind
+              # another would share that one's death (and its count towards allowed-failures)
+              "distributed.scheduler.worker-saturation": 1.0,
               # no Dask-managed data here: spilling and pausing would only stall a tyre's task
               "distributed.worker.memory.target": False, "distributed.worker.memory.spill": False,
               "distributed.worker.memory.pause": False, "distributed.worker.memory.terminate": 0.95}
@@ -186,11 +191,17 @@ def check_workers(client: Any, jobs: list[TyreJob], *, memory_limit: str | None 
     """Every connected worker imports the project and reads every input; raises BatchError
     naming the first worker that cannot (and why). Returns the probe result per worker."""
     paths = sorted({str(p) for j in jobs for p in j.inputs})
+    t0 = time.time()
     res = client.run(_make_probe(), paths, list(PROBE_MODULES), on_error="return")
     info = client.scheduler_info(n_workers=-1)["workers"]
+    what = f"--memory-limit {memory_limit}" if memory_limit else "the memory limit"
     for addr in sorted(res):
         r = res[addr]
         if isinstance(r, BaseException):
+            killed = [m for m in _events(client, "worker-restart-memory", t0) if m.get("worker") == addr]
+            if killed:
+                raise BatchError(f"{what} leaves no room for a tyre: worker {addr} was restarted at "
+                                 f"{_fmt_bytes(killed[-1].get('rss'))} while importing the project, before any tyre")
             raise BatchError(f"worker {addr} cannot run the probe ({type(r).__name__}: {' '.join(str(r).split())}); "
                              "is tire_enveloping installed in the workers' environment?")
         if r["import_error"]:
@@ -203,7 +214,6 @@ def check_workers(client: Any, jobs: list[TyreJob], *, memory_limit: str | None 
         limit = (info.get(addr) or {}).get("memory_limit") or None
         r["memory_limit"] = limit
         if limit and r["rss"] and r["rss"] > IDLE_MEMORY_SHARE * limit:
-            what = f"--memory-limit {memory_limit}" if memory_limit else f"the memory limit ({_fmt_bytes(limit)})"
             raise BatchError(f"{what} leaves no room for a tyre: worker {addr} already uses {_fmt_bytes(r['rss'])} "
                              "with the project imported, before any tyre")
     return res
@@ -225,10 +235,18 @@ def _lost(job: TyreJob, err: BaseException, starts: list[dict[str, Any]], memory
     o = TyreOutcome(job.name, job.digest, status="failed", kind="error", stage="engine", attempts=attempts)
     o.worker = starts[-1]["worker"] if starts else ""
     if hit:
-        limit = memory_limit or _fmt_bytes(limits.get(hit[-1]["worker"]))
+        if memory_limit:
+            from dask.utils import parse_bytes
+            limit = f"--memory-limit {memory_limit} = {_fmt_bytes(parse_bytes(memory_limit))}"
+        else:
+            known = limits.get(hit[-1]["worker"])
+            limit = _fmt_bytes(known) if known else "the worker's own"
         o.reason = (f"the tyre exceeded the worker memory limit ({limit}; {_fmt_bytes(hit[-1].get('rss'))} "
                     f"when its worker was restarted) on {attempts} attempt(s): raise --memory-limit, or "
                     "use fewer workers per machine")
+    elif not starts:
+        o.reason = (f"its worker died {attempts} time(s) while the tyre waited in that worker's queue (it never "
+                    "started); run the batch again to retry it")
     else:
         o.reason = (f"its worker died on {attempts} attempt(s) (killed, or out of memory beyond Dask's "
                     "control); see the workers' logs")
@@ -278,12 +296,18 @@ def run_batch(cat: Catalogue, out: Path, opts: EngineOptions = EngineOptions(),
     except KeyboardInterrupt:
         report.interrupted = True
     finally:
-        records = [record_of(out, j.name) or {"tyre": j.name, "status": "failed", "stage": "engine",
-                                              "reason": "not run (interrupted)"} for j in cat.tyres]
+        records = []
+        for j in cat.tyres:            # a record of other inputs (a stale result) is not this tyre's
+            rec = record_of(out, j.name)
+            records.append(rec if rec is not None and rec.get("digest") == j.digest else
+                           {"tyre": j.name, "status": "failed", "stage": "engine", "not_run": True,
+                            "reason": NOT_RUN + (" (interrupted)" if report.interrupted else "")})
         write_reports(out, records, title=f"Batch of {cat.path.name}")
     for rec in records:
         if rec.get("status") == "ok":
             report.ok += 1
+        elif rec.get("not_run"):
+            report.not_run += 1
         else:
             report.failed += 1
             report.failed_names.append(rec["tyre"])
@@ -293,6 +317,7 @@ def run_batch(cat: Catalogue, out: Path, opts: EngineOptions = EngineOptions(),
     say(f"batch: {report.total} tyre(s): {report.ok} ok ({report.skipped} up to date, not rerun), "
         f"{report.failed} failed" + (f" ({', '.join(report.failed_names[:8])}"
                                       f"{', ...' if len(report.failed_names) > 8 else ''})" if report.failed else "")
+        + (f", {report.not_run} not run (interrupted)" if report.not_run else "")
         + f"; {out / 'summary.csv'}, {out / 'index.html'}")
     return report
 
