@@ -97,9 +97,9 @@ def write_csv(path: Path, cols: list[str], table: list[dict[str, Any]]) -> None:
 # ----------------------------------------------------------------------------- index.html
 
 CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:1400px}table{border-collapse:collapse;font-size:12px}"
-       "td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}td.l,th{text-align:left}"
+       "td,th{border:1px solid #ccc;padding:2px 5px;text-align:right;white-space:nowrap}td.l,th{text-align:left}"
        "tr.failed td{background:#fde8e8}img{max-width:100%}.plots{display:flex;flex-wrap:wrap;gap:8px}"
-       ".plots img{width:420px}")
+       ".plots figure{margin:0;width:32%;min-width:380px}.plots img{width:100%}")
 
 
 def _plots(cols: list[str], table: list[dict[str, Any]]) -> list[tuple[str, str]]:
@@ -149,12 +149,6 @@ def write_index(path: Path, cols: list[str], table: list[dict[str, Any]], *, tit
              f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
              f"<p>{len(table)} tyres: {n_ok} ok, {len(table) - n_ok} failed. {html.escape(note)} "
              "Table: <a href='summary.csv'>summary.csv</a>.</p>"]
-    plots = _plots(cols, table)
-    if plots:
-        parts.append("<h2>Fitted parameters against the nominal load</h2><div class='plots'>")
-        parts.extend(f"<figure><img alt='{html.escape(c)} against the nominal load' src='data:image/png;base64,{b}'>"
-                     f"<figcaption>{html.escape(c)}</figcaption></figure>" for c, b in plots)
-        parts.append("</div>")
     parts.append("<h2>Tyres</h2><table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols)
                  + "<th>outputs</th></tr>")
     for r in table:
@@ -170,7 +164,14 @@ def write_index(path: Path, cols: list[str], table: list[dict[str, Any]], *, tit
         outs = " ".join(f"<a href='{html.escape(href)}'>{html.escape(label)}</a>"
                         for label, href in links.get(r["tyre"], {}).items())
         parts.append(f"<tr{cls}>" + "".join(cells) + f"<td class='l'>{outs}</td></tr>")
-    parts.append("</table></body></html>\n")
+    parts.append("</table>")
+    plots = _plots(cols, table)
+    if plots:
+        parts.append("<h2>Fitted parameters against the nominal load</h2><div class='plots'>")
+        parts.extend(f"<figure><img alt='{html.escape(c)} against the nominal load' src='data:image/png;base64,{b}'>"
+                     f"<figcaption>{html.escape(c)}</figcaption></figure>" for c, b in plots)
+        parts.append("</div>")
+    parts.append("</body></html>\n")
     atomic_write_text(path, "".join(parts))
 
 
