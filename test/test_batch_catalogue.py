@@ -246,3 +246,22 @@ def test_progress_lines_are_printed_above_the_bar_on_a_terminal_and_alone_elsewh
         bar.update(1)
         bar.write("[1/2] t1 ok", stream=plain_out)
     assert plain_out.getvalue() == "[1/2] t1 ok\n" and plain_err.getvalue() == ""
+
+
+def test_a_second_batch_into_the_same_output_folder_is_refused(fleet, tmp_path):
+    from tire_enveloping.batch.engine import _locked, run_batch
+    out = tmp_path / "out"
+    out.mkdir()
+    cat = read_catalogue(fleet[0])
+    with _locked(out):
+        with pytest.raises(BatchError) as e:
+            run_batch(cat, out, say=lambda s: None)
+    assert f"another batch is writing into {out} (pid {os.getpid()})" in str(e.value)
+    assert sorted(p.name for p in out.iterdir()) == [".batch.lock"]
+
+
+def test_a_tyre_may_not_take_the_name_of_the_batchs_own_outputs(fleet, tmp_path):
+    m = tmp_path / "lab.yaml"
+    m.write_text(yaml.safe_dump({"tyres": [{"name": "index.html", "start": "s.yaml", "bags": "x"}]}))
+    with pytest.raises(BatchError, match="the name of one of the batch's own outputs"):
+        read_catalogue(m)

@@ -32,6 +32,12 @@ class Progress:
             self._last = now
             self._draw(note)
 
+    def refresh(self) -> None:
+        """Redraw the bar as it is (the elapsed time moves on)."""
+        if self.enabled:
+            self._last = time.monotonic()
+            self._draw(self._note)
+
     def write(self, line: str, stream: TextIO | None = None) -> None:
         """Print a line (default: stdout) above the bar: the bar is cleared first and redrawn."""
         out = stream or sys.stdout

@@ -163,10 +163,15 @@ def _load_yaml(path: Path, what: str) -> Any:
         raise BatchError(f"{path}: {what} is not valid YAML ({' '.join(str(e).split())})") from None
 
 
+RESERVED = ("summary.csv", "index.html")       # the batch's own files in the output folder
+
+
 def _check_name(name: Any, where: str) -> str:
     if not isinstance(name, str) or not _NAME_OK.match(name):
         raise BatchError(f"{where}: tyre name {name!r} must be letters, digits, '.', '_', '+', '-' "
                          "(it names the tyre's output folder)")
+    if name in RESERVED:
+        raise BatchError(f"{where}: tyre name {name!r} is the name of one of the batch's own outputs")
     return name
 
 

@@ -271,9 +271,37 @@ def run_batch(cat: Catalogue, out: Path, opts: EngineOptions = EngineOptions(),
               say: Callable[[str], None] | None = None) -> BatchReport:
     """Run every tyre of the catalogue whose stored result is not current; write its outputs
     as it finishes; then summary.csv and index.html. Never raises for a tyre's failure."""
-    from .summary import write_reports
     say = say or (lambda s: print(s, flush=True))
     out.mkdir(parents=True, exist_ok=True)
+    with _locked(out):
+        return _run_batch(cat, out, opts, say)
+
+
+@contextlib.contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """One batch at a time writes into an output folder."""
+    import fcntl
+    path = out / ".batch.lock"
+    with path.open("a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip()
+            raise BatchError(f"another batch is writing into {out} ({holder or 'see ' + str(path)}); wait for it to "
+                             "finish or use another --out") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()}\n")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _run_batch(cat: Catalogue, out: Path, opts: EngineOptions, say: Callable[[str], None]) -> BatchReport:
+    from .summary import write_reports
     for note in clean_stale(out):
         say(f"batch: {note} (left by an interrupted run)")
     report = BatchReport(len(cat.tyres))
@@ -348,9 +376,14 @@ def _run_on_dask(todo: list[TyreJob], out: Path, opts: EngineOptions, say: Calla
         with Progress(len(todo), "batch", enabled=opts.progress) as bar:
             try:
                 ac = as_completed([f for f, _ in futures.values()])
+                bar.update(0, "started")
+                last_draw = time.monotonic()
                 while not ac.is_empty():
                     if not ac.has_ready():
                         time.sleep(0.05)
+                        if time.monotonic() - last_draw > 1.0:        # the elapsed time moves on
+                            last_draw = time.monotonic()
+                            bar.refresh()
                         if time.monotonic() - last_workers > 5.0:
                             last_workers = time.monotonic()
                             if not client.scheduler_info(n_workers=-1)["workers"] and not waiting_said:
