@@ -119,6 +119,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"same status and diagnosis with 1 and 2 workers: {same} of {n} tyres")
     print(f"scheduler: empty task round trip {rt_med:.2f} ms median ({rt_p90:.2f} ms p90); 1,000 empty tasks "
           f"together {burst:.2f} ms each; {100 * rt_med / 1e3 / mean1:.4f} % of a tyre's {mean1:.1f} s")
+    key = fleet / "fleet.json"
+    if key.is_file():                               # the diagnoses against the fleet's answer key
+        import json
+        truth = {t["name"]: set(t["effects"]) for t in json.loads(key.read_text())["tyres"]}
+        found = {r["tyre"]: {e.split("/")[0] for e in r["diagnosis"].split("+")} - {"none", ""}
+                 for r in ok[2] if r.get("diagnosis") is not None}
+        exact = sum(found[t] == truth[t] for t in found)
+        main = sum(bool(found[t] & truth[t]) or (not found[t] and not truth[t]) for t in found)
+        print(f"diagnosis against fleet.json (--workers 2): exact set of effects {exact} of {len(found)}, "
+              f"at least one true effect (or none for none) {main} of {len(found)}")
     per_worker = math.ceil(1000 / 100)
     start = res[1][0] - sum(per[1])            # cluster start, probe, summary: what is not a tyre's task
     proj = per_worker * mean1 + max(0.0, start) + 1000 * burst / 1e3

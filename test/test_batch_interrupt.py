@@ -27,6 +27,13 @@ def catalogue(tmp_path_factory):
     return cat
 
 
+def _own_group_with_sigint() -> None:
+    """In the child: its own process group (a terminal's foreground job), and SIGINT at its
+    default even when this test runs where it is ignored (a shell's background job)."""
+    os.setsid()
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _gone(pgid: int, within: float = 30.0) -> bool:
     end = time.monotonic() + within
     while time.monotonic() < end:
@@ -40,7 +47,7 @@ def _gone(pgid: int, within: float = 30.0) -> bool:
 
 def test_ctrl_c_keeps_finished_tyres_leaves_no_partial_file_and_exits_non_zero(catalogue, tmp_path):
     out = tmp_path / "out"
-    p = popen("batch", catalogue, "--out", out, "--workers", "2", *FIT_ONLY, start_new_session=True)
+    p = popen("batch", catalogue, "--out", out, "--workers", "2", *FIT_ONLY, preexec_fn=_own_group_with_sigint)
     lines = []
     sent = False
     for line in p.stdout:

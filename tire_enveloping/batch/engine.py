@@ -191,14 +191,14 @@ def check_workers(client: Any, jobs: list[TyreJob], *, memory_limit: str | None 
     """Every connected worker imports the project and reads every input; raises BatchError
     naming the first worker that cannot (and why). Returns the probe result per worker."""
     paths = sorted({str(p) for j in jobs for p in j.inputs})
-    t0 = time.time()
     res = client.run(_make_probe(), paths, list(PROBE_MODULES), on_error="return")
     info = client.scheduler_info(n_workers=-1)["workers"]
     what = f"--memory-limit {memory_limit}" if memory_limit else "the memory limit"
     for addr in sorted(res):
         r = res[addr]
         if isinstance(r, BaseException):
-            killed = [m for m in _events(client, "worker-restart-memory", t0) if m.get("worker") == addr]
+            # a worker address names one process: a restart gets a new one
+            killed = [m for _, m in _events(client, "worker-restart-memory") if m.get("worker") == addr]
             if killed:
                 raise BatchError(f"{what} leaves no room for a tyre: worker {addr} was restarted at "
                                  f"{_fmt_bytes(killed[-1].get('rss'))} while importing the project, before any tyre")
@@ -219,21 +219,24 @@ def check_workers(client: Any, jobs: list[TyreJob], *, memory_limit: str | None 
     return res
 
 
-def _events(client: Any, topic: str, since: float) -> list[dict[str, Any]]:
+def _events(client: Any, topic: str) -> list[tuple[float, dict[str, Any]]]:
+    """(scheduler time, message) of a topic's events so far."""
     try:
-        return [msg for t, msg in client.get_events(topic) if t >= since and isinstance(msg, dict)]
+        return [(t, msg) for t, msg in client.get_events(topic) if isinstance(msg, dict)]
     except Exception:  # noqa: BLE001 - events are bookkeeping; a scheduler without them just counts 0
         return []
 
 
-def _lost(job: TyreJob, err: BaseException, starts: list[dict[str, Any]], memory: list[dict[str, Any]],
-          limits: dict[str, Any], memory_limit: str | None) -> TyreOutcome:
-    """The outcome of a tyre whose every attempt's worker died."""
+def _lost(job: TyreJob, err: BaseException, starts: list[tuple[float, dict[str, Any]]],
+          memory: list[tuple[float, dict[str, Any]]], limits: dict[str, Any], memory_limit: str | None) -> TyreOutcome:
+    """The outcome of a tyre whose every attempt's worker died: the nanny's memory kills of
+    those workers after the tyre's first start (both on the scheduler's clock) tell why."""
     attempts = max(len(starts), int(getattr(err, "allowed_failures", 0)) + 1)
-    workers = {s["worker"] for s in starts}
-    hit = [m for m in memory if m.get("worker") in workers]
+    workers = {m["worker"] for _, m in starts}
+    first = min((t for t, _ in starts), default=0.0)
+    hit = [m for t, m in memory if m.get("worker") in workers and t >= first]
     o = TyreOutcome(job.name, job.digest, status="failed", kind="error", stage="engine", attempts=attempts)
-    o.worker = starts[-1]["worker"] if starts else ""
+    o.worker = starts[-1][1]["worker"] if starts else ""
     if hit:
         if memory_limit:
             from dask.utils import parse_bytes
@@ -355,8 +358,15 @@ def _run_on_dask(todo: list[TyreJob], out: Path, opts: EngineOptions, say: Calla
     from distributed.scheduler import KilledWorker
 
     run_id = uuid.uuid4().hex[:12]
-    t_start = time.time()
+    starts: dict[str, list[tuple[float, dict[str, Any]]]] = {}
+
+    def on_start(event: tuple[float, Any]) -> None:        # in the client's event loop thread
+        t, msg = event
+        if isinstance(msg, dict) and msg.get("run") == run_id:
+            starts.setdefault(msg["tyre"], []).append((t, msg))
+
     with connect(opts, say) as client:
+        client.subscribe_topic(TOPIC, on_start)             # before any task is submitted
         if opts.dashboard:
             say(f"batch: Dask dashboard at {client.dashboard_link}")
         probes = check_workers(client, todo, memory_limit=opts.memory_limit)
@@ -393,18 +403,20 @@ def _run_on_dask(todo: list[TyreJob], out: Path, opts: EngineOptions, say: Calla
                         continue
                     for fut in ac.next_batch(block=False):
                         job = by_key[fut.key]
-                        starts = [e for e in _events(client, TOPIC, t_start) if e.get("run") == run_id
-                                  and e.get("tyre") == job.name]
+                        mine = list(starts.get(job.name, []))
+                        if not mine:                        # not delivered yet: ask the scheduler
+                            mine = [(t, m) for t, m in _events(client, TOPIC)
+                                    if m.get("run") == run_id and m.get("tyre") == job.name]
                         try:
                             o = fut.result()
-                            o.attempts = max(1, len(starts))
+                            o.attempts = max(1, len(mine))
                         except KilledWorker as e:
-                            o = _lost(job, e, starts, _events(client, "worker-restart-memory", t_start), limits,
+                            o = _lost(job, e, mine, _events(client, "worker-restart-memory"), limits,
                                       opts.memory_limit)
                         except Exception as e:  # noqa: BLE001 - the engine's failure is this tyre's row
                             o = TyreOutcome(job.name, job.digest, status="failed", kind="error", stage="engine",
                                             reason=f"{type(e).__name__}: {' '.join(str(e).split())}",
-                                            attempts=max(1, len(starts)))
+                                            attempts=max(1, len(mine)))
                         fut.release()
                         wall = float(o.seconds.get("total", 0.0))
                         if o.warnings:
