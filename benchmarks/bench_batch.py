@@ -10,7 +10,7 @@ catalogue, and the scheduler's own cost per task.
   the amortised cost of 1,000 empty tasks submitted together: the scheduler's share per tyre;
 * the projection of a 1,000-tyre catalogue on 100 workers from the measured per-tyre cost.
 
-    .venv/bin/python benchmarks/bench_batch.py                     # 12 tyres, full options (~1 h here)
+    .venv/bin/python benchmarks/bench_batch.py                     # 12 tyres, full options (~2 h here)
     .venv/bin/python benchmarks/bench_batch.py --tyres 2 --small --quick   # a sanity run (minutes)
 """
 from __future__ import annotations
