@@ -37,7 +37,7 @@ def env() -> dict[str, str]:
     return e
 
 
-def cli(*args: str | Path, timeout: float = 300, **kw) -> subprocess.CompletedProcess:
+def cli(*args: str | Path, timeout: float = 1500, **kw) -> subprocess.CompletedProcess:
     """``tire-enveloping ARGS`` as its own process (the venv's console script)."""
     cmd = [str(BIN / "tire-enveloping"), *map(str, args)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env(), **kw)

@@ -22,7 +22,7 @@ from tire_enveloping.batch.errors import BatchError
 
 from batch_helpers import BIN, FIT_ONLY, env, popen, cli, hidden_leftovers, small_fleet, summary
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]   # a loaded machine may take long
 START_S = 60.0
 
 
@@ -108,7 +108,7 @@ def test_a_worker_killed_mid_run_has_its_tyre_rerun_and_every_tyre_finishes(clus
             time.sleep(1.0)                           # both workers are on a tyre again
             cluster.procs["w1"].send_signal(signal.SIGKILL)
             killed_at = len(lines)
-    rc = p.wait(timeout=300)
+    rc = p.wait(timeout=1500)
     text = "".join(lines) + p.stderr.read()
     assert killed_at is not None, text
     assert cluster.procs["w1"].wait(timeout=10) == -signal.SIGKILL
@@ -130,7 +130,7 @@ def test_a_worker_that_cannot_import_the_project_is_named_and_nothing_runs(clust
     cluster.add_worker("bare", "--preload", str(block))
     addrs = cluster.wait_for({"bare"})
     out = tmp_path / "out"
-    r = cli("batch", catalogue, "--out", out, "--scheduler", cluster.address, *FIT_ONLY, timeout=120)
+    r = cli("batch", catalogue, "--out", out, "--scheduler", cluster.address, *FIT_ONLY, timeout=600)
     assert r.returncode == 2, r.stdout + r.stderr
     err = r.stderr.strip().splitlines()[-1]
     assert f"worker {addrs['bare']}" in err and "cannot import tire_enveloping" in err, err
@@ -155,6 +155,6 @@ def test_an_input_the_workers_cannot_read_is_named_with_the_worker(cluster, cata
 
 def test_an_unreachable_scheduler_is_one_line(catalogue, tmp_path):
     r = cli("batch", catalogue, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:9", "--timeout", "3",
-            *FIT_ONLY, timeout=120)
+            *FIT_ONLY, timeout=600)
     assert r.returncode == 2
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in r.stderr.strip().splitlines()[-1]

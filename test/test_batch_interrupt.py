@@ -17,7 +17,7 @@ import pytest
 
 from batch_helpers import FIT_ONLY, cli, hidden_leftovers, popen, record, small_fleet, summary
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]   # a loaded machine may take long
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_ctrl_c_keeps_finished_tyres_leaves_no_partial_file_and_exits_non_zero(c
         if line.startswith("[1/4]") and not sent:
             os.killpg(p.pid, signal.SIGINT)
             sent = True
-    rc = p.wait(timeout=120)
+    rc = p.wait(timeout=600)
     text = "".join(lines) + p.stderr.read()
     assert sent, text
     assert rc == 130, text

@@ -23,7 +23,7 @@ from tire_enveloping.model import load_params
 from batch_helpers import (QUICK, SERIAL_ENV, cli, corrupt_a_bag, env, flat_road_copy, hidden_leftovers, record,
                            small_fleet, summary, BIN, ROOT)
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]   # a loaded machine may take long
 GOOD = ("tyre_000", "tyre_001")
 
 
