@@ -13,6 +13,7 @@ catalogue, and the scheduler's own cost per task.
     .venv/bin/python benchmarks/bench_batch.py                     # 12 tyres, full options (~2 h here)
     .venv/bin/python benchmarks/bench_batch.py --tyres 2 --small --quick   # a sanity run (minutes)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,9 +41,19 @@ def scheduler_overhead(n_round_trips: int = 200, n_burst: int = 1000) -> tuple[f
     import logging
 
     from distributed import Client, LocalCluster
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      host="127.0.0.1", silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
-        client.submit(noop, -1, pure=False).result()       # warm up: function shipped, workers ready
+
+    with (
+        LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            host="127.0.0.1",
+            silence_logs=logging.CRITICAL,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        client.submit(noop, -1, pure=False).result()  # warm up: function shipped, workers ready
         rt = []
         for i in range(n_round_trips):
             t0 = time.perf_counter()
@@ -73,8 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tyres", type=int, default=12)
     ap.add_argument("--small", action="store_true", help="test-sized tyres (1 load x 2 speeds, 301 samples a run)")
-    ap.add_argument("--quick", action="store_true", help="quick per-tyre options (2 fit stages, 5 generations, "
-                    "the quick diagnosis)")
+    ap.add_argument(
+        "--quick", action="store_true", help="quick per-tyre options (2 fit stages, 5 generations, the quick diagnosis)"
+    )
     ap.add_argument("--fleet", type=Path, help="reuse this fleet (else one is written to a temporary folder)")
     ap.add_argument("--keep", type=Path, help="keep the batch outputs under this folder")
     args = ap.parse_args(argv)
@@ -89,8 +101,10 @@ def main(argv: list[str] | None = None) -> int:
             opts = FleetOptions(loads_per_tyre=1, dx=2e-3, span=0.3) if args.small else FleetOptions()
             t0 = time.perf_counter()
             write_fleet(fleet, args.tyres, seed=2026, options=opts)
-            print(f"fleet: {args.tyres} tyres ({'test-sized' if args.small else 'full-size'}) written in "
-                  f"{time.perf_counter() - t0:.0f} s")
+            print(
+                f"fleet: {args.tyres} tyres ({'test-sized' if args.small else 'full-size'}) written in "
+                f"{time.perf_counter() - t0:.0f} s"
+            )
         load0 = os.getloadavg()[0]
         res = {}
         for w in (1, 2):
@@ -112,29 +126,42 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'tyres ok':<34}{len(ok[1]):>14d}{len(ok[2]):>14d}")
     print(f"{'mean task time per tyre [s]':<34}{statistics.mean(per[1]):>14.1f}{statistics.mean(per[2]):>14.1f}")
     print(f"{'max task time per tyre [s]':<34}{max(per[1]):>14.1f}{max(per[2]):>14.1f}")
-    print(f"speed-up --workers 2 over --workers 1: {speedup:.2f}x (target >= 1.7x: "
-          f"{'met' if speedup >= 1.7 else 'NOT met'}); load average {load0:.1f} before, {load1:.1f} after")
-    same = sum(a["status"] == b["status"] and a.get("diagnosis") == b.get("diagnosis")
-               for a, b in zip(res[1][1], res[2][1]))
+    print(
+        f"speed-up --workers 2 over --workers 1: {speedup:.2f}x (target >= 1.7x: "
+        f"{'met' if speedup >= 1.7 else 'NOT met'}); load average {load0:.1f} before, {load1:.1f} after"
+    )
+    same = sum(
+        a["status"] == b["status"] and a.get("diagnosis") == b.get("diagnosis") for a, b in zip(res[1][1], res[2][1])
+    )
     print(f"same status and diagnosis with 1 and 2 workers: {same} of {n} tyres")
-    print(f"scheduler: empty task round trip {rt_med:.2f} ms median ({rt_p90:.2f} ms p90); 1,000 empty tasks "
-          f"together {burst:.2f} ms each; {100 * rt_med / 1e3 / mean1:.4f} % of a tyre's {mean1:.1f} s")
+    print(
+        f"scheduler: empty task round trip {rt_med:.2f} ms median ({rt_p90:.2f} ms p90); 1,000 empty tasks "
+        f"together {burst:.2f} ms each; {100 * rt_med / 1e3 / mean1:.4f} % of a tyre's {mean1:.1f} s"
+    )
     key = fleet / "fleet.json"
-    if key.is_file():                               # the diagnoses against the fleet's answer key
+    if key.is_file():  # the diagnoses against the fleet's answer key
         import json
+
         truth = {t["name"]: set(t["effects"]) for t in json.loads(key.read_text())["tyres"]}
-        found = {r["tyre"]: {e.split("/")[0] for e in r["diagnosis"].split("+")} - {"none", ""}
-                 for r in ok[2] if r.get("diagnosis") is not None}
+        found = {
+            r["tyre"]: {e.split("/")[0] for e in r["diagnosis"].split("+")} - {"none", ""}
+            for r in ok[2]
+            if r.get("diagnosis") is not None
+        }
         exact = sum(found[t] == truth[t] for t in found)
         main = sum(bool(found[t] & truth[t]) or (not found[t] and not truth[t]) for t in found)
-        print(f"diagnosis against fleet.json (--workers 2): exact set of effects {exact} of {len(found)}, "
-              f"at least one true effect (or none for none) {main} of {len(found)}")
+        print(
+            f"diagnosis against fleet.json (--workers 2): exact set of effects {exact} of {len(found)}, "
+            f"at least one true effect (or none for none) {main} of {len(found)}"
+        )
     per_worker = math.ceil(1000 / 100)
-    start = res[1][0] - sum(per[1])            # cluster start, probe, summary: what is not a tyre's task
+    start = res[1][0] - sum(per[1])  # cluster start, probe, summary: what is not a tyre's task
     proj = per_worker * mean1 + max(0.0, start) + 1000 * burst / 1e3
-    print(f"projection, 1,000 tyres on 100 workers: {per_worker} tyres per worker x {mean1:.1f} s + "
-          f"{max(0.0, start):.0f} s start and summary + {1000 * burst / 1e3:.1f} s scheduler = "
-          f"{proj / 60:.1f} min (tyres as measured here; a worker as fast as one of these cores)")
+    print(
+        f"projection, 1,000 tyres on 100 workers: {per_worker} tyres per worker x {mean1:.1f} s + "
+        f"{max(0.0, start):.0f} s start and summary + {1000 * burst / 1e3:.1f} s scheduler = "
+        f"{proj / 60:.1f} min (tyres as measured here; a worker as fast as one of these cores)"
+    )
     return 0
 
 

@@ -3,6 +3,7 @@
 Test size: 1 load x 2 speeds, 301 samples a run (dx 2 mm over +-0.3 m), fit stages cam and
 softening with 5 generations, the quick diagnosis.
 """
+
 from __future__ import annotations
 
 import csv
@@ -45,8 +46,7 @@ def cli(*args: str | Path, timeout: float = 1500, **kw) -> subprocess.CompletedP
 
 def popen(*args: str | Path, **kw) -> subprocess.Popen:
     cmd = [str(BIN / "tire-enveloping"), *map(str, args)]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env(),
-                            **kw)
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env(), **kw)
 
 
 def summary(out: Path) -> dict[str, dict[str, str]]:
@@ -63,15 +63,16 @@ def corrupt_a_bag(tyre_dir: Path) -> Path:
     bag = sorted(tyre_dir.glob("*.mcap"))[0]
     data = bytearray(bag.read_bytes())
     n = len(data)
-    data[40:n - 40] = np.random.default_rng(0).integers(0, 256, n - 80, dtype=np.uint8).tobytes()
+    data[40 : n - 40] = np.random.default_rng(0).integers(0, 256, n - 80, dtype=np.uint8).tobytes()
     bag.write_bytes(bytes(data))
     return bag
 
 
 def flat_road_copy(src: Path, dst: Path) -> None:
     """The tyre at ``src`` with its runs replayed on a flat road (no obstacle in any run)."""
-    from tire_enveloping.io.bags import read_run, write_run
+    from tire_enveloping.io import read_run, write_run
     from tire_enveloping.model import Model, flat, load_params
+
     dst.mkdir()
     shutil.copy(src / "start.yaml", dst / "start.yaml")
     p = load_params(src / "start.yaml")
@@ -80,8 +81,7 @@ def flat_road_copy(src: Path, dst: Path) -> None:
     for bag in sorted(src.glob("*.mcap")):
         r = read_run(bag)
         fz = Model(p, road).simulate(r.x, r.z, r.t).fz + rng.normal(0.0, 5.0, r.x.size)
-        write_run(dst / bag.name, {"x": r.x, "z": r.z, "t": r.t, "fz": fz, "profile": (road.x, road.z)},
-                  layout="mcap")
+        write_run(dst / bag.name, {"x": r.x, "z": r.z, "t": r.t, "fz": fz, "profile": (road.x, road.z)}, layout="mcap")
 
 
 def hidden_leftovers(out: Path) -> list[Path]:

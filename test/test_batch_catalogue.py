@@ -1,11 +1,11 @@
 """The batch's pieces without Dask: catalogues (folder and manifest), options, the content
 hash, atomic per-tyre outputs, the summary's columns, the synthetic fleet, the progress lines."""
+
 from __future__ import annotations
 
 import io
 import json
 import os
-from pathlib import Path
 
 import pytest
 import yaml
@@ -32,6 +32,7 @@ def fleet(tmp_path_factory):
 
 # ----------------------------------------------------------------------------- catalogues
 
+
 def test_folder_catalogue_has_one_tyre_per_sub_folder_with_its_start_yaml_bags_and_options(fleet, tmp_path):
     cat_dir, key = fleet
     cat = read_catalogue(cat_dir)
@@ -47,6 +48,7 @@ def test_a_tyres_options_yaml_overrides_the_command_line(fleet, tmp_path):
     cat_dir, _ = fleet
     cat = tmp_path / "cat"
     import shutil
+
     shutil.copytree(cat_dir, cat)
     (cat / "tyre_000" / "options.yaml").write_text("form: thesis\nmaxiter: 7\neffects: softening,damping\n")
     c = read_catalogue(cat, TyreOptions(quick=True, maxiter=3))
@@ -58,11 +60,26 @@ def test_a_tyres_options_yaml_overrides_the_command_line(fleet, tmp_path):
 def test_manifest_lists_tyres_with_globs_defaults_and_per_tyre_options(fleet, tmp_path):
     cat_dir, _ = fleet
     m = tmp_path / "lab.yaml"
-    m.write_text(yaml.safe_dump({"defaults": {"quick": True}, "tyres": [
-        {"name": "A", "start": str(cat_dir / "tyre_000" / "start.yaml"), "bags": str(cat_dir / "tyre_000" / "*.mcap"),
-         "options": {"stages": ["cam"], "seed": 4}},
-        {"name": "B", "start": str(cat_dir / "tyre_001" / "start.yaml"),
-         "bags": [str(p) for p in sorted((cat_dir / "tyre_001").glob("*.mcap"))]}]}))
+    m.write_text(
+        yaml.safe_dump(
+            {
+                "defaults": {"quick": True},
+                "tyres": [
+                    {
+                        "name": "A",
+                        "start": str(cat_dir / "tyre_000" / "start.yaml"),
+                        "bags": str(cat_dir / "tyre_000" / "*.mcap"),
+                        "options": {"stages": ["cam"], "seed": 4},
+                    },
+                    {
+                        "name": "B",
+                        "start": str(cat_dir / "tyre_001" / "start.yaml"),
+                        "bags": [str(p) for p in sorted((cat_dir / "tyre_001").glob("*.mcap"))],
+                    },
+                ],
+            }
+        )
+    )
     c = read_catalogue(m, TyreOptions(maxiter=9))
     a, b = c.tyres
     assert c.kind == "manifest" and (a.name, b.name) == ("A", "B")
@@ -74,24 +91,45 @@ def test_manifest_lists_tyres_with_globs_defaults_and_per_tyre_options(fleet, tm
 def test_missing_start_yaml_and_unmatched_bag_glob_are_the_tyres_problem_not_the_batchs(fleet, tmp_path):
     cat_dir, _ = fleet
     m = tmp_path / "lab.yaml"
-    m.write_text(yaml.safe_dump({"tyres": [
-        {"name": "nostart", "start": "nowhere/start.yaml", "bags": str(cat_dir / "tyre_000" / "*.mcap")},
-        {"name": "nobags", "start": str(cat_dir / "tyre_001" / "start.yaml"), "bags": "none_*.mcap"}]}))
+    m.write_text(
+        yaml.safe_dump(
+            {
+                "tyres": [
+                    {"name": "nostart", "start": "nowhere/start.yaml", "bags": str(cat_dir / "tyre_000" / "*.mcap")},
+                    {"name": "nobags", "start": str(cat_dir / "tyre_001" / "start.yaml"), "bags": "none_*.mcap"},
+                ]
+            }
+        )
+    )
     a, b = read_catalogue(m).tyres
     assert "start YAML nowhere/start.yaml not found" in a.problem
     assert "no bag matches none_*.mcap" in b.problem
 
 
-@pytest.mark.parametrize("doc, message", [
-    ({"tyres": [{"name": "a/b", "start": "s.yaml", "bags": "x"}]}, "tyre name 'a/b'"),
-    ({"tyres": [{"name": "a", "start": "s.yaml", "bags": "x", "options": {"maxiters": 3}}]}, "unknown option 'maxiters'"),
-    ({"tyres": [{"name": "a", "start": "s.yaml", "bags": "x", "options": {"quick": "yes"}}]}, "'quick' must be true or false"),
-    ({"tyres": [{"name": "a", "start": "s.yaml", "bags": "x", "options": {"stages": "cam,fast"}}]}, "unknown fit stage(s) fast"),
-    ({"tyres": [{"name": "a", "start": "s.yaml", "bags": "x"}, {"name": "a", "start": "s.yaml", "bags": "y"}]},
-     "tyre name(s) a appear more than once"),
-    ({"tyre": []}, "a manifest is a mapping with a list 'tyres'"),
-    ({"tyres": [{"name": "a", "bags": "x"}]}, "'start' (the start tyre YAML's path) is required"),
-])
+@pytest.mark.parametrize(
+    "doc, message",
+    [
+        ({"tyres": [{"name": "a/b", "start": "s.yaml", "bags": "x"}]}, "tyre name 'a/b'"),
+        (
+            {"tyres": [{"name": "a", "start": "s.yaml", "bags": "x", "options": {"maxiters": 3}}]},
+            "unknown option 'maxiters'",
+        ),
+        (
+            {"tyres": [{"name": "a", "start": "s.yaml", "bags": "x", "options": {"quick": "yes"}}]},
+            "'quick' must be true or false",
+        ),
+        (
+            {"tyres": [{"name": "a", "start": "s.yaml", "bags": "x", "options": {"stages": "cam,fast"}}]},
+            "unknown fit stage(s) fast",
+        ),
+        (
+            {"tyres": [{"name": "a", "start": "s.yaml", "bags": "x"}, {"name": "a", "start": "s.yaml", "bags": "y"}]},
+            "tyre name(s) a appear more than once",
+        ),
+        ({"tyre": []}, "a manifest is a mapping with a list 'tyres'"),
+        ({"tyres": [{"name": "a", "bags": "x"}]}, "'start' (the start tyre YAML's path) is required"),
+    ],
+)
 def test_a_malformed_manifest_is_one_error_naming_the_tyre_and_key(tmp_path, doc, message):
     m = tmp_path / "lab.yaml"
     m.write_text(yaml.safe_dump(doc))
@@ -102,6 +140,7 @@ def test_a_malformed_manifest_is_one_error_naming_the_tyre_and_key(tmp_path, doc
 
 def test_content_hash_follows_bag_bytes_and_options_not_the_file_times(fleet, tmp_path):
     import shutil
+
     cat = tmp_path / "cat"
     shutil.copytree(fleet[0], cat)
     job = read_catalogue(cat).tyres[0]
@@ -118,6 +157,7 @@ def test_content_hash_follows_bag_bytes_and_options_not_the_file_times(fleet, tm
 
 
 # ----------------------------------------------------------------------------- outputs
+
 
 def _outcome(job, status="ok", kind=""):
     o = TyreOutcome(job.name, job.digest, status=status, kind=kind, reason="" if status == "ok" else "broken")
@@ -136,8 +176,8 @@ def test_tyre_outputs_are_swapped_in_whole_and_a_current_record_is_recognised(fl
     o2.files = {"fitted.yaml": "a: 2\n"}
     write_tyre(out, job, o2, make_record(job, o2, run_id="r2", wall_s=1.0))
     assert (out / job.name / "fitted.yaml").read_text() == "a: 2\n"
-    assert not (out / job.name / "log.txt").exists()         # the folder is replaced, not merged
-    assert [p.name for p in out.iterdir()] == [job.name]        # no temporary folder left
+    assert not (out / job.name / "log.txt").exists()  # the folder is replaced, not merged
+    assert [p.name for p in out.iterdir()] == [job.name]  # no temporary folder left
     (out / job.name / "fitted.yaml").unlink()
     assert not is_current(record_of(out, job.name), job, out)  # a listed file is missing
 
@@ -165,17 +205,31 @@ def test_a_swap_cut_between_its_two_renames_is_put_back_on_the_next_run(tmp_path
 
 
 def test_summary_has_the_moved_parameters_eps_per_stage_and_the_status_reason():
-    ok = {"tyre": "t1", "status": "ok", "retries": 1, "worker": "tcp://w", "wall_s": 3.0,
-          "values": {"runs": 2, "nominal_load_n": 4400.0, "eps_start_pct": 3.0, "eps_cam_pct": 0.5,
-                     "eps_softening_pct": 0.2, "diagnosis": "softening/global", "heldout_before_pct": 0.4,
-                     "heldout_after_pct": 0.1, "scoring": "heldout",
-                     "start_params": {"cam.a_e": 0.4, "cam.c_e": 1.5, "softening.deadband": 2e-5},
-                     "fitted_params": {"cam.a_e": 0.41, "cam.c_e": 1.5, "softening.deadband": 2e-5}},
-          "seconds": {"fit": 1.0, "diagnose": 2.0}}
+    ok = {
+        "tyre": "t1",
+        "status": "ok",
+        "retries": 1,
+        "worker": "tcp://w",
+        "wall_s": 3.0,
+        "values": {
+            "runs": 2,
+            "nominal_load_n": 4400.0,
+            "eps_start_pct": 3.0,
+            "eps_cam_pct": 0.5,
+            "eps_softening_pct": 0.2,
+            "diagnosis": "softening/global",
+            "heldout_before_pct": 0.4,
+            "heldout_after_pct": 0.1,
+            "scoring": "heldout",
+            "start_params": {"cam.a_e": 0.4, "cam.c_e": 1.5, "softening.deadband": 2e-5},
+            "fitted_params": {"cam.a_e": 0.41, "cam.c_e": 1.5, "softening.deadband": 2e-5},
+        },
+        "seconds": {"fit": 1.0, "diagnose": 2.0},
+    }
     bad = {"tyre": "t2", "status": "failed", "stage": "bags", "reason": "x.mcap: is not an MCAP file"}
     cols, table = rows([ok, bad])
     assert cols[:5] == ["tyre", "status", "nominal_load_n", "runs", "cam.a_e"]
-    assert "cam.c_e" not in cols and "softening.deadband" not in cols     # not moved by any fit
+    assert "cam.c_e" not in cols and "softening.deadband" not in cols  # not moved by any fit
     assert cols.index("eps_start_pct") < cols.index("eps_cam_pct") < cols.index("eps_softening_pct")
     for c in ("diagnosis", "heldout_before_pct", "heldout_after_pct", "wall_s", "worker", "retries"):
         assert c in cols
@@ -185,6 +239,7 @@ def test_summary_has_the_moved_parameters_eps_per_stage_and_the_status_reason():
 
 
 # ----------------------------------------------------------------------------- the fleet
+
 
 def test_fleet_writes_a_catalogue_the_batch_reads_and_an_answer_key(fleet):
     cat_dir, key = fleet
@@ -197,10 +252,12 @@ def test_fleet_writes_a_catalogue_the_batch_reads_and_an_answer_key(fleet):
         for eff in t["effects"]:
             assert t["params"][f"{eff}.enabled"] is True
     from tire_enveloping.model import load_params
+
     start = load_params(cat_dir / key["tyres"][0]["name"] / "start.yaml")
     assert start.enabled_effects() == []
-    assert start.tire.vertical_stiffness == pytest.approx(key["tyres"][0]["params"]["tire.vertical_stiffness"],
-                                                          rel=1e-12)
+    assert start.tire.vertical_stiffness == pytest.approx(
+        key["tyres"][0]["params"]["tire.vertical_stiffness"], rel=1e-12
+    )
 
 
 def test_fleet_tyre_i_depends_on_the_seed_and_i_only(fleet, tmp_path):
@@ -229,6 +286,7 @@ def test_small_fleet_has_the_test_size(tmp_path):
 
 # ----------------------------------------------------------------------------- progress
 
+
 class _Tty(io.StringIO):
     def isatty(self) -> bool:
         return True
@@ -250,6 +308,7 @@ def test_progress_lines_are_printed_above_the_bar_on_a_terminal_and_alone_elsewh
 
 def test_a_second_batch_into_the_same_output_folder_is_refused(fleet, tmp_path):
     from tire_enveloping.batch.engine import _locked, run_batch
+
     out = tmp_path / "out"
     out.mkdir()
     cat = read_catalogue(fleet[0])

@@ -5,10 +5,10 @@ Pinned: a worker SIGKILLed mid-run has its tyre rerun on the other worker and ev
 result arrives (the summary counts the rerun); a worker that cannot import the project is
 named before anything runs; an input the workers cannot read is named with the worker.
 """
+
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import time
@@ -22,7 +22,7 @@ from tire_enveloping.batch.errors import BatchError
 
 from batch_helpers import BIN, FIT_ONLY, env, popen, cli, hidden_leftovers, small_fleet, summary
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]   # a loaded machine may take long
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]  # a loaded machine may take long
 START_S = 60.0
 
 
@@ -36,8 +36,21 @@ class Cluster:
         self.procs: dict[str, subprocess.Popen] = {}
         log = (tmp / "scheduler.log").open("w")
         self.procs["scheduler"] = subprocess.Popen(
-            [str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-             "--scheduler-file", str(self.file)], stdout=log, stderr=subprocess.STDOUT, env=env())
+            [
+                str(BIN / "dask"),
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(self.file),
+            ],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=env(),
+        )
         end = time.monotonic() + START_S
         while not self.file.is_file() and time.monotonic() < end:
             time.sleep(0.1)
@@ -50,13 +63,30 @@ class Cluster:
     def add_worker(self, name: str, *extra: str) -> None:
         log = (self.tmp / f"{name}.log").open("w")
         self.procs[name] = subprocess.Popen(
-            [str(BIN / "dask"), "worker", "--scheduler-file", str(self.file), "--name", name, "--nthreads", "1",
-             "--no-nanny", "--no-dashboard", "--host", "127.0.0.1", *extra],
-            stdout=log, stderr=subprocess.STDOUT, env=env())
+            [
+                str(BIN / "dask"),
+                "worker",
+                "--scheduler-file",
+                str(self.file),
+                "--name",
+                name,
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+                "--host",
+                "127.0.0.1",
+                *extra,
+            ],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=env(),
+        )
 
     def wait_for(self, names: set[str]) -> dict[str, str]:
         """Worker name -> address once every named worker is connected."""
         from distributed import Client
+
         with Client(self.address, timeout=START_S) as c:
             end = time.monotonic() + START_S
             while time.monotonic() < end:
@@ -105,7 +135,7 @@ def test_a_worker_killed_mid_run_has_its_tyre_rerun_and_every_tyre_finishes(clus
     for line in p.stdout:
         lines.append(line)
         if line.startswith("[1/4]") and killed_at is None:
-            time.sleep(1.0)                           # both workers are on a tyre again
+            time.sleep(1.0)  # both workers are on a tyre again
             cluster.procs["w1"].send_signal(signal.SIGKILL)
             killed_at = len(lines)
     rc = p.wait(timeout=1500)
@@ -117,9 +147,9 @@ def test_a_worker_killed_mid_run_has_its_tyre_rerun_and_every_tyre_finishes(clus
     assert sorted(rows) == ["tyre_000", "tyre_001", "tyre_002", "tyre_003"]
     assert all(r["status"] == "ok" for r in rows.values()), rows
     rerun = [t for t, r in rows.items() if int(r["retries"]) >= 1]
-    assert rerun, text                               # the killed worker's tyre ran again ...
+    assert rerun, text  # the killed worker's tyre ran again ...
     for t in rerun:
-        assert rows[t]["worker"] == addrs["w2"]      # ... on the worker that was left
+        assert rows[t]["worker"] == addrs["w2"]  # ... on the worker that was left
     assert "rerun 1x after its worker died" in text
     assert not hidden_leftovers(out)
 
@@ -140,6 +170,7 @@ def test_a_worker_that_cannot_import_the_project_is_named_and_nothing_runs(clust
 
 def test_an_input_the_workers_cannot_read_is_named_with_the_worker(cluster, catalogue):
     from distributed import Client
+
     cluster.add_worker("w1")
     addrs = cluster.wait_for({"w1"})
     good = read_catalogue(catalogue).tyres[0]
@@ -154,7 +185,17 @@ def test_an_input_the_workers_cannot_read_is_named_with_the_worker(cluster, cata
 
 
 def test_an_unreachable_scheduler_is_one_line(catalogue, tmp_path):
-    r = cli("batch", catalogue, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:9", "--timeout", "3",
-            *FIT_ONLY, timeout=600)
+    r = cli(
+        "batch",
+        catalogue,
+        "--out",
+        tmp_path / "out",
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+        "--timeout",
+        "3",
+        *FIT_ONLY,
+        timeout=600,
+    )
     assert r.returncode == 2
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in r.stderr.strip().splitlines()[-1]

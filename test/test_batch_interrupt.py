@@ -6,6 +6,7 @@ process, exits non-zero, and a rerun finishes only the rest; a tyre that exceeds
 fails with a message naming the limit while the other tyres finish; a limit below what an idle
 worker needs is refused before anything runs.
 """
+
 from __future__ import annotations
 
 import os
@@ -17,7 +18,7 @@ import pytest
 
 from batch_helpers import FIT_ONLY, cli, hidden_leftovers, popen, record, small_fleet, summary
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]   # a loaded machine may take long
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]  # a loaded machine may take long
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +63,7 @@ def test_ctrl_c_keeps_finished_tyres_leaves_no_partial_file_and_exits_non_zero(c
     assert _gone(p.pid), "a process of the batch (a worker) outlived it"
     done = [d.name for d in out.iterdir() if d.is_dir() and not d.name.startswith(".")]
     assert done, text
-    for t in done:                                   # every tyre folder there is complete
+    for t in done:  # every tyre folder there is complete
         rec = record(out, t)
         assert rec["status"] == "ok"
         assert all((out / t / f).is_file() for f in rec["files"])
@@ -82,24 +83,34 @@ def test_ctrl_c_keeps_finished_tyres_leaves_no_partial_file_and_exits_non_zero(c
 
 def _huge_tyre(cat: Path, like: Path, samples: int) -> None:
     """A tyre with one run of ``samples`` samples (the fast model: quick to make)."""
-    from tire_enveloping.io.bags import write_run
+    from tire_enveloping.io import write_run
     from tire_enveloping.model import load_params, trapezoidal_cleat
     from tire_enveloping.synth import RunSpec, generate_run
+
     d = cat / "huge"
     d.mkdir()
     (d / "start.yaml").write_text((like / "start.yaml").read_text())
     p = load_params(d / "start.yaml")
     road = trapezoidal_cleat(0.010, 0.050, 45.0, 0.0, -0.8, 0.8)
-    m = generate_run(p, road, RunSpec(p.tire.nominal_load, 0.01, -0.3, 0.3, 0.6 / (samples - 1), 5.0, "force", 1),
-                     "long", algorithm="fast")
-    write_run(d / "run_long.mcap", {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
-              layout="mcap", compression="zstd")
+    m = generate_run(
+        p,
+        road,
+        RunSpec(p.tire.nominal_load, 0.01, -0.3, 0.3, 0.6 / (samples - 1), 5.0, "force", 1),
+        "long",
+        algorithm="fast",
+    )
+    write_run(
+        d / "run_long.mcap",
+        {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
+        layout="mcap",
+        compression="zstd",
+    )
 
 
 def test_a_tyre_over_the_memory_limit_fails_with_the_limit_named_and_the_others_finish(tmp_path):
     cat = tmp_path / "cat"
     small_fleet(cat, 1, seed=22)
-    _huge_tyre(cat, cat / "tyre_000", 400_001)       # its reading alone passes 300 MB within seconds
+    _huge_tyre(cat, cat / "tyre_000", 400_001)  # its reading alone passes 300 MB within seconds
     out = tmp_path / "out"
     r = cli("batch", cat, "--out", out, "--workers", "1", "--memory-limit", "300MB", "--retries", "1", *FIT_ONLY)
     assert r.returncode == 1, r.stdout + r.stderr

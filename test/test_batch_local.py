@@ -8,22 +8,21 @@ run alone on that YAML; the three bad tyres fail with their reasons while the re
 exit status is non-zero and the last line counts the failures; a rerun recomputes nothing, a
 rerun after deleting one tyre's outputs recomputes that one only, --force redoes a tyre.
 """
+
 from __future__ import annotations
 
 import json
 import math
 import shutil
-import subprocess
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
 from tire_enveloping.model import load_params
 
-from batch_helpers import (QUICK, SERIAL_ENV, cli, corrupt_a_bag, env, flat_road_copy, hidden_leftovers, record,
-                           small_fleet, summary, BIN, ROOT)
+from batch_helpers import QUICK, cli, corrupt_a_bag, flat_road_copy, hidden_leftovers, record, small_fleet, summary
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]   # a loaded machine may take long
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]  # a loaded machine may take long
 GOOD = ("tyre_000", "tyre_001")
 
 
@@ -57,7 +56,7 @@ def test_batch_runs_every_tyre_and_reports_one_row_each(batch):
     index = (out / "index.html").read_text()
     assert "tyre_000/diagnosis.html" in index and "<img" in index
     assert not hidden_leftovers(out)
-    assert "\r" not in r.stderr          # no bar when stderr is not a terminal
+    assert "\r" not in r.stderr  # no bar when stderr is not a terminal
 
 
 def test_bad_tyres_fail_with_their_reasons_the_rest_finish_and_the_exit_is_non_zero(batch):
@@ -68,7 +67,7 @@ def test_bad_tyres_fail_with_their_reasons_the_rest_finish_and_the_exit_is_non_z
     assert batch["corrupt"].name in rows["corrupt"]["status"]
     assert rows["nostart"]["status"].startswith("failed: inputs: no start YAML (start.yaml) in ")
     assert rows["flat"]["status"].startswith("failed: diagnose: no run crosses an obstacle")
-    assert (out / "flat" / "fitted.yaml").is_file()       # what finished before the failure is kept
+    assert (out / "flat" / "fitted.yaml").is_file()  # what finished before the failure is kept
     last = r.stdout.strip().splitlines()[-1]
     assert "2 ok" in last and "3 failed" in last, last
     for t in ("corrupt", "nostart", "flat"):
@@ -86,11 +85,32 @@ def test_each_tyre_equals_fit_and_diagnose_run_alone_with_one_worker(batch, tmp_
     def alone(t):
         bags = sorted((cat / t).glob("*.mcap"))
         fitted = tmp_path / f"{t}.yaml"
-        f = cli("fit", *bags, "--params", cat / t / "start.yaml", "--out", fitted, "--workers", "1",
-                "--stages", "cam,softening", "--maxiter", "5")
+        f = cli(
+            "fit",
+            *bags,
+            "--params",
+            cat / t / "start.yaml",
+            "--out",
+            fitted,
+            "--workers",
+            "1",
+            "--stages",
+            "cam,softening",
+            "--maxiter",
+            "5",
+        )
         assert f.returncode == 0, f.stderr
-        d = cli("diagnose", *bags, "--params", out / t / "fitted.yaml", "--json", tmp_path / f"{t}.json",
-                "--workers", "1", "--quick")
+        d = cli(
+            "diagnose",
+            *bags,
+            "--params",
+            out / t / "fitted.yaml",
+            "--json",
+            tmp_path / f"{t}.json",
+            "--workers",
+            "1",
+            "--quick",
+        )
         assert d.returncode == 0, d.stderr
         return fitted, json.loads((tmp_path / f"{t}.json").read_text())
 
@@ -107,8 +127,9 @@ def test_each_tyre_equals_fit_and_diagnose_run_alone_with_one_worker(batch, tmp_
         mine = json.loads((out / t / "diagnosis.json").read_text())
         assert mine["diagnosis"]["effects"] == diag["diagnosis"]["effects"]
         assert mine["diagnosis"].get("variants") == diag["diagnosis"].get("variants")
-        assert [(e["name"], e["variant"], e["significant"]) for e in mine["effects"]] == \
-            [(e["name"], e["variant"], e["significant"]) for e in diag["effects"]]
+        assert [(e["name"], e["variant"], e["significant"]) for e in mine["effects"]] == [
+            (e["name"], e["variant"], e["significant"]) for e in diag["effects"]
+        ]
         for k in ("heldout_error_before_pct", "heldout_error_after_pct"):
             assert math.isclose(mine["diagnosis"][k], diag["diagnosis"][k], rel_tol=1e-9), k
 
@@ -124,16 +145,16 @@ def test_rerun_recomputes_nothing_and_after_deleting_one_tyre_only_that_one(batc
     assert "4 up to date, 1 to run" in r.stdout, r.stdout + r.stderr
     after = {t: record(out, t)["run"] for t in before}
     assert after["tyre_001"] != before["tyre_001"]
-    assert {t: v for t, v in after.items() if t != "tyre_001"} == \
-        {t: v for t, v in before.items() if t != "tyre_001"}
+    assert {t: v for t, v in after.items() if t != "tyre_001"} == {t: v for t, v in before.items() if t != "tyre_001"}
     assert summary(out)["tyre_001"]["status"] == "ok"
 
 
 def test_force_redoes_a_tyre_whose_result_is_up_to_date(batch, tmp_path):
     cat, out = batch["cat"], batch["out"]
     manifest = tmp_path / "one.yaml"
-    manifest.write_text(f"tyres:\n  - name: corrupt\n    start: {cat / 'corrupt' / 'start.yaml'}\n"
-                        f"    bags: {cat / 'corrupt'}/*.mcap\n")
+    manifest.write_text(
+        f"tyres:\n  - name: corrupt\n    start: {cat / 'corrupt' / 'start.yaml'}\n    bags: {cat / 'corrupt'}/*.mcap\n"
+    )
     before = record(out, "corrupt")["run"]
     r = cli("batch", manifest, "--out", out, "--workers", "1", *QUICK)
     assert "1 up to date, 0 to run" in r.stdout, r.stdout + r.stderr

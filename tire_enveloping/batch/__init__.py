@@ -6,10 +6,21 @@ current (one Dask task per tyre) and writes ``out/<tyre>/``, ``summary.csv`` and
 ``index.html``; ``write_fleet`` makes a synthetic catalogue with an answer key. Dask is
 imported only when a batch runs.
 """
+
 from .catalogue import Catalogue, TyreJob, TyreOptions, read_catalogue
 from .engine import BatchReport, EngineOptions, run_batch
 from .errors import BatchError
 from .fleet import FleetOptions, write_fleet
 
-__all__ = ["BatchError", "BatchReport", "Catalogue", "EngineOptions", "FleetOptions", "TyreJob", "TyreOptions",
-           "read_catalogue", "run_batch", "write_fleet"]
+__all__ = [
+    "BatchError",
+    "BatchReport",
+    "Catalogue",
+    "EngineOptions",
+    "FleetOptions",
+    "TyreJob",
+    "TyreOptions",
+    "read_catalogue",
+    "run_batch",
+    "write_fleet",
+]

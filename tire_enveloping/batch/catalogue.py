@@ -23,6 +23,7 @@ The **content hash** of a tyre covers the bytes of its start YAML and of every b
 contents; every file of a rosbag2 folder), its options and the batch format version: a rerun
 skips a tyre whose hash matches the one stored beside its results.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -38,7 +39,7 @@ import yaml
 
 from .errors import BatchError
 
-FORMAT_VERSION = 1                 # bump when a tyre's outputs change for the same inputs
+FORMAT_VERSION = 1  # bump when a tyre's outputs change for the same inputs
 START_NAMES = ("start.yaml", "start.yml")
 OPTIONS_NAME = "options.yaml"
 _NAME_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
@@ -49,15 +50,15 @@ _STAGES = ("cam", "softening", "joint")
 class TyreOptions:
     """What a tyre's fit and diagnosis are run with (the ``fit`` / ``diagnose`` options)."""
 
-    stages: tuple[str, ...] = _STAGES      # fit stages
-    form: str = "nested"                   # softening force law fitted
-    offset: bool = False                   # per-run force offset nuisance in the fit
-    seed: int = 0                          # fit and diagnosis seed
-    maxiter: int = 60                      # DE generations per fit stage
-    quick: bool = False                    # diagnosis: a first look
-    effects: tuple[str, ...] | None = None # diagnosis candidates (None: every registered effect)
-    strict: bool = False                   # a truncated bag is an error
-    diagnose: bool = True                  # diagnose the fitted tyre
+    stages: tuple[str, ...] = _STAGES  # fit stages
+    form: str = "nested"  # softening force law fitted
+    offset: bool = False  # per-run force offset nuisance in the fit
+    seed: int = 0  # fit and diagnosis seed
+    maxiter: int = 60  # DE generations per fit stage
+    quick: bool = False  # diagnosis: a first look
+    effects: tuple[str, ...] | None = None  # diagnosis candidates (None: every registered effect)
+    strict: bool = False  # a truncated bag is an error
+    diagnose: bool = True  # diagnose the fitted tyre
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -102,8 +103,9 @@ def _coerce(key: str, v: Any, where: str) -> Any:
         stages = _names(v, key, where)
         bad = [s for s in stages if s not in _STAGES]
         if bad or not stages:
-            raise BatchError(f"{where}: unknown fit stage(s) {', '.join(bad) or '(none given)'} "
-                             f"(known: {', '.join(_STAGES)})")
+            raise BatchError(
+                f"{where}: unknown fit stage(s) {', '.join(bad) or '(none given)'} (known: {', '.join(_STAGES)})"
+            )
         return stages
     if key == "effects":
         return None if v is None else _names(v, key, where)
@@ -118,9 +120,9 @@ class TyreJob:
     start: Path
     bags: tuple[Path, ...]
     options: TyreOptions
-    source: str                         # where the tyre was declared (folder or manifest entry)
-    problem: str | None = None          # a reason it fails before running (missing start YAML, ...)
-    digest: str = ""                    # content hash (see the module doc)
+    source: str  # where the tyre was declared (folder or manifest entry)
+    problem: str | None = None  # a reason it fails before running (missing start YAML, ...)
+    digest: str = ""  # content hash (see the module doc)
 
     @property
     def inputs(self) -> list[Path]:
@@ -130,12 +132,13 @@ class TyreJob:
 @dataclass
 class Catalogue:
     path: Path
-    kind: str                           # 'folder' or 'manifest'
+    kind: str  # 'folder' or 'manifest'
     tyres: list[TyreJob] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
 
 # ----------------------------------------------------------------------------- reading
+
 
 def _is_rosbag2_dir(p: Path) -> bool:
     return p.is_dir() and (p / "metadata.yaml").is_file()
@@ -163,13 +166,15 @@ def _load_yaml(path: Path, what: str) -> Any:
         raise BatchError(f"{path}: {what} is not valid YAML ({' '.join(str(e).split())})") from None
 
 
-RESERVED = ("summary.csv", "index.html")       # the batch's own files in the output folder
+RESERVED = ("summary.csv", "index.html")  # the batch's own files in the output folder
 
 
 def _check_name(name: Any, where: str) -> str:
     if not isinstance(name, str) or not _NAME_OK.match(name):
-        raise BatchError(f"{where}: tyre name {name!r} must be letters, digits, '.', '_', '+', '-' "
-                         "(it names the tyre's output folder)")
+        raise BatchError(
+            f"{where}: tyre name {name!r} must be letters, digits, '.', '_', '+', '-' "
+            "(it names the tyre's output folder)"
+        )
     if name in RESERVED:
         raise BatchError(f"{where}: tyre name {name!r} is the name of one of the batch's own outputs")
     return name
@@ -229,8 +234,11 @@ def _manifest_catalogue(path: Path, defaults: TyreOptions) -> Catalogue:
         problem = None
         for pat in patterns:
             full = str(base / pat)
-            hits = sorted(Path(h) for h in glob.glob(full)) if glob.has_magic(pat) else (
-                [Path(full)] if Path(full).exists() else [])
+            hits = (
+                sorted(Path(h) for h in glob.glob(full))
+                if glob.has_magic(pat)
+                else ([Path(full)] if Path(full).exists() else [])
+            )
             if not hits:
                 problem = problem or f"no bag matches {pat} (in {base})"
             bags.extend(h.resolve() for h in hits)
@@ -254,13 +262,16 @@ def read_catalogue(path: Path, defaults: TyreOptions = TyreOptions()) -> Catalog
     if dup:
         raise BatchError(f"{path}: tyre name(s) {', '.join(dup)} appear more than once")
     if not cat.tyres:
-        raise BatchError(f"{path}: no tyre in the catalogue (a tyre is a folder with start.yaml and its bags, "
-                         "or an entry of a manifest's 'tyres')")
+        raise BatchError(
+            f"{path}: no tyre in the catalogue (a tyre is a folder with start.yaml and its bags, "
+            "or an entry of a manifest's 'tyres')"
+        )
     cat.tyres = [dataclasses.replace(t, digest=content_hash(t)) for t in cat.tyres]
     return cat
 
 
 # ----------------------------------------------------------------------------- hashing
+
 
 def _file_digest(path: Path) -> str:
     h = hashlib.sha256()
@@ -281,8 +292,11 @@ def _input_digest(path: Path) -> str | None:
 
 def content_hash(job: TyreJob) -> str:
     """SHA-256 over the tyre's inputs (names and bytes), options and FORMAT_VERSION."""
-    blob = {"format": FORMAT_VERSION, "options": job.options.to_dict(),
-            "start": _input_digest(job.start),
-            "bags": [[b.name, _input_digest(b)] for b in job.bags],
-            "problem": job.problem}
+    blob = {
+        "format": FORMAT_VERSION,
+        "options": job.options.to_dict(),
+        "start": _input_digest(job.start),
+        "bags": [[b.name, _input_digest(b)] for b in job.bags],
+        "problem": job.problem,
+    }
     return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()

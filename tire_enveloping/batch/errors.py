@@ -1,4 +1,5 @@
 """The batch subpackage's one error class."""
+
 from __future__ import annotations
 
 

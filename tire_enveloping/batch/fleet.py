@@ -10,6 +10,7 @@ starts), ``DIR/<tyre>/*.mcap`` and ``runs.yaml``, and ``DIR/fleet.json``, the an
 tyre's true parameters and effects). Tyre i's draws depend on (seed, i) only, so the first
 tyres of a larger fleet are those of a smaller one.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,33 +32,45 @@ from .errors import BatchError
 
 ROOT = Path(__file__).resolve().parents[2]
 BASES = {"tire_a": ROOT / "config" / "tire_a.yaml", "tire_b": ROOT / "config" / "tire_b.yaml"}
-LOAD_FACTORS = (0.8, 1.14, 1.36)     # loads / nominal load (the thesis' 3500, 5000, 6000 N of Tire A's 4400 N)
+LOAD_FACTORS = (0.8, 1.14, 1.36)  # loads / nominal load (the thesis' 3500, 5000, 6000 N of Tire A's 4400 N)
 P_SOFTENING, P_HYSTERESIS, P_DAMPING = 0.8, 0.25, 0.25
 # relative spread (uniform, +-) of the drawn parameters around the base's
-SPREAD = {"tire.vertical_stiffness": 0.10, "tire.nominal_load": 0.15, "tire.q_fz1": 0.10, "tire.q_fz2": 0.20,
-          "tire.q_ra1": 0.10, "tire.q_ra2": 0.10, "cam.a_e": 0.10, "cam.b_e": 0.10, "cam.c_e": 0.08,
-          "cam.p_ls": 0.08, "softening.b": 0.20, "softening.c": 0.15}
+SPREAD = {
+    "tire.vertical_stiffness": 0.10,
+    "tire.nominal_load": 0.15,
+    "tire.q_fz1": 0.10,
+    "tire.q_fz2": 0.20,
+    "tire.q_ra1": 0.10,
+    "tire.q_ra2": 0.10,
+    "cam.a_e": 0.10,
+    "cam.b_e": 0.10,
+    "cam.c_e": 0.08,
+    "cam.p_ls": 0.08,
+    "softening.b": 0.20,
+    "softening.c": 0.15,
+}
 
 
 @dataclass(frozen=True)
 class FleetOptions:
     """How each tyre's runs are made (the ``synth`` options)."""
 
-    loads_per_tyre: int = 3              # loads: nominal x LOAD_FACTORS (one: the middle one)
+    loads_per_tyre: int = 3  # loads: nominal x LOAD_FACTORS (one: the middle one)
     speeds: tuple[float, ...] = (0.01, 1.0)
-    dx: float = 5e-4                     # sample spacing [m]
-    span: float = 0.4                    # runs from -span to +span around the cleat [m]
-    noise: float = 5.0                   # force noise sigma [N]
+    dx: float = 5e-4  # sample spacing [m]
+    span: float = 0.4  # runs from -span to +span around the cleat [m]
+    noise: float = 5.0  # force noise sigma [N]
     load_definition: str = "force"
-    cleat: tuple[float, float, float] = (0.010, 0.050, 45.0)   # height [m], base [m], bevel [deg]
+    cleat: tuple[float, float, float] = (0.010, 0.050, 45.0)  # height [m], base [m], bevel [deg]
     compression: str = "zstd"
 
     def load_factors(self) -> tuple[float, ...]:
         k = self.loads_per_tyre
         if k < 1:
             raise BatchError("--loads-per-tyre must be at least 1")
-        return (LOAD_FACTORS[1],) if k == 1 else tuple(float(v) for v in np.linspace(LOAD_FACTORS[0],
-                                                                                      LOAD_FACTORS[-1], k))
+        return (
+            (LOAD_FACTORS[1],) if k == 1 else tuple(float(v) for v in np.linspace(LOAD_FACTORS[0], LOAD_FACTORS[-1], k))
+        )
 
 
 def draw_tyre(base: ModelParams, rng: np.random.Generator) -> tuple[ModelParams, list[str]]:
@@ -96,10 +109,18 @@ def tyre_names(n: int) -> list[str]:
     return [f"tyre_{i:0{width}d}" for i in range(n)]
 
 
-def write_fleet(out: Path, n: int, *, seed: int = 0, options: FleetOptions = FleetOptions(),
-                bases: Sequence[Path] | None = None, progress: bool | None = None) -> dict[str, Any]:
+def write_fleet(
+    out: Path,
+    n: int,
+    *,
+    seed: int = 0,
+    options: FleetOptions = FleetOptions(),
+    bases: Sequence[Path] | None = None,
+    progress: bool | None = None,
+) -> dict[str, Any]:
     """Write a catalogue of ``n`` synthetic tyres and its answer key; returns the key."""
-    from ..io.bags import write_run
+    from ..io import write_run
+
     if n < 1:
         raise BatchError("--fleet needs at least one tyre")
     if out.exists():
@@ -113,11 +134,22 @@ def write_fleet(out: Path, n: int, *, seed: int = 0, options: FleetOptions = Fle
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent.resolve()))
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)           # as mkdir would make it (mkdtemp makes it 0700)
-    key: dict[str, Any] = {"seed": seed, "tyres_n": n, "generator": {
-        "loads_per_nominal": list(factors), "speeds_mps": list(options.speeds), "dx_m": options.dx,
-        "span_m": options.span, "noise_n": options.noise, "load_definition": options.load_definition,
-        "cleat": {"height_m": h, "base_m": width, "bevel_deg": bevel}, "algorithm": "reference"}, "tyres": []}
+    os.chmod(tmp, 0o777 & ~umask)  # as mkdir would make it (mkdtemp makes it 0700)
+    key: dict[str, Any] = {
+        "seed": seed,
+        "tyres_n": n,
+        "generator": {
+            "loads_per_nominal": list(factors),
+            "speeds_mps": list(options.speeds),
+            "dx_m": options.dx,
+            "span_m": options.span,
+            "noise_n": options.noise,
+            "load_definition": options.load_definition,
+            "cleat": {"height_m": h, "base_m": width, "bevel_deg": bevel},
+            "algorithm": "reference",
+        },
+        "tyres": [],
+    }
     try:
         names = tyre_names(n)
         with Progress(n * len(factors) * len(options.speeds), "synth fleet", enabled=progress) as bar:
@@ -127,9 +159,15 @@ def write_fleet(out: Path, n: int, *, seed: int = 0, options: FleetOptions = Fle
                 truth, effects = draw_tyre(base, rng)
                 folder = tmp / name
                 folder.mkdir()
-                (folder / "start.yaml").write_text(dump_params(start_params(truth, base), header=(
-                    f"Start of tyre {name} (synth --fleet, seed {seed}): its static law, the cam of {base_name}, "
-                    "effects off")))
+                (folder / "start.yaml").write_text(
+                    dump_params(
+                        start_params(truth, base),
+                        header=(
+                            f"Start of tyre {name} (synth --fleet, seed {seed}): its static law, the cam of {base_name}, "
+                            "effects off"
+                        ),
+                    )
+                )
                 runs = []
                 k = 0
                 for speed in options.speeds:
@@ -137,25 +175,54 @@ def write_fleet(out: Path, n: int, *, seed: int = 0, options: FleetOptions = Fle
                         load = round(f * truth.tire.nominal_load, 0)
                         run_seed = int(rng.integers(0, 2**31 - 1))
                         run = f"run_{load:.0f}N_{speed:g}mps"
-                        spec = RunSpec(load, speed, -options.span, options.span, options.dx, options.noise,
-                                       options.load_definition, run_seed)
+                        spec = RunSpec(
+                            load,
+                            speed,
+                            -options.span,
+                            options.span,
+                            options.dx,
+                            options.noise,
+                            options.load_definition,
+                            run_seed,
+                        )
                         m = generate_run(truth, road, spec, run)
-                        write_run(folder / f"{run}.mcap", {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz,
-                                                           "profile": (road.x, road.z)},
-                                  layout="mcap", compression=options.compression)
-                        runs.append({"bag": f"{run}.mcap", "load_n": load, "speed_mps": speed,
-                                     "axle_height_m": float(m.z[0]), "load_definition": options.load_definition,
-                                     "noise_n": options.noise, "seed": run_seed, "samples": int(m.x.size)})
+                        write_run(
+                            folder / f"{run}.mcap",
+                            {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
+                            layout="mcap",
+                            compression=options.compression,
+                        )
+                        runs.append(
+                            {
+                                "bag": f"{run}.mcap",
+                                "load_n": load,
+                                "speed_mps": speed,
+                                "axle_height_m": float(m.z[0]),
+                                "load_definition": options.load_definition,
+                                "noise_n": options.noise,
+                                "seed": run_seed,
+                                "samples": int(m.x.size),
+                            }
+                        )
                         k += 1
                         bar.update(1, name)
-                (folder / "runs.yaml").write_text(yaml.safe_dump({"params": "truth in ../fleet.json",
-                                                                  "effects": effects,
-                                                                  "cleat": key["generator"]["cleat"],
-                                                                  "runs": runs}, sort_keys=False))
-                flat = {k: v for k, v in truth.to_flat().items()
-                        if k.startswith(("tire.", "cam.")) or k.split(".")[0] in effects}
-                key["tyres"].append({"name": name, "base": base_name, "effects": effects, "params": flat,
-                                     "runs": runs})
+                (folder / "runs.yaml").write_text(
+                    yaml.safe_dump(
+                        {
+                            "params": "truth in ../fleet.json",
+                            "effects": effects,
+                            "cleat": key["generator"]["cleat"],
+                            "runs": runs,
+                        },
+                        sort_keys=False,
+                    )
+                )
+                flat = {
+                    k: v
+                    for k, v in truth.to_flat().items()
+                    if k.startswith(("tire.", "cam.")) or k.split(".")[0] in effects
+                }
+                key["tyres"].append({"name": name, "base": base_name, "effects": effects, "params": flat, "runs": runs})
         (tmp / "fleet.json").write_text(json.dumps(key, indent=2) + "\n")
         tmp.rename(out)
     except BaseException:

@@ -13,6 +13,7 @@ fault: a corrupt bag, an unusable start YAML, no obstacle; the same inputs fail 
 or ``error`` (anything else, e.g. out of memory; a rerun tries again). What finished before a
 failure (the fit, when the diagnosis fails) is kept.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -26,7 +27,13 @@ from typing import Any
 from .catalogue import TyreJob
 
 FITTED, FIT_JSON, DIAG_JSON, DIAG_HTML, EXTENDED, LOG = (
-    "fitted.yaml", "fit.json", "diagnosis.json", "diagnosis.html", "extended.yaml", "log.txt")
+    "fitted.yaml",
+    "fit.json",
+    "diagnosis.json",
+    "diagnosis.html",
+    "extended.yaml",
+    "log.txt",
+)
 
 
 @dataclass
@@ -35,12 +42,12 @@ class TyreOutcome:
 
     name: str
     digest: str
-    status: str = "ok"                    # 'ok' or 'failed'
-    reason: str = ""                      # one line, when failed
-    kind: str = ""                        # failed: 'input' (same inputs, same failure) or 'error'
-    stage: str = ""                       # where it failed: start, bags, fit, diagnose
-    files: dict[str, str] = field(default_factory=dict)    # output file name -> text
-    values: dict[str, Any] = field(default_factory=dict)   # summary row values (see summary.py)
+    status: str = "ok"  # 'ok' or 'failed'
+    reason: str = ""  # one line, when failed
+    kind: str = ""  # failed: 'input' (same inputs, same failure) or 'error'
+    stage: str = ""  # where it failed: start, bags, fit, diagnose
+    files: dict[str, str] = field(default_factory=dict)  # output file name -> text
+    values: dict[str, Any] = field(default_factory=dict)  # summary row values (see summary.py)
     warnings: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
     traceback: str = ""
@@ -59,13 +66,11 @@ def _input_errors() -> tuple[type[BaseException], ...]:
     from ..diagnose import DiagnoseError
     from ..model.paramspec import ParameterError
     from ..model.road import ProfileError
+
     errs: tuple[type[BaseException], ...] = (DiagnoseError, ParameterError, ProfileError, ValueError, OSError)
-    try:
-        from ..io.errors import BagError
-        errs += (BagError,)
-    except ImportError:  # pragma: no cover - the bag layer may move (issue 12); BagError is a ValueError
-        pass
-    return errs
+    from ..io import BagError
+
+    return errs + (BagError,)
 
 
 def _one_line(e: BaseException) -> str:
@@ -74,8 +79,11 @@ def _one_line(e: BaseException) -> str:
 
 def _float_params(flat: dict[str, Any]) -> dict[str, float]:
     """cam.* and effect parameters that are numbers (what a fit can move)."""
-    return {k: float(v) for k, v in flat.items()
-            if not k.startswith(("tire.", "enveloping.")) and isinstance(v, (int, float)) and not isinstance(v, bool)}
+    return {
+        k: float(v)
+        for k, v in flat.items()
+        if not k.startswith(("tire.", "enveloping.")) and isinstance(v, (int, float)) and not isinstance(v, bool)
+    }
 
 
 def run_tyre(job: TyreJob) -> TyreOutcome:
@@ -89,10 +97,11 @@ def run_tyre(job: TyreJob) -> TyreOutcome:
     try:
         from ..cli.common import read_measurements
         from ..model import load_params
+
         start = load_params(job.start)
         stage = "bags"
         buf = io.StringIO()
-        with contextlib.redirect_stderr(buf):       # read_measurements prints its warnings there
+        with contextlib.redirect_stderr(buf):  # read_measurements prints its warnings there
             runs = read_measurements(list(job.bags), "batch", strict=job.options.strict)
         out.warnings = [line.split(": warning: ", 1)[-1] for line in buf.getvalue().splitlines() if line.strip()]
         out.values.update({"runs": len(runs), "nominal_load_n": float(start.tire.nominal_load)})
@@ -122,14 +131,23 @@ def _fit(job: TyreJob, runs: list, start: Any, out: TyreOutcome) -> Any:
     """``tire-enveloping fit`` on the runs (serial); fills fitted.yaml, fit.json and the values."""
     from ..identify import FitOptions, fit_tyre
     from ..model import dump_params
+
     o = job.options
     t0 = time.monotonic()
-    opts = FitOptions(stages=o.stages, seed=o.seed, maxiter=o.maxiter, workers=1, softening_form=o.form,
-                      offset=o.offset, progress=False)
+    opts = FitOptions(
+        stages=o.stages,
+        seed=o.seed,
+        maxiter=o.maxiter,
+        workers=1,
+        softening_form=o.form,
+        offset=o.offset,
+        progress=False,
+    )
     res = fit_tyre(runs, start, opts)
     out.seconds["fit"] = time.monotonic() - t0
-    header = (f"Fitted by tire-enveloping batch (tyre {job.name}) to: {', '.join(res.runs)}\n"
-              + "\n".join(f"eq. 5.4 error {k}: {v:.3f} %" for k, v in res.error_pct.items()))
+    header = f"Fitted by tire-enveloping batch (tyre {job.name}) to: {', '.join(res.runs)}\n" + "\n".join(
+        f"eq. 5.4 error {k}: {v:.3f} %" for k, v in res.error_pct.items()
+    )
     out.files[FITTED] = dump_params(res.params, header=header)
     summary = res.to_dict()
     out.files[FIT_JSON] = json.dumps({"fits": [summary], "outputs": [FITTED]}, indent=2) + "\n"
@@ -149,27 +167,38 @@ def _diagnose(job: TyreJob, runs: list, fitted: Any, out: TyreOutcome) -> None:
     from ..diagnose import DiagnoseOptions, diagnose_runs
     from ..diagnose.report_html import render
     from ..model import dump_params
+
     o = job.options
     t0 = time.monotonic()
-    res = diagnose_runs(runs, fitted, DiagnoseOptions(quick=o.quick, seed=o.seed, workers=1, effects=o.effects,
-                                                      progress=False))
+    res = diagnose_runs(
+        runs, fitted, DiagnoseOptions(quick=o.quick, seed=o.seed, workers=1, effects=o.effects, progress=False)
+    )
     out.seconds["diagnose"] = time.monotonic() - t0
     js = res.to_json()
     d = js["diagnosis"]
     out.files[DIAG_JSON] = json.dumps(js, indent=2, allow_nan=False) + "\n"
-    out.files[DIAG_HTML] = render(res, title=f"Enveloping diagnosis of tyre {job.name}: "
-                                             f"{', '.join(r.name for r in res.runs)}")
+    out.files[DIAG_HTML] = render(
+        res, title=f"Enveloping diagnosis of tyre {job.name}: {', '.join(r.name for r in res.runs)}"
+    )
     found = ", ".join(t.label for t in res.chosen.terms) or "none"
-    out.files[EXTENDED] = dump_params(res.extended_params, header=(
-        f"Extended by tire-enveloping batch (tyre {job.name}) from {FITTED} and: "
-        f"{', '.join(r.name for r in res.runs)}\neffects found: {found}; held-out eq. 5.4 error "
-        f"{d['heldout_error_before_pct']:.3f} % -> {d['heldout_error_after_pct']:.3f} % ({js['scoring']})"))
+    out.files[EXTENDED] = dump_params(
+        res.extended_params,
+        header=(
+            f"Extended by tire-enveloping batch (tyre {job.name}) from {FITTED} and: "
+            f"{', '.join(r.name for r in res.runs)}\neffects found: {found}; held-out eq. 5.4 error "
+            f"{d['heldout_error_before_pct']:.3f} % -> {d['heldout_error_after_pct']:.3f} % ({js['scoring']})"
+        ),
+    )
     out.files[LOG] = out.files.get(LOG, "") + "\n" + res.summary() + "\n"
     variants = d.get("variants") or {}
     labels = [f"{n}/{variants[n]}" if variants.get(n) else n for n in d["effects"]]
-    out.values.update({"diagnosis": "+".join(labels) or "none",
-                       "heldout_before_pct": float(d["heldout_error_before_pct"]),
-                       "heldout_after_pct": float(d["heldout_error_after_pct"]),
-                       "scoring": js["scoring"]})
-    if isinstance(d.get("geometry"), list):          # issue 13's geometric findings, when present
+    out.values.update(
+        {
+            "diagnosis": "+".join(labels) or "none",
+            "heldout_before_pct": float(d["heldout_error_before_pct"]),
+            "heldout_after_pct": float(d["heldout_error_after_pct"]),
+            "scoring": js["scoring"],
+        }
+    )
+    if isinstance(d.get("geometry"), list):  # issue 13's geometric findings, when present
         out.values["geometry"] = "+".join(d["geometry"]) or "none"

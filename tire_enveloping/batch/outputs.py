@@ -6,6 +6,7 @@ never a mix or half a file; leftovers of a crash between two renames are removed
 run. ``DIR/<tyre>/batch.json`` (the record) says how the files were made: the content hash of
 the inputs and options, status, reason, the summary values, worker, attempts, times.
 """
+
 from __future__ import annotations
 
 import json
@@ -42,19 +43,35 @@ def is_current(rec: dict[str, Any] | None, job: TyreJob, out: Path) -> bool:
 
 
 def make_record(job: TyreJob, o: TyreOutcome, *, run_id: str, wall_s: float) -> dict[str, Any]:
-    return {"tyre": job.name, "digest": job.digest, "status": o.status, "reason": o.reason, "kind": o.kind,
-            "stage": o.stage, "files": sorted(o.files), "values": o.values, "warnings": o.warnings,
-            "seconds": o.seconds, "wall_s": wall_s, "worker": o.worker, "host": o.host,
-            "attempts": o.attempts, "retries": max(0, o.attempts - 1), "run": run_id,
-            "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "inputs": {"start": str(job.start), "bags": [str(b) for b in job.bags]},
-            "options": job.options.to_dict(), "source": job.source, "traceback": o.traceback}
+    return {
+        "tyre": job.name,
+        "digest": job.digest,
+        "status": o.status,
+        "reason": o.reason,
+        "kind": o.kind,
+        "stage": o.stage,
+        "files": sorted(o.files),
+        "values": o.values,
+        "warnings": o.warnings,
+        "seconds": o.seconds,
+        "wall_s": wall_s,
+        "worker": o.worker,
+        "host": o.host,
+        "attempts": o.attempts,
+        "retries": max(0, o.attempts - 1),
+        "run": run_id,
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "inputs": {"start": str(job.start), "bags": [str(b) for b in job.bags]},
+        "options": job.options.to_dict(),
+        "source": job.source,
+        "traceback": o.traceback,
+    }
 
 
 def _mode_dir(path: Path) -> None:
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(path, 0o777 & ~umask)          # as mkdir would make it (mkdtemp makes it 0700)
+    os.chmod(path, 0o777 & ~umask)  # as mkdir would make it (mkdtemp makes it 0700)
 
 
 def write_tyre(out: Path, job: TyreJob, o: TyreOutcome, record: dict[str, Any]) -> Path:
@@ -73,7 +90,7 @@ def write_tyre(out: Path, job: TyreJob, o: TyreOutcome, record: dict[str, Any]) 
         os.rename(tmp, final)
     except BaseException:
         if old is not None and (old / "previous").exists() and not final.exists():
-            os.rename(old / "previous", final)          # put the previous result back
+            os.rename(old / "previous", final)  # put the previous result back
         shutil.rmtree(tmp, ignore_errors=True)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
@@ -108,7 +125,7 @@ def clean_stale(out: Path) -> list[str]:
     done = []
     for p in sorted(out.glob(".old-*")):
         prev = p / "previous"
-        name = p.name[len(".old-"):].rsplit("-", 1)[0]
+        name = p.name[len(".old-") :].rsplit("-", 1)[0]
         if prev.is_dir() and not (out / name).exists():
             os.rename(prev, out / name)
             done.append(f"restored {name}")
@@ -116,6 +133,6 @@ def clean_stale(out: Path) -> list[str]:
     for p in sorted(out.glob(".tmp-*")):
         shutil.rmtree(p, ignore_errors=True)
         done.append(f"removed {p.name}")
-    for p in sorted(out.glob(".*.tmp")):          # atomic_write_text's temporaries
+    for p in sorted(out.glob(".*.tmp")):  # atomic_write_text's temporaries
         p.unlink(missing_ok=True)
     return done

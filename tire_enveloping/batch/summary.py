@@ -14,6 +14,7 @@ each); ``diagnosis`` (the found effects as name/variant joined by ``+``, or ``no
 (times the tyre was rerun because its worker died); ``finished_at``. Empty where a value does
 not exist (a failed tyre, a stage not run).
 """
+
 from __future__ import annotations
 
 import base64
@@ -28,8 +29,19 @@ from ..model.params import atomic_write_text
 
 FIRST = ["tyre", "status", "nominal_load_n", "runs"]
 STAGE_ORDER = ["start", "cam", "softening", "joint"]
-AFTER = ["diagnosis", "geometry", "scoring", "heldout_before_pct", "heldout_after_pct", "fit_s", "diagnose_s",
-         "wall_s", "worker", "retries", "finished_at"]
+AFTER = [
+    "diagnosis",
+    "geometry",
+    "scoring",
+    "heldout_before_pct",
+    "heldout_after_pct",
+    "fit_s",
+    "diagnose_s",
+    "wall_s",
+    "worker",
+    "retries",
+    "finished_at",
+]
 
 
 def status_text(rec: dict[str, Any]) -> str:
@@ -55,8 +67,10 @@ def moved_params(records: Sequence[dict[str, Any]]) -> list[str]:
 def rows(records: Sequence[dict[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
     """The summary's columns and one row per record."""
     params = moved_params(records)
-    stages = sorted({k[4:-4] for r in records for k in r.get("values", {}) if k.startswith("eps_")},
-                    key=lambda s: (STAGE_ORDER.index(s) if s in STAGE_ORDER else len(STAGE_ORDER), s))
+    stages = sorted(
+        {k[4:-4] for r in records for k in r.get("values", {}) if k.startswith("eps_")},
+        key=lambda s: (STAGE_ORDER.index(s) if s in STAGE_ORDER else len(STAGE_ORDER), s),
+    )
     eps = [f"eps_{s}_pct" for s in stages]
     after = [c for c in AFTER if c != "geometry" or any("geometry" in r.get("values", {}) for r in records)]
     cols = FIRST + params + eps + after
@@ -64,15 +78,23 @@ def rows(records: Sequence[dict[str, Any]]) -> tuple[list[str], list[dict[str, A
     for rec in records:
         v = rec.get("values", {})
         sec = rec.get("seconds", {})
-        row: dict[str, Any] = {"tyre": rec["tyre"], "status": status_text(rec),
-                               "nominal_load_n": v.get("nominal_load_n"), "runs": v.get("runs"),
-                               "fit_s": sec.get("fit"), "diagnose_s": sec.get("diagnose"),
-                               "wall_s": rec.get("wall_s"), "worker": rec.get("worker", ""),
-                               "retries": rec.get("retries", 0), "finished_at": rec.get("finished_at", "")}
+        row: dict[str, Any] = {
+            "tyre": rec["tyre"],
+            "status": status_text(rec),
+            "nominal_load_n": v.get("nominal_load_n"),
+            "runs": v.get("runs"),
+            "fit_s": sec.get("fit"),
+            "diagnose_s": sec.get("diagnose"),
+            "wall_s": rec.get("wall_s"),
+            "worker": rec.get("worker", ""),
+            "retries": rec.get("retries", 0),
+            "finished_at": rec.get("finished_at", ""),
+        }
         row.update({k: v.get("fitted_params", {}).get(k) for k in params})
         row.update({k: v.get(k) for k in eps})
-        row.update({k: v.get(k) for k in ("diagnosis", "geometry", "scoring", "heldout_before_pct",
-                                           "heldout_after_pct")})
+        row.update(
+            {k: v.get(k) for k in ("diagnosis", "geometry", "scoring", "heldout_before_pct", "heldout_after_pct")}
+        )
         out.append(row)
     return cols, out
 
@@ -96,15 +118,18 @@ def write_csv(path: Path, cols: list[str], table: list[dict[str, Any]]) -> None:
 
 # ----------------------------------------------------------------------------- index.html
 
-CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:1400px}table{border-collapse:collapse;font-size:12px}"
-       "td,th{border:1px solid #ccc;padding:2px 5px;text-align:right;white-space:nowrap}td.l,th{text-align:left}"
-       "tr.failed td{background:#fde8e8}img{max-width:100%}.plots{display:flex;flex-wrap:wrap;gap:8px}"
-       ".plots figure{margin:0;width:32%;min-width:380px}.plots img{width:100%}")
+CSS = (
+    "body{font-family:sans-serif;margin:1.5em;max-width:1400px}table{border-collapse:collapse;font-size:12px}"
+    "td,th{border:1px solid #ccc;padding:2px 5px;text-align:right;white-space:nowrap}td.l,th{text-align:left}"
+    "tr.failed td{background:#fde8e8}img{max-width:100%}.plots{display:flex;flex-wrap:wrap;gap:8px}"
+    ".plots figure{margin:0;width:32%;min-width:380px}.plots img{width:100%}"
+)
 
 
 def _plots(cols: list[str], table: list[dict[str, Any]]) -> list[tuple[str, str]]:
     """(caption, base64 PNG) per fitted parameter and eps against the nominal load."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -116,8 +141,11 @@ def _plots(cols: list[str], table: list[dict[str, Any]]) -> list[tuple[str, str]
     diags = sorted({r.get("diagnosis") or "not diagnosed" for r in ok})
     colours = {d: f"C{i % 10}" for i, d in enumerate(diags)}
     for c in ys:
-        pts = [(r["nominal_load_n"], r[c], r.get("diagnosis") or "not diagnosed", r["tyre"]) for r in ok
-               if isinstance(r.get(c), (int, float)) and math.isfinite(r[c])]
+        pts = [
+            (r["nominal_load_n"], r[c], r.get("diagnosis") or "not diagnosed", r["tyre"])
+            for r in ok
+            if isinstance(r.get(c), (int, float)) and math.isfinite(r[c])
+        ]
         if not pts:
             continue
         fig, ax = plt.subplots(figsize=(4.6, 3.2), dpi=90)
@@ -141,16 +169,26 @@ def _plots(cols: list[str], table: list[dict[str, Any]]) -> list[tuple[str, str]
     return out
 
 
-def write_index(path: Path, cols: list[str], table: list[dict[str, Any]], *, title: str, links: dict[str, dict[str, str]],
-                note: str = "") -> None:
+def write_index(
+    path: Path,
+    cols: list[str],
+    table: list[dict[str, Any]],
+    *,
+    title: str,
+    links: dict[str, dict[str, str]],
+    note: str = "",
+) -> None:
     """The catalogue's table (each tyre linked to its outputs) and the parameter plots."""
     n_ok = sum(r["status"] == "ok" for r in table)
-    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
-             f"<p>{len(table)} tyres: {n_ok} ok, {len(table) - n_ok} failed. {html.escape(note)} "
-             "Table: <a href='summary.csv'>summary.csv</a>.</p>"]
-    parts.append("<h2>Tyres</h2><table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols)
-                 + "<th>outputs</th></tr>")
+    parts = [
+        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+        f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
+        f"<p>{len(table)} tyres: {n_ok} ok, {len(table) - n_ok} failed. {html.escape(note)} "
+        "Table: <a href='summary.csv'>summary.csv</a>.</p>",
+    ]
+    parts.append(
+        "<h2>Tyres</h2><table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "<th>outputs</th></tr>"
+    )
     for r in table:
         cls = " class='failed'" if r["status"] != "ok" else ""
         cells = []
@@ -161,28 +199,46 @@ def write_index(path: Path, cols: list[str], table: list[dict[str, Any]], *, tit
             if c == "tyre" and "report" in links.get(r["tyre"], {}):
                 text = f"<a href='{html.escape(links[r['tyre']]['report'])}'>{text}</a>"
             cells.append(f"<td{left}>{text}</td>")
-        outs = " ".join(f"<a href='{html.escape(href)}'>{html.escape(label)}</a>"
-                        for label, href in links.get(r["tyre"], {}).items())
+        outs = " ".join(
+            f"<a href='{html.escape(href)}'>{html.escape(label)}</a>"
+            for label, href in links.get(r["tyre"], {}).items()
+        )
         parts.append(f"<tr{cls}>" + "".join(cells) + f"<td class='l'>{outs}</td></tr>")
     parts.append("</table>")
     plots = _plots(cols, table)
     if plots:
         parts.append("<h2>Fitted parameters against the nominal load</h2><div class='plots'>")
-        parts.extend(f"<figure><img alt='{html.escape(c)} against the nominal load' src='data:image/png;base64,{b}'>"
-                     f"<figcaption>{html.escape(c)}</figcaption></figure>" for c, b in plots)
+        parts.extend(
+            f"<figure><img alt='{html.escape(c)} against the nominal load' src='data:image/png;base64,{b}'>"
+            f"<figcaption>{html.escape(c)}</figcaption></figure>"
+            for c, b in plots
+        )
         parts.append("</div>")
     parts.append("</body></html>\n")
     atomic_write_text(path, "".join(parts))
 
 
-LINKS = (("report", "diagnosis.html"), ("fitted", "fitted.yaml"), ("fit", "fit.json"), ("diagnosis", "diagnosis.json"),
-         ("extended", "extended.yaml"), ("log", "log.txt"), ("record", "batch.json"))
+LINKS = (
+    ("report", "diagnosis.html"),
+    ("fitted", "fitted.yaml"),
+    ("fit", "fit.json"),
+    ("diagnosis", "diagnosis.json"),
+    ("extended", "extended.yaml"),
+    ("log", "log.txt"),
+    ("record", "batch.json"),
+)
 
 
 def write_reports(out: Path, records: Sequence[dict[str, Any]], *, title: str) -> None:
     """summary.csv and index.html of these records (catalogue order), each written atomically."""
     cols, table = rows(records)
     write_csv(out / "summary.csv", cols, table)
-    links = {r["tyre"]: {label: f"{r['tyre']}/{f}" for label, f in LINKS if f in r.get("files", []) + ["batch.json"]
-                         and (out / r["tyre"] / f).is_file()} for r in records}
+    links = {
+        r["tyre"]: {
+            label: f"{r['tyre']}/{f}"
+            for label, f in LINKS
+            if f in r.get("files", []) + ["batch.json"] and (out / r["tyre"] / f).is_file()
+        }
+        for r in records
+    }
     write_index(out / "index.html", cols, table, title=title, links=links)

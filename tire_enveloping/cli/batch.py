@@ -15,6 +15,7 @@ single-threaded worker process per core; --scheduler submits to an existing sche
 last line counts them), 130 when interrupted (finished tyres are kept), 2 on a bad catalogue
 or engine.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,6 +29,7 @@ def _int_at_least(lo: int):
         if v < lo:
             raise argparse.ArgumentTypeError(f"must be at least {lo}")
         return v
+
     return parse
 
 
@@ -37,10 +39,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("engine (Dask)")
     g.add_argument("--workers", type=_int_at_least(1), help="local cluster: worker processes (default: one per core)")
     g.add_argument("--scheduler", help="submit to this Dask scheduler (tcp://host:8786, or a scheduler file)")
-    g.add_argument("--memory-limit", help="local cluster: memory per worker, e.g. 4GB (default: Dask's share "
-                   "of the machine); a tyre that exceeds it fails with the reason")
-    g.add_argument("--retries", type=_int_at_least(0), default=2,
-                   help="local cluster: reruns of a tyre whose worker died (default 2)")
+    g.add_argument(
+        "--memory-limit",
+        help="local cluster: memory per worker, e.g. 4GB (default: Dask's share "
+        "of the machine); a tyre that exceeds it fails with the reason",
+    )
+    g.add_argument(
+        "--retries",
+        type=_int_at_least(0),
+        default=2,
+        help="local cluster: reruns of a tyre whose worker died (default 2)",
+    )
     g.add_argument("--timeout", type=float, default=60.0, help="seconds to reach the scheduler and a first worker")
     g.add_argument("--dashboard", action="store_true", help="print the Dask dashboard's address")
     g.add_argument("--force", action="store_true", help="redo tyres whose stored result is up to date")
@@ -49,8 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     f.add_argument("--form", choices=("nested", "thesis"), default="nested", help="softening force law fitted")
     f.add_argument("--offset", action="store_true", help="fit: a per-run force offset nuisance")
     f.add_argument("--seed", type=int, default=0)
-    f.add_argument("--maxiter", type=_int_at_least(0), default=60,
-                   help="fit: generations of differential evolution per stage")
+    f.add_argument(
+        "--maxiter", type=_int_at_least(0), default=60, help="fit: generations of differential evolution per stage"
+    )
     f.add_argument("--quick", action="store_true", help="diagnose: a first look")
     f.add_argument("--effects", help="diagnose: comma-separated candidate effects (default: all)")
     f.add_argument("--no-diagnose", action="store_true", help="fit only")
@@ -61,19 +71,37 @@ def run(args: argparse.Namespace) -> int:
     from ..batch.catalogue import TyreOptions, read_catalogue
     from ..batch.engine import EngineOptions, run_batch
 
-    defaults = TyreOptions().updated({
-        "stages": args.stages, "form": args.form, "offset": args.offset, "seed": args.seed,
-        "maxiter": args.maxiter, "quick": args.quick, "effects": args.effects, "strict": args.strict,
-        "diagnose": not args.no_diagnose}, "command line")
+    defaults = TyreOptions().updated(
+        {
+            "stages": args.stages,
+            "form": args.form,
+            "offset": args.offset,
+            "seed": args.seed,
+            "maxiter": args.maxiter,
+            "quick": args.quick,
+            "effects": args.effects,
+            "strict": args.strict,
+            "diagnose": not args.no_diagnose,
+        },
+        "command line",
+    )
     cat = read_catalogue(args.catalogue, defaults)
     out = args.out.resolve()
     if cat.kind == "folder" and (out == cat.path or cat.path in out.parents):
         raise ValueError(f"--out {args.out} must be outside the catalogue folder {cat.path}")
-    opts = EngineOptions(workers=args.workers, scheduler=args.scheduler, memory_limit=args.memory_limit,
-                         retries=args.retries, dashboard=args.dashboard, force=args.force, timeout=args.timeout)
+    opts = EngineOptions(
+        workers=args.workers,
+        scheduler=args.scheduler,
+        memory_limit=args.memory_limit,
+        retries=args.retries,
+        dashboard=args.dashboard,
+        force=args.force,
+        timeout=args.timeout,
+    )
 
-    def on_term(signum, frame):            # a job scheduler's stop: like Ctrl-C
+    def on_term(signum, frame):  # a job scheduler's stop: like Ctrl-C
         raise KeyboardInterrupt
+
     previous = signal.signal(signal.SIGTERM, on_term)
     try:
         return run_batch(cat, out, opts).exit_code
