@@ -14,7 +14,7 @@ from tire_enveloping.io.bags import Run, open_bag, read_run, write_run
 from tire_enveloping.io.crg import load_crg
 from tire_enveloping.io.crg_write import write_profile_crg
 from tire_enveloping.model import fixed_axle_height, load_params, trapezoidal_cleat
-from tire_enveloping.model.pose import quaternion_from
+from tire_enveloping.model.pose import heading_inclination, quaternion_from
 from tire_enveloping.replay import replay_run
 
 from test_node_3d import Rig
@@ -88,3 +88,32 @@ def test_replay_with_a_missing_crg_exits_2_naming_it(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "nope.crg" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o.mcap").exists()
+
+
+def test_a_bag_with_road_surface_messages_replays_on_the_grid_and_keeps_it_in_the_output(tmp_path):
+    """A 3D bag whose road is a RoadSurface grid (no road_profile): replay runs on the grid, a
+    bad grid later in the bag is rejected with the previous one kept, and the output carries it."""
+    from test_node_3d import cleat_grid
+    from tire_enveloping.io import SurfaceSample
+    from tire_enveloping.model import Model
+
+    grid, msg = cleat_grid(0.4)
+    good = SurfaceSample(0, msg.origin_x, msg.origin_y, msg.resolution_x, msg.resolution_y, msg.size_x,
+                         msg.size_y, np.asarray(msg.z, float))
+    bad = good._replace(stamp_ns=2_050_000_000, resolution_x=-1.0)
+    x, y, z, q, t = poses(0.4, 0.0, 0.0)
+    run = Run(name="grid", x=x, z=z, t=t, fz=None, profile=(np.zeros(0), np.zeros(0)), y=y, orientation=q,
+              profiles=[], surfaces=[good, bad])
+    bag = write_run(tmp_path / "grid.mcap", run)
+    back = read_run(bag, require_force=False)
+    assert len(back.surfaces) == 2 and back.profiles == []
+    params = load_params(ROOT / "config" / "tire_a.yaml")
+    rep = replay_run(params, back)
+    assert any("road surface stamped 2050000000 ns rejected" in w for w in rep.warnings)
+    psi, gam = np.array([heading_inclination(*qq) for qq in q]).T
+    want = Model(params, grid).simulate_poses(x, y, z, psi, gam, t)
+    np.testing.assert_allclose(rep.sim.fz, want.fz, rtol=0, atol=1e-9)
+    from tire_enveloping.replay import write_replay
+    out = tmp_path / "out.mcap"
+    write_replay(out, back, rep)
+    assert len(read_run(out, require_force=False).surfaces) == 2

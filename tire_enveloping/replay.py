@@ -18,7 +18,7 @@ from .model import Model, ModelParams, RoadProfile, SimResult
 from .model.simulate import POSE_LIMIT
 from .io.names import PLANE_SCALAR_FIELDS, STATE_FIELDS
 from .model.pose import heading_inclination_array
-from .model.surface import Surface
+from .model.surface import GridSurface, Surface
 from .model.tandem import PlaneArrays
 
 
@@ -84,16 +84,21 @@ def replay_run(params: ModelParams, run: Any, *, road: RoadProfile | Surface | N
         roads: list[RoadProfile | Surface] = [road]
         starts = [np.iinfo(np.int64).min]
     else:
-        profiles = sorted(run.profiles, key=lambda p: p.stamp_ns)
+        # road_profile and road_surface messages in stamp order: the last one received wins
+        sources = sorted([(p.stamp_ns, 0, p) for p in run.profiles] +
+                         [(sf.stamp_ns, 1, sf) for sf in getattr(run, "surfaces", [])], key=lambda e: (e[0], e[1]))
         roads, starts = [], []
-        for p in profiles:
+        for stamp, kind, msg in sources:
             try:
-                roads.append(RoadProfile(p.x, p.z))
-                starts.append(p.stamp_ns)
-            except ValueError as e:       # the node rejects such a profile and keeps the previous one
-                warnings.append(f"road profile stamped {p.stamp_ns} ns rejected: {e}")
+                roads.append(RoadProfile(msg.x, msg.z) if kind == 0 else
+                             GridSurface(msg.origin_x, msg.origin_y, msg.resolution_x, msg.resolution_y,
+                                         msg.size_x, msg.size_y, msg.z))
+                starts.append(stamp)
+            except ValueError as e:       # the node rejects such a road and keeps the previous one
+                what = "road profile" if kind == 0 else "road surface"
+                warnings.append(f"{what} stamped {stamp} ns rejected: {e}")
         if not roads:
-            raise ValueError("no usable road_profile in the bag (give one with --road FILE.crg)")
+            raise ValueError("no usable road_profile or road_surface in the bag (give one with --road FILE.crg)")
     early = stamps < starts[0]
     dropped = int((ok & early).sum())
     ok &= ~early
@@ -187,6 +192,8 @@ def write_replay(path: Path, run: Any, out: ReplayOutput, overwrite: bool = Fals
     with B.BagWriter(path, "auto", overwrite=overwrite) as w:
         for p in run.profiles:
             w.write_msg(B.ROAD_PROFILE, B.profile_message(p))
+        for sf in getattr(run, "surfaces", []):
+            w.write_msg(B.ROAD_SURFACE, B.surface_message(sf))
         if mask.all():
             w.write_series(run.stamp_ns, {**inputs, **outputs}, frame_id=frames)
         else:

@@ -37,9 +37,11 @@ from .runs import (
     PAIRING_TOLERANCE_NS,
     ProfileSample,
     Run,
+    SurfaceSample,
     pose_columns,
     profile_message,
     read_run,
+    surface_message,
     seconds_to_ns,
     write_run,
 )
@@ -50,7 +52,7 @@ __all__ = [
     'ENVELOPING_STATE_TYPE', 'MEASURED_FORCE', 'PAIRING_TOLERANCE_NS', 'POSE_STAMPED', 'ROAD_PROFILE',
     'ROAD_PROFILE_TYPE', 'ROAD_SURFACE', 'ROAD_SURFACE_TYPE', 'VERTICAL_FORCE', 'WHEEL_CENTER',
     'WRENCH_STAMPED', 'Bag', 'BagError', 'BagWarning', 'BagWriter', 'CrgError', 'CrgSurface',
-    'ProfileSample', 'Run', 'TopicInfo', 'load_crg', 'message_definitions', 'open_bag', 'pack_cdr',
-    'pose_columns', 'profile_message', 'read_run', 'seconds_to_ns', 'typestore', 'write_banked_crg',
+    'ProfileSample', 'Run', 'SurfaceSample', 'TopicInfo', 'load_crg', 'message_definitions', 'open_bag', 'pack_cdr',
+    'pose_columns', 'profile_message', 'read_run', 'seconds_to_ns', 'surface_message', 'typestore', 'write_banked_crg',
     'write_crg', 'write_profile_crg', 'write_run',
 ]

@@ -25,12 +25,13 @@ import numpy as np
 from .columns import check_stamps
 from .errors import BagError
 from .msgtypes import build_msg, stamp_of, typestore
-from .names import (DEFAULT_FRAME_ID, MEASURED_FORCE, POSE_STAMPED, ROAD_PROFILE, ROAD_PROFILE_TYPE,
-                    WHEEL_CENTER, WRENCH_STAMPED)
+from .names import (DEFAULT_FRAME_ID, MEASURED_FORCE, POSE_STAMPED, ROAD_PROFILE, ROAD_PROFILE_TYPE, ROAD_SURFACE,
+                    ROAD_SURFACE_TYPE, WHEEL_CENTER, WRENCH_STAMPED)
 from .reader import Bag, emit, read_bag
 from .writer import AtomicOutput, BagWriter, resolve_layout
 
-__all__ = ["Run", "ProfileSample", "read_run", "write_run", "pose_columns", "profile_message",
+__all__ = ["Run", "ProfileSample", "SurfaceSample", "read_run", "write_run", "pose_columns", "profile_message",
+           "surface_message",
            "seconds_to_ns", "PAIRING_TOLERANCE_NS"]
 
 PAIRING_TOLERANCE_NS = 1000          # pose/force pairing by header stamp, to 1 us
@@ -41,6 +42,21 @@ LOAD_FRACTION = 0.05                 # load = mean force over the first 5 % of s
 def seconds_to_ns(t: Any) -> np.ndarray:
     """Seconds (float array) to integer nanoseconds, rounded to the nearest ns."""
     return np.round(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
+
+
+class SurfaceSample(NamedTuple):
+    """One RoadSurface message (a height grid, CONTRACT.md): header stamp [ns] and its fields,
+    unvalidated (replay checks them as the node does and keeps the previous road on a bad one)."""
+
+    stamp_ns: int
+    origin_x: float
+    origin_y: float
+    resolution_x: float
+    resolution_y: float
+    size_x: int
+    size_y: int
+    z: np.ndarray
+    frame_id: str = DEFAULT_FRAME_ID
 
 
 class ProfileSample(NamedTuple):
@@ -84,6 +100,7 @@ class Run:
     truncated: bool = False
     y: np.ndarray | None = None
     orientation: np.ndarray | None = None
+    surfaces: list[SurfaceSample] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.x = np.asarray(self.x, dtype=np.float64)
@@ -103,7 +120,7 @@ class Run:
                            ('fz', self.fz), ('y', self.y), ('orientation', self.orientation)):
             if arr is not None and len(arr) != n:
                 raise BagError(self.source, f'run {self.name}: {label} has {len(arr)} samples, x has {n}')
-        if not self.profiles:
+        if not self.profiles and (self.profile[0].size or not self.surfaces):
             first = int(self.stamp_ns[0]) if n else 0
             self.profiles = [ProfileSample(first, self.profile[0], self.profile[1], self.frame_id)]
 
@@ -211,10 +228,14 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
     if bag.message_count == 0:
         raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''))
     pose_topic = bag.find_topic('wheel_center', choice=topic_choice)
-    profile_topic = bag.find_topic('road_profile', choice=topic_choice)
+    surface_topic = bag.find_topic('road_surface', choice=topic_choice, required=False)
+    profile_topic = bag.find_topic('road_profile', choice=topic_choice, required=surface_topic is None)
     force_topic = bag.find_topic('measured_force', choice=topic_choice, required=require_force)
     _expect_type(bag, pose_topic, POSE_STAMPED)
-    _expect_type(bag, profile_topic, ROAD_PROFILE_TYPE)
+    if profile_topic is not None:
+        _expect_type(bag, profile_topic, ROAD_PROFILE_TYPE)
+    if surface_topic is not None:
+        _expect_type(bag, surface_topic, ROAD_SURFACE_TYPE)
     if force_topic is not None:
         _expect_type(bag, force_topic, WRENCH_STAMPED)
 
@@ -256,12 +277,15 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
                     if orientation is not None:
                         orientation = orientation[ip]
 
-    profiles = _read_profiles(bag, profile_topic)
-    if not profiles:
+    surfaces = _read_surfaces(bag, surface_topic) if surface_topic is not None else []
+    profiles = _read_profiles(bag, profile_topic) if profile_topic is not None else []
+    if not profiles and not surfaces:
         raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''),
-                       topic=profile_topic)
+                       topic=profile_topic or surface_topic)
     before = [p for p in profiles if p.stamp_ns <= int(stamps[0])]
-    if before:
+    if not profiles:
+        chosen = ProfileSample(0, np.zeros(0), np.zeros(0), frame_ids[0])
+    elif before:
         chosen = before[-1]
     else:
         text = (f'no profile stamped at or before the first pose ({stamps[0] * 1e-9:.6f} s); '
@@ -278,9 +302,11 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
     run = Run(name=bag.name, x=x, z=z, t=stamps * 1e-9, fz=fz, profile=(chosen.x, chosen.z),
               frame_id=frame_id, source=src, warnings=notes, stamp_ns=stamps, profiles=profiles,
               frame_ids=frame_ids if varying else None,
-              topics={'wheel_center': pose_topic, 'road_profile': profile_topic,
+              topics={'wheel_center': pose_topic,
+                      **({'road_profile': profile_topic} if profile_topic else {}),
+                      **({'road_surface': surface_topic} if surface_topic else {}),
                       **({'measured_force': force_topic} if force_topic else {})},
-              truncated=bag.truncated, y=y, orientation=orientation)
+              truncated=bag.truncated, y=y, orientation=orientation, surfaces=surfaces)
     emit(notes)
     return run
 
@@ -289,6 +315,15 @@ def _expect_type(bag: Bag, topic: str, msgtype: str) -> None:
     have = bag.topics[topic].msgtype
     if have != msgtype:
         raise BagError(bag.path, f'has type {have or "(no schema)"}, expected {msgtype}', topic=topic)
+
+
+def _read_surfaces(bag: Bag, topic: str) -> list[SurfaceSample]:
+    out = []
+    for msg in bag.messages(topic):
+        out.append(SurfaceSample(stamp_of(msg), float(msg.origin_x), float(msg.origin_y), float(msg.resolution_x),
+                                 float(msg.resolution_y), int(msg.size_x), int(msg.size_y),
+                                 np.asarray(msg.z, dtype=np.float64), msg.header.frame_id))
+    return out
 
 
 def _read_profiles(bag: Bag, topic: str) -> list[ProfileSample]:
@@ -326,7 +361,7 @@ def _as_run(run_or_arrays: Run | Mapping[str, Any]) -> Run:
     except KeyError as exc:
         raise BagError(None, f'write_run: missing {exc.args[0]!r}') from None
     extra = set(d) - {'profiles', 'frame_ids', 'source', 'warnings', 'topics', 'truncated', 'y',
-                      'orientation'}
+                      'orientation', 'surfaces'}
     if extra:
         raise BagError(None, f'write_run: unknown key {sorted(extra)[0]!r} (expected x, y, z, t or '
                              'stamp_ns, fz, profile, frame_id, orientation, name)')
@@ -362,10 +397,13 @@ def write_run(path: str | Path, run_or_arrays: Run | Mapping[str, Any], *, layou
         else:
             lists[topic] = list(spec)
     profile_msgs = [_profile_msg(store, p) for p in run.profiles]
+    surface_msgs = [_surface_msg(store, sf) for sf in run.surfaces]
     if backend == 'fast':
         with BagWriter(path, layout, overwrite=overwrite, compression=compression) as w:
             for msg in profile_msgs:
                 w.write_msg(ROAD_PROFILE, msg)
+            for msg in surface_msgs:
+                w.write_msg(ROAD_SURFACE, msg)
             default_log = int(stamps[0]) if len(stamps) else 0
             for topic, msgs in lists.items():
                 for msg in msgs:
@@ -375,6 +413,7 @@ def write_run(path: str | Path, run_or_arrays: Run | Mapping[str, Any], *, layou
         return path
     # Other tools: build each message as a rosbags object (slow, for tests and fixtures).
     messages: list[tuple[str, int, Any]] = [(ROAD_PROFILE, stamp_of(m), m) for m in profile_msgs]
+    messages += [(ROAD_SURFACE, stamp_of(m), m) for m in surface_msgs]
     for topic, msgs in lists.items():
         messages += [(topic, stamp_of(m) or 0, m) for m in msgs]
     ids = np.broadcast_to(np.asarray(frame, dtype=object), stamps.shape)
@@ -404,6 +443,20 @@ def pose_columns(run: Run) -> dict[str, Any]:
 def profile_message(sample: ProfileSample, store: Any = None) -> Any:
     """A RoadProfile rosbags message from a :class:`ProfileSample` (for ``BagWriter.write_msg``)."""
     return _profile_msg(typestore() if store is None else store, sample)
+
+
+def surface_message(sample: SurfaceSample, store: Any = None) -> Any:
+    """A RoadSurface rosbags message from a :class:`SurfaceSample` (for ``BagWriter.write_msg``)."""
+    return _surface_msg(typestore() if store is None else store, sample)
+
+
+def _surface_msg(store: Any, sf: SurfaceSample) -> Any:
+    sec, nsec = divmod(int(sf.stamp_ns), 1_000_000_000)
+    return build_msg(store, ROAD_SURFACE_TYPE, {
+        'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': sf.frame_id},
+        'origin_x': float(sf.origin_x), 'origin_y': float(sf.origin_y), 'resolution_x': float(sf.resolution_x),
+        'resolution_y': float(sf.resolution_y), 'size_x': int(sf.size_x), 'size_y': int(sf.size_y),
+        'z': np.asarray(sf.z, dtype=np.float64)})
 
 
 def _profile_msg(store: Any, p: ProfileSample) -> Any:
