@@ -52,3 +52,53 @@ def generate_run(params: ModelParams, road: RoadProfile, spec: RunSpec, name: st
     f = Model(p, road).simulate(x, z, t).fz
     rng = np.random.default_rng(spec.seed)
     return Measurement(name, x, z, t, f + rng.normal(0.0, spec.noise_n, n), road)
+
+
+@dataclass(frozen=True)
+class PathRun:
+    """A synthetic 3D drive: wheel-centre poses and the force measured along them."""
+
+    name: str
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    heading: np.ndarray
+    t: np.ndarray
+    fz: np.ndarray
+
+
+def straight_path(heading: float, length: float, ds: float, *, x0: float = 0.0,
+                  y0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, heading) of a straight drive at ``heading`` [rad] centred on (x0, y0), every ds [m]."""
+    n = int(round(length / ds)) + 1
+    d = -0.5 * length + ds * np.arange(n)
+    return x0 + d * np.cos(heading), y0 + d * np.sin(heading), np.full(n, heading)
+
+
+def reference_line_path(crg: object, lateral: float, u_start: float, u_end: float,
+                        ds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, heading) along an OpenCRG road's reference line at lateral offset ``lateral`` [m]
+    (v, + to the left), u from u_start to u_end every ds [m] (beyond the data the reference line
+    continues straight and the u border mode gives the heights)."""
+    u = np.arange(u_start, u_end + 0.5 * ds, ds)
+    x, y, hd = crg.reference_line(u)      # type: ignore[attr-defined]
+    return x - lateral * np.sin(hd), y + lateral * np.cos(hd), np.asarray(hd, dtype=float)
+
+
+def generate_path_run(params: ModelParams, road: object, path: tuple[np.ndarray, np.ndarray, np.ndarray],
+                      *, name: str, load: float, speed: float, noise: float, seed: int,
+                      load_definition: str = "force") -> PathRun:
+    """A drive along ``path`` over a 3D road: the wheel centre held at the static height for
+    ``load`` [N] above the road under it (a rig arm following the road), the force of the 3D
+    model (every enabled effect) plus N(0, noise) [N]."""
+    x, y, hd = path
+    model = Model(params, road)                          # type: ignore[arg-type]
+    zr = np.asarray(model.surface.height(x, y), dtype=float)
+    if not np.isfinite(zr).all():
+        raise ValueError(f"{name}: the road gives no height at {int((~np.isfinite(zr)).sum())} path points")
+    z = zr + axle_height(params, load, load_definition)
+    ds = np.hypot(np.diff(x), np.diff(y))
+    t = np.concatenate(([0.0], np.cumsum(ds))) / speed
+    f = model.simulate_poses(x, y, z, hd, np.zeros_like(x), t).fz
+    rng = np.random.default_rng(seed)
+    return PathRun(name, x, y, z, hd, t, f + rng.normal(0.0, noise, x.size))

@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
         from ..io.crg import load_crg
         road = load_crg(args.road, border_mode_u=args.crg_border_mode_u or None,
                         border_mode_v=args.crg_border_mode_v or None)
-    run = read_run(args.bag, strict=args.strict, require_force=False, allow_nonfinite=True, unpaired="nan")
+    run = read_run(args.bag, strict=args.strict, require_force=False, allow_nonfinite=True, unpaired="nan",
+                   require_road=road is None)
     for w in run.warnings:
         warn("replay", w)
     out = replay_run(params, run, road=road)

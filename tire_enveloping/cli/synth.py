@@ -10,6 +10,16 @@ the axle where the flat-road symmetric force equals the load, `axle` uses the th
 z = R0 - F_zi / C_z0 (eq. 2.6); MODEL.md explains why they differ. One bag per load and
 speed, named <prefix>_<load>N_<speed>mps; a runs.yaml beside them says how each was made.
 
+    tire-enveloping synth --params TYRE.yaml --out DIR --heading 30 [--n-width 10 --width 0.2]
+    tire-enveloping synth --params TYRE.yaml --out DIR --road FILE.crg --lateral 0.8 [--u 731,739]
+
+Paths (3D drives, through the n-row tandem cam): --heading drives straight across the cleat at
+that heading [deg] (0 = the rig's crossing, now as a 3D drive); --road drives an OpenCRG road
+along its reference line at --lateral v [m], over --u START,END [m] (default: the whole road).
+The wheel centre follows the road at the static height for each load; the bags carry full poses
+(y and the orientation) and, on the cleat, the road_profile; a CRG drive is replayed with
+`replay --road FILE.crg`.
+
     tire-enveloping synth --fleet N --out DIR [--seed S] [--loads-per-tyre 3] [--speeds 0.01,1]
 
 --fleet writes a catalogue for `tire-enveloping batch`: N tyres drawn around Tire A and Tire B
@@ -45,6 +55,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--prefix", default="run")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--heading", type=float, default=None, metavar="DEG",
+                   help="a 3D drive straight across the cleat at this heading [deg]")
+    p.add_argument("--road", type=Path, default=None, metavar="FILE.crg",
+                   help="a 3D drive along an OpenCRG road's reference line")
+    p.add_argument("--lateral", type=float, default=0.0, help="--road: lateral offset v [m] from the reference line")
+    p.add_argument("--u", type=_floats, default=None, metavar="START,END", help="--road: u range [m]")
+    p.add_argument("--crg-border-mode-u", default="", help="--road: OpenCRG border mode along u ('' = the file's)")
+    p.add_argument("--n-width", type=int, default=None, help="3D drives: cam.n_width (default: the tyre file's)")
+    p.add_argument("--width", type=float, default=None, help="3D drives: tire.width [m]")
     p.add_argument("--fleet", type=int, metavar="N", help="write a catalogue of N synthetic tyres (see above)")
     p.add_argument("--loads-per-tyre", type=int, default=3,
                    help="--fleet: loads per tyre, spread over 0.8-1.36 x its nominal load (1: 1.14 x)")
@@ -60,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.fleet is not None:
         return _fleet(args)
+    if args.heading is not None or args.road is not None:
+        return _paths(args)
     if args.params is None:
         raise ValueError("--params is required (the tyre to simulate), unless --fleet is given")
     if args.out.exists():
@@ -119,4 +140,78 @@ def _fleet(args: argparse.Namespace) -> int:
         print(f"{t['name']}: around {t['base']}, effects {'+'.join(t['effects']) or 'none'}, "
               f"{len(t['runs'])} runs")
     print(f"wrote {args.out} ({len(key['tyres'])} tyres; answer key {args.out / 'fleet.json'})")
+    return 0
+
+
+def _paths(args: argparse.Namespace) -> int:
+    """3D drives: one bag per load and speed along a straight heading or a CRG reference line."""
+    import math
+
+    import numpy as np
+    import yaml
+
+    from ..io import Run, write_run
+    from ..model import load_params, trapezoidal_cleat
+    from ..model.effects import REGISTRY
+    from ..model.pose import quaternion_from
+    from ..synth import generate_path_run, reference_line_path, straight_path
+
+    if args.params is None:
+        raise ValueError("--params is required (the tyre to simulate)")
+    if args.heading is not None and args.road is not None:
+        raise ValueError("--heading and --road are two kinds of path: give one")
+    if args.out.exists():
+        raise FileExistsError(f"{args.out} exists")
+    params = load_params(args.params)
+    effects = [] if args.effects.strip() in ("", "none") else [e.strip() for e in args.effects.split(",")]
+    unknown = [e for e in effects if e not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown effect(s) {', '.join(unknown)} (known: {', '.join(REGISTRY)})")
+    over: dict[str, object] = {f"{name}.enabled": name in effects for name in REGISTRY}
+    if args.n_width is not None:
+        over["cam.n_width"] = args.n_width
+    if args.width is not None:
+        over["tire.width"] = args.width
+    params = params.with_values(**over)
+    profile = None
+    if args.road is not None:
+        from ..io.crg import load_crg
+        road = load_crg(args.road, border_mode_u=args.crg_border_mode_u or None)
+        u0, u1 = (args.u if args.u else road.u_range)
+        path = reference_line_path(road, args.lateral, u0, u1, args.dx)
+        what = {"road": str(args.road), "lateral_m": args.lateral, "u_m": [u0, u1]}
+    else:
+        h, base, bevel = _floats(args.cleat)
+        profile = trapezoidal_cleat(h, base, bevel, 0.0, -args.span - 1.0, args.span + 1.0)
+        road = profile
+        path = straight_path(math.radians(args.heading), 2 * args.span, args.dx)
+        what = {"cleat": {"height_m": h, "base_m": base, "bevel_deg": bevel}, "heading_deg": args.heading}
+    tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
+    try:
+        index = []
+        k = 0
+        for speed in args.speeds or [0.01]:
+            for load in args.loads:
+                name = f"{args.prefix}_{load:.0f}N_{speed:g}mps"
+                r = generate_path_run(params, road, path, name=name, load=load, speed=speed, noise=args.noise,
+                                      seed=args.seed + k, load_definition=args.load_definition)
+                q = np.array([quaternion_from(float(h)) for h in r.heading])
+                prof = (profile.x, profile.z) if profile is not None else (np.zeros(0), np.zeros(0))
+                run = Run(name=name, x=r.x, z=r.z, t=r.t, fz=r.fz, profile=prof, y=r.y, orientation=q,
+                          profiles=[] if profile is None else [])
+                fname = name + (".mcap" if args.layout == "mcap" else "")
+                write_run(tmp / fname, run, layout=args.layout, compression=args.compression)
+                index.append({"bag": fname, "load_n": load, "speed_mps": speed, "noise_n": args.noise,
+                              "seed": args.seed + k, "samples": int(r.x.size)})
+                print(f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, {r.x.size} poses, "
+                      f"fz {r.fz.min():.0f}..{r.fz.max():.0f} N")
+                k += 1
+        (tmp / "runs.yaml").write_text(yaml.safe_dump({"params": str(args.params), "effects": effects,
+                                                       "n_width": params.cam.n_width, "path": what,
+                                                       "runs": index}, sort_keys=False))
+        tmp.rename(args.out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"wrote {args.out}")
     return 0

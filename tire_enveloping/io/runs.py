@@ -120,7 +120,7 @@ class Run:
                            ('fz', self.fz), ('y', self.y), ('orientation', self.orientation)):
             if arr is not None and len(arr) != n:
                 raise BagError(self.source, f'run {self.name}: {label} has {len(arr)} samples, x has {n}')
-        if not self.profiles and (self.profile[0].size or not self.surfaces):
+        if not self.profiles and self.profile[0].size:
             first = int(self.stamp_ns[0]) if n else 0
             self.profiles = [ProfileSample(first, self.profile[0], self.profile[1], self.frame_id)]
 
@@ -207,8 +207,11 @@ def _pair(path: Path, pose_topic: str, force_topic: str, tp: np.ndarray, tf: np.
 
 def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[str, str] | None = None,
              require_force: bool = True, unpaired: str | None = None,
-             allow_nonfinite: bool = False) -> Run:
+             allow_nonfinite: bool = False, require_road: bool = True) -> Run:
     """Read a measurement bag into a :class:`Run`.
+
+    The road comes from ``road_profile`` and/or ``road_surface`` messages; ``require_road=False``
+    accepts a bag with neither (a drive over a road given separately: ``replay --road``).
 
     Topics ``wheel_center``, ``road_profile`` and ``measured_force`` are found by their last
     name segment (``topic_choice={'wheel_center': '/rig/wheel_center'}`` picks one where
@@ -229,7 +232,8 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
         raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''))
     pose_topic = bag.find_topic('wheel_center', choice=topic_choice)
     surface_topic = bag.find_topic('road_surface', choice=topic_choice, required=False)
-    profile_topic = bag.find_topic('road_profile', choice=topic_choice, required=surface_topic is None)
+    profile_topic = bag.find_topic('road_profile', choice=topic_choice,
+                                   required=require_road and surface_topic is None)
     force_topic = bag.find_topic('measured_force', choice=topic_choice, required=require_force)
     _expect_type(bag, pose_topic, POSE_STAMPED)
     if profile_topic is not None:
@@ -279,7 +283,7 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
 
     surfaces = _read_surfaces(bag, surface_topic) if surface_topic is not None else []
     profiles = _read_profiles(bag, profile_topic) if profile_topic is not None else []
-    if not profiles and not surfaces:
+    if not profiles and not surfaces and require_road:
         raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''),
                        topic=profile_topic or surface_topic)
     before = [p for p in profiles if p.stamp_ns <= int(stamps[0])]
