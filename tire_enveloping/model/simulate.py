@@ -199,7 +199,7 @@ class Model:
                              f"{int(bad[0])} ({bad.size} samples)")
         flat2d = (heading == 0.0) & (inclination == 0.0) if self.planar else np.zeros(x.size, dtype=bool)
         if flat2d.all():
-            plane = self.solver.solve_array(x, z) if self.solver is not None else None  # type: ignore[union-attr]
+            plane = self.solver.solve_array(x, z) if self.solver is not None else None
             assert plane is not None
             plane.y = y.copy()
         else:
@@ -352,7 +352,7 @@ class Stepper:
         self._steppers = [e.stepper() for e in m.effects]
         self._pose = [bool(getattr(e, "uses_pose", False)) for e in m.effects]
         self._lowpass = (_LowpassLoop(m.solver, m.params.enveloping.lowpass_cutoff)
-                         if m.params.enveloping.loop == "lowpass" else None)
+                         if m.params.enveloping.loop == "lowpass" and m.solver is not None else None)
         enabled = m.params.enabled_effects()
         self._soft = "softening" in enabled
         self._soft_stepper = self._steppers[enabled.index("softening")] if self._soft else None
@@ -388,7 +388,7 @@ class Stepper:
         for s, pose in zip(self._steppers, self._pose):
             if pose:
                 s.set_road(m.road)
-        if self._lowpass is not None:
+        if self._lowpass is not None and m.solver is not None:
             self._lowpass.solver = m.solver
         if m.solver is not None:
             m.cam.prepare_ticks()
@@ -396,6 +396,8 @@ class Stepper:
     def step(self, x: float, z: float, t: float) -> Tick:
         """Process the pose (x [m], z [m]) at time t [s]. Inputs must be finite."""
         m = self.model
+        if m.solver is None:
+            raise ValueError("Stepper.step(x, z, t) runs the 2D rig road; on a 3D surface use step_pose")
         plane = self._lowpass.step(x, z, t) if self._lowpass is not None else m.solver.solve(x, z)
         f_sym, k_sym = symmetric_force_scalar(plane.deflection, m.params.tire)
         fz, kz = f_sym, k_sym

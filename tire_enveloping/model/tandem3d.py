@@ -21,6 +21,7 @@ With n = 1, gamma = 0 and a profile road along x this is the 2D model (eq. 2.5, 
 from __future__ import annotations
 
 import math
+from typing import Any, Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +31,10 @@ from .kernels import rows as _rows
 from .params import CamParams, EnvelopingParams, TireParams
 from .surface import KernelSpec, Surface
 from .tandem import Plane, PlaneArrays
+
+# The compiled entry points, typed for callers (numba's Dispatcher hides their signatures).
+_tick: Callable[..., tuple[Any, ...]] = _rows.tick
+_tick_on_sections: Callable[..., tuple[Any, ...]] = _rows.tick_on_sections
 
 FD_STEP = 1e-4   # [m] central difference of the rows' dZ/dX for the curvature (the 2D grid step)
 
@@ -63,7 +68,7 @@ class Tandem3D:
         self.surface = surface
         self.n_rows = int(cams.n_width)
         r0 = tire.unloaded_radius
-        self._args: tuple | None = None
+        self._args: tuple[Any, ...] | None = None
         spec_of = getattr(surface, "kernel_spec", None)
         if spec_of is not None:
             try:
@@ -85,7 +90,7 @@ class Tandem3D:
         RoadHeightError where the road has no height under the tyre."""
         rows = self._rows
         if self._args is not None:
-            r = _rows.tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front,
+            r = _tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front,
                            self._rear)
         else:
             r = self._tick_python(x, y, z, heading, inclination)
@@ -95,7 +100,7 @@ class Tandem3D:
         return Plane(x, w, math.atan(tb), kappa, rho, a, ls, zf, zr, it, ok, y, heading, inclination,
                      math.atan(tphi), nx, ny, nz, tuple(rows.tolist()))
 
-    def _tick_python(self, x: float, y: float, z: float, heading: float, inclination: float) -> tuple:
+    def _tick_python(self, x: float, y: float, z: float, heading: float, inclination: float) -> tuple[Any, ...]:
         """The tick on a road without a compiled sampler: its own ``sections`` (or ``section`` row
         by row), then the compiled loop."""
         r0, q1, q2, a_e, b_e, c_e, p2, pen, tol, max_it, a_cap, width, fd_h = self._tyre
@@ -114,7 +119,7 @@ class Tandem3D:
         npts = np.empty(self.n_rows, dtype=np.int64)
         for i, (sv, zv) in enumerate(secs):
             sb[i, :sv.size], zb[i, :sv.size], npts[i] = sv, zv, sv.size
-        return _rows.tick_on_sections(sb, zb, npts, lat, rho0, z, heading, inclination, r0, q1, q2, a_e, b_e, c_e,
+        return _tick_on_sections(sb, zb, npts, lat, rho0, z, heading, inclination, r0, q1, q2, a_e, b_e, c_e,
                                       p2, pen, tol, max_it, a_cap, fd_h, self._tab, self._rows, self._front,
                                       self._rear)
 

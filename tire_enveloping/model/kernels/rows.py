@@ -32,6 +32,10 @@ from . import crg as _crg
 from . import crg_section as _crg_section
 from .tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM, contact_half_length
 
+__all__ = ["KIND_GRID", "KIND_PROFILE", "STATUS_NO_HEIGHT", "STATUS_OK", "cam_height", "contact_half_length",
+           "contour", "contour_slope_table", "contour_table", "row_lines", "section_grid", "section_profile",
+           "surface_height", "surface_section", "tick", "tick_on_sections"]
+
 F1 = npt.NDArray[np.float64]
 F2 = npt.NDArray[np.float64]
 I1 = npt.NDArray[np.int64]
@@ -53,7 +57,7 @@ def contour(a: float, b: float, c: float, s: float) -> float:
     u = abs(s) / a
     if u >= 1.0:
         return 0.0
-    return b * (1.0 - u ** c) ** (1.0 / c)
+    return float(b * (1.0 - u ** c) ** (1.0 / c))
 
 
 @njit(cache=True, inline="always")
@@ -63,7 +67,7 @@ def contour_slope(a: float, b: float, c: float, s: float) -> float:
     if u > 1.0 - 1e-12:
         u = 1.0 - 1e-12
     sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-    return -(b / a) * sg * u ** (c - 1.0) * (1.0 - u ** c) ** (1.0 / c - 1.0)
+    return float(-(b / a) * sg * u ** (c - 1.0) * (1.0 - u ** c) ** (1.0 / c - 1.0))
 
 
 @njit(cache=True, inline="always")
@@ -75,7 +79,7 @@ def tangent_offset(a: float, b: float, c: float, m: float) -> float:
     if q > 1.0:
         q = 1.0
     sg = 1.0 if m > 0.0 else (-1.0 if m < 0.0 else 0.0)
-    return sg * a * q
+    return float(sg * a * q)
 
 
 # --- sections ----------------------------------------------------------------------------------
@@ -144,7 +148,7 @@ def grid_height(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z:
     z11 = z[j + 1, i + 1]
     lo = z00 + fu * (z10 - z00)
     hi = z01 + fu * (z11 - z01)
-    return lo + fv * (hi - lo)
+    return float(lo + fv * (hi - lo))
 
 
 @njit(cache=True)
@@ -258,7 +262,7 @@ def _ze(tab: F1, a: float, b: float, c: float, s: float) -> float:
     f = u * CONTOUR_TABLE
     k = int(f)
     t0 = tab[k]
-    return t0 + (f - k) * (tab[k + 1] - t0)
+    return float(t0 + (f - k) * (tab[k + 1] - t0))
 
 
 FD_H = 1e-4              # [m] the curvature's central difference (the 2D basic curve's grid step)
@@ -282,7 +286,7 @@ def _zs(dtab: F1, a: float, b: float, c: float, s: float) -> float:
     k = int(f)
     t0 = dtab[k]
     v = t0 + (f - k) * (dtab[k + 1] - t0)
-    return v if s >= 0.0 else -v
+    return float(v if s >= 0.0 else -v)
 
 
 @njit(cache=True, inline="always")
@@ -291,7 +295,7 @@ def _ze_upper(tab: F1, a: float, d: float) -> float:
     u = d / a
     if u >= 1.0:
         return 0.0
-    return tab[int(u * CONTOUR_TABLE)]
+    return float(tab[int(u * CONTOUR_TABLE)])
 
 
 @njit(cache=True)
