@@ -364,6 +364,15 @@ def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1,
                 if bmax[k // BLOCK] + (b if s1 >= 0.0 else _ze_upper(tab, a, -s1)) + 1e-12 < best:
                     k -= BLOCK
                     continue
+            # this segment alone: its higher vertex raised by the contour at its nearest point
+            zseg = zb[k] if zb[k] > zb[k + 1] else zb[k + 1]
+            if side == 0:
+                useg = b if s0 <= 0.0 else _ze_upper(tab, a, s0)
+            else:
+                useg = b if s1 >= 0.0 else _ze_upper(tab, a, -s1)
+            if zseg + useg + 1e-12 < best:
+                k += step
+                continue
             m = slope[k]
             lo_s = s0 if s0 > -a else -a
             hi_s = s1 if s1 < a else a
