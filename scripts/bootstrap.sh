@@ -8,6 +8,7 @@
 #                                                   (only when the message package changed)
 #   5. pip install -e . --no-deps                   (only when setup.py & co. changed)
 #   6. compile the numba kernels into their cache    (only when a kernel changed)
+#   7. chromium + chromium-driver with apt-get      (only when missing; as root)
 #
 # Each step keeps a stamp in .venv/ holding a hash of its inputs, so a second run with
 # nothing changed only hashes a few files. Run it as `make setup`.
@@ -169,6 +170,17 @@ if ! stamp_ok "$VENV/.stamp-kernels" "$KERNEL_HASH"; then
     "$VPY" -m tire_enveloping.warm_kernels || die "compiling the kernels failed"
     echo "$KERNEL_HASH" > "$VENV/.stamp-kernels"
     changed=1
+fi
+
+# --- 7. a real browser for the report's test (test_report_browser.py) ----------------------
+# Debian's chromium + chromium-driver (browser downloads of playwright & co. cannot be reached).
+if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        say "installing chromium chromium-driver with apt-get (the HTML report's browser test)"
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+    else
+        say "warning: chromium / chromedriver missing and not root: the browser test of the report cannot run"
+    fi
 fi
 
 if [ "$changed" = 1 ]; then

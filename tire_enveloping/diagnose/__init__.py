@@ -6,7 +6,8 @@ explains it, and how much of the gap it closes on held-out runs (`tire-envelopin
 tyre with the found effects switched on and fitted). See engine.py for the steps.
 Never imports ``tire_enveloping.truth``.
 """
-from .engine import DiagnoseOptions, DiagnosisResult, diagnose_runs
+from .engine import Diagnosis, diagnose_runs
+from .result import DiagnoseOptions, DiagnosisResult
 from .inputs import DiagnoseError
 
-__all__ = ["DiagnoseOptions", "DiagnosisResult", "DiagnoseError", "diagnose_runs"]
+__all__ = ["Diagnosis", "DiagnoseOptions", "DiagnosisResult", "DiagnoseError", "diagnose_runs"]

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .engine import DiagnosisResult
+    from .result import DiagnosisResult
 
 COLOURS = {"before": "#8c8c8c", "peak_1": "#d62728", "trough_1": "#1f77b4", "peak_2": "#ff7f0e",
            "trough_2": "#17becf", "peak_3": "#9467bd", "after": "#555555"}
@@ -83,7 +83,7 @@ def plot_forces(res: "DiagnosisResult") -> str:
         ax.plot(xm, r.baseline_fit[sel], "-", lw=1.2, color="#1f77b4", label="baseline (symmetric)")
         if res.chosen.terms:
             ax.plot(xm, r.extended_fit[sel], "-", lw=1.2, color="#d62728", label="extended: " + res.chosen.label)
-        ax.set_title(f"{r.name}  ({r.load_n:.0f} N, {r.speed_mps:.3g} m/s)", fontsize=9)
+        ax.set_title(f"{r.name}  ({r.load_n:.0f} N, {r.speed_mps:.3g} m/s)", fontsize=9, parse_math=False)
         ax.set_xlabel("x [mm]", fontsize=8)
         ax.set_ylabel("Fz [N]", fontsize=8)
         ax.tick_params(labelsize=7)
@@ -113,7 +113,7 @@ def plot_residuals(res: "DiagnosisResult") -> str:
             ax.plot(1e3 * r.x, ext, "-", lw=0.7, color="black", alpha=0.7,
                     label="extended model" if k == 0 else None)
         ax.axhline(0.0, color="#444", lw=0.5)
-        ax.set_title(f"{r.name}: residual (held-out), measured - model", fontsize=9)
+        ax.set_title(f"{r.name}: residual (held-out), measured - model", fontsize=9, parse_math=False)
         ax.set_xlabel("x [mm]", fontsize=8)
         ax.set_ylabel("residual [N]", fontsize=8)
         ax.tick_params(labelsize=7)
@@ -189,11 +189,27 @@ def plot_segments(res: "DiagnosisResult") -> str:
     return _png(fig)
 
 
+class Markup(str):
+    """A string that is HTML already (built here from escaped parts): ``_table`` puts it in as it is;
+    every other string (run names, reasons: what users name) is escaped."""
+
+
+DASH = Markup("&ndash;")
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, Markup):
+        return str(v)
+    if isinstance(v, str):
+        return html.escape(v)
+    return _fmt(v)
+
+
 def _table(head: list[str], rows: list[list[Any]], left: int = 1) -> str:
     th = "".join(f'<th class="{"l" if i < left else ""}">{html.escape(h)}</th>' for i, h in enumerate(head))
     body = []
     for r in rows:
-        body.append("<tr>" + "".join(f'<td class="{"l" if i < left else ""}">{v if isinstance(v, str) else _fmt(v)}</td>'
+        body.append("<tr>" + "".join(f'<td class="{"l" if i < left else ""}">{_cell(v)}</td>'
                                      for i, v in enumerate(r)) + "</tr>")
     return f"<table><tr>{th}</tr>{''.join(body)}</table>"
 
@@ -244,7 +260,7 @@ def render(res: "DiagnosisResult", title: str = "Enveloping diagnosis") -> str:
         row: list[Any] = [r["run"]]
         for key in ("peak_asymmetry_n", "residual_force_n", "trough_asymmetry_n"):
             s = r["signatures"][key]
-            row.append("&ndash;" if s["measured"] is None else f"{s['measured']:.1f} &plusmn; {s['measured_std']:.1f}")
+            row.append(DASH if s["measured"] is None else Markup(f"{s['measured']:.1f} &plusmn; {s['measured_std']:.1f}"))
             row.append(s["baseline"])
             row.append(s["extended"])
         sig_rows.append(row)
@@ -256,7 +272,7 @@ def render(res: "DiagnosisResult", title: str = "Enveloping diagnosis") -> str:
         eff_rows.append([f"{e['name']} / {e['variant']}", e["heldout_error_pct"], e["shrink_pct"], e["test"]["z"],
                          None if e["speed_test"] is None else e["speed_test"]["z"],
                          100 * e["test"]["explained_share"], "yes" if e["significant"] else "no",
-                         html.escape("; ".join(e["reasons"])) or "&ndash;"])
+                         "; ".join(e["reasons"]) or DASH])
     parts.append(_table(["candidate", "held-out error [%]", "shrink [%]", "z (asym.)", "z (speed)",
                          "explains [%]", "significant", "why not"], eff_rows))
     parts.append("<p class='small'>z: held-out gain on the antisymmetric residual over what noise could give "

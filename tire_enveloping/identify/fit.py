@@ -6,11 +6,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import differential_evolution, least_squares
 
 from ..model import ModelParams
 from ..progress import Progress
 from .objective import Measurement, Objective
+from .optimize import Budget, global_then_local
 from .stages import STAGES, Coordinate, read, writer
 
 
@@ -85,23 +85,19 @@ def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordina
     obj = Objective(runs, to_params, start, offset=opts.offset)
     x0 = read(start, coords)
     before = obj.errors(x0)
-    bounds = [(c.lo, c.hi) for c in coords]
+    lo = np.array([c.lo for c in coords], dtype=float)
+    hi = np.array([c.hi for c in coords], dtype=float)
     maxiter = opts.maxiter if label != "joint" else opts.joint_maxiter
+    budget = Budget(de_maxiter=maxiter, de_popsize=opts.popsize, tol=opts.tol,
+                    ls_nfev=200 if opts.polish else 0, ls_xtol=1e-10, ls_ftol=1e-12, ls_gtol=1e-8)
     with Progress(maxiter, f"fit {label}", enabled=opts.progress) as bar:
         def cb(intermediate_result):
             bar.update(1, f"eps {intermediate_result.fun:.4f} %")
-        de = differential_evolution(obj, bounds, x0=x0, seed=opts.seed, popsize=opts.popsize,
-                                    maxiter=maxiter, tol=opts.tol, polish=False, init="sobol",
-                                    updating="deferred", callback=cb, workers=max(1, opts.workers))
-    nfev = int(de.nfev)
-    best = de.x
-    if opts.polish:
-        lo, hi = np.array(bounds).T
-        ls = least_squares(obj.residuals, best, bounds=(lo, hi), x_scale=hi - lo, method="trf",
-                           diff_step=1e-6, xtol=1e-10, ftol=1e-12, max_nfev=200)
-        nfev += int(ls.nfev) * (len(coords) + 1)
-        if obj(ls.x) <= obj(best):
-            best = ls.x
+        out = global_then_local(obj, obj.residuals, x0, lo, hi, budget, seed=opts.seed,
+                                workers=max(1, opts.workers), callback=cb,
+                                cost_of_ls=lambda ls: obj(ls.x))
+    nfev = out.de_nfev + out.ls_nfev * (len(coords) + 1)
+    best = out.x
     params = to_params(best)
     after = obj.errors(best)
     pooled_before = float(np.sqrt(sum(e * e * np.sum(r.m.fz ** 2) for e, r in zip(before.values(), obj.runs))

@@ -1,0 +1,315 @@
+"""The result of a diagnosis (engine.py makes it): the fitted models, the runs with their
+phases and signatures, the verdicts; ``to_json`` (CONTRACT.md "Diagnosis report"),
+``summary`` (the terminal's text) and ``extended_params``."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..identify.optimize import Budget
+from ..model import ModelParams
+from . import attribution as att
+from .candidates import Candidate
+from .fitting import Space
+from .folds import FoldPlan
+from .inputs import Excluded
+from .segments import Mirror, Segment, order_key
+from .signatures import Noise, RunSignatures
+
+
+@dataclass(frozen=True)
+class DiagnoseOptions:
+    """How hard to look. ``quick``: a first look (smaller searches, every second sample)."""
+
+    quick: bool = False
+    seed: int = 0
+    workers: int = 2                      # processes (1: everything in this process)
+    effects: tuple[str, ...] | None = None   # candidate base names (None: every registered effect)
+    max_effects: int = 3
+    progress: bool | None = None          # None: only when stderr is a terminal
+    decimate: int | None = None           # keep every n-th sample (None: 2 when quick, else 1)
+
+    def budgets(self) -> dict[str, Budget]:
+        if self.quick:
+            return {"baseline": Budget(de_maxiter=8, de_popsize=6, ls_nfev=15),
+                    "candidate": Budget(de_maxiter=10, de_popsize=8, ls_nfev=8),
+                    "fold": Budget(de_maxiter=0, ls_nfev=5)}
+        return {"baseline": Budget(de_maxiter=25, de_popsize=8, ls_nfev=40),
+                "candidate": Budget(de_maxiter=25, de_popsize=10, ls_nfev=25),
+                "fold": Budget(de_maxiter=0, ls_nfev=12)}
+
+    @property
+    def step(self) -> int:
+        return self.decimate if self.decimate is not None else (2 if self.quick else 1)
+
+
+
+@dataclass
+class ModelFit:
+    """A model (baseline plus terms) fitted on all runs and in every fold."""
+
+    terms: tuple[Candidate, ...]
+    space: Space
+    u: np.ndarray
+    in_sample_pct: float
+    nfev: int
+    scoring: dict[int, np.ndarray] = field(default_factory=dict)   # held-out residual per run
+    speed: dict[int, np.ndarray] = field(default_factory=dict)     # speed folds' held-out residual
+    folds: list[dict[str, Any]] = field(default_factory=list)
+    fold_u: dict[str, np.ndarray] = field(default_factory=dict)    # fold label -> refitted vector
+    kind: str = "attribution"    # 'attribution' (effects alone, cam at the baseline's, asymmetric part
+                                 # first) or 'joint' (cam and effects on the whole residual)
+
+    @property
+    def label(self) -> str:
+        return "+".join(t.label for t in self.terms) or "baseline"
+
+    @property
+    def names(self) -> list[str]:
+        return [t.name for t in self.terms]
+
+    @property
+    def params(self) -> ModelParams:
+        return self.space.validated(self.u)
+
+
+@dataclass
+class RunData:
+    name: str
+    load_n: float
+    speed_mps: float
+    x: np.ndarray
+    t: np.ndarray
+    fz: np.ndarray
+    segments: list[Segment]
+    labels: np.ndarray
+    noise: Noise
+    mirror: Mirror
+    baseline_fit: np.ndarray = field(default=None, repr=False)   # model + its nuisance (all runs)
+    extended_fit: np.ndarray = field(default=None, repr=False)
+    signatures: dict[str, RunSignatures] = field(default_factory=dict)
+    drift: tuple[float, float] = (0.0, 0.0)      # baseline nuisance: offset [N], change over the run [N]
+    centre: float | None = None                  # obstacle centre [m]
+
+
+
+@dataclass
+class DiagnosisResult:
+    runs: list[RunData]
+    excluded: list[Excluded]
+    plan: FoldPlan
+    baseline: ModelFit
+    singles: list[ModelFit]
+    verdicts: dict[str, tuple[att.Test, att.Test | None, att.Verdict]]
+    steps: list[dict[str, Any]]
+    chosen: ModelFit
+    ambiguous: list[list[str]]
+    variant_notes: list[str]
+    warnings: list[str]
+    timing: dict[str, float]
+    options: DiagnoseOptions
+    start: ModelParams
+    symmetric_obstacles: bool
+    attribution: dict[str, ModelFit] = field(default_factory=dict)   # label -> attribution fit
+    rate_dependent: dict[str, bool] = field(default_factory=dict)    # effect -> its force depends on speed
+
+    # -- derived numbers ----------------------------------------------------------------
+    @property
+    def extended_params(self) -> ModelParams:
+        return self.chosen.params
+
+    @property
+    def in_sample(self) -> bool:
+        return self.plan.scoring == "in_sample"
+
+    def _pooled(self, fitm: ModelFit, mask_name: str | None = None) -> tuple[float, float, float, float, float]:
+        """(SSE, sum F^2, symmetric SSE, antisymmetric SSE, unpaired SSE) over the scoring
+        residuals; symmetric and antisymmetric on the mirror window, unpaired outside it."""
+        sse = f2 = ss = aa = uu = 0.0
+        for j, r in fitm.scoring.items():
+            rd = self.runs[j]
+            sel = np.ones(r.size, dtype=bool) if mask_name is None else (rd.labels == mask_name)
+            a = rd.mirror.anti_inside(r)
+            win = rd.mirror.inside if rd.mirror.valid else np.zeros(r.size, dtype=bool)
+            s = np.where(win, r - a, 0.0)
+            sse += float(r[sel] @ r[sel])
+            f2 += float(rd.fz[sel] @ rd.fz[sel])
+            ss += float(s[sel] @ s[sel])
+            aa += float(a[sel & win] @ a[sel & win]) if rd.mirror.valid else 0.0
+            out = sel & ~win
+            uu += float(r[out] @ r[out])
+        return sse, f2, ss, aa, uu
+
+    def error_pct(self, fitm: ModelFit, segment: str | None = None) -> float:
+        sse, f2, *_ = self._pooled(fitm, segment)
+        return float(np.sqrt(sse / f2) * 100.0) if f2 > 0 else float("nan")
+
+    def segment_names(self) -> list[str]:
+        names = {s.name for r in self.runs for s in r.segments}
+        return sorted(names, key=order_key)
+
+    def segment_rows(self, fitm: ModelFit) -> list[dict[str, Any]]:
+        total = self._pooled(fitm)[0]
+        rows = []
+        for name in self.segment_names():
+            sse, f2, ss, aa, _ = self._pooled(fitm, name)
+            n = sum(int((self.runs[j].labels == name).sum()) for j in fitm.scoring)
+            xs = [s.x_start for r in self.runs for s in r.segments if s.name == name]
+            xe = [s.x_end for r in self.runs for s in r.segments if s.name == name]
+            rows.append({"name": name, "x_start": float(np.median(xs)), "x_end": float(np.median(xe)),
+                         "rms_residual_n": float(np.sqrt(sse / n)) if n else 0.0,
+                         "share_of_error": sse / total if total > 0 else 0.0,
+                         "symmetric_share": ss / (ss + aa) if self.symmetric_obstacles and ss + aa > 0 else 0.0,
+                         "error_pct": float(np.sqrt(sse / f2) * 100.0) if f2 > 0 else 0.0,
+                         "samples": n})
+        return rows
+
+    def shrink(self, fitm: ModelFit) -> float:
+        b, a = self.error_pct(self.baseline), self.error_pct(fitm)
+        return 100.0 * (b - a) / b if b > 0 else 0.0
+
+    # -- the report -----------------------------------------------------------------------
+    def _effect_params(self, fitm: ModelFit, term: Candidate) -> dict[str, float]:
+        flat = fitm.params.to_flat()
+        out = {}
+        for k, v in flat.items():
+            if k.startswith(term.name + ".") and isinstance(v, float) and not isinstance(v, bool):
+                out[k] = float(v)
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        sig_keys = (("peak_asymmetry_n", "peak_asymmetry"), ("residual_force_n", "residual_force"),
+                    ("trough_asymmetry_n", "trough_asymmetry"))
+        runs_json = []
+        for r in self.runs:
+            sigs = {}
+            for key, attr in sig_keys:
+                m = getattr(r.signatures["measured"], attr)
+                sigs[key] = {"measured": m.value, "measured_std": m.std,
+                             "baseline": getattr(r.signatures["baseline"], attr).value,
+                             "extended": getattr(r.signatures["extended"], attr).value}
+            runs_json.append({"run": r.name, "load_n": r.load_n, "speed_mps": r.speed_mps, "samples": int(r.x.size),
+                              "noise_n": r.noise.sigma, "noise_inflation": r.noise.inflation,
+                              "drift_offset_n": r.drift[0], "drift_change_n": r.drift[1],
+                              "obstacle_centre_m": r.centre,
+                              "signatures": sigs,
+                              "segments": [{"name": s.name, "x_start": s.x_start, "x_end": s.x_end}
+                                           for s in r.segments]})
+        before = self.error_pct(self.baseline)
+        after = self.error_pct(self.chosen)
+        effects = []
+        for fm in self.singles:
+            term = fm.terms[0]
+            test, speed, verdict = self.verdicts[fm.label]
+            effects.append({"name": term.name, "variant": term.variant, "heldout_error_pct": self.error_pct(fm),
+                            "fit": fm.kind,
+                            "shrink_pct": self.shrink(fm), "params": self._effect_params(fm, term),
+                            "in_sample_error_pct": fm.in_sample_pct, "n_params": term.n_params,
+                            "attribution_params": (self._effect_params(self.attribution[fm.label], term)
+                                                   if fm.label in self.attribution else {}),
+                            "significant": verdict.significant, "reasons": verdict.reasons,
+                            "score_n2": verdict.score, "test": test.to_json(),
+                            "speed_test": speed.to_json() if speed is not None else None,
+                            "segments": [{"name": row["name"], "heldout_error_pct": row["error_pct"],
+                                          "rms_residual_n": row["rms_residual_n"]}
+                                         for row in self.segment_rows(fm)]})
+        _, f2, ss, aa, uu = self._pooled(self.chosen)
+        noise_a = sum(att.noise_asym_energy(att.RunInfo(self.runs[j].mirror, self.runs[j].noise, self.runs[j].labels,
+                                                        0.0)) for j in self.chosen.scoring)
+        seg_before = {row["name"]: row for row in self.segment_rows(self.baseline)}
+        seg_after = {row["name"]: row for row in self.segment_rows(self.chosen)}
+        diag_segments = []
+        for name in self.segment_names():
+            b, a = seg_before[name]["error_pct"], seg_after[name]["error_pct"]
+            diag_segments.append({"name": name, "heldout_error_before_pct": b, "heldout_error_after_pct": a,
+                                  "shrink_pct": 100.0 * (b - a) / b if b > 0 else 0.0})
+        return {
+            "scoring": self.plan.scoring,
+            "scoring_folds": self.plan.scoring_kind,
+            "folds": [{"heldout": [self.runs[i].name for i in f.heldout], "train": [self.runs[i].name for i in f.train],
+                       "kind": f.kind, "label": f.label} for f in self.plan.folds],
+            "note": self.plan.note,
+            "excluded_runs": [{"run": e.run, "reason": e.reason} for e in self.excluded],
+            "warnings": list(self.warnings),
+            "baseline": {"error_pct": before, "in_sample_error_pct": self.baseline.in_sample_pct,
+                         "params": {k: v for k, v in self.baseline.params.to_flat().items() if k.startswith("cam.")},
+                         "nuisance": "per run: offset + linear trend in time, fitted by linear least squares",
+                         "segments": [{k: v for k, v in row.items()} for row in self.segment_rows(self.baseline)],
+                         "runs": runs_json},
+            "effects": effects,
+            "diagnosis": {
+                "effects": self.chosen.names,
+                "variants": {t.name: t.variant for t in self.chosen.terms},
+                "fit": self.chosen.kind if self.chosen.terms else None,
+                "ambiguous": self.ambiguous,
+                "heldout_error_before_pct": before,
+                "heldout_error_after_pct": after,
+                "shrink_pct": 100.0 * (before - after) / before if before > 0 else 0.0,
+                "in_sample": self.in_sample,
+                "variant_notes": self.variant_notes,
+                "segments": diag_segments,
+                "remainder": {
+                    "error_pct": after,
+                    "symmetric_share": ss / (ss + aa) if self.symmetric_obstacles and ss + aa > 0 else None,
+                    "symmetric_error_pct": float(np.sqrt(ss / f2) * 100.0) if self.symmetric_obstacles and f2 else None,
+                    "antisymmetric_error_pct": (float(np.sqrt(aa / f2) * 100.0)
+                                                if self.symmetric_obstacles and f2 else None),
+                    "antisymmetric_noise_error_pct": (float(np.sqrt(noise_a / f2) * 100.0)
+                                                      if self.symmetric_obstacles and f2 else None),
+                    "unpaired_error_pct": float(np.sqrt(uu / f2) * 100.0) if f2 else None,
+                    "meaning": "on the part of the runs mirror-symmetric about the obstacle: the symmetric "
+                               "remainder is the enveloping geometry's misfit (no effect of a tyre with memory "
+                               "or rate is mirror-symmetric), the antisymmetric remainder beyond its noise part "
+                               "is what the effects leave unexplained; unpaired: samples without a mirror "
+                               "image"},
+                "steps": self.steps,
+                "rate_dependent": self.rate_dependent,
+            },
+            "timing_s": self.timing,
+            "options": {"quick": self.options.quick, "seed": self.options.seed, "decimate": self.options.step,
+                        "workers": self.options.workers,
+                        "significance": {"z_min": att.Z_MIN_IN_SAMPLE if self.in_sample else att.Z_MIN,
+                                         "z_speed": att.Z_SPEED, "explained_share_min": att.REL_MIN,
+                                         "z_ambiguous": att.Z_AMB}},
+        }
+
+    def summary(self) -> str:
+        before, after = self.error_pct(self.baseline), self.error_pct(self.chosen)
+        kind = "held-out" if not self.in_sample else "IN-SAMPLE (single run, nothing to hold out)"
+        lines = [f"diagnosis of {len(self.runs)} run(s), {kind} scoring over "
+                 f"{len(self.plan.scoring_folds) or 1} fold(s) ({self.plan.scoring_kind or 'none'})"
+                 + (f", {len(self.plan.speed_folds)} speed fold(s)" if self.plan.speed_folds else "")]
+        for e in self.excluded:
+            lines.append(f"  left out {e.run}: {e.reason}")
+        for w in self.warnings:
+            lines.append(f"  warning: {w}")
+        lines.append(f"  baseline (symmetric, drift nuisance): eps {before:.3f} % {kind.split(' ')[0]}, "
+                     f"{self.baseline.in_sample_pct:.3f} % in sample")
+        lines.append("  candidates (held-out eps, shrink, z of the antisymmetric gain):")
+        for fm in sorted(self.singles, key=lambda f: -self.verdicts[f.label][2].score):
+            test, speed, v = self.verdicts[fm.label]
+            mark = "*" if v.significant else " "
+            sp = f", speed z {speed.z:6.1f}" if speed is not None else ""
+            lines.append(f"   {mark} {fm.label:<20} {self.error_pct(fm):7.3f} %  {self.shrink(fm):+6.1f} %  "
+                         f"z {test.z:7.1f}{sp}" + ("" if v.significant else f"  ({'; '.join(v.reasons)})"))
+        if self.chosen.terms:
+            lines.append(f"  diagnosis: {', '.join(t.label for t in self.chosen.terms)}  "
+                         f"(eps {before:.3f} % -> {after:.3f} %, shrink {100 * (before - after) / before:.1f} %)")
+        else:
+            lines.append("  diagnosis: none (no effect's held-out gain is significant against the noise)")
+        for a, b in self.ambiguous:
+            lines.append(f"  ambiguous: {a} / {b} (the data cannot tell them apart)")
+        for n in self.variant_notes:
+            lines.append(f"  {n}")
+        js = self.to_json()["diagnosis"]["remainder"]
+        if js["symmetric_share"] is not None:
+            lines.append(f"  remainder: {100 * js['symmetric_share']:.0f} % mirror-symmetric (the enveloping "
+                         f"geometry's), antisymmetric {js['antisymmetric_error_pct']:.3f} % "
+                         f"(noise alone {js['antisymmetric_noise_error_pct']:.3f} %)")
+        lines.append("  phases (held-out eps before -> after):  " + "  ".join(
+            f"{s['name']} {s['heldout_error_before_pct']:.2f}->{s['heldout_error_after_pct']:.2f}"
+            for s in self.to_json()["diagnosis"]["segments"]))
+        lines.append(f"  time {self.timing.get('total', 0.0):.1f} s")
+        return "\n".join(lines)
