@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
-from scipy.optimize import differential_evolution, least_squares
 
 from ..identify.objective import Measurement, RunModel
+from ..identify.optimize import Budget, global_then_local
 from ..model import ModelParams
 
 DERIVED = {"ratio": ("b", "a")}       # PREFIX.ratio -> PREFIX.b = ratio * PREFIX.a
@@ -116,7 +116,7 @@ def fast_params(base: ModelParams, values: dict[str, Any]) -> ModelParams:
     for k, v in values.items():
         prefix, _, field = k.partition(".")
         by_group.setdefault(prefix, {})[field] = v
-    tire, cam, env = base.tire, base.cam, base.enveloping
+    tire, cam, env, geom = base.tire, base.cam, base.enveloping, base.geometry
     effects = dict(base.effects)
     for prefix, ch in by_group.items():
         if prefix == "tire":
@@ -125,11 +125,13 @@ def fast_params(base: ModelParams, values: dict[str, Any]) -> ModelParams:
             cam = dataclasses.replace(cam, **ch)
         elif prefix == "enveloping":
             env = dataclasses.replace(env, **ch)
+        elif prefix == "geometry":
+            geom = dataclasses.replace(geom, **ch)
         elif prefix in effects:
             effects[prefix] = dataclasses.replace(effects[prefix], **ch)
         else:
             raise KeyError(f"unknown parameter group '{prefix}'")
-    return ModelParams(tire=tire, cam=cam, enveloping=env, effects=effects)
+    return ModelParams(tire=tire, cam=cam, enveloping=env, effects=effects, geometry=geom)
 
 
 # ----------------------------------------------------------------------------- runs registry
@@ -220,22 +222,13 @@ class Cost:
         return float(np.sqrt(r @ r) * 100.0)
 
 
-@dataclass(frozen=True)
-class Budget:
-    """Effort of one fit: DE generations and population factor, least-squares evaluations."""
-
-    de_maxiter: int = 30
-    de_popsize: int = 10
-    ls_nfev: int = 30
-    tol: float = 1e-4
-
-
 def fit(token: int, space: Space, idx: Sequence[int], u0: np.ndarray, budget: Budget, seed: int,
         de_free: Sequence[int] | None = None, ls_free: Sequence[int] | None = None,
         mapper: Callable | None = None, sym_weight: float | None = None) -> tuple[np.ndarray, float, int]:
     """A global search over ``de_free`` (others held at u0; skipped when empty or with no
-    generations), then bounded least squares over ``ls_free`` (default all). Returns the
-    vector, its eq. 5.4 error [%] and the number of model evaluations. Never worse than u0."""
+    generations), then bounded least squares over ``ls_free`` (default all), both by the
+    project's one driver (identify/optimize.py). Returns the vector, its eq. 5.4 error [%] and
+    the number of model evaluations. Never worse than u0."""
     u = np.clip(np.asarray(u0, dtype=float), space.lo, space.hi)
     best_cost = Cost(token, space, idx, u, sym_weight=sym_weight)(u)
     nfev = 1
@@ -244,26 +237,19 @@ def fit(token: int, space: Space, idx: Sequence[int], u0: np.ndarray, budget: Bu
     if de_free is not None and len(de_free) and budget.de_maxiter > 0:
         free = np.asarray(de_free, dtype=int)
         cost = Cost(token, space, idx, u, free, sym_weight)
-        bounds = list(zip(space.lo[free], space.hi[free]))
-        de = differential_evolution(cost, bounds, x0=u[free], seed=seed, popsize=budget.de_popsize,
-                                    maxiter=budget.de_maxiter, tol=budget.tol, polish=False, init="sobol",
-                                    updating="deferred", workers=mapper if mapper is not None else 1)
-        nfev += int(de.nfev)
-        if de.fun < best_cost:
-            u = cost.full(de.x)
-            best_cost = float(de.fun)
+        out = global_then_local(cost, cost.residuals, u[free], space.lo[free], space.hi[free],
+                                dataclasses.replace(budget, ls_nfev=0), seed=seed, fun0=best_cost,
+                                workers=mapper if mapper is not None else 1)
+        nfev += out.de_nfev
+        u, best_cost = cost.full(out.x), out.fun
     if budget.ls_nfev > 0:
         free = np.arange(len(space)) if ls_free is None else np.asarray(ls_free, dtype=int)
         if free.size:
             cost = Cost(token, space, idx, u, free, sym_weight)
-            lo, hi = space.lo[free], space.hi[free]
-            span = np.where(hi > lo, hi - lo, 1.0)
-            ls = least_squares(cost.residuals, u[free], bounds=(lo, hi), x_scale=span, method="trf",
-                               diff_step=1e-6, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=budget.ls_nfev)
-            nfev += int(ls.nfev) + int(ls.njev or 0) * (free.size + 1)
-            c = float(np.sqrt(2.0 * ls.cost) * 100.0)
-            if c < best_cost:
-                u, best_cost = cost.full(ls.x), c
+            out = global_then_local(cost, cost.residuals, u[free], space.lo[free], space.hi[free],
+                                    dataclasses.replace(budget, de_maxiter=0), seed=seed, fun0=best_cost)
+            nfev += out.ls_nfev + out.ls_njev * (free.size + 1)
+            u, best_cost = cost.full(out.x), out.fun
     return u, float(best_cost), nfev
 
 

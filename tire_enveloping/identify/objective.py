@@ -52,8 +52,8 @@ class RunModel:
         return cls(m, Model(params, m.road, x_range=(float(m.x.min()), float(m.x.max()))))
 
     def force(self, params: ModelParams) -> np.ndarray:
-        """The model's fz [N] for this run; the plane is reused while cam/tyre/loop are unchanged."""
-        key = (params.tire, params.cam, params.enveloping)
+        """The model's fz [N] for this run; the plane is reused while cam/tyre/loop/geometry are unchanged."""
+        key = (params.tire, params.cam, params.enveloping, params.geometry)
         self.model.set_params(params)
         if self._plane is None or key != self._plane_key or params.enveloping.loop == "lowpass":
             r = self.model.simulate(self.m.x, self.m.z, self.m.t)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+from .geometry import GeometryParams
 from .paramspec import ParamGroup, param
 
 
@@ -68,4 +69,4 @@ class EnvelopingParams(ParamGroup):
                             choices=("axle", "penetration"))
 
 
-CORE_GROUPS: tuple[type[ParamGroup], ...] = (TireParams, CamParams, EnvelopingParams)
+CORE_GROUPS: tuple[type[ParamGroup], ...] = (TireParams, CamParams, EnvelopingParams, GeometryParams)

@@ -17,6 +17,7 @@ from typing import Any, Iterator, Mapping
 import yaml
 
 from .core_params import CORE_GROUPS, CamParams, EnvelopingParams, TireParams
+from .geometry import GeometryParams
 from .effects import REGISTRY
 from .paramspec import ParamGroup, ParameterError, ParamInfo
 
@@ -48,6 +49,7 @@ class ModelParams:
     cam: CamParams
     enveloping: EnvelopingParams = field(default_factory=EnvelopingParams)
     effects: Mapping[str, ParamGroup] = field(default_factory=dict)
+    geometry: GeometryParams = field(default_factory=GeometryParams)    # model/geometry.py (defaults: off)
 
     def __post_init__(self) -> None:
         full = {name: self.effects.get(name, cls()) for name, cls in effect_param_classes().items()}
@@ -66,11 +68,12 @@ class ModelParams:
         return cls(tire=TireParams.from_flat(flat, source), cam=CamParams.from_flat(flat, source),
                    enveloping=EnvelopingParams.from_flat(flat, source),
                    effects={name: pc.from_flat(flat, source)
-                            for name, pc in effect_param_classes().items()})
+                            for name, pc in effect_param_classes().items()},
+                   geometry=GeometryParams.from_flat(flat, source))
 
     def to_flat(self) -> dict[str, Any]:
         flat: dict[str, Any] = {}
-        for g in (self.tire, self.cam, self.enveloping, *self.effects.values()):
+        for g in (self.tire, self.cam, self.enveloping, self.geometry, *self.effects.values()):
             flat.update(g.to_flat())
         return flat
 

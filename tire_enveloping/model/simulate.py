@@ -6,12 +6,14 @@ Nothing about ROS, bags or files enters here.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from . import geometry as geo
 from .cam import CamCurve, CamShape, make_cam
 from .effects import REGISTRY, EffectTrace
 from .force import symmetric_force, symmetric_force_scalar
@@ -49,7 +51,11 @@ def pose_ok(x: float, z: float) -> bool:
 
 @dataclass
 class SimResult:
-    """A simulated run: the plane per sample and the force [N] with every enabled effect."""
+    """A simulated run: the plane per sample and the force [N] with every enabled effect.
+
+    ``contributions``: each term's own force [N] per sample, as lmfit's ``eval_components``:
+    ``symmetric`` (eq. 2.7) and, per enabled effect in the chain's order, its output minus its
+    input force. They add up to ``fz`` wherever the force is not clipped at 0."""
 
     t: np.ndarray
     plane: PlaneArrays
@@ -61,6 +67,7 @@ class SimResult:
     off_profile: np.ndarray
     out_of_domain: np.ndarray
     warnings: list[str] = field(default_factory=list)
+    contributions: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class Tick(NamedTuple):
@@ -76,12 +83,12 @@ class Tick(NamedTuple):
     out_of_domain: bool
 
 
-_CamKey = tuple[float, float, float, str, float, float]
+_CamKey = tuple[float, float, float, str, float, float, float]
 
 
-def _cam_key(p: ModelParams) -> _CamKey:
+def _cam_key(p: ModelParams, shape: tuple[float, float, float]) -> _CamKey:
     e = p.enveloping
-    return (p.cam.a_e, p.cam.b_e, p.cam.c_e, e.algorithm, e.d_step, e.grid_step)
+    return (*shape, e.algorithm, e.d_step, e.grid_step, p.geometry.tread_length)
 
 
 class Model:
@@ -102,6 +109,9 @@ class Model:
         self._cam_for: tuple[int, _CamKey] | None = None
         self._x_range = None if x_range is None else (x_range[0] - RANGE_MARGIN, x_range[1] + RANGE_MARGIN)
         self.params = params
+        self.load: float | None = None        # [N] the run's static load (geometry: load-dependent cam)
+        self._level: tuple[tuple, geo.RoadLevel] | None = None
+        self._smooth: tuple[tuple, RoadProfile] | None = None
         self._set_road(road)
         self._rebuild()
 
@@ -121,19 +131,75 @@ class Model:
     def _rebuild(self) -> None:
         p = self.params
         if self.road is not None:
-            key = (id(self.road), _cam_key(p))
+            c, e, g = p.cam, p.enveloping, p.geometry
+            # --- geometry hook (model/geometry.py, laws 2 and 3): the cam at the run's load, on
+            # the road as the tread smooths it
+            shape = geo.loaded_cam(c.a_e, c.b_e, c.c_e, g, self.load, p.tire.nominal_load)
+            key = (id(self.road), _cam_key(p, shape))
             if self._cam is None or key != self._cam_for:
-                c, e = p.cam, p.enveloping
-                self._cam = make_cam(self.road, CamShape(c.a_e, c.b_e, c.c_e), e.algorithm, e.d_step,
+                self._cam = make_cam(self._cam_road(), CamShape(*shape), e.algorithm, e.d_step,
                                      e.grid_step, self._x_range)
                 self._cam_for = key
-            self.solver: TandemSolver | None = TandemSolver(self._cam, p.tire, p.cam, p.enveloping)
+            cams = c if shape == (c.a_e, c.b_e, c.c_e) else dataclasses.replace(c, a_e=shape[0], b_e=shape[1],
+                                                                                  c_e=shape[2])
+            self.solver: TandemSolver | None = TandemSolver(self._cam, p.tire, cams, p.enveloping)
         else:
             self._cam, self._cam_for, self.solver = None, None, None
         self._solver3d: Tandem3D | None = None
         if self.road is None and p.enveloping.loop == "lowpass":
             raise ParameterError("enveloping.loop 'lowpass' is the 2D thesis loop; a 3D road needs fixed_point")
         self.effects = [self._effect(name) for name in p.enabled_effects()]
+
+    # --- geometry hooks (model/geometry.py; the 2D path) ------------------------------------
+    def _cam_road(self) -> RoadProfile:
+        """Law 3: the road the cams slide over (the tread's smoothing; the road itself when off)."""
+        assert self.road is not None
+        length = self.params.geometry.tread_length
+        if not length > 0.0:
+            return self.road
+        key = (id(self.road), length)
+        if self._smooth is None or self._smooth[0] != key:
+            self._smooth = (key, geo.smoothed_road(self.road, length))
+        return self._smooth[1]
+
+    def road_level(self) -> geo.RoadLevel:
+        """Law 1's road level w_0 (cached per road and R0)."""
+        assert self.road is not None
+        key = (id(self.road), self.params.tire.unloaded_radius)
+        if self._level is None or self._level[0] != key:
+            self._level = (key, geo.RoadLevel(self.road, self.params.tire.unloaded_radius))
+        return self._level[1]
+
+    def use_load(self, x0: float, z0: float) -> None:
+        """Law 2: take the static load at the pose (x0, z0) as the run's; rebuilds the cam if it changes."""
+        if not self.params.geometry.load_dependent or self.road is None:
+            return
+        t = self.params.tire
+        load = geo.static_load(self.road, x0, z0, t.unloaded_radius, t.q_fz1, t.q_fz2, t.nominal_load)
+        if load != self.load:
+            self.load = load
+            self._rebuild()
+
+    def attenuate(self, plane: PlaneArrays, z: np.ndarray) -> PlaneArrays:
+        """Law 1 on a solved 2D plane (no-op when off): height, slope, deflection, normal, row."""
+        g = self.params.geometry
+        if not g.attenuates:
+            return plane
+        w, b, rho = geo.attenuate(self.road_level(), g, plane.x, z, plane.height, plane.slope,
+                                  self.params.tire.unloaded_radius, self.params.enveloping.deflection == "penetration")
+        return dataclasses.replace(plane, height=w, slope=b, deflection=rho, normal_x=-np.sin(b),
+                                   normal_z=np.cos(b), row_heights=w.reshape(-1, 1))
+
+    def attenuate_tick(self, plane: Plane, z: float) -> Plane:
+        """Law 1 for one tick of the 2D path."""
+        g = self.params.geometry
+        if not g.attenuates:
+            return plane
+        w, b, rho = geo.attenuate_scalar(self.road_level(), g, plane.x, z, plane.height, plane.slope,
+                                         self.params.tire.unloaded_radius,
+                                         self.params.enveloping.deflection == "penetration")
+        return plane._replace(height=w, slope=b, deflection=rho, normal_x=-math.sin(b), normal_z=math.cos(b),
+                              row_heights=(w,) if len(plane.row_heights) <= 1 else plane.row_heights)
 
     def _effect(self, name: str) -> Any:
         """The enabled effect ``name`` on this road. Effects of the local tread strain
@@ -198,9 +264,12 @@ class Model:
             raise ValueError(f"simulate_poses: non-finite pose, or one beyond +-{lim:g} m, at sample "
                              f"{int(bad[0])} ({bad.size} samples)")
         flat2d = (heading == 0.0) & (inclination == 0.0) if self.planar else np.zeros(x.size, dtype=bool)
+        if flat2d.any():
+            self.use_load(float(x[0]), float(z[0]))          # geometry hook (law 2; the 2D path only)
         if flat2d.all():
             plane = self.solver.solve_array(x, z) if self.solver is not None else None  # type: ignore[union-attr]
             assert plane is not None
+            plane = self.attenuate(plane, z)                  # geometry hook (law 1; the 2D path only)
             plane.y = y.copy()
         else:
             ticks: list[Plane] = []
@@ -209,7 +278,7 @@ class Model:
             for i in range(x.size):
                 xi, yi, zi = float(x[i]), float(y[i]), float(z[i])
                 if flat2d[i] and two is not None:
-                    pl = two.solve(xi, zi)
+                    pl = self.attenuate_tick(two.solve(xi, zi), zi)     # geometry hook (law 1)
                     ticks.append(pl._replace(y=yi) if yi != 0.0 else pl)
                 else:
                     try:
@@ -245,16 +314,21 @@ class Model:
         env = self.params.enveloping
         if self.solver is None:
             raise ValueError("simulate(x, z, t) runs the 2D rig road; on a 3D surface use simulate_poses")
+        if x.size:
+            self.use_load(float(x[0]), float(z[0]))          # geometry hook (law 2)
+            assert self.solver is not None
         if env.loop == "lowpass":
             plane = self._lowpass(x, z, t)
         else:
             plane = self.solver.solve_array(x, z)
+        plane = self.attenuate(plane, z)                      # geometry hook (law 1)
         if self._x_range is not None and x.size and not self._covered(x, plane):
             self._x_range = None                     # the cams went further: tabulate it all
             self._cam = None
             self._rebuild()
             return self.simulate(x, z, t)
-        f_sym, fz, kz, cycle_count, scale = self.forces(plane, x, t, z)
+        contributions: dict[str, np.ndarray] = {}
+        f_sym, fz, kz, cycle_count, scale = self.forces(plane, x, t, z, components=contributions)
         assert self.road is not None
         off = (x < self.road.x_min) | (x > self.road.x_max)
         ood = self._out_of_domain(x, t)
@@ -267,23 +341,29 @@ class Model:
         if ood.any():
             warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
                             f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
-        return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings)
+        return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings, contributions)
 
     def forces(self, plane: PlaneArrays, x: np.ndarray, t: np.ndarray,
-               z: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+               z: np.ndarray | None = None, *,
+               components: dict[str, np.ndarray] | None = None) -> tuple[np.ndarray, ...]:
         """Symmetric force (2.7), then every enabled effect in order, on a solved plane:
         (fz_symmetric, fz, stiffness, cycle_count, stiffness_scale). The force is clipped at 0
         (a tyre cannot pull the road). ``z`` (axle heights [m]): needed by effects of the
-        local strain (``uses_pose``)."""
+        local strain (``uses_pose``). ``components``: filled with each term's own force
+        (SimResult.contributions)."""
         f_sym, k_sym = symmetric_force(plane.deflection, self.params.tire)
         fz, kz = f_sym, k_sym
         n = x.size
         cycle_count, scale = np.zeros(n), np.zeros(n)
-        for eff in self.effects:
+        if components is not None:
+            components["symmetric"] = f_sym
+        for name, eff in zip(self.params.enabled_effects(), self.effects):
             if getattr(eff, "uses_pose", False):
                 tr: EffectTrace = eff.apply(plane.deflection, x, t, fz, kz, z=z)
             else:
                 tr = eff.apply(plane.deflection, x, t, fz, kz)
+            if components is not None:
+                components[name] = tr.fz - fz
             fz, kz = tr.fz, tr.kz
             if "cycle_count" in tr.state:
                 cycle_count, scale = tr.state["cycle_count"], tr.state["stiffness_scale"]
@@ -359,6 +439,8 @@ class Stepper:
         self._max_v = m.params.softening.max_speed
         self._last: tuple[float, float] | None = None
         self._path: tuple[float, float, float] | None = None     # (x, y, s) of the last pose tick
+        self._first = m.params.geometry.load_dependent       # geometry hook (law 2): load at the first tick
+        self._attenuates = m.params.geometry.attenuates
         if m.solver is not None:
             m.cam.prepare_ticks()       # here, not on the first tick (a stall inside a 1 kHz loop)
 
@@ -370,6 +452,7 @@ class Stepper:
             self._lowpass.reset()
         self._last = None
         self._path = None
+        self._first = self.model.params.geometry.load_dependent
 
     def set_params(self, params: ModelParams) -> None:
         """New parameters; effect memories restart."""
@@ -396,7 +479,15 @@ class Stepper:
     def step(self, x: float, z: float, t: float) -> Tick:
         """Process the pose (x [m], z [m]) at time t [s]. Inputs must be finite."""
         m = self.model
+        if self._first:                                           # geometry hook (law 2)
+            self._first = False
+            m.use_load(x, z)
+            if self._lowpass is not None:
+                self._lowpass.solver = m.solver
+            m.cam.prepare_ticks()
         plane = self._lowpass.step(x, z, t) if self._lowpass is not None else m.solver.solve(x, z)
+        if self._attenuates:                                      # geometry hook (law 1)
+            plane = m.attenuate_tick(plane, z)
         f_sym, k_sym = symmetric_force_scalar(plane.deflection, m.params.tire)
         fz, kz = f_sym, k_sym
         n_t, scale = 0.0, 0.0
@@ -426,7 +517,13 @@ class Stepper:
         (:func:`travelled`), so a straight drive along +x gives them x as in :meth:`step`."""
         m = self.model
         if self._lowpass is None and m.planar and heading == 0.0 and inclination == 0.0:
+            if self._first:                                       # geometry hook (law 2; 2D path)
+                self._first = False
+                m.use_load(x, z)
+                m.cam.prepare_ticks()
             plane = m.solver.solve(x, z)       # type: ignore[union-attr]
+            if self._attenuates:                                  # geometry hook (law 1; 2D path)
+                plane = m.attenuate_tick(plane, z)
             if y != 0.0:
                 plane = plane._replace(y=y)
             road = m.road
