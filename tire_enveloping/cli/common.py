@@ -36,3 +36,13 @@ def read_measurements(paths: list[Path], cmd: str, strict: bool = False) -> list
 def refuse_existing(path: Path, overwrite: bool) -> None:
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists (use --overwrite)")
+
+
+def deadband_arg(v: str) -> str | float:
+    """``--deadband``: auto, keep or a length [m]."""
+    if v in ("auto", "keep"):
+        return v
+    try:
+        return float(v)
+    except ValueError:
+        raise ValueError(f"--deadband: expected auto, keep or a length in m, got '{v}'") from None

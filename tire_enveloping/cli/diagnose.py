@@ -28,6 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out-params", type=Path, help="tyre YAML with the found effects switched on and fitted")
     p.add_argument("--quick", action="store_true", help="a first look: smaller searches, every second sample")
     p.add_argument("--effects", help="comma-separated candidate effects (default: every registered effect)")
+    p.add_argument("--deadband", default="auto",
+                   help="softening.deadband: auto (chosen by the data, printed), keep (the YAML's) or a value in m")
+    p.add_argument("--no-geometry", action="store_true",
+                   help="skip the geometric candidates for the symmetric remainder")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2, help="processes (1: serial)")
     p.add_argument("--strict", action="store_true", help="a truncated bag is an error")
@@ -39,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from ..diagnose.report_html import render
     from ..model import dump_params, load_params
     from ..model.params import atomic_write_text
-    from .common import read_measurements, refuse_existing
+    from .common import deadband_arg, read_measurements, refuse_existing
 
     outs = [o for o in (args.json, args.html, args.out_params) if o is not None]
     if len(set(map(str, outs))) != len(outs):
@@ -49,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     start = load_params(args.params)
     runs = read_measurements(args.bags, "diagnose", strict=args.strict)
     effects = None if not args.effects else tuple(e.strip() for e in args.effects.split(",") if e.strip())
-    opts = DiagnoseOptions(quick=args.quick, seed=args.seed, workers=args.workers, effects=effects)
+    opts = DiagnoseOptions(quick=args.quick, seed=args.seed, workers=args.workers, effects=effects,
+                           deadband=deadband_arg(getattr(args, "deadband", "auto")),
+                           geometry=not getattr(args, "no_geometry", False))
     res = diagnose_runs(runs, start, opts)
     texts: list[tuple[Path, str]] = []
     if args.json:

@@ -28,6 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--offset", action="store_true",
                    help="a per-run force offset nuisance: the flat-road load the start YAML's static law "
                         "misses (load definition, load-cell zero) is not fitted into the tyre; reported per run")
+    p.add_argument("--deadband", default="auto",
+                   help="softening.deadband: auto (chosen by the data: 8x the deflection noise of the poses, 0 "
+                        "when noiseless; printed, with a warning when it removes a valley present in the data), "
+                        "keep (the start YAML's) or a value in m")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--maxiter", type=int, default=60, help="generations of differential evolution per stage")
     p.add_argument("--workers", type=int, default=2, help="processes per generation (1: serial)")
@@ -39,13 +43,13 @@ def run(args: argparse.Namespace) -> int:
     from ..identify import FitOptions, fit_per_run, fit_tyre
     from ..model import load_params, save_params
     from ..model.params import atomic_write_text
-    from .common import read_measurements, refuse_existing
+    from .common import deadband_arg, read_measurements, refuse_existing
 
     start = load_params(args.params)
     runs = read_measurements(args.bags, "fit", strict=args.strict)
     opts = FitOptions(stages=tuple(s.strip() for s in args.stages.split(",") if s.strip()), seed=args.seed,
                       maxiter=args.maxiter, workers=args.workers, softening_form=args.form,
-                      offset=args.offset)
+                      offset=args.offset, deadband=deadband_arg(args.deadband))
     if args.per_run:
         results = fit_per_run(runs, start, opts)
         outs = [args.out.with_name(f"{args.out.stem}_{r.runs[0]}{args.out.suffix or '.yaml'}") for r in results]

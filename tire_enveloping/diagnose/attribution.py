@@ -83,6 +83,68 @@ class Test:
                 "improved_runs": self.improved, "runs": self.runs}
 
 
+def sym(info: RunInfo, r: np.ndarray) -> np.ndarray:
+    """Mirror-symmetric part on the window, 0 outside it (0 everywhere without a valid mirror)."""
+    return info.mirror.split(r)[0]
+
+
+def block_gains(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray],
+                part: str = "anti") -> list[float]:
+    """The held-out gain |P(r_ref)|^2 - |P(r_cand)|^2 per held-out run and phase, P the
+    antisymmetric (``anti``) or symmetric (``sym``) part: the blocks of the bootstrap (stats.py)."""
+    split = asym if part == "anti" else sym
+    out = []
+    for j in sorted(set(ref) & set(cand)):
+        info = infos[j]
+        pr, pc = split(info, ref[j]), split(info, cand[j])
+        d = pr * pr - pc * pc
+        for name in np.unique(info.labels):
+            out.append(float(d[info.labels == name].sum()))
+    return out
+
+
+def gain_shares(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray]
+                ) -> tuple[float, float, float]:
+    """(total, antisymmetric, symmetric) held-out gain [N^2] of cand over ref (whole residual;
+    the two parts on the mirror window)."""
+    tot = a = s = 0.0
+    for j in sorted(set(ref) & set(cand)):
+        info = infos[j]
+        r, c = ref[j], cand[j]
+        tot += float(r @ r - c @ c)
+        ar, ac = asym(info, r), asym(info, c)
+        sr, sc = sym(info, r), sym(info, c)
+        a += float(ar @ ar - ac @ ac)
+        s += float(sr @ sr - sc @ sc)
+    return tot, a, s
+
+
+def compare_sym(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray],
+                k_added: int) -> Test:
+    """``compare`` on the mirror-symmetric part (the geometry's territory): the same z, share and
+    price, with the noise's symmetric energy (half the window's) in place of the antisymmetric."""
+    gain, var, excess, improved = 0.0, 0.0, 0.0, 0
+    per_run: dict[int, float] = {}
+    s2 = []
+    for j in sorted(set(ref) & set(cand)):
+        info = infos[j]
+        sr, sc = sym(info, ref[j]), sym(info, cand[j])
+        sg = sr - sc
+        gj = float(sr @ sr - sc @ sc)
+        per_run[j] = gj
+        gain += gj
+        d = info.nuisance.project_transposed(sg) if info.nuisance is not None else sg
+        var += 4.0 * info.noise.sigma_eff ** 2 * float(d @ d)
+        excess += float(sr @ sr) - noise_asym_energy(info)
+        improved += gj > 0
+        s2.append(info.noise.sigma_eff ** 2)
+    sd = math.sqrt(var)
+    z = gain / sd if sd > 0 else 0.0
+    rel = gain / max(excess, gain, 1e-30) if gain > 0 else 0.0
+    penalty = 2.0 * k_added * (float(np.mean(s2)) if s2 else 0.0)
+    return Test(gain, sd, z, rel, improved, len(per_run), penalty, per_run)
+
+
 def asym(info: RunInfo, r: np.ndarray) -> np.ndarray:
     """Antisymmetric part on the mirror window (the whole residual without a valid mirror)."""
     return info.mirror.anti_inside(r)

@@ -27,6 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ..identify.deadband import choose_deadband
 from ..identify.objective import Measurement
 from ..identify.optimize import Budget
 from ..model import Model, ModelParams
@@ -36,10 +37,12 @@ from .baseline import Nuisance, baseline_space
 from .candidates import Candidate, candidate_list, model_space
 from .fitting import Pool, Problem, Space, fit, problem, register, unregister
 from .folds import Fold, plan_folds
+from .geometric import geometry_candidates
 from .inputs import DiagnoseError, check_one_tyre, screen, unique_names
 from .result import DiagnoseOptions, DiagnosisResult, ModelFit, RunData
 from .segments import Mirror, obstacle_geometry, segment_labels, segment_run
 from .signatures import estimate_noise, signatures
+from .stats import block_bootstrap_p
 
 __all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
@@ -124,6 +127,14 @@ class Diagnosis:
         runs, self.excluded, rho0 = screen(runs, base_space.base)
         check_one_tyre(runs, rho0, base_space.base)
         self.runs = runs = [_decimate(m, opts.step) for m in runs]
+        self.deadband = None
+        if opts.deadband == "auto":
+            self.deadband = choose_deadband(runs, self.start)
+            warnings.extend(self.deadband.warnings)
+            self.start = self.start.with_values(**{"softening.deadband": self.deadband.value})
+        elif opts.deadband != "keep":
+            self.start = self.start.with_values(**{"softening.deadband": float(opts.deadband)})
+        self.base_space = base_space = baseline_space(self.start)
         vmax = self.start.softening.max_speed
         fast = [m.name for m in runs if abs(m.speed_mps) > vmax]
         if fast:
@@ -147,6 +158,8 @@ class Diagnosis:
         self.in_sample = self.plan.scoring == "in_sample"
         self.folds: list[Fold] = self.plan.scoring_folds + self.plan.speed_folds
         self.w_sym = SYM_WEIGHT if symmetric else None
+        self.pvalues: dict[str, float] = {}       # every candidate and variant tried -> bootstrap p
+        self.verdicts: Verdicts = {}
 
     def screen_candidates(self) -> list[Candidate]:
         """The candidates asked for, less those the model cannot run (reported, not fatal);
@@ -177,20 +190,25 @@ class Diagnosis:
     def run(self) -> DiagnosisResult:
         """Every step in order, in a process pool; the problem registry is released after."""
         self.token = register(self.prob)
-        n_tasks = 4 + 2 * self.options.max_effects
+        n_tasks = 5 + 2 * self.options.max_effects
         try:
             with Pool(self.options.workers) as self.pool, \
                     Progress(n_tasks, "diagnose", enabled=self.options.progress) as self.bar:
                 self.fit_baseline()
                 self.phases()
                 t1 = time.monotonic()
+                self.fit_geometry()
+                self.timing["geometry"] = time.monotonic() - t1
+                t1 = time.monotonic()
                 self.select()
                 self.timing["attribution"] = time.monotonic() - t1
                 t1 = time.monotonic()
                 self.predict()
+                self.beyond_geometry()
                 self.timing["prediction"] = time.monotonic() - t1
                 self.bar.update(1, "prediction fits")
                 self.extended_signatures()
+                self.effect_contributions()
                 self.bar.update(1, "done")
         finally:
             unregister(self.token)
@@ -254,6 +272,60 @@ class Diagnosis:
         self.infos = {i: att.RunInfo(d.mirror, d.noise, d.labels, float(d.fz @ d.fz), self.prob.nuisance[i])
                       for i, d in enumerate(self.data)}
 
+    # -- 3b. geometric candidates for the symmetric remainder --------------------------------
+    def fit_geometry(self) -> None:
+        """Each geometric extension with the cam (geometric.py), in every fold, judged on the
+        symmetric part of the held-out residual; the best significant one is ``geo_best``."""
+        self.geo_fits: list[ModelFit] = []
+        self.geo_verdicts: Verdicts = {}
+        self.geo_best: ModelFit | None = None
+        if not self.options.geometry or not self.symmetric:
+            return
+        specs = []
+        for c in geometry_candidates():
+            sp, u = model_space(self.base_space, self.u_b, (c,))
+            specs.append(((c,), sp, u, tuple(range(len(self.base_space), len(u)))))
+        tasks = [GlobalTask(self.token, sp, self.everyone, u, self.budgets["candidate"], self.options.seed, free)
+                 for _, sp, u, free in specs]
+        outs = self.pool.map(_global_task, tasks)
+        fits = [ModelFit(terms, sp, u, eps, n, kind="geometry")
+                for (terms, sp, _, _), (u, eps, n) in zip(specs, outs)]
+        self.run_folds(fits, lambda fm, f: fm.space, None, self.budgets["fold"])
+        for fm in fits:
+            k = fm.terms[0].n_params
+            test = att.compare_sym(self.infos, self.baseline.scoring, fm.scoring, k)
+            speed = att.compare_sym(self.infos, self.baseline.speed, fm.speed, k) if self.plan.speed_folds else None
+            v = att.judge(test, speed, self.in_sample)
+            v.reasons = [r.replace("asymmetric", "symmetric") for r in v.reasons]
+            self.geo_verdicts[fm.label] = (test, speed, v)
+            self.pvalues["geometry/" + fm.label] = block_bootstrap_p(
+                att.block_gains(self.infos, self.baseline.scoring, fm.scoring, "sym"), seed=self.options.seed)
+        self.geo_fits = fits
+        sig = sorted((fm for fm in fits if self.geo_verdicts[fm.label][2].significant),
+                     key=lambda fm: -self.geo_verdicts[fm.label][2].score)
+        self.geo_best = sig[0] if sig else None
+        self.bar.update(1, "geometric candidates")
+
+    def beyond_geometry(self) -> None:
+        """The chosen effects refit on top of the best geometric extension (least squares from
+        both fits, in every fold): what the effects shrink beyond the geometry."""
+        self.beyond: ModelFit | None = None
+        g, ch = self.geo_best, self.chosen
+        if g is None or not ch.terms:
+            return
+        terms = g.terms + ch.terms
+        sp, u = model_space(self.base_space, self.u_b, terms)
+        n_g = len(g.u)
+        u[:n_g] = g.u
+        k = sum(t.n_params for t in ch.terms)
+        u[n_g:] = ch.u[len(ch.u) - k:]
+        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
+        (u1, eps, n), = self.pool.map(_global_task, [GlobalTask(self.token, sp, self.everyone, u, budget,
+                                                                 self.options.seed, ())])
+        fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
+        self.run_folds([fm], lambda fm, f: fm.space, None, self.budgets["fold"])
+        self.beyond = fm
+
     # -- 4. attribution and forward selection -----------------------------------------------
     def attribute(self, specs: list[AttrSpec]) -> list[ModelFit]:
         """Effects alone on the baseline's geometry (asymmetric part first), then in every fold."""
@@ -274,6 +346,8 @@ class Diagnosis:
             test = att.compare(self.infos, ref.scoring, fm.scoring, k)
             speed = att.compare(self.infos, ref.speed, fm.speed, k) if self.plan.speed_folds else None
             self.verdicts[fm.label] = (test, speed, att.judge(test, speed, self.in_sample))
+            self.pvalues[fm.label] = block_bootstrap_p(att.block_gains(self.infos, ref.scoring, fm.scoring, "anti"),
+                                                       seed=self.options.seed)
 
     def versus(self, a: ModelFit, b: ModelFit) -> att.Test:
         """b's advantage over a (scoring and speed folds together)."""
@@ -285,7 +359,6 @@ class Diagnosis:
     def select(self) -> None:
         """Forward selection: the best significant effect, then every remaining one refit on
         top of it, until none is significant (or ``max_effects``); variant notes, ambiguous pairs."""
-        self.verdicts: Verdicts = {}
         self.attr_singles = attr_singles = self.attribute(
             [((c,), np.array(c.zero), tuple(range(c.n_params))) for c in self.cands])
         self.judge_all(self.baseline, attr_singles)
@@ -400,6 +473,38 @@ class Diagnosis:
                             "baseline": signatures(d.baseline_fit, m.t, d.segments),
                             "extended": signatures(d.extended_fit, m.t, d.segments)}
 
+    def contributions(self, fm: ModelFit) -> dict[str, list[np.ndarray]]:
+        """Each effect's own force per run [N] in the fitted model ``fm`` (SimResult.contributions)."""
+        p = fm.space.params(fm.u)
+        names = [t.name for t in fm.terms if t.name in p.effects]
+        out: dict[str, list[np.ndarray]] = {n: [] for n in names}
+        for i, m in enumerate(self.runs):
+            model = self.prob.run_model(i).model
+            model.set_params(p)
+            sim = model.simulate(m.x, m.z, m.t)
+            for n in names:
+                out[n].append(sim.contributions.get(n, np.zeros(m.x.size)))
+        return out
+
+    def effect_contributions(self) -> None:
+        """contribution_rms_n per candidate (its reported fit) and of the chosen model's effects."""
+        def rms_table(parts: list[np.ndarray]) -> dict[str, dict[str, float]]:
+            tab = {}
+            for d, c in zip(self.data, parts):
+                tab[d.name] = {str(s): float(np.sqrt(np.mean(c[d.labels == s] ** 2)))
+                               for s in dict.fromkeys(d.labels.tolist())}
+                tab[d.name]["run"] = float(np.sqrt(np.mean(c ** 2)))
+            return tab
+        self.contribution_rms: dict[str, dict[str, dict[str, float]]] = {}
+        for fm in self.singles:
+            parts = self.contributions(fm).get(fm.terms[0].name)
+            self.contribution_rms[fm.label] = rms_table(parts) if parts else {}
+        self.chosen_rms: dict[str, float] = {}
+        if self.chosen.terms:
+            for n, parts in self.contributions(self.chosen).items():
+                allc = np.concatenate(parts)
+                self.chosen_rms[n] = float(np.sqrt(np.mean(allc ** 2)))
+
     def finish(self) -> DiagnosisResult:
         self.timing["total"] = time.monotonic() - self.t0
         result = DiagnosisResult(self.data, self.excluded, self.plan, self.baseline, self.singles, self.verdicts,
@@ -407,6 +512,11 @@ class Diagnosis:
                                  self.options, self.start, self.symmetric)
         result.attribution = self.tried
         result.rate_dependent = self.rate_dependent
+        result.geometry_fits, result.geometry_verdicts = self.geo_fits, self.geo_verdicts
+        result.geometry_best, result.beyond = self.geo_best, self.beyond
+        result.pvalues = self.pvalues
+        result.deadband = self.deadband
+        result.contribution_rms, result.chosen_rms = self.contribution_rms, self.chosen_rms
         for st in self.steps:
             for tr in st["tried"]:
                 f = self.tried.get(tr["model"])

@@ -11,6 +11,7 @@ import numpy as np
 from ..identify.optimize import Budget
 from ..model import ModelParams
 from . import attribution as att
+from . import stats
 from .candidates import Candidate
 from .fitting import Space
 from .folds import FoldPlan
@@ -30,6 +31,8 @@ class DiagnoseOptions:
     max_effects: int = 3
     progress: bool | None = None          # None: only when stderr is a terminal
     decimate: int | None = None           # keep every n-th sample (None: 2 when quick, else 1)
+    geometry: bool = True                 # try the geometric candidates (diagnose/geometric.py)
+    deadband: str | float = "auto"        # softening.deadband: 'auto' (identify/deadband.py), 'keep', a value [m]
 
     def budgets(self) -> dict[str, Budget]:
         if self.quick:
@@ -114,6 +117,14 @@ class DiagnosisResult:
     symmetric_obstacles: bool
     attribution: dict[str, ModelFit] = field(default_factory=dict)   # label -> attribution fit
     rate_dependent: dict[str, bool] = field(default_factory=dict)    # effect -> its force depends on speed
+    geometry_fits: list[ModelFit] = field(default_factory=list)      # geometric candidates (with the cam)
+    geometry_verdicts: dict[str, tuple[att.Test, att.Test | None, att.Verdict]] = field(default_factory=dict)
+    geometry_best: ModelFit | None = None
+    beyond: ModelFit | None = None                                   # chosen effects on top of geometry_best
+    pvalues: dict[str, float] = field(default_factory=dict)          # every candidate tried -> bootstrap p
+    contribution_rms: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+    chosen_rms: dict[str, float] = field(default_factory=dict)       # chosen effect -> pooled RMS of its term [N]
+    deadband: Any = None                                             # identify.deadband.DeadbandChoice or None
 
     # -- derived numbers ----------------------------------------------------------------
     @property
@@ -214,7 +225,8 @@ class DiagnosisResult:
                             "speed_test": speed.to_json() if speed is not None else None,
                             "segments": [{"name": row["name"], "heldout_error_pct": row["error_pct"],
                                           "rms_residual_n": row["rms_residual_n"]}
-                                         for row in self.segment_rows(fm)]})
+                                         for row in self.segment_rows(fm)],
+                            **self._attribution_keys(fm)})
         _, f2, ss, aa, uu = self._pooled(self.chosen)
         noise_a = sum(att.noise_asym_energy(att.RunInfo(self.runs[j].mirror, self.runs[j].noise, self.runs[j].labels,
                                                         0.0)) for j in self.chosen.scoring)
@@ -239,8 +251,13 @@ class DiagnosisResult:
                          "segments": [{k: v for k, v in row.items()} for row in self.segment_rows(self.baseline)],
                          "runs": runs_json},
             "effects": effects,
+            "geometry": self._geometry_json(),
+            "at_bounds": self.at_bounds(),
+            "deadband": (self.deadband.to_json() if self.deadband is not None
+                         else {"value_m": self.start.softening.deadband, "rule": "as given"}),
             "diagnosis": {
-                "effects": self.chosen.names,
+                "effects": self.effect_order(),
+                "selection_order": self.chosen.names,
                 "variants": {t.name: t.variant for t in self.chosen.terms},
                 "fit": self.chosen.kind if self.chosen.terms else None,
                 "ambiguous": self.ambiguous,
@@ -266,6 +283,7 @@ class DiagnosisResult:
                                "image"},
                 "steps": self.steps,
                 "rate_dependent": self.rate_dependent,
+                **self._diagnosis_keys(before, after),
             },
             "timing_s": self.timing,
             "options": {"quick": self.options.quick, "seed": self.options.seed, "decimate": self.options.step,
@@ -273,6 +291,96 @@ class DiagnosisResult:
                         "significance": {"z_min": att.Z_MIN_IN_SAMPLE if self.in_sample else att.Z_MIN,
                                          "z_speed": att.Z_SPEED, "explained_share_min": att.REL_MIN,
                                          "z_ambiguous": att.Z_AMB}},
+        }
+
+    # -- geometry and attribution keys (CONTRACT.md) ------------------------------------------
+    def effect_order(self) -> list[str]:
+        """The chosen effects by the RMS of each one's own force in the extended model, largest first."""
+        return sorted(self.chosen.names, key=lambda n: -self.chosen_rms.get(n, 0.0))
+
+    def _infos(self) -> dict[int, att.RunInfo]:
+        return {j: att.RunInfo(r.mirror, r.noise, r.labels, float(r.fz @ r.fz)) for j, r in enumerate(self.runs)}
+
+    @staticmethod
+    def _physical(fm: ModelFit) -> dict[str, float]:
+        """The physical parameters of a fit: the cam (the static tyre data are not fitted)."""
+        return {k: float(v) for k, v in fm.params.to_flat().items()
+                if k.startswith("cam.") and isinstance(v, float)}
+
+    def _bounds_of(self, fm: ModelFit, model: str) -> list[dict[str, Any]]:
+        sp = fm.space
+        values = {c.name: c.external(float(u)) for c, u in zip(sp.coords, fm.u)}
+        rows = stats.at_bounds(sp.names, fm.u, sp.lo, sp.hi, values, [c.log for c in sp.coords])
+        for r in rows:
+            r["model"] = model
+        return rows
+
+    def at_bounds(self) -> list[dict[str, Any]]:
+        """Fitted parameters at a bound: the baseline's, the extended model's, the best geometry's."""
+        rows = self._bounds_of(self.baseline, "baseline")
+        if self.chosen.terms:
+            rows += self._bounds_of(self.chosen, self.chosen.label)
+        if self.geometry_best is not None:
+            rows += self._bounds_of(self.geometry_best, "geometry/" + self.geometry_best.label)
+        return rows
+
+    def _attribution_keys(self, fm: ModelFit) -> dict[str, Any]:
+        tot, anti, _ = att.gain_shares(self._infos(), self.baseline.scoring, fm.scoring)
+        share = min(max(anti / tot, 0.0), 1.0) if tot > 0 else 0.0
+        return {"contribution_rms_n": self.contribution_rms.get(fm.label, {}),
+                "antisymmetric_share": share,
+                "p_value": self.pvalues.get(fm.label),
+                "param_shift": stats.param_shift(self._physical(self.baseline), self._physical(fm))}
+
+    def _geometry_json(self) -> list[dict[str, Any]]:
+        out = []
+        for fm in self.geometry_fits:
+            test, speed, v = self.geometry_verdicts[fm.label]
+            vals = fm.space.values(fm.u)
+            out.append({"name": fm.label, "params": {k: float(x) for k, x in vals.items() if k.startswith("geometry.")},
+                        "heldout_error_pct": self.error_pct(fm), "shrink_pct": self.shrink(fm),
+                        "symmetric_error_pct": self._part_pct(fm, "sym"),
+                        "p_value": self.pvalues.get("geometry/" + fm.label),
+                        "significant": v.significant, "reasons": v.reasons, "score_n2": v.score,
+                        "test": test.to_json(), "speed_test": speed.to_json() if speed is not None else None,
+                        "cam": self._physical(fm)})
+        return out
+
+    def _part_pct(self, fm: ModelFit, part: str) -> float | None:
+        sse, f2, ss, aa, _ = self._pooled(fm)
+        if not self.symmetric_obstacles or not f2:
+            return None
+        return float(np.sqrt((ss if part == "sym" else aa) / f2) * 100.0)
+
+    def shrink_beyond_geometry(self) -> float:
+        """The effects' held-out shrink measured from the best geometry (from the baseline without one)."""
+        if not self.chosen.terms:
+            return 0.0
+        if self.geometry_best is None or self.beyond is None:
+            return self.shrink(self.chosen)
+        g, a = self.error_pct(self.geometry_best), self.error_pct(self.beyond)
+        return 100.0 * (g - a) / g if g > 0 else 0.0
+
+    def _diagnosis_keys(self, before: float, after: float) -> dict[str, Any]:
+        from .stats import FDR_Q, LB_LAGS, N_BOOT, benjamini_hochberg, ljung_box
+        fdr = benjamini_hochberg(self.pvalues, FDR_Q)
+        white = {}
+        for j, r in self.chosen.scoring.items():
+            white[self.runs[j].name] = ljung_box(r, LB_LAGS)
+        geo = self.geometry_best
+        return {
+            "geometry": [geo.label] if geo is not None else [],
+            "shrink_beyond_geometry_pct": self.shrink_beyond_geometry(),
+            "geometry_heldout_error_pct": self.error_pct(geo) if geo is not None else None,
+            "geometry_and_effects_heldout_error_pct": self.error_pct(self.beyond) if self.beyond is not None else None,
+            "contribution_rms_n": dict(self.chosen_rms),
+            "p_values": {"method": f"run-block bootstrap of the held-out gain per run and phase, {N_BOOT} "
+                                   "resamples, one-sided (effects: antisymmetric part; geometry: symmetric part)",
+                         "values": dict(self.pvalues), "fdr": fdr,
+                         "fdr_note": "reported beside the verdicts, which stay those of the z rules"},
+            "whiteness": {"test": "Ljung-Box (statsmodels acorr_ljungbox) of the final held-out residual per run",
+                          "lags_samples": list(LB_LAGS), "runs": white},
+            "param_shift": stats.param_shift(self._physical(self.baseline), self._physical(self.chosen)),
         }
 
     def summary(self) -> str:
@@ -283,6 +391,8 @@ class DiagnosisResult:
                  + (f", {len(self.plan.speed_folds)} speed fold(s)" if self.plan.speed_folds else "")]
         for e in self.excluded:
             lines.append(f"  left out {e.run}: {e.reason}")
+        if self.deadband is not None:
+            lines.append("  " + self.deadband.describe())
         for w in self.warnings:
             lines.append(f"  warning: {w}")
         lines.append(f"  baseline (symmetric, drift nuisance): eps {before:.3f} % {kind.split(' ')[0]}, "
@@ -311,5 +421,20 @@ class DiagnosisResult:
         lines.append("  phases (held-out eps before -> after):  " + "  ".join(
             f"{s['name']} {s['heldout_error_before_pct']:.2f}->{s['heldout_error_after_pct']:.2f}"
             for s in self.to_json()["diagnosis"]["segments"]))
+        for fm in self.geometry_fits:
+            test, _, v = self.geometry_verdicts[fm.label]
+            vals = ", ".join(f"{k} = {x:.4g}" for k, x in fm.space.values(fm.u).items() if k.startswith("geometry."))
+            lines.append(f"  geometry {'*' if v.significant else ' '} {fm.label:<16} {self.error_pct(fm):7.3f} %  "
+                         f"{self.shrink(fm):+6.1f} %  z(sym) {test.z:7.1f}  ({vals})")
+        if self.geometry_best is not None:
+            lines.append(f"  the symmetric remainder shrinks with geometry/{self.geometry_best.label}; the effects' "
+                         f"shrink beyond it {self.shrink_beyond_geometry():.1f} %")
+        base_b = self._bounds_of(self.baseline, "baseline")
+        if base_b:
+            lines.append("  the cam family cannot represent this tyre: " + ", ".join(
+                f"{b['param']} at its {b['bound']} bound {b['value']:.4g}" for b in base_b))
+        for b in self.at_bounds():
+            if b["model"] != "baseline":
+                lines.append(f"  at a bound ({b['model']}): {b['param']} = {b['value']:.4g} ({b['bound']})")
         lines.append(f"  time {self.timing.get('total', 0.0):.1f} s")
         return "\n".join(lines)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..model import ModelParams
 from ..progress import Progress
+from .deadband import DeadbandChoice, choose_deadband
 from .objective import Measurement, Objective
 from .optimize import Budget, global_then_local
 from .stages import STAGES, Coordinate, read, writer
@@ -34,6 +35,7 @@ class FitResult:
     params: ModelParams
     stages: list[StageResult] = field(default_factory=list)
     runs: list[str] = field(default_factory=list)
+    deadband: DeadbandChoice | None = None     # the data's choice (``deadband='auto'``)
 
     @property
     def error_pct(self) -> dict[str, float]:
@@ -41,6 +43,9 @@ class FitResult:
 
     def report(self) -> str:
         lines = [f"fit of {len(self.runs)} run(s): {', '.join(self.runs)}"]
+        if self.deadband is not None:
+            lines.append("  " + self.deadband.describe())
+            lines.extend(f"  warning: {w}" for w in self.deadband.warnings)
         if any(s.offsets for s in self.stages):
             lines.append("  (errors with each run's offset nuisance; the tyre YAML does not carry the offsets)")
         for s in self.stages:
@@ -59,7 +64,8 @@ class FitResult:
                             "pooled_after_pct": s.pooled_after, "nfev": s.nfev, "seconds": s.seconds,
                             "offsets_n": s.offsets}
                            for s in self.stages],
-                "params": self.params.to_flat()}
+                "params": self.params.to_flat(),
+                "deadband": self.deadband.to_json() if self.deadband is not None else None}
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,8 @@ class FitOptions:
     softening_form: str = "nested"
     progress: bool | None = None      # None: only when stderr is a terminal
     offset: bool = False              # a per-run force offset nuisance (Objective's ``offset``)
+    deadband: str | float = "auto"    # softening.deadband: 'auto' (chosen by the data, deadband.py),
+                                      # 'keep' (the start YAML's) or a value [m]
 
 
 def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordinate], opts: FitOptions,
@@ -115,7 +123,13 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
     if unknown:
         raise ValueError(f"fit: unknown stage(s) {', '.join(unknown)} (known: {', '.join(STAGES)})")
     params = start.with_values(**{"softening.form": opts.softening_form})
-    result = FitResult(params, runs=[r.name for r in runs])
+    choice = None
+    if opts.deadband == "auto":
+        choice = choose_deadband(runs, params)
+        params = params.with_values(**{"softening.deadband": choice.value})
+    elif opts.deadband != "keep":
+        params = params.with_values(**{"softening.deadband": float(opts.deadband)})
+    result = FitResult(params, runs=[r.name for r in runs], deadband=choice)
     for stage in opts.stages:
         if stage == "cam":
             stage_start = params.with_values(**{"softening.enabled": False})

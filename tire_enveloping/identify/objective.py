@@ -1,6 +1,7 @@
 """What a fit compares: measured runs, the model's force for them, eq. 5.4's error."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,14 +53,22 @@ class RunModel:
         return cls(m, Model(params, m.road, x_range=(float(m.x.min()), float(m.x.max()))))
 
     def force(self, params: ModelParams) -> np.ndarray:
-        """The model's fz [N] for this run; the plane is reused while cam/tyre/loop/geometry are unchanged."""
-        key = (params.tire, params.cam, params.enveloping, params.geometry)
-        self.model.set_params(params)
+        """The model's fz [N] for this run; the plane is reused while cam/tyre/loop/geometry are
+        unchanged (geometry's attenuation, a transform of the solved plane, is applied to the
+        cached plane: an attenuation-only change costs no new solve)."""
+        g = params.geometry
+        raw = params if not g.attenuates else dataclasses.replace(
+            params, geometry=dataclasses.replace(g, env_c1=1.0, env_c2=1.0))
+        key = (raw.tire, raw.cam, raw.enveloping, raw.geometry)
         if self._plane is None or key != self._plane_key or params.enveloping.loop == "lowpass":
+            self.model.set_params(raw)
             r = self.model.simulate(self.m.x, self.m.z, self.m.t)
             self._plane, self._plane_key = r.plane, key
-            return r.fz
-        return self.model.forces(self._plane, self.m.x, self.m.t, self.m.z)[1]
+            if raw is params:
+                return r.fz
+        self.model.set_params(params)
+        plane = self.model.attenuate(self._plane, self.m.z)
+        return self.model.forces(plane, self.m.x, self.m.t, self.m.z)[1]
 
 
 class Objective:

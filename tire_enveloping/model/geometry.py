@@ -6,7 +6,8 @@ not represent, each a law of its own (defined here; MF-Swift names where it has 
 1. **Attenuation of the effective height and plane angle** (MF-Swift ``ENV_C1``, ``ENV_C2``).
    The tandem's plane is pulled towards the road's *level* w_0(X), the moving median of the
    road height over the tyre's diameter [X - R0, X + R0] (on a flat road with a short cleat
-   w_0 = the flat road; on a constant grade w_0 = the grade, so a plane road is left alone)::
+   w_0 = the flat road; on a constant grade w_0 = the grade, so on a plane road only the cam's
+   own micrometre offset from it is attenuated)::
 
        w'      = w_0 + C1 (w - w_0)                          effective height [m]
        beta'   = beta_0 + C2 (beta - beta_0),  tan beta_0 = dw_0/dX    effective angle [rad]

@@ -1,0 +1,38 @@
+"""Geometric candidates for the mirror-symmetric remainder (model/geometry.py's extensions).
+
+A tyre law without memory or rate gives a mirror-symmetric force over a mirror-symmetric
+obstacle, so what the symmetric baseline leaves symmetric is the enveloping geometry's misfit.
+Each extension of ``GeometryParams.CANDIDATES`` is a candidate for it, fitted with the cam
+(differential evolution over the extension's coordinates from its neutral value, the cam held
+at the baseline's fit; then least squares of cam and extension together), refit in every fold,
+and judged like an effect but on the **symmetric** part of the held-out residual
+(attribution.compare_sym): z, the parameter price, the share explained, half the runs improved.
+
+* ``attenuation``: ``geometry.env_c1``, ``geometry.env_c2`` (MF-Swift ENV_C1, ENV_C2), neutral 1;
+* ``load_cam``: ``geometry.cam_load_a``, ``geometry.cam_load_c`` (ellipse length and order as
+  powers of the load), neutral 0;
+* ``tread_smoothing``: ``geometry.tread_length`` by decades from 0.1 mm (neutral: about none).
+"""
+from __future__ import annotations
+
+from ..model.geometry import GeometryParams
+from .candidates import Candidate
+from .fitting import Coord
+
+NEUTRAL = {"env_c1": 1.0, "env_c2": 1.0, "cam_load_a": 0.0, "cam_load_b": 0.0, "cam_load_c": 0.0}
+LOG_FIELDS = frozenset({"tread_length"})
+
+
+def geometry_candidates(only: tuple[str, ...] | None = None) -> list[Candidate]:
+    """One candidate per extension (``variant`` 'default', no switches: the keys are neutral when off)."""
+    out = []
+    for name, fields in GeometryParams.CANDIDATES.items():
+        if only is not None and name not in only:
+            continue
+        coords, zero = [], []
+        for f, (lo, hi) in fields.items():
+            c = Coord(f"geometry.{f}", lo, hi, log=f in LOG_FIELDS)
+            coords.append(c)
+            zero.append(c.internal(NEUTRAL.get(f, lo)))
+        out.append(Candidate(name, "default", (), tuple(coords), tuple(zero)))
+    return out
