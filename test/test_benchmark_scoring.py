@@ -157,3 +157,26 @@ def test_small_benchmark_runs_end_to_end(tmp_path):
     assert score(key, {"case_001": oracle})["cases"]["case_001"]["right"]
     with pytest.raises(FileExistsError):
         benchmark.run(args)
+
+
+def test_effect_fidelity_is_one_for_the_truth_zero_for_nothing_and_ignores_a_line_in_time():
+    import numpy as np
+
+    from tire_enveloping.truth.score import effect_fidelity
+
+    k = np.arange(400, dtype=float)
+    bump = 20.0 * np.exp(-((k - 200.0) / 30.0) ** 2)
+    entry = _entry("softening", "global")
+    entry["runs"] = {"run_00": {"effect_contribution_n": (bump + 3.0 + 0.01 * k).tolist()},
+                     "run_01": {"effect_contribution_n": (0.5 * bump).tolist()}}
+    lined = lambda v: (v - np.polyval(np.polyfit(k, v, 1), k)).tolist()  # noqa: E731
+    perfect = {"effect_estimate_n": {"run_00": lined(bump), "run_01": lined(0.5 * bump)}}
+    assert effect_fidelity(entry, perfect) == pytest.approx(1.0, abs=1e-9)
+    nothing = {"effect_estimate_n": {"run_00": [0.0] * 400, "run_01": [0.0] * 400}}
+    assert effect_fidelity(entry, nothing) == pytest.approx(0.0, abs=1e-12)
+    # a term several times the effect (a softening absorbing the geometry) goes far below 0
+    absorbing = {"effect_estimate_n": {"run_00": lined(-5.0 * bump), "run_01": lined(-2.5 * bump)}}
+    assert effect_fidelity(entry, absorbing) < -10.0
+    assert effect_fidelity(entry, {}) is None
+    row = score_case(entry, {**_report(["softening"]), **perfect})
+    assert row["fidelity"] == pytest.approx(1.0, abs=1e-9)

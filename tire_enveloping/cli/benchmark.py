@@ -43,6 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dx", type=float, default=5e-4, help="sample spacing [m] (the benchmark's is 0.5 mm)")
     p.add_argument("--no-diagnose", action="store_true", help="write cases and answer key only")
     p.add_argument("--check", action="store_true", help="exit 1 when a target is not met")
+    p.add_argument("--no-geometry", action="store_true", help="the diagnosis without its geometric candidates")
+    p.add_argument("--deadband", default="auto", help="the diagnosis' --deadband (auto, keep or a value in m)")
 
 
 def _say(msg: str) -> None:
@@ -50,7 +52,8 @@ def _say(msg: str) -> None:
         print(msg, file=sys.stderr)
 
 
-def diagnose_case(folder: Path, quick: bool, workers: int) -> dict:
+def diagnose_case(folder: Path, quick: bool, workers: int, *, geometry: bool = True,
+                  deadband: str | float = "auto") -> dict:
     """The diagnosis of one case from its bags and start.yaml alone (the contract's JSON)."""
     from ..diagnose import DiagnoseOptions, diagnose_runs
     from ..model import load_params
@@ -59,14 +62,47 @@ def diagnose_case(folder: Path, quick: bool, workers: int) -> dict:
 
     runs = read_measurements(case_bags(folder), "benchmark")
     start = load_params(folder / "start.yaml")
-    result = diagnose_runs(runs, start, DiagnoseOptions(quick=quick, workers=workers, progress=False))
-    return result.to_json()
+    result = diagnose_runs(runs, start, DiagnoseOptions(quick=quick, workers=workers, progress=False,
+                                                        geometry=geometry, deadband=deadband))
+    rep = result.to_json()
+    rep["effect_estimate_n"] = effect_estimate(result, runs)
+    return rep
+
+
+def effect_estimate(result, runs) -> dict[str, list[float]]:  # type: ignore[no-untyped-def]
+    """E_hat per run: the extended model the diagnosis writes (--out-params) minus its fitted
+    baseline, both as fitted, each minus its least-squares line in time [N] (issue 13.3)."""
+    import numpy as np
+
+    from ..model import Model
+
+    out: dict[str, list[float]] = {}
+    ext, base = result.extended_params, result.baseline.params
+    for m in runs:
+        if not result.chosen.terms:
+            out[m.name] = [0.0] * int(m.x.size)
+            continue
+        xr = (float(m.x.min()), float(m.x.max()))
+        d = Model(ext, m.road, x_range=xr).simulate(m.x, m.z, m.t).fz - \
+            Model(base, m.road, x_range=xr).simulate(m.x, m.z, m.t).fz
+        out[m.name] = [round(float(v), 3) for v in detrend(d, m.t)]
+    return out
+
+
+def detrend(v, t):  # type: ignore[no-untyped-def]
+    """v minus its least-squares line in t."""
+    import numpy as np
+
+    a = np.vstack([np.ones_like(t), t - t.mean()]).T
+    coef, *_ = np.linalg.lstsq(a, v, rcond=None)
+    return v - a @ coef
 
 
 def run(args: argparse.Namespace) -> int:
     from ..model.params import atomic_write_text
     from ..truth.cases import GenOptions, write_set
     from ..truth.score import score, table
+    from .common import deadband_arg
     from .main import CliError
 
     if args.out.exists():
@@ -89,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
             for case in key["cases"]:
                 t1 = time.monotonic()
                 try:
-                    rep = diagnose_case(tmp / case, args.quick, args.workers)
+                    rep = diagnose_case(tmp / case, args.quick, args.workers,
+                                        geometry=not getattr(args, "no_geometry", False),
+                                        deadband=deadband_arg(getattr(args, "deadband", "auto")))
                 except Exception as e:  # noqa: BLE001 - a failed case is scored as wrong, not fatal
                     rep = {"error": f"{type(e).__name__}: {' '.join(str(e).split())}"}
                 reports[case] = rep

@@ -1,12 +1,15 @@
 """The diagnosis engine: one :class:`Diagnosis` whose methods are the steps, in this order.
 
 1. ``prepare`` (inputs.py): usable runs, an obstacle under each (others left out, reported),
-   one tyre; decimation, mirror windows, folds, candidates (those the model cannot run are
-   left out and reported) and whether each is rate dependent;
+   one tyre; decimation, the valley deadband chosen by the data (identify/deadband.py),
+   mirror windows, folds, candidates (those the model cannot run are left out and reported)
+   and whether each is rate dependent;
 2. ``fit_baseline`` (baseline.py): the symmetric model's cam fitted to all runs (differential
    evolution, polished by least squares), each run with its drift nuisance (offset + trend,
    solved inside the objective); then refit in every fold (least squares, warm-started);
 3. ``phases`` (segments.py) from the baseline's deflection cycles, noise per run (signatures.py);
+   ``fit_geometry`` (geometric.py): each geometric extension with the cam, in every fold, judged
+   on the symmetric part of the held-out residual;
 4. ``select`` (candidates.py, attribution.py): each candidate effect/variant alone on the
    baseline's geometry (cam held at the baseline's fit of the same runs), fitted to the
    residual with its mirror-symmetric part weighted SYM_WEIGHT (the asymmetric part is the
@@ -17,7 +20,11 @@
 5. ``predict``: every single candidate and the chosen set refit with the cam on the whole
    residual (least squares from the attribution fit, in every fold too); each term set is
    reported with whichever of its two fits predicts the held-out runs better (``fit``);
-6. ``finish``: the extended model (the chosen set), signatures, the result (result.py).
+   ``beyond_geometry``: the chosen effects refit on top of the best geometric extension;
+6. ``extended_signatures``, ``effect_contributions`` (each effect's own force, SimResult.
+   contributions) and ``finish``: the result (result.py; its statistics in stats.py).
+
+Every candidate's bootstrap p-value is taken where it is judged (``judge_all``, ``fit_geometry``).
 """
 from __future__ import annotations
 
@@ -285,7 +292,7 @@ class Diagnosis:
         for c in geometry_candidates():
             sp, u = model_space(self.base_space, self.u_b, (c,))
             specs.append(((c,), sp, u, tuple(range(len(self.base_space), len(u)))))
-        tasks = [GlobalTask(self.token, sp, self.everyone, u, self.budgets["candidate"], self.options.seed, free)
+        tasks = [GlobalTask(self.token, sp, self.everyone, u, self.budgets["geometry"], self.options.seed, free)
                  for _, sp, u, free in specs]
         outs = self.pool.map(_global_task, tasks)
         fits = [ModelFit(terms, sp, u, eps, n, kind="geometry")
@@ -319,7 +326,7 @@ class Diagnosis:
         u[:n_g] = g.u
         k = sum(t.n_params for t in ch.terms)
         u[n_g:] = ch.u[len(ch.u) - k:]
-        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
+        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["geometry"].ls_nfev)
         (u1, eps, n), = self.pool.map(_global_task, [GlobalTask(self.token, sp, self.everyone, u, budget,
                                                                  self.options.seed, ())])
         fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
@@ -500,8 +507,10 @@ class Diagnosis:
             parts = self.contributions(fm).get(fm.terms[0].name)
             self.contribution_rms[fm.label] = rms_table(parts) if parts else {}
         self.chosen_rms: dict[str, float] = {}
+        self.chosen_parts: dict[str, list[np.ndarray]] = {}
         if self.chosen.terms:
-            for n, parts in self.contributions(self.chosen).items():
+            self.chosen_parts = self.contributions(self.chosen)
+            for n, parts in self.chosen_parts.items():
                 allc = np.concatenate(parts)
                 self.chosen_rms[n] = float(np.sqrt(np.mean(allc ** 2)))
 
@@ -517,6 +526,7 @@ class Diagnosis:
         result.pvalues = self.pvalues
         result.deadband = self.deadband
         result.contribution_rms, result.chosen_rms = self.contribution_rms, self.chosen_rms
+        result.chosen_parts = self.chosen_parts
         for st in self.steps:
             for tr in st["tried"]:
                 f = self.tried.get(tr["model"])

@@ -123,6 +123,30 @@ def plot_residuals(res: "DiagnosisResult") -> str:
     return _png(fig)
 
 
+def plot_contributions(res: "DiagnosisResult") -> str:
+    """Each found effect's own force in the extended model (SimResult.contributions), per run."""
+    from matplotlib.figure import Figure
+    rows, cols = _grid(len(res.runs))
+    fig = Figure(figsize=(5.2 * cols, 2.8 * rows))
+    names = res.effect_order()
+    for k, r in enumerate(res.runs):
+        ax = fig.add_subplot(rows, cols, k + 1)
+        for n_i, name in enumerate(names):
+            parts = res.chosen_parts.get(name)
+            if parts is not None and k < len(parts):
+                ax.plot(1e3 * r.x, parts[k], "-", lw=1.0, color=EXTRA[n_i % len(EXTRA)],
+                        label=f"{name}: {res.chosen_rms.get(name, 0.0):.1f} N rms" if k == 0 else None)
+        ax.axhline(0.0, color="#444", lw=0.5)
+        ax.set_title(f"{r.name}: each effect's own force (term on minus off)", fontsize=9, parse_math=False)
+        ax.set_xlabel("x [mm]", fontsize=8)
+        ax.set_ylabel("force [N]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if k == 0 and names:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _png(fig)
+
+
 def plot_signatures(res: "DiagnosisResult") -> str:
     from matplotlib.figure import Figure
     fig = Figure(figsize=(13, 3.4))
@@ -247,6 +271,8 @@ def render(res: "DiagnosisResult", title: str = "Enveloping diagnosis") -> str:
                      f"geometry's misfit, no effect's. Antisymmetric remainder {rem['antisymmetric_error_pct']:.3f} % "
                      f"(noise alone {rem['antisymmetric_noise_error_pct']:.3f} %).</p>")
     parts.append("<h2>Measured, baseline and extended model</h2>" + plot_forces(res))
+    if res.chosen.terms and res.chosen_parts:
+        parts.append("<h2>How much: each found effect's own force</h2>" + plot_contributions(res))
     parts.append("<h2>Where: the baseline's held-out residual by phase</h2>" + plot_residuals(res))
     seg_rows = [[s["name"], s["x_start"] * 1e3, s["x_end"] * 1e3, s["rms_residual_n"], 100 * s["share_of_error"],
                  100 * s["symmetric_share"], s["error_pct"]] for s in js["baseline"]["segments"]]
@@ -271,13 +297,28 @@ def render(res: "DiagnosisResult", title: str = "Enveloping diagnosis") -> str:
     for e in sorted(js["effects"], key=lambda e: -e["score_n2"]):
         eff_rows.append([f"{e['name']} / {e['variant']}", e["heldout_error_pct"], e["shrink_pct"], e["test"]["z"],
                          None if e["speed_test"] is None else e["speed_test"]["z"],
-                         100 * e["test"]["explained_share"], "yes" if e["significant"] else "no",
+                         100 * e["test"]["explained_share"], e["p_value"], 100 * e["antisymmetric_share"],
+                         "yes" if e["significant"] else "no",
                          "; ".join(e["reasons"]) or DASH])
     parts.append(_table(["candidate", "held-out error [%]", "shrink [%]", "z (asym.)", "z (speed)",
-                         "explains [%]", "significant", "why not"], eff_rows))
+                         "explains [%]", "p (bootstrap)", "antisym. share of gain [%]", "significant", "why not"],
+                        eff_rows))
     parts.append("<p class='small'>z: held-out gain on the antisymmetric residual over what noise could give "
                  "(attribution fits: effects on the baseline's geometry, the symmetric residual weighted 1 %); "
                  "held-out error and shrink: cam and effect refit together on the whole residual.</p>")
+    if js["geometry"]:
+        geo_rows = [[g["name"], ", ".join(f"{k} = {v:.4g}" for k, v in g["params"].items()), g["heldout_error_pct"],
+                     g["shrink_pct"], g["test"]["z"], g["p_value"], "yes" if g["significant"] else "no",
+                     "; ".join(g["reasons"]) or DASH] for g in js["geometry"]]
+        parts.append("<h2>The symmetric remainder: geometric candidates</h2>"
+                     + _table(["extension", "fitted", "held-out error [%]", "shrink [%]", "z (sym.)", "p",
+                               "significant", "why not"], geo_rows)
+                     + f"<p class='small'>Effects' shrink beyond the best geometry: "
+                       f"{d['shrink_beyond_geometry_pct']:.1f} %.</p>")
+    if js["at_bounds"]:
+        parts.append("<p class='warn'>Fitted parameters at a bound: " + html.escape("; ".join(
+            f"{b['param']} = {b['value']:.4g} at its {b['bound']} bound ({b['model']})" for b in js["at_bounds"]))
+            + ".</p>")
     parts.append("<h2>How far: held-out error per phase</h2>" + plot_segments(res))
     parts.append("<h2>Folds</h2>" + _table(["fold", "kind", "held out", "trained on"],
                                           [[f["label"], f["kind"], ", ".join(f["heldout"]), ", ".join(f["train"])]

@@ -38,9 +38,11 @@ class DiagnoseOptions:
         if self.quick:
             return {"baseline": Budget(de_maxiter=8, de_popsize=6, ls_nfev=15),
                     "candidate": Budget(de_maxiter=10, de_popsize=8, ls_nfev=8),
+                    "geometry": Budget(de_maxiter=6, de_popsize=6, ls_nfev=8),
                     "fold": Budget(de_maxiter=0, ls_nfev=5)}
         return {"baseline": Budget(de_maxiter=25, de_popsize=8, ls_nfev=40),
                 "candidate": Budget(de_maxiter=25, de_popsize=10, ls_nfev=25),
+                "geometry": Budget(de_maxiter=15, de_popsize=8, ls_nfev=20),
                 "fold": Budget(de_maxiter=0, ls_nfev=12)}
 
     @property
@@ -125,6 +127,7 @@ class DiagnosisResult:
     contribution_rms: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
     chosen_rms: dict[str, float] = field(default_factory=dict)       # chosen effect -> pooled RMS of its term [N]
     deadband: Any = None                                             # identify.deadband.DeadbandChoice or None
+    chosen_parts: dict[str, list[np.ndarray]] = field(default_factory=dict)   # effect -> its force per run [N]
 
     # -- derived numbers ----------------------------------------------------------------
     @property

@@ -25,7 +25,7 @@ not represent, each a law of its own (defined here; MF-Swift names where it has 
    so a run or a node (after reset / new parameters) keeps one cam. k = 0: the plain cam.
 3. **The tread's own smoothing of the road** (a length L): the road the cams slide over is the
    moving average of the profile over [x - L/2, x + L/2] (exact for the piecewise-linear road,
-   sampled at L/16 around every vertex, unchanged elsewhere). L = 0: the road itself.
+   sampled at L/12 around every vertex, unchanged elsewhere). L = 0: the road itself.
 
 Pure numpy, a leaf of the model package (imports only paramspec and road), fully typed.
 """
@@ -44,7 +44,7 @@ from .road import RoadProfile
 Array = npt.NDArray[np.float64]
 
 LEVEL_STEP = 1e-3        # [m] grid of the road level w_0 (a moving median: smooth at this scale)
-SMOOTH_SAMPLES = 16      # samples per tread length around each road vertex
+SMOOTH_SAMPLES = 12      # samples per tread length around each road vertex (chord error ~ L dm / 1150)
 
 
 @dataclass(frozen=True)
@@ -97,12 +97,13 @@ def _integral(road: RoadProfile, x: Array) -> Array:
     inside = cum[i] + zi * h + 0.5 * slope * h * h
     below = (x - rx[0]) * rz[0]                       # flat continuation before the first vertex
     above = cum[-1] + (x - rx[-1]) * rz[-1]
-    return np.where(x < rx[0], below, np.where(x > rx[-1], above, inside))
+    out: Array = np.where(x < rx[0], below, np.where(x > rx[-1], above, inside))
+    return out
 
 
 def smoothed_road(road: RoadProfile, length: float) -> RoadProfile:
     """The road's moving average over ``length`` [m] (module docstring, law 3); the road itself
-    for length 0. Exact at the samples: every vertex, and L/16 steps within L/2 of each vertex
+    for length 0. Exact at the samples: every vertex, and L/12 steps within L/2 of each vertex
     (between two vertices more than L apart the average of a line is the line)."""
     if not length > 0.0:
         return road

@@ -15,6 +15,10 @@ Per case, from the report (CONTRACT.md "Diagnosis report") and the key (truth/ca
   (A report with ``scoring: in_sample`` is scored the same way and flagged.) Noise and
   drift are in both B and A and cancel in B^2 - A^2; a perfect diagnosis gives about 1,
   a useless one about 0, and a term that fits noise on the training runs goes negative.
+* effect fidelity (issue 13.3): 1 - sum (E - E_hat)^2 / sum E^2 over the case's runs, E the
+  truth's effect contribution and E_hat the report's ``effect_estimate_n`` (the extended model
+  minus its fitted baseline, written by the benchmark), each minus its per-run line in time;
+  the summary gives the median and the lowest over the effect cases;
 * variant (informational, softening): the variant the diagnosis chose for the true base name
   (``diagnosis.variants``), else the one of its ``effects[]`` entries with the lowest held-out
   error; right when its memory kind (``memory_kind``: per point or one for the tyre) is the
@@ -36,6 +40,35 @@ import numpy as np
 TARGETS = {"main_effect_right_share": 0.9, "none_right_share": 1.0, "median_variance_share": 0.5}
 
 
+def _detrended(v: np.ndarray) -> np.ndarray:
+    """v minus its least-squares line over the sample index (time, for the cases' uniform sampling)."""
+    k = np.arange(v.size, dtype=float)
+    a = np.vstack([np.ones_like(k), k - k.mean()]).T
+    coef, *_ = np.linalg.lstsq(a, v, rcond=None)
+    return v - a @ coef
+
+
+def effect_fidelity(entry: Mapping[str, Any], report: Mapping[str, Any]) -> float | None:
+    """Issue 13.3: 1 - sum (E - E_hat)^2 / sum E^2 over the case's runs, E the truth's effect
+    contribution, E_hat the extended model minus its fitted baseline (the report's
+    ``effect_estimate_n``, written by the benchmark), each minus its per-run least-squares line
+    in time. None when the report has no estimate or the truth no effect."""
+    est = report.get("effect_estimate_n")
+    if not isinstance(est, Mapping):
+        return None
+    num = den = 0.0
+    for name, run in entry["runs"].items():
+        e = _detrended(np.asarray(run["effect_contribution_n"], dtype=float))
+        if name not in est:
+            return None
+        e_hat = np.asarray(est[name], dtype=float)
+        if e_hat.size != e.size:
+            return None
+        num += float(np.sum((e - e_hat) ** 2))
+        den += float(np.sum(e ** 2))
+    return 1.0 - num / den if den > 0 else None
+
+
 def _num(v: Any) -> float | None:
     try:
         f = float(v)
@@ -50,7 +83,8 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
     row: dict[str, Any] = {"truth": truth, "variant": entry.get("variant", ""), "reported": None,
                            "ambiguous": [], "before_pct": None, "after_pct": None, "shrink_pct": None,
                            "b_n": None, "a_n": None, "e_n": None, "variance_share": None,
-                           "right": False, "variant_reported": None, "scoring": None, "error": None}
+                           "right": False, "variant_reported": None, "scoring": None, "error": None,
+                           "fidelity": None}
     pooled = entry["pooled"]
     e_n = float(pooled["effect_rms_n"])
     row["e_n"] = e_n if truth != "none" else 0.0
@@ -77,6 +111,7 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
         row["right"] = bool(effects) and effects[0] == truth
         if row["b_n"] is not None and row["a_n"] is not None and e_n > 0:
             row["variance_share"] = (row["b_n"] ** 2 - row["a_n"] ** 2) / e_n ** 2
+        row["fidelity"] = effect_fidelity(entry, report)
         tried = [e for e in (report.get("effects") or []) if e.get("name") == truth
                  and _num(e.get("heldout_error_pct")) is not None]
         variants = diag.get("variants")
@@ -120,6 +155,8 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
         "median_shrink_pct": _median([r["shrink_pct"] for r in eff]),
         "median_shrink_pct_none": _median([r["shrink_pct"] for r in none]),
         "median_variance_share": _median([r["variance_share"] for r in eff]),
+        "median_effect_fidelity": _median([r["fidelity"] for r in eff]),
+        "min_effect_fidelity": min((r["fidelity"] for r in eff if r["fidelity"] is not None), default=None),
     }
     soft = [r for r in eff if r["truth"] == "softening" and r["variant_reported"] is not None]
     summary["softening_variant_right_share"] = (sum(memory_kind(r["variant_reported"]) == r["variant"]
@@ -182,6 +219,9 @@ def table(result: Mapping[str, Any]) -> str:
         lines.append(f"  {names[k]:38} {_f(c['value'], '6.2f')}   target >= {c['target']:.2f}  {verdict}")
     lines.append(f"  {'median held-out shrink, effect cases':38} {_f(s['median_shrink_pct'], '6.1f')} %")
     lines.append(f"  {'median held-out shrink, effect-free':38} {_f(s['median_shrink_pct_none'], '6.1f')} %")
+    if s.get("median_effect_fidelity") is not None:
+        lines.append(f"  {'median effect fidelity (effect cases)':38} {s['median_effect_fidelity']:6.2f}   "
+                     f"(lowest {s['min_effect_fidelity']:.2f})")
     if s.get("softening_variant_right_share") is not None:
         lines.append(f"  {'softening variant right':38} {s['softening_variant_right_share']:6.2f}")
     conf = "; ".join(f"{t} -> " + ", ".join(f"{g} {n}" for g, n in sorted(d.items()))
@@ -190,4 +230,4 @@ def table(result: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["TARGETS", "score_case", "score", "table"]
+__all__ = ["TARGETS", "effect_fidelity", "score_case", "score", "table"]
