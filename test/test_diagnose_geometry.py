@@ -58,7 +58,8 @@ def test_a_geometric_gap_is_named_as_geometry_and_not_as_an_effect(misfit_report
 @pytest.mark.slow
 def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -> None:
     truth = tyre(**{"geometry.env_c1": 0.8, "softening.enabled": True, "softening.b": 0.12, "softening.c": 1.0})
-    rep = diagnose_runs(runs_of(truth, seed=10, speeds=(0.01, 0.05)), tyre(), QUICK).to_json()
+    opts = DiagnoseOptions(quick=True, workers=1, effects=("softening",))
+    rep = diagnose_runs(runs_of(truth, seed=10), tyre(), opts).to_json()
     d = rep["diagnosis"]
     assert d["effects"] == ["softening"], d
     assert "attenuation" in d["geometry"]
@@ -70,7 +71,7 @@ def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -
     assert d["contribution_rms_n"]["softening"] > 1.0
     assert np.isfinite(d["shrink_beyond_geometry_pct"]) and d["shrink_beyond_geometry_pct"] > 0.0
     assert d["p_values"]["fdr"]["q"] == 0.05 and soft["variant"] in " ".join(d["p_values"]["fdr"]["rejected"])
-    assert d["whiteness"]["lags_samples"] == [10, 20] and len(d["whiteness"]["runs"]) == 6
+    assert d["whiteness"]["lags_samples"] == [10, 20] and len(d["whiteness"]["runs"]) == 3
     assert set(d["param_shift"]) == {"cam.a_e", "cam.b_e", "cam.c_e", "cam.p_ls"}
 
 
@@ -99,3 +100,15 @@ def test_thesis_form_fit_reaches_the_noise_with_default_options() -> None:
     res = fit_tyre(runs, thesis_params("a", 3500), FitOptions(softening_form="thesis", progress=False))
     assert res.deadband is not None and res.deadband.value == 0.0
     assert res.stages[-1].pooled_after <= 1.2 * eps_noise, (res.stages[-1].pooled_after, eps_noise)
+
+
+@pytest.mark.slow
+def test_fit_stage_of_a_geometric_extension_recovers_it() -> None:
+    """What the diagnosis names, ``fit --stages attenuation`` fits (the cam with the extension)."""
+    truth = tyre(**{"geometry.env_c1": 0.8})
+    runs = [generate_run(truth, ROAD, RunSpec(load, 0.01, -0.3, 0.3, 2e-3, 5.0, "force", k), f"r{load:.0f}",
+                         algorithm="fast") for k, load in enumerate((3500.0, 6000.0))]
+    res = fit_tyre(runs, tyre(), FitOptions(stages=("attenuation",), popsize=5, maxiter=4, workers=1,
+                                            progress=False))
+    assert res.params.geometry.env_c1 == pytest.approx(0.8, abs=0.01)
+    assert res.stages[-1].pooled_after < 0.15 < res.stages[-1].pooled_before

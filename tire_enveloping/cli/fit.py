@@ -21,7 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, required=True, help="start tyre YAML (tire.* are kept)")
     p.add_argument("--out", type=Path, required=True, help="fitted tyre YAML to write")
     p.add_argument("--json", type=Path, help="machine-readable summary")
-    p.add_argument("--stages", default="cam,softening,joint", help="comma-separated stages")
+    p.add_argument("--stages", default="cam,softening,joint",
+                   help="comma-separated stages: cam, softening, joint, or a geometric extension with the cam "
+                        "(attenuation, load_cam, tread_smoothing: what diagnose names under diagnosis.geometry)")
     p.add_argument("--form", choices=("nested", "thesis"), default="nested",
                    help="softening force law to fit (default nested: equal to the baseline at zero strength)")
     p.add_argument("--per-run", action="store_true", help="one parameter set per run (the thesis' per-load sets)")

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import ModelParams
+from ..model.geometry import GeometryParams
 from ..progress import Progress
 from .deadband import DeadbandChoice, choose_deadband
 from .objective import Measurement, Objective
@@ -131,7 +132,8 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
         params = params.with_values(**{"softening.deadband": float(opts.deadband)})
     result = FitResult(params, runs=[r.name for r in runs], deadband=choice)
     for stage in opts.stages:
-        if stage == "cam":
+        symmetric = stage == "cam" or stage in GeometryParams.CANDIDATES     # the symmetric model's stages
+        if symmetric:
             stage_start = params.with_values(**{"softening.enabled": False})
         else:
             stage_start = params.with_values(**{"softening.enabled": True})
@@ -142,7 +144,7 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
                     "softening.a": 1.0, "softening.b": 0.2, "softening.c": 1.0,
                     "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0))})
         fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
-        if stage == "cam":
+        if symmetric:
             fitted = fitted.with_values(**{"softening.enabled": params.softening.enabled})
         params = fitted
         result.stages.append(sr)

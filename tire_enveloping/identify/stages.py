@@ -9,6 +9,8 @@ gauge) and the fit moves
     k1 = (A - B tanh C) D_kz       stiffness at N_t = 1 [N/m]  (thesis form only: the nested
                                    form scales the symmetric force, so D_kz cancels)
 Stage ``joint``: all of them at once.
+Stages ``attenuation``, ``load_cam``, ``tread_smoothing``: the cam with one geometric extension
+(model/geometry.py), the one a diagnosis names under ``diagnosis.geometry``.
 """
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ from typing import Callable
 import numpy as np
 
 from ..model import ModelParams
+from ..model.geometry import GeometryParams
 
 
 @dataclass(frozen=True)
@@ -44,10 +47,20 @@ def softening_coordinates(start: ModelParams) -> list[Coordinate]:
     return coords
 
 
+def geometry_coordinates(name: str) -> Callable[[ModelParams], list[Coordinate]]:
+    """A geometric extension (model/geometry.py, ``GeometryParams.CANDIDATES``) with the cam:
+    the stage a diagnosis' ``diagnosis.geometry`` names."""
+    def coords(start: ModelParams) -> list[Coordinate]:
+        fields = GeometryParams.CANDIDATES[name]
+        return cam_coordinates(start) + [Coordinate(f"geometry.{f}", lo, hi) for f, (lo, hi) in fields.items()]
+    return coords
+
+
 STAGES: dict[str, Callable[[ModelParams], list[Coordinate]]] = {
     "cam": cam_coordinates,
     "softening": softening_coordinates,
     "joint": lambda p: cam_coordinates(p) + softening_coordinates(p),
+    **{name: geometry_coordinates(name) for name in GeometryParams.CANDIDATES},
 }
 
 
