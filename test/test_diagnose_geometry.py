@@ -57,7 +57,7 @@ def test_a_geometric_gap_is_named_as_geometry_and_not_as_an_effect(misfit_report
 
 @pytest.mark.slow
 def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -> None:
-    truth = tyre(**{"geometry.env_c1": 0.8, "softening.enabled": True, "softening.b": 0.12, "softening.c": 1.0})
+    truth = tyre(**{"geometry.env_c1": 0.8, "softening.enabled": True})     # Tire A's softening, nested
     opts = DiagnoseOptions(quick=True, workers=1, effects=("softening",))
     rep = diagnose_runs(runs_of(truth, seed=10), tyre(), opts).to_json()
     d = rep["diagnosis"]
