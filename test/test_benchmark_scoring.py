@@ -180,3 +180,13 @@ def test_effect_fidelity_is_one_for_the_truth_zero_for_nothing_and_ignores_a_lin
     assert effect_fidelity(entry, {}) is None
     row = score_case(entry, {**_report(["softening"]), **perfect})
     assert row["fidelity"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_second_effect_found_counts_only_two_effect_cases_with_both_reported():
+    two = {**_entry("softening", "global"), "effects": ["softening", "damping"]}
+    key = {"set": "tuning", "cases": {"a": two, "b": dict(two), "c": _entry("damping")}}
+    reports = {"a": _report(["softening", "damping"]), "b": _report(["softening"]), "c": _report(["damping"])}
+    res = score(key, reports)
+    assert res["cases"]["a"]["second_found"] is True and res["cases"]["b"]["second_found"] is False
+    assert res["cases"]["c"]["second_found"] is None
+    assert res["summary"]["second_effect_found_share"] == pytest.approx(0.5)

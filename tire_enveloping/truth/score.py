@@ -19,6 +19,7 @@ Per case, from the report (CONTRACT.md "Diagnosis report") and the key (truth/ca
   truth's effect contribution and E_hat the report's ``effect_estimate_n`` (the extended model
   minus its fitted baseline, written by the benchmark), each minus its per-run line in time;
   the summary gives the median and the lowest over the effect cases;
+* second effect found (two-effect cases, whose key entry lists ``effects``): both reported;
 * variant (informational, softening): the variant the diagnosis chose for the true base name
   (``diagnosis.variants``), else the one of its ``effects[]`` entries with the lowest held-out
   error; right when its memory kind (``memory_kind``: per point or one for the tyre) is the
@@ -84,7 +85,7 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
                            "ambiguous": [], "before_pct": None, "after_pct": None, "shrink_pct": None,
                            "b_n": None, "a_n": None, "e_n": None, "variance_share": None,
                            "right": False, "variant_reported": None, "scoring": None, "error": None,
-                           "fidelity": None}
+                           "fidelity": None, "second_found": None}
     pooled = entry["pooled"]
     e_n = float(pooled["effect_rms_n"])
     row["e_n"] = e_n if truth != "none" else 0.0
@@ -112,6 +113,9 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
         if row["b_n"] is not None and row["a_n"] is not None and e_n > 0:
             row["variance_share"] = (row["b_n"] ** 2 - row["a_n"] ** 2) / e_n ** 2
         row["fidelity"] = effect_fidelity(entry, report)
+        both = list(entry.get("effects") or [])      # a two-effect case's truth names, largest first
+        if len(both) >= 2:
+            row["second_found"] = set(both[:2]) <= set(effects)
         tried = [e for e in (report.get("effects") or []) if e.get("name") == truth
                  and _num(e.get("heldout_error_pct")) is not None]
         variants = diag.get("variants")
@@ -157,6 +161,8 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
         "median_variance_share": _median([r["variance_share"] for r in eff]),
         "median_effect_fidelity": _median([r["fidelity"] for r in eff]),
         "min_effect_fidelity": min((r["fidelity"] for r in eff if r["fidelity"] is not None), default=None),
+        "second_effect_found_share": (lambda two: sum(two) / len(two) if two else None)(
+            [r["second_found"] for r in eff if r["second_found"] is not None]),
     }
     soft = [r for r in eff if r["truth"] == "softening" and r["variant_reported"] is not None]
     summary["softening_variant_right_share"] = (sum(memory_kind(r["variant_reported"]) == r["variant"]
