@@ -67,7 +67,9 @@ def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -
     assert soft["p_value"] < 0.05 and 0.0 <= soft["antisymmetric_share"] <= 1.0
     table = soft["contribution_rms_n"]
     assert set(table) == {r["run"] for r in rep["baseline"]["runs"]}
-    assert all(v["run"] > 1.0 for v in table.values())           # the term's own force, newtons
+    assert all(set(v) <= {"before", "peak_1", "trough_1", "peak_2", "trough_2", "peak_3", "after"}
+               and v["after"] > 1.0 for v in table.values())       # the term's own force, newtons, per phase
+    assert all(v > 1.0 for v in soft["contribution_rms_run_n"].values())
     assert d["contribution_rms_n"]["softening"] > 1.0
     assert np.isfinite(d["shrink_beyond_geometry_pct"]) and d["shrink_beyond_geometry_pct"] > 0.0
     assert d["p_values"]["fdr"]["q"] == 0.05 and soft["variant"] in " ".join(d["p_values"]["fdr"]["rejected"])

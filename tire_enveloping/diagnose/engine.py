@@ -500,12 +500,14 @@ class Diagnosis:
             for d, c in zip(self.data, parts):
                 tab[d.name] = {str(s): float(np.sqrt(np.mean(c[d.labels == s] ** 2)))
                                for s in dict.fromkeys(d.labels.tolist())}
-                tab[d.name]["run"] = float(np.sqrt(np.mean(c ** 2)))
             return tab
         self.contribution_rms: dict[str, dict[str, dict[str, float]]] = {}
+        self.contribution_run_rms: dict[str, dict[str, float]] = {}
         for fm in self.singles:
             parts = self.contributions(fm).get(fm.terms[0].name)
             self.contribution_rms[fm.label] = rms_table(parts) if parts else {}
+            self.contribution_run_rms[fm.label] = ({d.name: float(np.sqrt(np.mean(c ** 2)))
+                                                    for d, c in zip(self.data, parts)} if parts else {})
         self.chosen_rms: dict[str, float] = {}
         self.chosen_parts: dict[str, list[np.ndarray]] = {}
         if self.chosen.terms:
@@ -527,6 +529,7 @@ class Diagnosis:
         result.deadband = self.deadband
         result.contribution_rms, result.chosen_rms = self.contribution_rms, self.chosen_rms
         result.chosen_parts = self.chosen_parts
+        result.contribution_run_rms = self.contribution_run_rms
         for st in self.steps:
             for tr in st["tried"]:
                 f = self.tried.get(tr["model"])

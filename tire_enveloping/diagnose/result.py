@@ -128,6 +128,7 @@ class DiagnosisResult:
     chosen_rms: dict[str, float] = field(default_factory=dict)       # chosen effect -> pooled RMS of its term [N]
     deadband: Any = None                                             # identify.deadband.DeadbandChoice or None
     chosen_parts: dict[str, list[np.ndarray]] = field(default_factory=dict)   # effect -> its force per run [N]
+    contribution_run_rms: dict[str, dict[str, float]] = field(default_factory=dict)   # label -> run -> RMS [N]
 
     # -- derived numbers ----------------------------------------------------------------
     @property
@@ -331,6 +332,7 @@ class DiagnosisResult:
         tot, anti, _ = att.gain_shares(self._infos(), self.baseline.scoring, fm.scoring)
         share = min(max(anti / tot, 0.0), 1.0) if tot > 0 else 0.0
         return {"contribution_rms_n": self.contribution_rms.get(fm.label, {}),
+                "contribution_rms_run_n": self.contribution_run_rms.get(fm.label, {}),
                 "antisymmetric_share": share,
                 "p_value": self.pvalues.get(fm.label),
                 "param_shift": stats.param_shift(self._physical(self.baseline), self._physical(fm))}
