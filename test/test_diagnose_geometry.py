@@ -77,15 +77,19 @@ def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -
     assert set(d["param_shift"]) == {"cam.a_e", "cam.b_e", "cam.c_e", "cam.p_ls"}
 
 
-def test_deadband_is_zero_on_noiseless_poses_and_grows_with_pose_noise() -> None:
+def test_deadband_floor_is_zero_on_noiseless_poses_and_grows_with_pose_noise() -> None:
     p = tyre()
     clean = runs_of(p)
-    assert choose_deadband(clean, p).value == 0.0
+    ch = choose_deadband(clean, p)
+    assert ch.floor == 0.0 and ch.candidates == [0.0, p.softening.deadband] and not ch.decided
     rng = np.random.default_rng(3)
     noisy = [Measurement(m.name, m.x, m.z + rng.normal(0.0, 2e-6, m.z.size), m.t, m.fz, m.road) for m in clean]
     ch = choose_deadband(noisy, p)
-    assert 10e-6 <= ch.value <= 25e-6, ch.value          # 8 sigma of the deflection's 2 um noise
+    assert 10e-6 <= ch.floor <= 25e-6, ch.floor          # 8 sigma of the deflection's 2 um noise
+    assert ch.decided and ch.value >= ch.floor
     assert "chosen from the data" in ch.describe()
+    big = choose_deadband(noisy, p.with_values(**{"softening.deadband": 1e-6}))
+    assert big.value == big.floor                        # never below the pose noise
 
 
 @pytest.mark.slow
@@ -100,7 +104,7 @@ def test_thesis_form_fit_reaches_the_noise_with_default_options() -> None:
     noise_sq = sum(float(np.sum((m.fz - c.fz) ** 2)) for m, c in zip(runs, clean))
     eps_noise = 100.0 * np.sqrt(noise_sq / sum(float(np.sum(m.fz ** 2)) for m in runs))
     res = fit_tyre(runs, thesis_params("a", 3500), FitOptions(softening_form="thesis", progress=False))
-    assert res.deadband is not None and res.deadband.value == 0.0
+    assert res.deadband is not None and res.deadband.value == 0.0 and set(res.deadband.errors) == {0.0, 2e-5}
     assert res.stages[-1].pooled_after <= 1.2 * eps_noise, (res.stages[-1].pooled_after, eps_noise)
 
 

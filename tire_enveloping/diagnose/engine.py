@@ -136,8 +136,7 @@ class Diagnosis:
         self.runs = runs = [_decimate(m, opts.step) for m in runs]
         self.deadband = None
         if opts.deadband == "auto":
-            self.deadband = choose_deadband(runs, self.start)
-            warnings.extend(self.deadband.warnings)
+            self.deadband = choose_deadband(runs, self.start)      # decided here or in decide_deadband
             self.start = self.start.with_values(**{"softening.deadband": self.deadband.value})
         elif opts.deadband != "keep":
             self.start = self.start.with_values(**{"softening.deadband": float(opts.deadband)})
@@ -203,6 +202,7 @@ class Diagnosis:
                     Progress(n_tasks, "diagnose", enabled=self.options.progress) as self.bar:
                 self.fit_baseline()
                 self.phases()
+                self.decide_deadband()
                 t1 = time.monotonic()
                 self.fit_geometry()
                 self.timing["geometry"] = time.monotonic() - t1
@@ -278,6 +278,32 @@ class Diagnosis:
                                      centre=g.centre if g is not None else None))
         self.infos = {i: att.RunInfo(d.mirror, d.noise, d.labels, float(d.fz @ d.fz), self.prob.nuisance[i])
                       for i, d in enumerate(self.data)}
+
+    def decide_deadband(self) -> None:
+        """Where the deadband candidates count different cycles (identify/deadband.py), the
+        softening/global attribution fit with each on all runs; the lower error is kept."""
+        ch = self.deadband
+        if ch is None:
+            return
+        if not ch.decided:
+            glob = [c for c in self.cands if c.name == "softening" and c.variant == "global"]
+            if not glob:
+                ch.how = "the start YAML's (no softening/global candidate)"
+                ch.choose(max(ch.candidates))
+            else:
+                c = glob[0]
+                spaces = {v: Space(self.base_space.base.with_values(**{"softening.deadband": v}),
+                                   self.base_space.coords) for v in ch.candidates}
+                tasks = [GlobalTask(self.token, _attr_space(sp, self.u_b, (c,)), self.everyone, np.array(c.zero),
+                                    self.budgets["candidate"], self.options.seed, tuple(range(c.n_params)),
+                                    self.w_sym) for sp in spaces.values()]
+                outs = self.pool.map(_global_task, tasks)
+                errors = {v: float(o[1]) for v, o in zip(spaces, outs)}
+                ch.choose(min(errors, key=lambda v: errors[v]), errors)
+            self.start = self.start.with_values(**{"softening.deadband": ch.value})
+            self.base_space = Space(self.base_space.base.with_values(**{"softening.deadband": ch.value}),
+                                    self.base_space.coords)
+        self.warnings.extend(ch.warnings)
 
     # -- 3b. geometric candidates for the symmetric remainder --------------------------------
     def fit_geometry(self) -> None:

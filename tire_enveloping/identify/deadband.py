@@ -3,17 +3,24 @@
 The deadband keeps sensor noise on the pose from counting as deflection cycles (softening's
 reset rule, App. E.1), but a fixed one also removes shallow real valleys, changing the cycle
 count against the thesis' rule (the 20 um default on noiseless fixed-axle runs: eps 0.34 %
-instead of the noise level). So the data decide:
+instead of the noise level). So the data decide, in two steps:
 
-    sigma_rho = 1.4826 MAD(d2 rho) / sqrt(6)      the deflection's sample-to-sample noise per run,
-                                                  rho the start model's deflection from the poses
-    deadband  = DEADBAND_SIGMAS * max_j sigma_rho  (0 below NOISE_FLOOR: noiseless poses)
+1. **The floor, from the poses.** The deflection's sample-to-sample noise per run::
 
-(a noise excursion over a flat stretch of a run spans about 7 sigma; DEADBAND_SIGMAS = 8 stays
-above it), rounded up to 0.1 um. A valley of the smoothed deflection (moving average over
-SMOOTH samples) that the chosen deadband no longer counts is
-reported: it is present in the data and removed by the choice. "Valleys of the smoothed
-deflection" are counted with the deadband scaled to the averaged noise (DEADBAND_SIGMAS sigma / sqrt(SMOOTH)).
+       sigma_rho = 1.4826 MAD(d2 rho) / sqrt(6)      rho the start model's deflection from the poses
+       floor     = DEADBAND_SIGMAS * max_j sigma_rho  (0 below NOISE_FLOOR: noiseless poses)
+
+   rounded up to 0.1 um (a noise excursion over a flat stretch spans about 7 sigma;
+   DEADBAND_SIGMAS = 8 stays above it): no smaller deadband is tried, noise would count.
+2. **The candidates, from the forces.** The floor and the start YAML's value (when above the
+   floor). When they give the same cycle starts on every run, the YAML's is kept (nothing to
+   decide). Otherwise the fit that the deadband matters to is run with each (``fit``: the first
+   softening stage; ``diagnose``: the softening/global attribution fit) and the one with the
+   lower error is taken; the errors are reported.
+
+A valley of the smoothed deflection (moving average over SMOOTH samples, counted with the
+floor scaled to the averaged noise) that the chosen deadband no longer counts is reported: it
+is present in the data and removed by the choice.
 """
 from __future__ import annotations
 
@@ -29,26 +36,63 @@ from .objective import Measurement
 
 DEADBAND_SIGMAS = 8.0
 NOISE_FLOOR = 1e-7        # [m] below this the poses count as noiseless
-QUANTUM = 1e-7            # [m] the chosen deadband is rounded up to this
+QUANTUM = 1e-7            # [m] the floor is rounded up to this
 SMOOTH = 9                # samples of the moving average that finds the valleys present in the data
 
 
 @dataclass
 class DeadbandChoice:
-    value: float                         # [m]
-    sigma: dict[str, float]              # per run: deflection noise [m]
-    removed: dict[str, int] = field(default_factory=dict)    # per run: valleys the value removes
+    value: float                                   # [m] the chosen deadband
+    floor: float                                   # [m] from the pose noise
+    sigma: dict[str, float]                        # per run: deflection noise [m]
+    candidates: list[float] = field(default_factory=list)
+    errors: dict[float, float] = field(default_factory=dict)   # candidate -> fit error [%] (when decided)
+    how: str = ""
+    removed: dict[str, int] = field(default_factory=dict)      # per run: valleys the value removes
     warnings: list[str] = field(default_factory=list)
+    _rhos: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    @property
+    def decided(self) -> bool:
+        """True when the candidates remain to be told apart by a fit."""
+        return len(self.candidates) == 1
 
     def describe(self) -> str:
         s = max(self.sigma.values(), default=0.0)
-        return (f"softening.deadband chosen from the data: {self.value * 1e6:.1f} um "
-                f"(deflection noise of the poses up to {s * 1e6:.2f} um; {DEADBAND_SIGMAS:g} sigma, 0 when noiseless)")
+        tried = "" if not self.errors else " (" + ", ".join(
+            f"{v * 1e6:.1f} um: eps {e:.3f} %" for v, e in sorted(self.errors.items())) + ")"
+        return (f"softening.deadband chosen from the data: {self.value * 1e6:.1f} um, {self.how}{tried}; "
+                f"pose noise floor {self.floor * 1e6:.1f} um (deflection noise up to {s * 1e6:.2f} um)")
 
     def to_json(self) -> dict[str, object]:
-        return {"value_m": self.value, "rule": f"{DEADBAND_SIGMAS:g} x the deflection noise of the poses "
-                "(1.4826 MAD of second differences / sqrt 6), 0 below 0.1 um", "sigma_m": self.sigma,
-                "valleys_removed": self.removed, "warnings": list(self.warnings)}
+        return {"value_m": self.value, "floor_m": self.floor, "how": self.how,
+                "candidates_m": list(self.candidates),
+                "errors_pct": {f"{v:.3g}": e for v, e in sorted(self.errors.items())},
+                "rule": f"floor {DEADBAND_SIGMAS:g} x the deflection noise of the poses (1.4826 MAD of second "
+                        "differences / sqrt 6, 0 below 0.1 um); candidates the floor and the start YAML's value; "
+                        "the one with the lower fit error where they count different cycles",
+                "sigma_m": self.sigma, "valleys_removed": self.removed, "warnings": list(self.warnings)}
+
+    def choose(self, value: float, errors: dict[float, float] | None = None) -> None:
+        """Settle on ``value`` (with the candidates' fit errors), and warn on valleys it removes."""
+        self.value = value
+        if errors:
+            self.errors = dict(errors)
+            self.how = "the lower fit error of the candidates"
+        self.candidates = [value]
+        self.removed, self.warnings = {}, []
+        if value <= 0.0:
+            return
+        s = max(self.sigma.values(), default=0.0)
+        k = np.ones(SMOOTH) / SMOOTH
+        for name, rho in self._rhos.items():
+            smooth = np.convolve(rho, k, mode="valid")
+            present = cycle_starts(smooth, DEADBAND_SIGMAS * s / math.sqrt(SMOOTH)).size   # noise averaged down
+            kept = cycle_starts(rho, value).size
+            if present > kept:
+                self.removed[name] = present - kept
+                self.warnings.append(f"softening.deadband {value * 1e6:.1f} um removes {present - kept} valley(s) "
+                                     f"present in the data of run {name} (set --deadband to override)")
 
 
 def deflection_noise(rho: np.ndarray) -> float:
@@ -60,7 +104,7 @@ def deflection_noise(rho: np.ndarray) -> float:
 
 
 def choose_deadband(runs: Sequence[Measurement], start: ModelParams) -> DeadbandChoice:
-    """The deadband for these runs (module docstring), from the start parameters' deflection."""
+    """The floor and the candidates (module docstring); ``decided`` when one is left."""
     p = start.with_values(**{"softening.enabled": False})
     sig: dict[str, float] = {}
     rhos: dict[str, np.ndarray] = {}
@@ -69,17 +113,18 @@ def choose_deadband(runs: Sequence[Measurement], start: ModelParams) -> Deadband
         rhos[m.name] = rho
         sig[m.name] = deflection_noise(rho)
     s = max(sig.values(), default=0.0)
-    value = 0.0 if s < NOISE_FLOOR else math.ceil(DEADBAND_SIGMAS * s / QUANTUM) * QUANTUM
-    out = DeadbandChoice(value, sig)
-    if value > 0.0:
-        k = np.ones(SMOOTH) / SMOOTH
-        for name, rho in rhos.items():
-            smooth = np.convolve(rho, k, mode="valid")
-            present = cycle_starts(smooth, DEADBAND_SIGMAS * s / math.sqrt(SMOOTH)).size   # the noise averaged down
-            kept = cycle_starts(rho, value).size
-            if present > kept:
-                out.removed[name] = present - kept
-                out.warnings.append(f"softening.deadband {value * 1e6:.1f} um removes {present - kept} valley(s) "
-                                    f"present in the data of run {name} (the pose noise needs it; set "
-                                    "--deadband to override)")
+    floor = 0.0 if s < NOISE_FLOOR else math.ceil(DEADBAND_SIGMAS * s / QUANTUM) * QUANTUM
+    given = max(floor, float(start.softening.deadband))
+    out = DeadbandChoice(given, floor, sig, _rhos=rhos)
+    cands = sorted({floor, given})
+    if len(cands) > 1 and all(np.array_equal(cycle_starts(r, cands[0]), cycle_starts(r, cands[1]))
+                              for r in rhos.values()):
+        out.how = "the start YAML's (the candidates count the same cycles)"
+        out.choose(given)
+    elif len(cands) == 1:
+        out.how = "the start YAML's" if given == start.softening.deadband else "the pose noise floor"
+        out.choose(given)
+    else:
+        out.candidates = cands
+        out.how = "to be decided by the fit"
     return out

@@ -143,11 +143,23 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
                 stage_start = stage_start.with_values(**{
                     "softening.a": 1.0, "softening.b": 0.2, "softening.c": 1.0,
                     "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0))})
-        fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
+        if choice is not None and not choice.decided and not symmetric:
+            # the deadband matters from here on: this stage with each candidate, the lower error kept
+            tries = {v: fit_stage(runs, stage_start.with_values(**{"softening.deadband": v}),
+                                  STAGES[stage](stage_start), opts, stage) for v in choice.candidates}
+            best = min(tries, key=lambda v: tries[v][1].pooled_after)
+            choice.choose(best, {v: t[1].pooled_after for v, t in tries.items()})
+            fitted, sr = tries[best]
+        else:
+            fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
         if symmetric:
             fitted = fitted.with_values(**{"softening.enabled": params.softening.enabled})
         params = fitted
         result.stages.append(sr)
+    if choice is not None and not choice.decided:      # no stage where the deadband matters
+        choice.how = "the start YAML's (no softening stage)"
+        choice.choose(max(choice.candidates))
+        params = params.with_values(**{"softening.deadband": choice.value})
     result.params = params
     return result
 
