@@ -93,6 +93,7 @@ def test_deadband_floor_is_zero_on_noiseless_poses_and_grows_with_pose_noise() -
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)      # two full softening + joint fits (the deadband candidates) of 1,601-sample runs
 def test_thesis_form_fit_reaches_the_noise_with_default_options() -> None:
     """Issue 13.7's check: Tire A's 5000 N row used at 3500, 5000 and 6000 N (thesis form, fixed
     axle, 5 N noise), fitted from the 3500 N set with the thesis form: eps <= 1.2 x the noise's."""

@@ -38,6 +38,7 @@ def truth_and_runs():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)      # the deadband candidates (0 and the YAML's 20 um) count different cycles: two fits
 def test_fit_from_another_tyre_reaches_the_noise_level_and_recovers_the_identifiable_quantities(truth_and_runs):
     truth, runs = truth_and_runs
     b = load_params(CONFIG / "tire_b.yaml")

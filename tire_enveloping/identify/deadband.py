@@ -14,8 +14,9 @@ instead of the noise level). So the data decide, in two steps:
    DEADBAND_SIGMAS = 8 stays above it): no smaller deadband is tried, noise would count.
 2. **The candidates, from the forces.** The floor and the start YAML's value (when above the
    floor). When they give the same cycle starts on every run, the YAML's is kept (nothing to
-   decide). Otherwise the fit that the deadband matters to is run with each (``fit``: the first
-   softening stage; ``diagnose``: the softening/global attribution fit) and the one with the
+   decide). Otherwise the fit that the deadband matters to is run with each (``fit``: the stages
+   from the first softening stage on, judged by the last; ``diagnose``: the softening/global
+   attribution fit) and the one with the
    lower error is taken; the errors are reported.
 
 A valley of the smoothed deflection (moving average over SMOOTH samples, counted with the

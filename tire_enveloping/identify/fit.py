@@ -131,8 +131,41 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
     elif opts.deadband != "keep":
         params = params.with_values(**{"softening.deadband": float(opts.deadband)})
     result = FitResult(params, runs=[r.name for r in runs], deadband=choice)
-    for stage in opts.stages:
-        symmetric = stage == "cam" or stage in GeometryParams.CANDIDATES     # the symmetric model's stages
+    stages = list(opts.stages)
+    k = next((i for i, st in enumerate(stages) if not _symmetric(st)), len(stages))
+    params, done = _run_stages(runs, params, stages[:k], opts)
+    result.stages.extend(done)
+    if choice is not None and not choice.decided:
+        if k < len(stages):
+            # the deadband matters from here on: the remaining stages with each candidate, the
+            # lower final error kept (the joint stage is where the cycle count shows)
+            tries = {v: _run_stages(runs, params.with_values(**{"softening.deadband": v}), stages[k:], opts)
+                     for v in choice.candidates}
+            best = min(tries, key=lambda v: tries[v][1][-1].pooled_after)
+            choice.choose(best, {v: t[1][-1].pooled_after for v, t in tries.items()})
+            params, done = tries[best]
+            result.stages.extend(done)
+        else:                                           # no stage where the deadband matters
+            choice.how = "the start YAML's (no softening stage)"
+            choice.choose(max(choice.candidates))
+            params = params.with_values(**{"softening.deadband": choice.value})
+    else:
+        params, done = _run_stages(runs, params, stages[k:], opts)
+        result.stages.extend(done)
+    result.params = params
+    return result
+
+
+def _symmetric(stage: str) -> bool:
+    """A stage of the symmetric model (softening off): cam, or the cam with a geometric extension."""
+    return stage == "cam" or stage in GeometryParams.CANDIDATES
+
+
+def _run_stages(runs: list[Measurement], params: ModelParams, stages: list[str], opts: FitOptions
+                ) -> tuple[ModelParams, list[StageResult]]:
+    out = []
+    for stage in stages:
+        symmetric = _symmetric(stage)
         if symmetric:
             stage_start = params.with_values(**{"softening.enabled": False})
         else:
@@ -143,25 +176,12 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
                 stage_start = stage_start.with_values(**{
                     "softening.a": 1.0, "softening.b": 0.2, "softening.c": 1.0,
                     "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0))})
-        if choice is not None and not choice.decided and not symmetric:
-            # the deadband matters from here on: this stage with each candidate, the lower error kept
-            tries = {v: fit_stage(runs, stage_start.with_values(**{"softening.deadband": v}),
-                                  STAGES[stage](stage_start), opts, stage) for v in choice.candidates}
-            best = min(tries, key=lambda v: tries[v][1].pooled_after)
-            choice.choose(best, {v: t[1].pooled_after for v, t in tries.items()})
-            fitted, sr = tries[best]
-        else:
-            fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
+        fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
         if symmetric:
             fitted = fitted.with_values(**{"softening.enabled": params.softening.enabled})
         params = fitted
-        result.stages.append(sr)
-    if choice is not None and not choice.decided:      # no stage where the deadband matters
-        choice.how = "the start YAML's (no softening stage)"
-        choice.choose(max(choice.candidates))
-        params = params.with_values(**{"softening.deadband": choice.value})
-    result.params = params
-    return result
+        out.append(sr)
+    return params, out
 
 
 def fit_per_run(runs: list[Measurement], start: ModelParams, opts: FitOptions = FitOptions()) -> list[FitResult]:
