@@ -14,7 +14,7 @@ from tire_enveloping.identify.objective import Measurement
 from tire_enveloping.model import load_params, trapezoidal_cleat
 from tire_enveloping.synth import RunSpec, generate_run
 
-from conftest import CONFIG, thesis_params
+from helpers import CONFIG, thesis_params
 
 ROAD = trapezoidal_cleat(0.010, 0.050, 45.0, 0.0, -0.8, 0.8)
 QUICK = DiagnoseOptions(quick=True, workers=1)

@@ -10,7 +10,7 @@ from tire_enveloping.model.geometry import GeometryParams, loaded_cam, smoothed_
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.synth import axle_height
 
-from conftest import CONFIG
+from helpers import CONFIG
 
 ROAD = trapezoidal_cleat(0.010, 0.050, 45.0, 0.0, -0.8, 0.8)
 X = np.linspace(-0.3, 0.3, 1201)
