@@ -6,11 +6,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import differential_evolution, least_squares
 
 from ..model import ModelParams
+from ..model.geometry import GeometryParams
 from ..progress import Progress
+from .deadband import DeadbandChoice, choose_deadband
 from .objective import Measurement, Objective
+from .optimize import Budget, global_then_local
 from .stages import STAGES, Coordinate, read, writer
 
 
@@ -34,6 +36,7 @@ class FitResult:
     params: ModelParams
     stages: list[StageResult] = field(default_factory=list)
     runs: list[str] = field(default_factory=list)
+    deadband: DeadbandChoice | None = None     # the data's choice (``deadband='auto'``)
 
     @property
     def error_pct(self) -> dict[str, float]:
@@ -41,6 +44,9 @@ class FitResult:
 
     def report(self) -> str:
         lines = [f"fit of {len(self.runs)} run(s): {', '.join(self.runs)}"]
+        if self.deadband is not None:
+            lines.append("  " + self.deadband.describe())
+            lines.extend(f"  warning: {w}" for w in self.deadband.warnings)
         if any(s.offsets for s in self.stages):
             lines.append("  (errors with each run's offset nuisance; the tyre YAML does not carry the offsets)")
         for s in self.stages:
@@ -59,7 +65,8 @@ class FitResult:
                             "pooled_after_pct": s.pooled_after, "nfev": s.nfev, "seconds": s.seconds,
                             "offsets_n": s.offsets}
                            for s in self.stages],
-                "params": self.params.to_flat()}
+                "params": self.params.to_flat(),
+                "deadband": self.deadband.to_json() if self.deadband is not None else None}
 
 
 @dataclass(frozen=True)
@@ -75,6 +82,8 @@ class FitOptions:
     softening_form: str = "nested"
     progress: bool | None = None      # None: only when stderr is a terminal
     offset: bool = False              # a per-run force offset nuisance (Objective's ``offset``)
+    deadband: str | float = "auto"    # softening.deadband: 'auto' (chosen by the data, deadband.py),
+                                      # 'keep' (the start YAML's) or a value [m]
 
 
 def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordinate], opts: FitOptions,
@@ -85,23 +94,19 @@ def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordina
     obj = Objective(runs, to_params, start, offset=opts.offset)
     x0 = read(start, coords)
     before = obj.errors(x0)
-    bounds = [(c.lo, c.hi) for c in coords]
+    lo = np.array([c.lo for c in coords], dtype=float)
+    hi = np.array([c.hi for c in coords], dtype=float)
     maxiter = opts.maxiter if label != "joint" else opts.joint_maxiter
+    budget = Budget(de_maxiter=maxiter, de_popsize=opts.popsize, tol=opts.tol,
+                    ls_nfev=200 if opts.polish else 0, ls_xtol=1e-10, ls_ftol=1e-12, ls_gtol=1e-8)
     with Progress(maxiter, f"fit {label}", enabled=opts.progress) as bar:
         def cb(intermediate_result):
             bar.update(1, f"eps {intermediate_result.fun:.4f} %")
-        de = differential_evolution(obj, bounds, x0=x0, seed=opts.seed, popsize=opts.popsize,
-                                    maxiter=maxiter, tol=opts.tol, polish=False, init="sobol",
-                                    updating="deferred", callback=cb, workers=max(1, opts.workers))
-    nfev = int(de.nfev)
-    best = de.x
-    if opts.polish:
-        lo, hi = np.array(bounds).T
-        ls = least_squares(obj.residuals, best, bounds=(lo, hi), x_scale=hi - lo, method="trf",
-                           diff_step=1e-6, xtol=1e-10, ftol=1e-12, max_nfev=200)
-        nfev += int(ls.nfev) * (len(coords) + 1)
-        if obj(ls.x) <= obj(best):
-            best = ls.x
+        out = global_then_local(obj, obj.residuals, x0, lo, hi, budget, seed=opts.seed,
+                                workers=max(1, opts.workers), callback=cb,
+                                cost_of_ls=lambda ls: obj(ls.x))
+    nfev = out.de_nfev + out.ls_nfev * (len(coords) + 1)
+    best = out.x
     params = to_params(best)
     after = obj.errors(best)
     pooled_before = float(np.sqrt(sum(e * e * np.sum(r.m.fz ** 2) for e, r in zip(before.values(), obj.runs))
@@ -119,9 +124,49 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
     if unknown:
         raise ValueError(f"fit: unknown stage(s) {', '.join(unknown)} (known: {', '.join(STAGES)})")
     params = start.with_values(**{"softening.form": opts.softening_form})
-    result = FitResult(params, runs=[r.name for r in runs])
-    for stage in opts.stages:
-        if stage == "cam":
+    choice = None
+    if opts.deadband == "auto":
+        choice = choose_deadband(runs, params)
+        params = params.with_values(**{"softening.deadband": choice.value})
+    elif opts.deadband != "keep":
+        params = params.with_values(**{"softening.deadband": float(opts.deadband)})
+    result = FitResult(params, runs=[r.name for r in runs], deadband=choice)
+    stages = list(opts.stages)
+    k = next((i for i, st in enumerate(stages) if not _symmetric(st)), len(stages))
+    params, done = _run_stages(runs, params, stages[:k], opts)
+    result.stages.extend(done)
+    if choice is not None and not choice.decided:
+        if k < len(stages):
+            # the deadband matters from here on: the remaining stages with each candidate, the
+            # lower final error kept (the joint stage is where the cycle count shows)
+            tries = {v: _run_stages(runs, params.with_values(**{"softening.deadband": v}), stages[k:], opts)
+                     for v in choice.candidates}
+            best = min(tries, key=lambda v: tries[v][1][-1].pooled_after)
+            choice.choose(best, {v: t[1][-1].pooled_after for v, t in tries.items()})
+            params, done = tries[best]
+            result.stages.extend(done)
+        else:                                           # no stage where the deadband matters
+            choice.how = "the start YAML's (no softening stage)"
+            choice.choose(max(choice.candidates))
+            params = params.with_values(**{"softening.deadband": choice.value})
+    else:
+        params, done = _run_stages(runs, params, stages[k:], opts)
+        result.stages.extend(done)
+    result.params = params
+    return result
+
+
+def _symmetric(stage: str) -> bool:
+    """A stage of the symmetric model (softening off): cam, or the cam with a geometric extension."""
+    return stage == "cam" or stage in GeometryParams.CANDIDATES
+
+
+def _run_stages(runs: list[Measurement], params: ModelParams, stages: list[str], opts: FitOptions
+                ) -> tuple[ModelParams, list[StageResult]]:
+    out = []
+    for stage in stages:
+        symmetric = _symmetric(stage)
+        if symmetric:
             stage_start = params.with_values(**{"softening.enabled": False})
         else:
             stage_start = params.with_values(**{"softening.enabled": True})
@@ -132,12 +177,11 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
                     "softening.a": 1.0, "softening.b": 0.2, "softening.c": 1.0,
                     "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0))})
         fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
-        if stage == "cam":
+        if symmetric:
             fitted = fitted.with_values(**{"softening.enabled": params.softening.enabled})
         params = fitted
-        result.stages.append(sr)
-    result.params = params
-    return result
+        out.append(sr)
+    return params, out
 
 
 def fit_per_run(runs: list[Measurement], start: ModelParams, opts: FitOptions = FitOptions()) -> list[FitResult]:
