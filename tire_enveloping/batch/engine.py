@@ -21,6 +21,8 @@
 from __future__ import annotations
 
 import contextlib
+import signal
+import threading
 import logging
 import os
 import time
@@ -194,17 +196,26 @@ def connect(opts: EngineOptions, say: Callable[[str], None]) -> Iterator[Any]:
         "distributed.worker.memory.pause": False,
         "distributed.worker.memory.terminate": 0.95,
     }
+    # The worker processes start with SIGINT ignored (a disposition that survives exec): a Ctrl-C
+    # at the terminal, which signals the whole process group, reaches the batch alone, which
+    # stops the cluster itself, instead of every worker printing a traceback.
+    main = threading.current_thread() is threading.main_thread()
     with dask.config.set(config):
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            memory_limit=memory,
-            host="127.0.0.1",
-            scheduler_port=0,
-            dashboard_address=":0" if opts.dashboard else None,
-            silence_logs=logging.ERROR,
-        )
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                memory_limit=memory,
+                host="127.0.0.1",
+                scheduler_port=0,
+                dashboard_address=":0" if opts.dashboard else None,
+                silence_logs=logging.ERROR,
+            )
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
         try:
             client = Client(cluster)
             try:
