@@ -33,6 +33,7 @@ import argparse
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Any
 
 
 def _floats(s: str) -> list[float]:
@@ -73,24 +74,14 @@ def run(args: argparse.Namespace) -> int:
     import yaml
 
     from ..io import write_run
-    from ..model import load_params, trapezoidal_cleat
-    from ..model.effects import REGISTRY
+    from ..model import trapezoidal_cleat
     from ..synth import RunSpec, generate_run
 
     if args.fleet is not None:
         return _fleet(args)
     if args.heading is not None or args.road is not None:
         return _paths(args)
-    if args.params is None:
-        raise ValueError("--params is required (the tyre to simulate), unless --fleet is given")
-    if args.out.exists():
-        raise FileExistsError(f"{args.out} exists")
-    params = load_params(args.params)
-    effects = [] if args.effects.strip() in ("", "none") else [e.strip() for e in args.effects.split(",")]
-    unknown = [e for e in effects if e not in REGISTRY]
-    if unknown:
-        raise ValueError(f"unknown effect(s) {', '.join(unknown)} (known: {', '.join(REGISTRY)})")
-    params = params.with_values(**{f"{name}.enabled": name in effects for name in REGISTRY})
+    params, effects = _tyre(args)
     h, base, bevel = _floats(args.cleat)
     road = trapezoidal_cleat(h, base, bevel, 0.0, -args.span - 0.5, args.span + 0.5)
     tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
@@ -122,6 +113,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tyre(args: argparse.Namespace, **over: object) -> tuple[Any, list[str]]:
+    """The simulated tyre (--params with --effects switched on, plus ``over``) and its effects;
+    refuses a missing --params, an unknown effect and an existing --out."""
+    from ..model import load_params
+    from ..model.effects import REGISTRY
+
+    if args.params is None:
+        raise ValueError("--params is required (the tyre to simulate), unless --fleet is given")
+    if args.out.exists():
+        raise FileExistsError(f"{args.out} exists")
+    effects = [] if args.effects.strip() in ("", "none") else [e.strip() for e in args.effects.split(",")]
+    unknown = [e for e in effects if e not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown effect(s) {', '.join(unknown)} (known: {', '.join(REGISTRY)})")
+    switches: dict[str, object] = {f"{name}.enabled": name in effects for name in REGISTRY}
+    return load_params(args.params).with_values(**switches, **over), effects
+
+
 def _fleet(args: argparse.Namespace) -> int:
     from ..batch.fleet import FleetOptions, write_fleet
 
@@ -151,28 +160,18 @@ def _paths(args: argparse.Namespace) -> int:
     import yaml
 
     from ..io import Run, write_run
-    from ..model import load_params, trapezoidal_cleat
-    from ..model.effects import REGISTRY
+    from ..model import trapezoidal_cleat
     from ..model.pose import quaternion_from
     from ..synth import generate_path_run, reference_line_path, straight_path
 
-    if args.params is None:
-        raise ValueError("--params is required (the tyre to simulate)")
     if args.heading is not None and args.road is not None:
         raise ValueError("--heading and --road are two kinds of path: give one")
-    if args.out.exists():
-        raise FileExistsError(f"{args.out} exists")
-    params = load_params(args.params)
-    effects = [] if args.effects.strip() in ("", "none") else [e.strip() for e in args.effects.split(",")]
-    unknown = [e for e in effects if e not in REGISTRY]
-    if unknown:
-        raise ValueError(f"unknown effect(s) {', '.join(unknown)} (known: {', '.join(REGISTRY)})")
-    over: dict[str, object] = {f"{name}.enabled": name in effects for name in REGISTRY}
+    over: dict[str, object] = {}
     if args.n_width is not None:
         over["cam.n_width"] = args.n_width
     if args.width is not None:
         over["tire.width"] = args.width
-    params = params.with_values(**over)
+    params, effects = _tyre(args, **over)
     profile = None
     if args.road is not None:
         from ..io.crg import load_crg

@@ -490,27 +490,9 @@ class Stepper:
         plane = self._lowpass.step(x, z, t) if self._lowpass is not None else m.solver.solve(x, z)
         if self._attenuates:                                      # geometry hook (law 1)
             plane = m.attenuate_tick(plane, z)
-        f_sym, k_sym = symmetric_force_scalar(plane.deflection, m.params.tire)
-        fz, kz = f_sym, k_sym
-        n_t, scale = 0.0, 0.0
-        for s, pose in zip(self._steppers, self._pose):
-            if pose:
-                fz, kz = s.step(plane.deflection, x, t, fz, kz, z)
-            else:
-                fz, kz = s.step(plane.deflection, x, t, fz, kz)
-        if self._soft_stepper is not None:
-            st = self._soft_stepper.state()
-            n_t, scale = st["cycle_count"], st["stiffness_scale"]
-        if fz < 0.0:
-            fz, kz = 0.0, 0.0
-        ood = False
-        if self._soft and self._last is not None:
-            dt = t - self._last[1]
-            ood = dt > 0.0 and abs(x - self._last[0]) / dt > self._max_v
-        self._last = (x, t)
         road = m.road
         off = road is None or not (road.x_min <= x <= road.x_max)
-        return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
+        return self._forces(plane, x, t, z, off)
 
     def step_pose(self, x: float, y: float, z: float, heading: float, inclination: float, t: float) -> Tick:
         """Process a full wheel pose: centre (x, y, z) [m], heading and inclination [rad], time t
@@ -547,8 +529,13 @@ class Stepper:
         else:
             s = last[2] + ((x - last[0]) * ch + (y - last[1]) * sh)
         self._path = (x, y, s)
+        return self._forces(plane, s, t, z, off)
+
+    def _forces(self, plane: Plane, s: float, t: float, z: float, off: bool) -> Tick:
+        """The symmetric force (2.7) and every effect's step on a solved plane; the effects see
+        the path coordinate s [m] (x on the rig)."""
         rho = plane.deflection
-        f_sym, k_sym = symmetric_force_scalar(rho, m.params.tire)
+        f_sym, k_sym = symmetric_force_scalar(rho, self.model.params.tire)
         fz, kz = f_sym, k_sym
         for st, pose in zip(self._steppers, self._pose):
             if pose:
@@ -567,7 +554,6 @@ class Stepper:
             ood = dt > 0.0 and abs(s - self._last[0]) / dt > self._max_v
         self._last = (s, t)
         return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
-
 
 def simulate(params: ModelParams, road: RoadProfile, x: np.ndarray, z: np.ndarray,
              t: np.ndarray | None = None) -> SimResult:

@@ -38,7 +38,7 @@ __all__ = ["BISECT_MAX", "LS_MIN", "RESTART_QUANTUM", "PLANE_FIELDS", "STATE_FIE
            "TandemSolver"]
 
 
-# Field names of EffectiveRoadPlane.msg / EnvelopingState.msg, in message order (CONTRACT.md).
+# The model's own plane and state field names (the 2D ones; the wire order is io/names.py's).
 PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base",
                 "front_cam_z", "rear_cam_z")
 STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")

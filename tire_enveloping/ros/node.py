@@ -128,7 +128,7 @@ import math
 import sys
 from time import thread_time
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -696,41 +696,52 @@ def check_params_files(args: Iterable[str]) -> None:
                                f"{getattr(e, 'problem', None) or _first_line(e)}") from None
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Console script ``tire_enveloping_node``; returns the exit status (2 on bad parameters)."""
+def run_process(prog: str, argv: list[str] | None, build: Callable[[list[str]], tuple[Node, list[Node], str]]) -> int:
+    """A console script's life: check the params files, ``rclpy.init``, ``build`` the nodes
+    ((root node, every node, executor kind); StartupError: one line, status 2), spin until
+    Ctrl-C / SIGTERM / shutdown (status 0, no traceback), tear down."""
     args = sys.argv if argv is None else argv
     try:
         check_params_files(args)
     except StartupError as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
     try:
         rclpy.init(args=args)
     except Exception as e:  # e.g. an unreadable --params-file
-        print(f"{PROG}: error: {_first_line(e)}", file=sys.stderr)
+        print(f"{prog}: error: {_first_line(e)}", file=sys.stderr)
         return 2
-    node: EnvelopingNode | None = None
+    root: Node | None = None
     try:
         try:
-            node = EnvelopingNode()
+            root, nodes, kind = build(args)
         except StartupError as e:
-            print(f"{PROG}: error: {e}", file=sys.stderr)
+            print(f"{prog}: error: {e}", file=sys.stderr)
             return 2
-        executor = make_executor(node.node_settings["node.executor"])
-        executor.add_node(node)
+        executor = make_executor(kind)
+        for n in nodes:
+            executor.add_node(n)
         gc.collect()
         gc.freeze()     # start-up objects are never scanned again by the cyclic GC (shorter pauses)
-        spin(executor, node.context)
+        spin(executor, root.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        if root is not None:
             try:
-                node.destroy_node()
+                root.destroy_node()
             except Exception:  # pragma: no cover - already torn down by the shutdown
                 pass
         rclpy.try_shutdown()
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script ``tire_enveloping_node``; returns the exit status (2 on bad parameters)."""
+    def build(args: list[str]) -> tuple[Node, list[Node], str]:
+        node = EnvelopingNode()
+        return node, [node], str(node.node_settings["node.executor"])
+    return run_process(PROG, argv, build)
 
 
 if __name__ == "__main__":

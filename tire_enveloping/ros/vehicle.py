@@ -23,14 +23,12 @@ at start with one line naming the key and exit status 2.
 """
 from __future__ import annotations
 
-import gc
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -40,8 +38,8 @@ from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 from ..model.params import ModelParams, check_unknown_prefixes, read_parameter_file
 from ..model.paramspec import ParameterError
 from ..model.simulate import Model
-from .node import (NODE_INFOS, RCLPY_KEYS, ROAD_PROFILE_QOS, EnvelopingNode, StartupError, _first_line,
-                   check_params_files, make_executor, received_overrides, spin, validate_node_keys)
+from .node import (NODE_INFOS, RCLPY_KEYS, ROAD_PROFILE_QOS, EnvelopingNode, StartupError, received_overrides,
+                   run_process, validate_node_keys)
 from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg
 
 HOST_NAME = "tire_enveloping_vehicle"
@@ -212,40 +210,10 @@ class VehicleHost(Node):
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``tire_enveloping_vehicle``; exit status 2 on bad parameters."""
-    args = sys.argv if argv is None else argv
-    try:
-        check_params_files(args)
-    except StartupError as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    try:
-        rclpy.init(args=args)
-    except Exception as e:
-        print(f"{PROG}: error: {_first_line(e)}", file=sys.stderr)
-        return 2
-    host: VehicleHost | None = None
-    try:
-        try:
-            host = VehicleHost(base=_params_base(args))
-        except StartupError as e:
-            print(f"{PROG}: error: {e}", file=sys.stderr)
-            return 2
-        executor = make_executor(host.settings["node.executor"])
-        for n in host.nodes():
-            executor.add_node(n)
-        gc.collect()
-        gc.freeze()
-        spin(executor, host.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if host is not None:
-            try:
-                host.destroy_node()
-            except Exception:  # pragma: no cover
-                pass
-        rclpy.try_shutdown()
-    return 0
+    def build(args: list[str]) -> tuple[Node, list[Node], str]:
+        host = VehicleHost(base=_params_base(args))
+        return host, host.nodes(), str(host.settings["node.executor"])
+    return run_process(PROG, argv, build)
 
 
 if __name__ == "__main__":
