@@ -221,9 +221,19 @@ def connect(opts: EngineOptions, say: Callable[[str], None]) -> Iterator[Any]:
             try:
                 yield client
             finally:
+                with contextlib.suppress(Exception):
+                    client.run(_quiet_teardown, on_error="ignore")
                 client.close()
         finally:
             cluster.close()
+
+
+def _quiet_teardown() -> None:
+    """In a local worker, as the batch that owns it stops the cluster: the worker's comm
+    errors from here on (a heartbeat in flight as the scheduler closes, while a cancelled
+    tyre's fit still holds the worker) are the teardown's, not news; run on the worker's
+    event loop, so it applies even while its one thread computes."""
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def check_workers(client: Any, jobs: list[TyreJob], *, memory_limit: str | None = None) -> dict[str, dict[str, Any]]:
