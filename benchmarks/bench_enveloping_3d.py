@@ -7,7 +7,8 @@
 2. The Belgian block (data/opencrg/crg-bin/belgian_block.crg, u border mode repeat), driven
    along its reference line at v = +0.8 and -0.8 m, 1 kHz, the wheel centre at the static
    deflection above the road under it: per tick (Stepper.step_pose, n_width 10) median and p99
-   at each speed, the share of finite outputs, and every row's front and rear cam height
+   at each speed (wall time, and this thread's CPU time, which a loaded machine inflates
+   less), the share of finite outputs, and every row's front and rear cam height
    against a direct evaluation (tandem3d.direct_cam_height, brute force over the row's section
    from the road's own ``section``) on a sample of ticks (``--check-every``).
 
@@ -78,8 +79,10 @@ def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> 
     print(f"\n2. Belgian block ({crg.u_range[1] - crg.u_range[0]:g} m, repeated), n_width {n_width}, "
           f"{ticks} ticks per speed and side at 1 kHz, compiled road sampler: "
           f"{'yes' if getattr(crg, 'kernel_spec', None) and _has_kernel(crg) else 'no (Python sections)'}")
-    print(f"   {'km/h':>6}{'v m':>6}{'median us':>11}{'p99 us':>9}{'max us':>9}{'finite':>8}"
-          f"{'cam checks':>12}{'max |dZ| um':>13}")
+    print(f"   per tick: wall time, and CPU time of this thread (load-proof; its clock read costs "
+          f"{_cpu_clock_cost():.1f} us, included)")
+    print(f"   {'km/h':>6}{'v m':>6}{'median us':>11}{'p99 us':>9}{'max us':>9}{'CPU med':>9}{'CPU p99':>9}"
+          f"{'finite':>8}{'cam checks':>12}{'max |dZ| um':>13}")
     for kmh in speeds:
         for v in (0.8, -0.8):
             xs, ys, hd, t = drive(crg, crg.u_range[0] + 0.5, v, kmh / 3.6, ticks)
@@ -89,15 +92,18 @@ def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> 
             st = model.stepper()
             s3 = model.solver3d
             cost = np.empty(ticks)
+            cpu = np.empty(ticks)
             finite = 0
             worst = 0.0
             checks = 0
             gc.disable()
             try:
                 for i in range(ticks):
+                    c0 = time.thread_time_ns()
                     t0 = time.perf_counter_ns()
                     tk = st.step_pose(float(xs[i]), float(ys[i]), float(z[i]), float(hd[i]), 0.0, float(t[i]))
                     cost[i] = time.perf_counter_ns() - t0
+                    cpu[i] = time.thread_time_ns() - c0
                     pl = tk.plane
                     finite += bool(np.isfinite([tk.fz, pl.height, pl.slope, pl.banking, pl.curvature]).all())
                     if check_every and i % check_every == 0:
@@ -110,8 +116,21 @@ def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> 
             finally:
                 gc.enable()
             cost /= 1e3
+            cpu /= 1e3
             print(f"   {kmh:>6g}{v:>6g}{np.median(cost):>11.1f}{np.percentile(cost, 99):>9.1f}{cost.max():>9.0f}"
+                  f"{np.median(cpu):>9.1f}{np.percentile(cpu, 99):>9.1f}"
                   f"{finite / ticks:>8.3f}{checks:>12d}{worst * 1e6:>13.4f}")
+
+
+def _cpu_clock_cost() -> float:
+    """Median us of an empty interval timed as a tick is (both clocks read)."""
+    d = np.empty(2000)
+    for i in range(d.size):
+        c0 = time.thread_time_ns()
+        t0 = time.perf_counter_ns()
+        _ = time.perf_counter_ns() - t0
+        d[i] = time.thread_time_ns() - c0
+    return float(np.median(d)) / 1e3
 
 
 def _has_kernel(crg) -> bool:
