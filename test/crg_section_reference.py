@@ -21,6 +21,8 @@ import numpy as np
 import numpy.typing as npt
 import pycrg
 
+from tire_enveloping.model.kernels.crg_eval import F_VI_FIRST, F_VI_LAST
+
 if TYPE_CHECKING:
     from tire_enveloping.io.crg import CrgSurface
 
@@ -182,12 +184,18 @@ class RefGeometry:
         return u, v
 
 
+def _core_v(road: CrgSurface) -> tuple[float, float]:
+    """The v range the C API evaluates against (read off its answers when the road is packed)."""
+    fp = road.kernel_spec()[1]
+    return float(fp[F_VI_FIRST]), float(fp[F_VI_LAST])
+
+
 def _vlines(road: CrgSurface, lo: float, hi: float) -> FloatArray:
     """v of the long sections in [lo, hi], with their images where the v border mode repeats
     or reflects the data."""
     V = road._vnodes
     mode = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_V]
-    c0, c1 = road.kernel_spec()[1][3:5]          # the C API's core v range: empty, no images
+    c0, c1 = _core_v(road)                       # the C API's core v range: empty, no images
     if mode not in (_REPEAT, _REFLECT) or not c1 > c0 or (lo >= road.v_first and hi <= road.v_last):
         return V
     W = road.v_last - road.v_first
@@ -216,7 +224,7 @@ def v_jumps(road: CrgSurface, vj: FloatArray) -> npt.NDArray[np.bool_] | None:
         W = road.v_last - road.v_first
         return np.abs(np.remainder(vj - road.v_first + 0.5 * W, W) - 0.5 * W) < 1e-9
     if mode in _JUMPY or (road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0) != 0.0:
-        v0, v1 = road.kernel_spec()[1][3:5]       # the C API's core v range (F_V0, F_V1)
+        v0, v1 = _core_v(road)                    # the C API's core v range
         return (np.abs(vj - v0) < 1e-9) | (np.abs(vj - v1) < 1e-9)
     return None
 

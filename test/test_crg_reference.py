@@ -179,13 +179,25 @@ def test_on_road_is_the_data_area() -> None:
     assert np.array_equal(road.on_road(r.x, r.y)[ok], inside[ok])
 
 
-# --- the compiled kernel (model/kernels/crg.py) the 3D tick runs, against the same reference
+# --- the compiled kernel (model/kernels/crg_eval.py) the 3D tick runs, against the same reference
 def _kernel(road: CrgSurface):
-    from tire_enveloping.model.kernels import crg as kc
-    _, fp, ip, va, _, z2 = road.kernel_spec()
-    uvz = lambda u, v: np.array([kc.uv_z(fp, ip, va, z2, a, b) for a, b in zip(u, v)])   # noqa: E731
-    xyz = lambda x, y: np.array([kc.xy_z(fp, ip, va, z2, a, b) for a, b in zip(x, y)])   # noqa: E731
-    xyuv = lambda x, y: np.array([kc.xy_uv(fp, ip, va, a, b)[:2] for a, b in zip(x, y)]).T  # noqa: E731
+    from tire_enveloping.model.kernels import crg as ks
+    from tire_enveloping.model.kernels import crg_eval as ke
+    _, fp, ip, va, vb, z2 = road.kernel_spec()
+
+    def uvz(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        out = np.empty(u.size)
+        ks.crg_uv_heights(fp, ip, va, z2, np.ascontiguousarray(u, float), np.ascontiguousarray(v, float), out)
+        return out
+
+    def xyz(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = np.empty(x.size)
+        ks.crg_heights(fp, ip, va, vb, z2, np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), out)
+        return out
+
+    def xyuv(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.array([ke.crg_xy2uv(fp, ip, va, vb, float(a), float(b)) for a, b in zip(x, y)]).T
+
     return uvz, xyz, xyuv
 
 
@@ -217,3 +229,20 @@ def test_the_compiled_xy_to_uv_and_z_match_a_fresh_c_api_contact_point_where_uni
     u, v = xyuv(r.x[ok], r.y[ok])
     assert np.max(np.hypot(u - r.uu[ok], v - r.vv[ok])) <= TOL
     assert_close(xyz(r.x[ok], r.y[ok]), r.zxy[ok], TOL, f'{name} compiled xy -> z')
+
+
+def test_a_closed_tracks_xy_to_uv_with_u_ex_zero_is_the_c_apis_on_every_point() -> None:
+    """crgEvalxy2uvPtr tests option 1 (border mode u) for the value 1 (ex_zero) where it means
+    "close the track": it then keeps u up to the closed track's range instead of continuing the
+    reference line straight beyond its ends. The kernel keeps the quirk, at every point (the
+    same start and walk as the C API: unique mapping or not)."""
+    name = 'handmade_circle.crg'
+    r = reference(name)
+    ds = reference_api().load(next(p for p in SAMPLES if p.name == name))
+    assert ds is not None
+    k = slice(0, 3000)
+    uu, vv = ds.with_options(border_u='ex_zero').xy2uv(r.x[k], r.y[k])
+    _, _, xyuv = _kernel(surface(name, ('ex_zero', None)))
+    u, v = xyuv(r.x[k], r.y[k])
+    assert np.max(np.hypot(u - uu, v - vv)) <= TOL
+    assert np.sum(np.abs(uu - r.uu[k]) > 1e-3) > 10       # the quirk acts (ex_keep maps them elsewhere)

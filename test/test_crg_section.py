@@ -183,12 +183,19 @@ def test_the_compiled_section_equals_the_numpy_reference(path: Path, modes: tupl
     """Two implementations of the same crossings (model/kernels/crg.py and
     test/crg_section_reference.py: loops vs vectorised closed forms) agree point for point."""
     road = load_crg(path, border_mode_u=modes[0], border_mode_v=modes[1])
-    for x0, y0, hx, hy, lo, hi in random_lines(road, 30, seed=len(path.name) + 11):
-        s1, z1 = road.section(x0, y0, hx, hy, lo, hi)
-        s2, z2 = reference_section(road, x0, y0, hx, hy, lo, hi)
-        assert s1.size == s2.size and np.max(np.abs(s1 - s2)) < 1e-11
-        assert np.array_equal(np.isnan(z1), np.isnan(z2))
-        assert np.nanmax(np.abs(z1 - z2), initial=0.0) < 1e-11
+    sampled = 0
+    for spread in (0.3, 1.5):                     # roughly along the road, and any direction
+        for x0, y0, hx, hy, lo, hi in random_lines(road, 30, seed=len(path.name) + 11, spread=spread):
+            s1, z1 = road.section(x0, y0, hx, hy, lo, hi)
+            s2, z2 = reference_section(road, x0, y0, hx, hy, lo, hi)
+            assert s1.size == s2.size and np.max(np.abs(s1 - s2)) < 1e-11
+            assert np.array_equal(np.isnan(z1), np.isnan(z2))
+            assert np.nanmax(np.abs(z1 - z2), initial=0.0) < 1e-11
+            step = np.diff(s1)
+            sampled += bool(s1.size > 2 and np.ptp(step[:-1]) < 1e-12 and abs(step[0] - road.resolution) < 0.05
+                            * road.resolution)
+    if path.name == 'handmade_arc.crg':           # lines across its tight curve: the sampled fallback
+        assert sampled > 0
 
 
 def test_a_crg_surface_is_a_model_surface() -> None:

@@ -32,9 +32,8 @@ import numpy as np
 import numpy.typing as npt
 import pycrg
 
-from ..model.kernels import crg as _kc
-from ..model.kernels import crg_section as _ks
-from ..model.kernels import rows as _rows
+from ..model.kernels import crg as _ks
+from . import _crg_kernel
 from .errors import CrgError
 
 __all__ = ['BORDER_MODES', 'MAX_ABS_HEIGHT', 'CrgSurface', 'load_crg']
@@ -159,7 +158,7 @@ class CrgSurface:
         self._heading = np.arctan2(np.diff(g.y), np.diff(g.x))     # of each reference segment
         self._phi_first, self._phi_last = float(g.phi[0]), float(g.phi[-1])
         self._check_heights(g)
-        self._spec = self._kernel_arrays(g, ds)
+        self._spec = _crg_kernel.pack(self)
 
     # ------------------------------------------------------------------ housekeeping
     def close(self) -> None:
@@ -289,113 +288,19 @@ class CrgSurface:
         a 0.2 um wide step. Where the line leaves the part of the road on which the C API's
         xy -> uv mapping is unique (or crosses a closed track's seam), the section is the
         heights sampled at the road's resolution instead."""
-        fp, ip, va, z2 = self._spec[1], self._spec[2], self._spec[3], self._spec[5]
-        m = int(_ks.section_size(fp, float(s_lo), float(s_hi)))
-        s, z = np.empty(m), np.empty(m)
-        k = _ks.section(fp, ip, va, z2, float(x0), float(y0), float(hx), float(hy), float(s_lo),
-                        float(s_hi), s, z)
-        return s[:k].copy(), z[:k].copy()
-
-    def _core_v_range(self) -> tuple[float, float]:
-        """The v range the C API treats as inside the data (its channelV.info first/last). For
-        files that number their long sections instead of placing them (the 'minimalist'
-        samples) the C API 1.2.0 leaves it at [0, 0], unlike the data's positions: probed with
-        border mode v = none, so that the kernel's border decisions are the C API's."""
-        with self._new_cp() as cp:
-            cp.option_set_int(pycrg.CP_OPTION_BORDER_MODE_V, pycrg.BORDER_MODE_NONE)
-            finite = np.isfinite(np.asarray(cp.uv_to_z_many(np.full(self.n, 0.0) + np.linspace(
-                self.u_first, self.u_last, self.n), np.zeros(self.n)), float))
-            whole = np.isfinite(self._ds.grid().z).all(axis=1)
-            rows = np.flatnonzero(finite[:-1] & whole[:-1] & whole[1:])    # a cell with no NaN
-            if rows.size == 0:
-                return self.v_first, self.v_last
-            u = self.u_first + (float(rows[rows.size // 2]) + 0.5) * self.du
-
-            def inside(v: float) -> bool:
-                z = cp.try_uv_to_z(u, v)
-                return z is not None and math.isfinite(z)
-
-            if inside(self.v_first) and inside(self.v_last):
-                return self.v_first, self.v_last
-            seed = next((float(v) for v in (0.0, *self._vnodes) if inside(float(v))), None)
-            if seed is None:
-                return self.v_first, self.v_last
-            ends = []
-            for far in (self.v_first - 1.0, self.v_last + 1.0):
-                a, b = seed, far                   # a inside, b outside
-                for _ in range(80):
-                    mid = 0.5 * (a + b)
-                    if mid in (a, b):
-                        break
-                    a, b = (mid, b) if inside(mid) else (a, mid)
-                ends.append(a)
-            lo, hi = ends
-            if not self._spec_vconst:               # the C API's 1e-8 m border tolerance
-                lo, hi = round(lo + 1e-8, 12), round(hi - 1e-8, 12)
-            lo = self.v_first if abs(lo - self.v_first) < 2e-8 else lo
-            hi = self.v_last if abs(hi - self.v_last) < 2e-8 else hi
-            return lo, hi
-
-    def kernel_spec(self) -> tuple[int, FloatArray, npt.NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
-        """The road as the compiled tick reads it (``model/kernels/crg.py``'s layout)."""
-        return self._spec
-
-    def _kernel_arrays(self, g: pycrg.CrgGrid, ds: pycrg.DataSet
-                       ) -> tuple[int, FloatArray, npt.NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
-        n, nv = self.n, self._vnodes.size
-        oi, od = self._opts_int, self._opts_dbl
-        ok, _closed, ucmin, ucmax = ds.closed_track_data()
-        du, dv_inc = ds.increments()
-        px, py = np.asarray(g.x, float), np.asarray(g.y, float)
-        # bucket grid over the reference line nodes (nearest node: rings of buckets outwards)
-        B = max(4.0 * du, 0.25)
-        bx0, by0 = float(px.min()), float(py.min())
+        if not s_hi >= s_lo:
+            raise ValueError(f'section: s_hi ({s_hi}) must be >= s_lo ({s_lo})')
+        _, fp, ip, va, vb, z2 = self._spec
+        line = (float(x0), float(y0), float(hx), float(hy), float(s_lo), float(s_hi))
+        m = int(_ks.crg_section_size(fp, ip, line[4], line[5]))
         while True:
-            nbx = int((px.max() - bx0) // B) + 1
-            nby = int((py.max() - by0) // B) + 1
-            if nbx * nby <= 4_000_000:
-                break
-            B *= 2.0
-        cell = (np.floor((px - bx0) / B).astype(np.int64) * nby + np.floor((py - by0) / B).astype(np.int64))
-        order = np.argsort(cell, kind='stable').astype(np.int64)
-        starts = np.concatenate([[0], np.cumsum(np.bincount(cell, minlength=nbx * nby))]).astype(np.int64)
-        fp = np.zeros(_kc.N_F)
-        fp[_kc.F_U0], fp[_kc.F_U1], fp[_kc.F_DU] = self.u_first, self.u_last, du
-        self._spec_vconst = dv_inc > 0.0
-        fp[_kc.F_V0], fp[_kc.F_V1] = self._core_v_range()
-        fp[_kc.F_VINC] = dv_inc
-        fp[_kc.F_CF], fp[_kc.F_SF] = math.cos(g.phi[0]), math.sin(g.phi[0])
-        fp[_kc.F_CL], fp[_kc.F_SL] = math.cos(g.phi[-1]), math.sin(g.phi[-1])
-        fp[_kc.F_OFFU] = od[pycrg.CP_OPTION_BORDER_OFFSET_U] or 0.0
-        fp[_kc.F_OFFV] = od[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0
-        fp[_kc.F_SMB] = od[pycrg.CP_OPTION_SMOOTH_U_BEGIN] or 0.0
-        fp[_kc.F_SME] = od[pycrg.CP_OPTION_SMOOTH_U_END] or 0.0
-        fp[_kc.F_UCMIN], fp[_kc.F_UCMAX] = (ucmin, ucmax) if self.closed else (math.nan, math.nan)
-        fp[_kc.F_B], fp[_kc.F_BX], fp[_kc.F_BY], fp[_kc.F_RES] = B, bx0, by0, self.resolution
-        hdr = np.zeros(_kc.N_I - _kc.VTAB, dtype=np.int64)
-        hdr[_kc.I_N], hdr[_kc.I_NV] = n, nv
-        hdr[_kc.I_MU] = oi[pycrg.CP_OPTION_BORDER_MODE_U] or 0
-        hdr[_kc.I_MV] = oi[pycrg.CP_OPTION_BORDER_MODE_V] if oi[pycrg.CP_OPTION_BORDER_MODE_V] is not None \
-            else _kc.EX_KEEP
-        hdr[_kc.I_CLOSED] = int(self.closed)
-        hdr[_kc.I_CLOSE_TRACK] = int(oi[pycrg.CP_OPTION_REF_LINE_CONTINUE] == 1)
-        hdr[_kc.I_BANK] = int(bool(np.any(np.asarray(g.bank) != 0.0)))
-        hdr[_kc.I_VCONST] = int(dv_inc > 0.0)
-        hdr[_kc.I_NBX], hdr[_kc.I_NBY] = nbx, nby
-        hdr[_kc.I_OFFU] = int(od[pycrg.CP_OPTION_BORDER_OFFSET_U] is not None)
-        hdr[_kc.I_OFFV] = int(od[pycrg.CP_OPTION_BORDER_OFFSET_V] is not None)
-        hdr[_kc.I_SMB] = int(od[pycrg.CP_OPTION_SMOOTH_U_BEGIN] is not None)
-        hdr[_kc.I_SME] = int(od[pycrg.CP_OPTION_SMOOTH_U_END] is not None)
-        v0, v1 = fp[_kc.F_V0], fp[_kc.F_V1]
-        tab = np.zeros(_kc.VTAB, dtype=np.int64)
-        if v1 - v0 != 0.0:                   # crgDataSetBuildVTable
-            hdr[_kc.I_VTAB] = 1
-            pos = v0 + np.arange(_kc.VTAB) * (v1 - v0) / (_kc.VTAB - 1)
-            tab[:] = np.clip(np.searchsorted(self._vnodes, pos, 'right') - 1, 0, nv - 2)
-            fp[_kc.F_TMIN], fp[_kc.F_TRANGE] = v0, v1 - v0
-        ip = np.concatenate([hdr, tab, starts, order])
-        va = np.concatenate([px, py, np.asarray(g.ref_z, float), np.asarray(g.bank, float), self._vnodes])
-        z2 = np.ascontiguousarray(g.z, dtype=float)
-        for a in (fp, ip, va, z2):
-            a.flags.writeable = False
-        return (_rows.KIND_CRG, fp, ip, va, np.zeros(0), z2)
+            s, z = np.empty(m), np.empty(m)
+            k = int(_ks.crg_section(fp, ip, va, vb, z2, *line, s, z))
+            if k <= m:
+                return s[:k].copy(), z[:k].copy()
+            m = k                          # it said how much room it needs
+
+    def kernel_spec(self) -> _crg_kernel.Spec:
+        """The road as the compiled 3D tick reads it (``model/kernels/crg_eval.py``'s layout,
+        ``rows.KIND_CRG``; built at load)."""
+        return self._spec

@@ -1,456 +1,469 @@
-"""OpenCRG road evaluation compiled: the ASAM C API's uv -> z, xy -> uv and sections along lines.
+"""OpenCRG roads in the compiled 3D tick (``rows.KIND_CRG``): their heights and their sections.
 
-The arrays come from ``tire_enveloping.io.crg.CrgSurface.kernel_spec`` (the file read and its
-modifiers applied by the C API through pycrg); this module only computes, one for one with the
-C API 1.2.0 sources (``third_party/opencrg-c-api/src``):
+:func:`crg_height` is the C API's xy -> z on a fresh contact point (``kernels/crg_eval.py``
+holds the C API's evaluation, ``io/_crg_kernel.py`` the packing). :func:`crg_section` is the
+road along a straight line L(s) = (x0, y0) + s h with a breakpoint at every crossing of its
+data lines, the algorithm ``test/crg_section_reference.py`` implements in numpy:
 
-* :func:`uv_z` is ``crgDataEvaluv2z`` (border modes, offsets, smoothing zones, closed-track u,
-  slope and banking, the constant- and variable-spacing v paths);
-* :func:`xy_uv` is ``crgEvalxy2uvPtr`` for a fresh contact point, except that its search starts
-  at the nearest reference-line node (a bucket grid) instead of the nearest of every 10th node:
-  the same answer wherever the mapping is unique;
-* :mod:`.crg_section` gives a straight line's breakpoints at every crossing of the road's
-  cross sections and long sections, and the heights there.
+* the cell of the start point (the nearest reference node, then the walk over the node lines
+  of ``crgEvalxy2uvPtr``), in an extended node index (virtual nodes u_first + k du continue
+  the reference line straight beyond its ends);
+* from there, one walk along the line: node line k (P - P_k) . T_k = 0 is crossed at
+  s_k = (P_k . T_k - L0 . T_k) / (h . T_k), while these crossings form one monotone run; in
+  each cell v(s) = v0 + s g is linear, and every long section crossed there is closed-form;
+  u and v of each point by the C API's formulas for its cell, its height by the C API's
+  uv -> z right away (into ``z_out``), the points kept in s order as they come;
+* height jumps (a ``repeat`` seam, an ``ex_zero``/``none`` border, a border offset) become
+  0.2 um wide steps; points within 1 nm of their predecessor are one.
 
-Layout (``KIND_CRG``): ``fp`` floats (F_* below), ``ip`` ints (I_* below, then the bucket grid's
-CSR: starts, node indices), ``va`` = [x, y, z_ref, bank of the n nodes, v of the nv long
-sections], ``z2`` the (n, nv) grid relative to the reference line.
+Where the crossings are not one monotone run (the xy -> uv mapping is not unique there, or a
+closed track's seam), the section is the heights sampled at the road's resolution as
+``CrgSurface.height`` gives them (one contact point, its history carried along). The result
+is a function of the line and the road alone. Nothing here allocates, and it runs without
+numba's reference counting (see crg_eval).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-import numpy.typing as npt
 from numba import njit
 
-F1 = npt.NDArray[np.float64]
-F2 = npt.NDArray[np.float64]
-I1 = npt.NDArray[np.int64]
+from .crg_eval import (EX_ZERO, F1, F2, F_CF, F_CL, F_CLOSE2, F_DU, F_DV_MIN, F_FAR2, F_OFF_U, F_OFF_V, F_RES,
+                       F_SF, F_SL, F_U_FIRST, F_U_LAST, F_V_FIRST, F_V_LAST, F_VI_FIRST, F_VI_LAST, I1, I_CLOSED,
+                       I_MODE_U, I_MODE_V, I_N, I_NV, NONE, REFLECT, REPEAT, capi_start, capi_walk, crg_height,
+                       crg_uv2z, nearest_node, uv2z_core, va_cells, va_vnodes)
 
-NONE, EX_ZERO, EX_KEEP, REPEAT, REFLECT = 0, 1, 2, 3, 4
-(F_U0, F_U1, F_DU, F_V0, F_V1, F_VINC, F_CF, F_SF, F_CL, F_SL, F_OFFU, F_OFFV, F_SMB, F_SME,
- F_UCMIN, F_UCMAX, F_B, F_BX, F_BY, F_RES, F_TMIN, F_TRANGE) = range(22)
-N_F = 22
-(I_N, I_NV, I_MU, I_MV, I_CLOSED, I_CLOSE_TRACK, I_BANK, I_VCONST, I_NBX, I_NBY, I_OFFU, I_OFFV,
- I_SMB, I_SME, I_VTAB) = range(15)
-VTAB = 200           # the C API's v index table (dCrgVTableStdSize), after the header in ip
-N_I = 15 + VTAB
-MAX_BORDER_ERROR = 1e-8
+__all__ = ['TWIN', 'NODUP', 'crg_height', 'crg_heights', 'crg_section', 'crg_section_size', 'crg_uv_heights']
+
+TWIN = 1e-7          # [m] half width of the step put at a height jump
+NODUP = 1e-9         # [m] breakpoints closer than this to their predecessor are one
 
 
-@njit(cache=True)
-def _trunc(x: float) -> int:
-    return int(x)          # C's (int) conversion: towards zero
+# ================================================================================ geometry
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _locate(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[bool, int]:
+    """(found, extended cell index) of (x, y): the nearest node, then the walk over the node
+    lines; not found for a non-finite point, or on a closed track next to its seam."""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return False, 0
+    n = ip[I_N]
+    t = 2 * n
+    c = min(nearest_node(fp, ip, va, vb, x, y), n - 2)
+    while c < n - 2 and (x - va[c + 1]) * va[t + c + 1] + (y - va[n + c + 1]) * va[t + n + c + 1] > 0.0:
+        c += 1
+    while c > 0 and (x - va[c]) * va[t + c] + (y - va[n + c]) * va[t + n + c] < 0.0:
+        c -= 1
+    if ip[I_CLOSED] != 0 and (c == 0 or c == n - 2):
+        return False, 0
+    du = fp[F_DU]
+    if c == 0 and (x - va[0]) * va[t] + (y - va[n]) * va[t + n] < 0.0:
+        d = (x - va[0]) * fp[F_CF] + (y - va[n]) * fp[F_SF]
+        return True, min(-1, int(math.floor(d / du)))
+    last = n - 1
+    if c == n - 2 and (x - va[last]) * va[t + last] + (y - va[n + last]) * va[t + n + last] > 0.0:
+        d = (x - va[last]) * fp[F_CL] + (y - va[n + last]) * fp[F_SL]
+        return True, n - 1 + max(0, int(math.floor(d / du)))
+    return True, c
 
 
-@njit(cache=True)
-def uv_z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
-    """z [m] at (u, v) [m]: ``crgDataEvaluv2z``; NaN where the C API returns no value."""
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _node_geo(fp: F1, va: F1, n: int, k: int) -> tuple[float, float, float, float, float]:
+    """P_k, T_k and P_k . T_k of one extended node index."""
+    if 0 <= k <= n - 1:
+        return va[k], va[n + k], va[2 * n + k], va[3 * n + k], va[4 * n + k]
+    du = fp[F_DU]
+    if k < 0:
+        d = k * du
+        px = va[0] + d * fp[F_CF]
+        py = va[n] + d * fp[F_SF]
+        return px, py, fp[F_CF], fp[F_SF], px * fp[F_CF] + py * fp[F_SF]
+    d = (k - (n - 1)) * du
+    px = va[n - 1] + d * fp[F_CL]
+    py = va[2 * n - 1] + d * fp[F_SL]
+    return px, py, fp[F_CL], fp[F_SL], px * fp[F_CL] + py * fp[F_SL]
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _cell_geo(fp: F1, va: F1, n: int, c: int) -> tuple[float, float, float]:
+    """The chord's unit vector e and e x P_c of one extended cell (v = e x P - e x P_c)."""
+    if 0 <= c <= n - 2:
+        b = va_cells(n)
+        return va[b + c], va[b + (n - 1) + c], va[b + 2 * (n - 1) + c]
+    if c < 0:
+        ex = fp[F_CF]
+        ey = fp[F_SF]
+        return ex, ey, ex * va[n] - ey * va[0]
+    ex = fp[F_CL]
+    ey = fp[F_SL]
+    return ex, ey, ex * va[2 * n - 1] - ey * va[n - 1]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _uv(fp: F1, va: F1, n: int, c: int, X: float, Y: float, scalar: bool) -> tuple[float, float]:
+    """(u, v) of a point in extended cell c by the C API's formulas for that interval (beyond
+    the ends: the straight continuation). ``scalar``: the reference's one-point form, which
+    continues from the first node for every c <= 0 (it differs on a two-node line only)."""
+    cr = min(max(c, 0), n - 2)
+    b = va_cells(n)
+    m = n - 1
+    xxx1 = X - va[cr]
+    yyy1 = Y - va[n + cr]
+    v = (va[b + 3 * m + cr] * yyy1 - va[b + 4 * m + cr] * xxx1) / va[b + 5 * m + cr]
+    ta = (xxx1 * va[b + 6 * m + cr] + yyy1 * va[b + 7 * m + cr]) / va[b + 8 * m + cr]
+    tb = (va[b + 9 * m + cr] * (va[cr + 1] - X) + va[b + 10 * m + cr] * (va[n + cr + 1] - Y)) / va[b + 11 * m + cr]
+    du = fp[F_DU]
+    u = cr * du + ta / (ta + tb) * du + fp[F_U_FIRST]
+    before = c < 0 or (c == 0 and u < fp[F_U_FIRST])
+    after = c > n - 2 or (c == n - 2 and u > fp[F_U_LAST])
+    if not (before or after):
+        return u, v
+    if scalar:
+        before = c <= 0
+        after = not before
+    if after:
+        dx = X - va[n - 1]
+        dy = Y - va[2 * n - 1]
+        return fp[F_U_LAST] + dx * fp[F_CL] + dy * fp[F_SL], dy * fp[F_CL] - dx * fp[F_SL]
+    dx = X - va[0]
+    dy = Y - va[n]
+    return fp[F_U_FIRST] + dx * fp[F_CF] + dy * fp[F_SF], dy * fp[F_CF] - dx * fp[F_SF]
+
+
+# ================================================================================ jumps, long sections
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _pyrem(a: float, b: float) -> float:
+    """np.remainder for floats (the sign of the divisor)."""
+    r = np.fmod(a, b)
+    if r != 0.0 and ((b < 0.0) != (r < 0.0)):
+        r += b
+    return r
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _v_jump(fp: F1, ip: I1, vj: float) -> bool:
+    """Whether the long section at v = vj carries a height jump (the seams of a repeated v,
+    the C API's core v range under none / ex_zero / a border offset)."""
+    mode = ip[I_MODE_V]
+    if mode == REPEAT:
+        W = fp[F_V_LAST] - fp[F_V_FIRST]
+        return abs(_pyrem(vj - fp[F_V_FIRST] + 0.5 * W, W) - 0.5 * W) < 1e-9
+    if mode == NONE or mode == EX_ZERO or fp[F_OFF_V] != 0.0:
+        return abs(vj - fp[F_VI_FIRST]) < 1e-9 or abs(vj - fp[F_VI_LAST]) < 1e-9
+    return False
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _u_jump(fp: F1, ip: I1, k: int) -> bool:
+    """Whether node line k (extended index) carries a height jump."""
+    mode = ip[I_MODE_U]
+    n = ip[I_N]
+    if mode == REPEAT:
+        return k % (n - 1) == 0
+    if mode == NONE or mode == EX_ZERO or fp[F_OFF_U] != 0.0:
+        return k == 0 or k == n - 1
+    return False
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _images(fp: F1, ip: I1) -> int:
+    """Long sections per period of their images (v repeats or reflects a non-empty core
+    range), 0 when they have none."""
+    mode = ip[I_MODE_V]
+    if (mode == REPEAT or mode == REFLECT) and fp[F_VI_LAST] > fp[F_VI_FIRST]:
+        return ip[I_NV] if mode == REPEAT else 2 * ip[I_NV] - 1
+    return 0
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _vline(fp: F1, ip: I1, va: F1, nb: int, j: int) -> float:
+    """v of long-section line j, in increasing order: the long sections (j in 0..nv-1) and,
+    where v repeats or reflects (nb > 0), their images base[b] + m period, j = m nb + b."""
     n = ip[I_N]
     nv = ip[I_NV]
-    refz = va[2 * n:3 * n]
-    bank_ = va[3 * n:4 * n]
-    vd = va[4 * n:4 * n + nv]
-    first, last, inc = fp[F_U0], fp[F_U1], fp[F_DU]
-    vfirst, vlast, vinc = fp[F_V0], fp[F_V1], fp[F_VINC]
-    if u != u or v != v:
-        return math.nan
-    if (first <= u <= last and vfirst <= v <= vlast and ip[I_VCONST] == 1 and ip[I_SMB] == 0
-            and ip[I_SME] == 0 and not (ip[I_CLOSED] == 1 and ip[I_CLOSE_TRACK] == 1)):
-        # inside the data, the common case: the general path's operations without its branches
-        fu = (u - first) / inc
-        iu = int(fu)
-        if iu >= n - 1:
-            iu = n - 2
-            fu = 1.0
-        else:
-            fu -= iu
-        fv = (v - vfirst) / vinc
-        iv = int(fv)
-        if iv >= nv - 1:
-            iv = nv - 2
-            fv = 1.0
-        else:
-            fv -= iv
-        z00 = z2[iu, iv]
-        z10 = z2[iu + 1, iv] - z00
-        z01 = z2[iu, iv + 1]
-        z11 = z2[iu + 1, iv + 1] - (z10 + z01)
-        z01 -= z00
-        z = (z11 * fv + z10) * fu + z01 * fv + z00
-        z += refz[iu] + fu * (refz[iu + 1] - refz[iu])
-        if ip[I_BANK] == 1:
-            z += (bank_[iu] + fu * (bank_[iu + 1] - bank_[iu])) * v
-        return z
-    index_u = 0
-    index_v = 0
-    calc_index = True
-    in_u = True
-    in_v = True
-    calc_value = True
-    calc_bank = True
-    calc_smooth_base = 0
-    calc_smooth = False
-    z_offset = 0.0
-    smooth_scale = 1.0
-    smooth_base = 0.0
-    mode_u = NONE
-    mode_v = EX_KEEP
-    z = 0.0
-    if ip[I_CLOSED] == 1 and ip[I_CLOSE_TRACK] == 1:
-        umin, umax = fp[F_UCMIN], fp[F_UCMAX]
-        if u < umin or u > umax:
-            u = np.fmod(u - umin, umax - umin)
-            u = u + umin if u > 0.0 else u + umax
-    frac_u = (u - first) / inc
-    if u < first or u > last:
-        in_u = False
-        mode_u = ip[I_MU]
-        if mode_u == NONE:
-            return math.nan
-        elif mode_u == EX_KEEP:
-            if frac_u < 0.0:
-                frac_u = 0.0
-                calc_index = False
-                calc_smooth_base = 1
-            else:
-                calc_smooth_base = 2
-        elif mode_u == EX_ZERO:
-            calc_value = False
-            calc_bank = False
-            calc_smooth_base = 1 if frac_u < 0.0 else 2
-        elif mode_u == REPEAT:
-            max_frac = (last - first) / inc
-            frac_u = np.fmod((u - first) / inc, max_frac)
-            if frac_u < 0.0:
-                frac_u += max_frac
-            in_u = True
-            u = first + frac_u * inc
-        elif mode_u == REFLECT:
-            size = last - first
-            max_frac = size / inc
-            rep = _trunc((u - first) / size)
-            frac_u = abs(frac_u)
-            frac_u -= abs(rep) * max_frac
-            if abs(rep) % 2 == 1:
-                frac_u = max_frac - frac_u
-            in_u = True
-            u = first + frac_u * inc
-        if ip[I_OFFU] == 1:
-            z_offset += fp[F_OFFU]
-    if calc_index:
-        if frac_u < 0.0:
-            frac_u = 0.0
-        index_u = int(frac_u)
-        if index_u >= n - 1:
-            index_u = n - 2
-            frac_u = 1.0
-        else:
-            frac_u -= index_u
-    calc_index = True
-    frac_v = 0.0
-    if ip[I_VCONST] == 1:
-        frac_v = (v - vfirst) / vinc
-        if v < vfirst or v > vlast:
-            in_v = False
-            mode_v = ip[I_MV]
-            if mode_v == NONE:
-                return math.nan
-            elif mode_v == EX_KEEP:
-                if frac_v < 0.0:
-                    frac_v = 0.0
-                    calc_index = False
-            elif mode_v == EX_ZERO:
-                calc_value = False
-            elif mode_v == REPEAT:
-                max_frac = (vlast - vfirst) / vinc
-                if not max_frac > 0.0:         # an empty core (C: undefined behaviour)
-                    return math.nan
-                frac_v = np.fmod((v - vfirst) / vinc, max_frac)
-                if frac_v < 0.0:
-                    frac_v += max_frac
-                in_v = True
-                v = vfirst + frac_v * vinc
-            elif mode_v == REFLECT:
-                size = vlast - vfirst
-                if not size > 0.0:
-                    return math.nan
-                max_frac = size / vinc
-                rep = _trunc((v - vfirst) / size)
-                frac_v = abs(frac_v)
-                frac_v -= abs(rep) * max_frac
-                if abs(rep) % 2 == 1:
-                    frac_v = max_frac - frac_v
-                in_v = True
-                v = vfirst + frac_v * vinc
-            if ip[I_OFFV] == 1:
-                z_offset += fp[F_OFFV]
-        if calc_index:
-            if frac_v < 0.0:
-                frac_v = 0.0
-            index_v = int(frac_v)
-            if index_v >= nv - 1:
-                index_v = nv - 2
-                frac_v = 1.0
-            else:
-                frac_v -= index_v
+    V = va_vnodes(n)
+    if nb == 0:
+        if j < 0:
+            return -np.inf
+        if j >= nv:
+            return np.inf
+        return va[V + j]
+    m = j // nb
+    b = j - m * nb
+    W = fp[F_V_LAST] - fp[F_V_FIRST]
+    if ip[I_MODE_V] == REPEAT:
+        return va[V + b] + W * m
+    base = va[V + b] if b < nv else 2.0 * fp[F_V_LAST] - va[V + 2 * nv - 2 - b]
+    return base + 2.0 * W * m
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _vline_above(fp: F1, ip: I1, va: F1, nb: int, lo: float) -> int:
+    """The first j whose line lies above lo."""
+    if nb == 0:
+        a = 0
+        b = ip[I_NV]
     else:
-        vpos = v
-        if vpos < vfirst or vpos > vlast:
-            in_v = False
-            mode_v = EX_KEEP
-            if abs(vpos - vfirst) < MAX_BORDER_ERROR:
-                vpos = vfirst
-            elif abs(vpos - vlast) < MAX_BORDER_ERROR:
-                vpos = vlast
-            else:
-                mode_v = ip[I_MV]
-                if mode_v == NONE:
-                    return math.nan
-                if mode_v == EX_ZERO:
-                    calc_value = False
-            if (mode_v == REPEAT or mode_v == REFLECT) and not vlast > vfirst:
-                return math.nan
-            if mode_v == REPEAT:
-                vr = vlast - vfirst
-                if vpos > vlast:
-                    vpos = vfirst + np.fmod(vpos - vlast, vr)
-                elif vpos < vfirst:
-                    vpos = vlast + np.fmod(vpos - vfirst, vr)
-                in_v = True
-                if abs(vpos - vfirst) < MAX_BORDER_ERROR:
-                    vpos = vfirst
-                elif abs(vpos - vlast) < MAX_BORDER_ERROR:
-                    vpos = vlast
-            elif mode_v == REFLECT:
-                vr = vlast - vfirst
-                if vpos > vlast:
-                    rem = np.fmod(vpos - vlast, vr)
-                    rep = _trunc((vpos - vlast) / vr)
-                    vpos = vlast - rem if abs(rep) % 2 == 0 else vfirst + rem
-                elif vpos < vfirst:
-                    rem = np.fmod(vpos - vfirst, vr)
-                    rep = _trunc((vpos - vfirst) / vr)
-                    vpos = vlast + rem if abs(rep) % 2 == 1 else vfirst - rem
-                in_v = True
-            if ip[I_OFFV] == 1:
-                z_offset += fp[F_OFFV]
-        lo = 0
-        hi = nv - 1
-        if ip[I_VTAB] == 1:                    # the C API's first guess from its index table
-            tab = ip[15:15 + VTAB]
-            look = 0
-            if vpos > fp[F_TMIN]:
-                look = int((vpos - fp[F_TMIN]) / fp[F_TRANGE] * (VTAB - 1))
-            if look > VTAB - 1:
-                look = VTAB - 1
-            ctr = tab[look]
-            if vd[ctr] <= vpos:
-                ctr += 1
-            if ctr > VTAB - 1:
-                ctr = VTAB - 1
-            if look > 0:
-                lo = tab[look - 1]
-                if lo >= ctr and lo > 0:
-                    lo -= 1
-            if look < VTAB - 1:
-                hi = tab[look + 1]
-                if hi <= ctr and hi < nv - 1:
-                    hi += 1
-        while True:
-            ctr = (hi + lo) // 2
-            if ctr <= lo:
-                break
-            if vpos < vd[ctr]:
-                hi = ctr
-            else:
-                lo = ctr
-        index_v = lo
-        frac_v = (vpos - vd[lo]) / (vd[lo + 1] - vd[lo])
-        if frac_v > 1.0:
-            frac_v = 1.0
-        elif frac_v < 0.0:
-            frac_v = 0.0
-    if calc_value:
-        z00 = z2[index_u, index_v]
-        z10 = z2[index_u + 1, index_v] - z00
-        z01 = z2[index_u, index_v + 1]
-        z11 = z2[index_u + 1, index_v + 1] - (z10 + z01)
-        z01 -= z00
-        z = (z11 * frac_v + z10) * frac_u + z01 * frac_v + z00
-    if ip[I_SMB] == 1 or ip[I_SME] == 1:
-        if in_u or calc_smooth_base != 0:
-            if ip[I_SMB] == 1:
-                zone = fp[F_SMB]
-                if u - first <= zone:
-                    smooth_scale = 0.0 if u < first else (u - first) / zone
-                    calc_smooth_base = 1
-                    calc_smooth = True
-            if ip[I_SME] == 1:
-                zone = fp[F_SME]
-                if last - u <= zone:
-                    smooth_scale = 0.0 if u > last else (last - u) / zone
-                    calc_smooth_base = 2
-                    calc_smooth = True
-        if calc_smooth_base == 1:
-            smooth_base += refz[0]
-        elif calc_smooth_base == 2:
-            smooth_base += refz[n - 1]
-    if frac_u < 0.0:
-        frac_u = 0.0
-    elif frac_u > 1.0:
-        frac_u = 1.0
-    z += refz[index_u] + frac_u * (refz[index_u + 1] - refz[index_u])
-    if ip[I_BANK] == 1 and calc_bank:
-        b = bank_[index_u] + frac_u * (bank_[index_u + 1] - bank_[index_u])
-        if v < vfirst:
-            v = vfirst
-        elif v > vlast:
-            v = vlast
-        z += b * v
-    if not in_u:
-        if mode_u == EX_ZERO:
-            z = z_offset
-        elif mode_u == EX_KEEP:
-            z += z_offset
-    elif not in_v:
-        if mode_v == EX_ZERO:
-            z = z_offset
-        elif mode_v == EX_KEEP:
-            z += z_offset
-    if calc_smooth:
-        z = smooth_base + (z - smooth_base) * smooth_scale
-    return z
-
-
-@njit(cache=True)
-def nearest_node(fp: F1, ip: I1, va: F1, x: float, y: float) -> int:
-    """The reference-line node nearest to (x, y): the bucket grid's 3 x 3 neighbourhood (the
-    answer when it lies within one bucket size), else all nodes."""
-    n = ip[I_N]
-    px = va[0:n]
-    py = va[n:2 * n]
-    B, nbx, nby = fp[F_B], ip[I_NBX], ip[I_NBY]
-    starts = ip[N_I:N_I + nbx * nby + 1]
-    idx = ip[N_I + nbx * nby + 1:]
-    bx = int(math.floor((x - fp[F_BX]) / B))
-    by = int(math.floor((y - fp[F_BY]) / B))
-    best = -1
-    best_d = math.inf
-    r_max = max(nbx, nby)
-    for r in range(0, r_max + 1):      # rings of buckets around the point's own
-        for i in range(bx - r, bx + r + 1):
-            if i < 0 or i >= nbx:
-                continue
-            ring_only = i != bx - r and i != bx + r
-            j = by - r
-            while j <= by + r:
-                if 0 <= j < nby:
-                    cell = i * nby + j
-                    for q in range(starts[cell], starts[cell + 1]):
-                        k = idx[q]
-                        d = (px[k] - x) ** 2 + (py[k] - y) ** 2
-                        if d < best_d or (d == best_d and k < best):
-                            best_d = d
-                            best = k
-                j = j + 2 * r if (ring_only and r > 0 and j == by - r) else j + 1
-        if best >= 0 and best_d <= (r * B) ** 2:
-            return best        # nothing beyond r buckets' distance can be nearer
-        if r >= 8:
-            break
-    for k in range(n):
-        d = (px[k] - x) ** 2 + (py[k] - y) ** 2
-        if d < best_d:
-            best_d = d
-            best = k
-    return best
-
-
-@njit(cache=True)
-def xy_uv(fp: F1, ip: I1, va: F1, x: float, y: float) -> tuple[float, float, int]:
-    """(u, v) [m] of (x, y) [m] and the C API's final interval index (``indexMin``):
-    ``crgEvalxy2uvPtr`` of a fresh contact point, its search started at the nearest node."""
-    n = ip[I_N]
-    px = va[0:n]
-    py = va[n:2 * n]
-    if x != x or y != y:
-        return math.nan, math.nan, -1
-    closed = ip[I_CLOSED] == 1
-    index_min = nearest_node(fp, ip, va, x, y)
-    if index_min < 1:
-        index_min = 1
-    t_dprod = 0.0
-    guard = 0
-    while guard < 4 * n:
-        guard += 1
-        ip1 = index_min + 1 if index_min + 1 < n else n - 1
-        dprod = ((x - px[index_min]) * (px[ip1] - px[index_min - 1])
-                 + (y - py[index_min]) * (py[ip1] - py[index_min - 1]))
-        if dprod > 0.0:
-            if index_min < n - 1:
-                index_min += 1
-            elif closed:
-                t_dprod = (x - px[0]) * (px[1] - px[0]) + (y - py[0]) * (py[1] - py[0])
-                if t_dprod <= 0.0:
-                    break
-                index_min = 1
-            else:
-                break
+        period = (fp[F_V_LAST] - fp[F_V_FIRST]) * (1.0 if ip[I_MODE_V] == REPEAT else 2.0)
+        p = int(math.floor((lo - fp[F_V_FIRST]) / period))
+        a = (p - 1) * nb
+        b = (p + 2) * nb
+    while a < b:
+        mid = (a + b) >> 1
+        if _vline(fp, ip, va, nb, mid) > lo:
+            b = mid
         else:
-            break
-    x0 = x1 = x2 = y0 = y1 = y2 = 0.0
-    dprod = 0.0
-    guard = 0
-    while guard < 4 * n:
-        guard += 1
-        m2 = index_min - 2 if index_min > 1 else 0
-        x0, x1, x2 = px[m2], px[index_min - 1], px[index_min]
-        y0, y1, y2 = py[m2], py[index_min - 1], py[index_min]
-        dprod = (x - x1) * (x2 - x0) + (y - y1) * (y2 - y0)
-        if dprod < 0.0:
-            if index_min > 1:
-                index_min -= 1
-            elif closed:
-                if t_dprod != 0.0:
-                    break
-                li = n - 1
-                t_dprod = (x - px[li]) * (px[li] - px[li - 1]) + (y - py[li]) * (py[li] - py[li - 1])
-                if t_dprod >= 0.0:
-                    break
-                index_min = li
+            a = mid + 1
+    return a
+
+
+# ================================================================================ the walk
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _put(fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: float, s_hi: float,
+         s_out: F1, z_out: F1, m: int) -> int:
+    """Point (s, height at (u, v)) into s_out/z_out[:m] in s order (after any equal s) when s
+    lies in [s_lo, s_hi] and there is room; the new count (counted even without room)."""
+    if not (s >= s_lo and s <= s_hi):
+        return m
+    if m < s_out.size:
+        ok, z = uv2z_core(fp, ip, va, z2, u, v)
+        if not ok:
+            z = crg_uv2z(fp, ip, va, z2, u, v)
+        j = m
+        while j > 0 and s_out[j - 1] > s:
+            s_out[j] = s_out[j - 1]
+            z_out[j] = z_out[j - 1]
+            j -= 1
+        s_out[j] = s
+        z_out[j] = z
+    return m + 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float,
+          c0: int, emit: bool, scalar: bool, s_out: F1, z_out: F1) -> int:
+    """The points of the section from cell c0 on (see the module): their number before the
+    merging of near points (they are in s_out/z_out when that fits), -1 where the node-line
+    crossings are not one monotone run. Without ``emit``: only the long-section crossings
+    counted."""
+    n = ip[I_N]
+    du = fp[F_DU]
+    u_first = fp[F_U_FIRST]
+    closed = ip[I_CLOSED] != 0
+    mode_u = ip[I_MODE_U]
+    virtual_dropped = mode_u != REPEAT and mode_u != REFLECT
+    # which way the line leaves cell c0
+    px1, py1, tx1, ty1, _ = _node_geo(fp, va, n, c0 + 1)
+    px0, py0, tx0, ty0, _ = _node_geo(fp, va, n, c0)
+    ht0 = tx1 * hx + ty1 * hy
+    e0 = ((px1 - x0) * tx1 + (py1 - y0) * ty1) / ht0 if ht0 != 0.0 else np.inf
+    ht1 = tx0 * hx + ty0 * hy
+    e1 = ((px0 - x0) * tx0 + (py0 - y0) * ty0) / ht1 if ht1 != 0.0 else np.inf
+    fwd = ht0 > 0.0 and e0 < s_hi
+    bwd = ht1 < 0.0 and e1 < s_hi
+    d = 0
+    if fwd or bwd:
+        d = 1 if fwd and (not bwd or e0 <= e1) else -1
+    step = d if d != 0 else 1
+    k = c0 + 1 if d > 0 else c0            # the node line ending the current cell
+    c = c0
+    m = 0
+    if emit:
+        u, v = _uv(fp, va, n, c0, x0 + s_lo * hx, y0 + s_lo * hy, True)
+        m = _put(fp, ip, va, z2, s_lo, u, v, s_lo, s_hi, s_out, z_out, m)
+    nb = _images(fp, ip)
+    j_lo = 0
+    have_j = False
+    s_a = s_lo
+    limit = int(64 * (n + (s_hi - s_lo) / du)) + 8
+    for j in range(limit + 1):
+        # the node line ending cell c: crossed before s_hi?
+        s_b = s_hi
+        crossed = False
+        if d != 0 and j < limit:
+            _, _, Tx, Ty, PT = _node_geo(fp, va, n, k)
+            hT = hx * Tx + hy * Ty
+            s_k = (PT - (x0 * Tx + y0 * Ty)) / hT if hT != 0.0 else np.inf
+            if s_k < s_hi:
+                if j == 0:
+                    if not s_k >= s_lo - 1e-9:
+                        return -1
+                elif not (s_k - s_a) > 0.0:
+                    return -1
+                if not ((hT > 0.0) if d > 0 else (hT < 0.0)):
+                    return -1
+                if closed and (k < 1 or k > n - 2):
+                    return -1
+                s_b = s_k
+                crossed = True
+        # the long sections crossed inside cell c, in s order
+        ex, ey, ce = _cell_geo(fp, va, n, c)
+        v0 = (ex * y0 - ey * x0) - ce
+        g = ex * hy - ey * hx
+        a = v0 + s_a * g
+        b = v0 + s_b * g
+        lo = min(a, b)
+        hi = max(a, b)
+        if lo < hi:
+            if not have_j:
+                j_lo = _vline_above(fp, ip, va, nb, lo)
+                have_j = True
             else:
-                break
-        else:
+                while _vline(fp, ip, va, nb, j_lo - 1) > lo:
+                    j_lo -= 1
+                while _vline(fp, ip, va, nb, j_lo) <= lo:
+                    j_lo += 1
+            j_hi = j_lo
+            while _vline(fp, ip, va, nb, j_hi) < hi:
+                j_hi += 1
+            if not emit:
+                m += j_hi - j_lo
+            else:
+                for q in range(j_hi - j_lo):
+                    jj = j_lo + q if g > 0.0 else j_hi - 1 - q
+                    vj = _vline(fp, ip, va, nb, jj)
+                    sv = (vj - v0) / g
+                    if _v_jump(fp, ip, vj):
+                        for sgn in (-1.0, 1.0):
+                            st = sv + sgn * TWIN
+                            u, v = _uv(fp, va, n, c, x0 + st * hx, y0 + st * hy, False)
+                            m = _put(fp, ip, va, z2, st, u, v, s_lo, s_hi, s_out, z_out, m)
+                    else:
+                        u, _ = _uv(fp, va, n, c, x0 + sv * hx, y0 + sv * hy, scalar)
+                        m = _put(fp, ip, va, z2, sv, u, vj, s_lo, s_hi, s_out, z_out, m)
+        if not crossed:
             break
-    x2x1 = x2 - x1
-    y2y1 = y2 - y1
-    xxx1 = x - x1
-    yyy1 = y - y1
-    v = (x2x1 * yyy1 - y2y1 * xxx1) / math.sqrt(x2x1 * x2x1 + y2y1 * y2y1)
-    ip1 = index_min + 1 if index_min + 1 < n else n - 1
-    x3x1 = px[ip1] - x1
-    y3y1 = py[ip1] - y1
-    ta = dprod / ((x2 - x0) * x2x1 + (y2 - y0) * y2y1)
-    tb = (x3x1 * (x2 - x) + y3y1 * (y2 - y)) / (x3x1 * x2x1 + y3y1 * y2y1)
-    du = ta / (ta + tb) * fp[F_DU]
-    u = (index_min - 1) * fp[F_DU] + du + fp[F_U0]
-    lo, hi = fp[F_U0], fp[F_U1]
-    if ip[I_MU] == EX_ZERO and closed:   # sic: the C API tests option 1 (border mode u) for the
-        lo, hi = fp[F_UCMIN], fp[F_UCMAX]  # value 1 (ex_zero) where it means "close the track"
-    if u < lo:
-        dx1, dy1 = x - px[0], y - py[0]
-        u = fp[F_U0] + dx1 * fp[F_CF] + dy1 * fp[F_SF]
-        v = dy1 * fp[F_CF] - dx1 * fp[F_SF]
-    elif u > hi:
-        dx1, dy1 = x - px[n - 1], y - py[n - 1]
-        u = fp[F_U1] + dx1 * fp[F_CL] + dy1 * fp[F_SL]
-        v = dy1 * fp[F_CL] - dx1 * fp[F_SL]
-    return u, v, index_min
+        if emit:
+            if _u_jump(fp, ip, k):
+                st = s_b - TWIN
+                u, v = _uv(fp, va, n, c, x0 + st * hx, y0 + st * hy, False)
+                m = _put(fp, ip, va, z2, st, u, v, s_lo, s_hi, s_out, z_out, m)
+                st = s_b + TWIN
+                u, v = _uv(fp, va, n, c + step, x0 + st * hx, y0 + st * hy, False)
+                m = _put(fp, ip, va, z2, st, u, v, s_lo, s_hi, s_out, z_out, m)
+            elif not (virtual_dropped and (k < 0 or k > n - 1)):
+                m = _put(fp, ip, va, z2, s_b, u_first + k * du, b, s_lo, s_hi, s_out, z_out, m)
+        c += step
+        k += d
+        s_a = s_b
+    if emit:
+        u, v = _uv(fp, va, n, c, x0 + s_hi * hx, y0 + s_hi * hy, True)
+        m = _put(fp, ip, va, z2, s_hi, u, v, s_lo, s_hi, s_out, z_out, m)
+    return m
 
 
-@njit(cache=True)
-def xy_z(fp: F1, ip: I1, va: F1, z2: F2, x: float, y: float) -> float:
-    """z [m] at (x, y) [m]: ``crgEvalxy2z`` (a fresh contact point); NaN where there is none."""
-    u, v, _ = xy_uv(fp, ip, va, x, y)
-    return uv_z(fp, ip, va, z2, u, v)
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _merge_near(s_out: F1, z_out: F1, m: int) -> int:
+    """Points within NODUP of their predecessor dropped (of the last two, s_hi's own kept)."""
+    if m < 2:
+        return m
+    last_drop = not (s_out[m - 1] - s_out[m - 2] > NODUP)
+    w = 1
+    prev = s_out[0]
+    for i in range(1, m - 1):
+        s = s_out[i]
+        if s - prev > NODUP:
+            s_out[w] = s
+            z_out[w] = z_out[i]
+            w += 1
+        prev = s
+    if last_drop and w > 1:
+        w -= 1
+    s_out[w] = s_out[m - 1]
+    z_out[w] = z_out[m - 1]
+    return w + 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _sampled(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: float, hy: float, s_lo: float,
+             s_hi: float, s_out: F1, z_out: F1) -> int:
+    """np.linspace at the road's resolution, heights as one ``CrgSurface.height`` call gives
+    them: one contact point along the line, its history carried. Its newest entry is always
+    the previous point, the one history entry that can lie within its far radius (older ones
+    lie twice as far along the line, or more), so the start of each search is the previous
+    point's interval when within that radius, else a fresh contact point's."""
+    num = max(2, int(math.ceil((s_hi - s_lo) / fp[F_RES])) + 1)
+    if num > s_out.size:
+        return num
+    div = num - 1
+    delta = s_hi - s_lo
+    step = delta / div
+    near2 = max(fp[F_CLOSE2], fp[F_FAR2])
+    have = False
+    hx_ = 0.0
+    hy_ = 0.0
+    hi_ = 0
+    for i in range(num):
+        if i == num - 1:
+            s = s_hi
+        elif step == 0.0:
+            s = i / div * delta + s_lo
+        else:
+            s = i * step + s_lo
+        s_out[i] = s
+        X = x0 + s * hx
+        Y = y0 + s * hy
+        if not (math.isfinite(X) and math.isfinite(Y)):
+            z_out[i] = np.nan
+            continue
+        start = 0
+        if have and (X - hx_) * (X - hx_) + (Y - hy_) * (Y - hy_) < near2:
+            start = hi_
+        else:
+            start = capi_start(fp, ip, va, vb, X, Y)
+        u, v, hi_ = capi_walk(fp, ip, va, start, X, Y)
+        hx_ = X
+        hy_ = Y
+        have = True
+        z_out[i] = crg_uv2z(fp, ip, va, z2, u, v)
+    return num
+
+
+# ================================================================================ the sampler
+@njit(cache=True, error_model="numpy", _nrt=False)
+def crg_section_size(fp: F1, ip: I1, s_lo: float, s_hi: float) -> int:
+    """Room for the breakpoints of a section of length s_hi - s_lo [m] in the usual case (a
+    crossing of every node line and long section, some steps, or the sampled fallback);
+    :func:`crg_section` says how much it needs when a section does not fit."""
+    length = s_hi - s_lo
+    crossings = int(1.25 * length / fp[F_DU]) + int(length / fp[F_DV_MIN]) + 32
+    return max(crossings, int(math.ceil(length / fp[F_RES])) + 2)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def crg_section(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: float, hy: float,
+                s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
+    """The road along (x0 + s hx, y0 + s hy), s in [s_lo, s_hi] [m], (hx, hy) a unit vector:
+    breakpoints (strictly increasing, ends included) into s_out and their heights [m] into
+    z_out; returns their number, or (the contents then undefined) the room they need when
+    that exceeds s_out.size."""
+    ok = False
+    c0 = 0
+    if s_hi > s_lo:
+        ok, c0 = _locate(fp, ip, va, vb, x0 + s_lo * hx, y0 + s_lo * hy)
+    if not ok:
+        return _sampled(fp, ip, va, vb, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
+    scalar = True
+    if ip[I_N] == 2:                  # the reference's u of long crossings: one by one up to 8
+        cnt = _walk(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, c0, False, True, s_out, z_out)
+        scalar = cnt <= 8
+    m = _walk(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, c0, True, scalar, s_out, z_out)
+    if m < 0:
+        return _sampled(fp, ip, va, vb, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
+    if m > s_out.size:
+        return m
+    return _merge_near(s_out, z_out, m)
+
+
+@njit(cache=True, error_model="numpy")
+def crg_heights(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: F1, y: F1, out: F1) -> None:
+    """:func:`crg_height` of many points (each on a fresh contact point) into out."""
+    for i in range(x.size):
+        out[i] = crg_height(fp, ip, va, vb, z2, x[i], y[i])
+
+
+@njit(cache=True, error_model="numpy")
+def crg_uv_heights(fp: F1, ip: I1, va: F1, z2: F2, u: F1, v: F1, out: F1) -> None:
+    """:func:`crg_uv2z` of many points into out."""
+    for i in range(u.size):
+        out[i] = crg_uv2z(fp, ip, va, z2, u[i], v[i])

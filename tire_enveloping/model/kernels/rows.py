@@ -29,7 +29,6 @@ import numpy.typing as npt
 from numba import njit
 
 from . import crg as _crg
-from . import crg_section as _crg_section
 from .tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM, contact_half_length
 
 F1 = npt.NDArray[np.float64]
@@ -213,7 +212,7 @@ def surface_height(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: float, 
     if kind == KIND_PROFILE:
         return float(np.interp(x, va, vb))
     if kind == KIND_CRG:
-        return _crg.xy_z(fp, ip, va, z2, x, y)
+        return _crg.crg_height(fp, ip, va, vb, z2, x, y)
     return grid_height(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x, y)
 
 
@@ -222,7 +221,7 @@ def section_size(kind: int, fp: F1, ip: I1, va: F1, s_lo: float, s_hi: float) ->
     if kind == KIND_PROFILE:
         return va.size + 4
     if kind == KIND_CRG:
-        return _crg_section.section_size(fp, s_lo, s_hi)
+        return _crg.crg_section_size(fp, ip, s_lo, s_hi)
     return grid_section_size(fp[2], fp[3], s_lo, s_hi)
 
 
@@ -232,7 +231,7 @@ def surface_section(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float
     if kind == KIND_PROFILE:
         return section_profile(va, vb, x0, hx, s_lo, s_hi, s_out, z_out)
     if kind == KIND_CRG:
-        return _crg_section.section(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
+        return _crg.crg_section(fp, ip, va, vb, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
     return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi,
                         s_out, z_out)
 
@@ -531,7 +530,15 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
     zb = np.empty((n, m))
     npts = np.empty(n, dtype=np.int64)
     for i in range(n):
-        npts[i] = surface_section(kind, fp, ip, va, vb, z2, x0[i], y0[i], ch, sh, -reach, reach, sb[i], zb[i])
+        k = surface_section(kind, fp, ip, va, vb, z2, x0[i], y0[i], ch, sh, -reach, reach, sb[i], zb[i])
+        if k > m:                    # (OpenCRG) longer than section_size: it said how long; grow
+            sb2 = np.empty((n, k))
+            zb2 = np.empty((n, k))
+            sb2[:i, :m] = sb[:i]
+            zb2[:i, :m] = zb[:i]
+            sb, zb, m = sb2, zb2, k
+            k = surface_section(kind, fp, ip, va, vb, z2, x0[i], y0[i], ch, sh, -reach, reach, sb[i], zb[i])
+        npts[i] = k
     return tick_on_sections(sb, zb, npts, lat, rho0, z, psi, gamma, r0, q1, q2, a_e, b_e, c_e, p2, pen, tol,
                             max_it, a_cap, fd_h, tab, row_heights, front_z, rear_z)
 
