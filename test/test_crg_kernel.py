@@ -111,6 +111,23 @@ def test_compiled_heights_equal_crg_surface_height(path: Path, modes: tuple) -> 
                 f'{path.name} {modes} uv -> z')
 
 
+@pytest.mark.parametrize('path', SAMPLES, ids=[p.name for p in SAMPLES])
+def test_on_road_is_a_fresh_c_api_contact_points_u_v_in_the_data(path: Path) -> None:
+    road = load_crg(path)
+    rng = np.random.default_rng(len(path.name))
+    u = rng.uniform(road.u_first - 1.0, road.u_last + 1.0, 400)
+    v = rng.uniform(road.v_first - 1.0, road.v_last + 1.0, 400)
+    x, y = road.uv_to_xy(u, v)
+    fresh = np.array([road.xy_to_uv(np.array([a]), np.array([b])) for a, b in zip(x, y)])[:, :, 0]
+    want = ((fresh[:, 0] >= road.u_first) & (fresh[:, 0] <= road.u_last) & (fresh[:, 1] >= road.v_first)
+            & (fresh[:, 1] <= road.v_last))
+    got = road.on_road(x, y)
+    assert got.dtype == np.bool_ and got.shape == x.shape and np.array_equal(got, want)
+    assert 0 < want.sum() < want.size                   # both kinds of points were asked
+    assert not road.on_road(np.array([np.nan]), np.array([0.0]))[0]
+    assert road.on_road(x.reshape(20, 20), y.reshape(20, 20)).shape == (20, 20)
+
+
 def test_border_offsets_and_smoothing_zones_are_evaluated_as_the_c_api_does() -> None:
     road = load_crg(DATA / 'crg-txt' / 'handmade_curved_banked_sloped.crg', border_mode_u='ex_keep',
                     border_offset_u=0.25, border_offset_v=-0.5)

@@ -6,8 +6,9 @@ and applies the file's modifiers as ``crgDataSetModifiersApply`` does. The resul
 :class:`CrgSurface` answers in the file's inertial (x, y) coordinates [m] exactly as the C API
 evaluates them (``test/test_crg_reference.py`` holds it to the ASAM C API 1.2.0 sources):
 
-* ``height`` / ``on_road`` / ``xy_to_uv`` / ``uv_to_xy`` / ``uv_height``: the C API itself,
-  vectorised, a fresh contact point per call;
+* ``height`` / ``xy_to_uv`` / ``uv_to_xy`` / ``uv_height``: the C API itself, vectorised, a
+  fresh contact point per call; ``on_road``: the C API's xy -> uv compiled (``kernel_spec``),
+  a fresh contact point per point;
 * ``section``: the heights along a straight line at every crossing of the road's own data
   lines (u cross sections and v long sections), found in closed form from the reference
   line's geometry as the C API's xy -> uv mapping defines it, heights by the C API's uv -> z.
@@ -259,10 +260,14 @@ class CrgSurface:
         return np.asarray(z, float).reshape(x.shape)
 
     def on_road(self, x: FloatArray, y: FloatArray) -> BoolArray:
-        """True where (x, y) maps inside the data (u and v within their ranges)."""
-        u, v = self.xy_to_uv(x, y)
-        return np.asarray((u >= self.u_first) & (u <= self.u_last) & (v >= self.v_first)
-                          & (v <= self.v_last))
+        """True where (x, y) maps inside the data (u and v within their ranges): the C API's
+        xy -> uv on a fresh contact point per point, compiled (the 3D tick asks every tick)."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        out = np.empty(x.shape, dtype=np.bool_)
+        _, fp, ip, va, vb, _ = self._spec
+        _ks.crg_on_road(fp, ip, va, vb, np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
+                        out.reshape(-1))
+        return out
 
     def reference_line(self, u: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Points (x, y) [m] of the reference line at u [m] and its heading [rad] there (the

@@ -27,14 +27,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
 
 from .crg_eval import (EX_ZERO, F1, F2, F_CF, F_CL, F_CLOSE2, F_DU, F_DV_MIN, F_FAR2, F_OFF_U, F_OFF_V, F_RES,
                        F_SF, F_SL, F_U_FIRST, F_U_LAST, F_V_FIRST, F_V_LAST, F_VI_FIRST, F_VI_LAST, I1, I_CLOSED,
                        I_MODE_U, I_MODE_V, I_N, I_NV, NONE, REFLECT, REPEAT, capi_start, capi_walk, crg_height,
-                       crg_uv2z, nearest_node, uv2z_core, va_cells, va_vnodes)
+                       crg_uv2z, crg_xy2uv, nearest_node, uv2z_core, va_cells, va_vnodes)
 
-__all__ = ['TWIN', 'NODUP', 'crg_height', 'crg_heights', 'crg_section', 'crg_section_size', 'crg_uv_heights']
+__all__ = ['TWIN', 'NODUP', 'crg_height', 'crg_heights', 'crg_section', 'crg_section_size', 'crg_on_road',
+           'crg_uv_heights']
 
 TWIN = 1e-7          # [m] half width of the step put at a height jump
 NODUP = 1e-9         # [m] breakpoints closer than this to their predecessor are one
@@ -460,6 +462,15 @@ def crg_heights(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: F1, y: F1, out: F1) -
     """:func:`crg_height` of many points (each on a fresh contact point) into out."""
     for i in range(x.size):
         out[i] = crg_height(fp, ip, va, vb, z2, x[i], y[i])
+
+
+@njit(cache=True, error_model="numpy")
+def crg_on_road(fp: F1, ip: I1, va: F1, vb: F1, x: F1, y: F1, out: npt.NDArray[np.bool_]) -> None:
+    """Whether each (x, y) maps inside the data (u, v within [u_first, u_last] x [v_first,
+    v_last]; xy -> uv on a fresh contact point) into out."""
+    for i in range(x.size):
+        u, v = crg_xy2uv(fp, ip, va, vb, x[i], y[i])
+        out[i] = fp[F_U_FIRST] <= u <= fp[F_U_LAST] and fp[F_V_FIRST] <= v <= fp[F_V_LAST]
 
 
 @njit(cache=True, error_model="numpy")

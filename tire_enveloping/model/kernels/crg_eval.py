@@ -640,7 +640,10 @@ def capi_walk(fp: F1, ip: I1, va: F1, index_min: int, x: float, y: float) -> tup
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def crg_xy2uv(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[float, float]:
-    """(u, v) [m] of (x, y) [m]: ``crgEvalxy2uvPtr`` on a fresh contact point."""
+    """(u, v) [m] of (x, y) [m]: ``crgEvalxy2uvPtr`` on a fresh contact point (NaN for a
+    non-finite point)."""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return np.nan, np.nan
     u, v, _ = capi_walk(fp, ip, va, capi_start(fp, ip, va, vb, x, y), x, y)
     return u, v
 
