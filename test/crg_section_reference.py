@@ -61,48 +61,33 @@ class RefGeometry:
         self.cf, self.sf = math.cos(phi_first), math.sin(phi_first)
         self.cl, self.sl = math.cos(phi_last), math.sin(phi_last)
         self.phi_first, self.phi_last = phi_first, phi_last
-        self._bucket = max(0.5, 4.0 * du)
-        self._buckets: dict[tuple[int, int], IntArray] | None = None
-        self._near: dict[tuple[int, int], IntArray] = {}
+        scan, i = [], 0                 # the nodes a fresh contact point compares (size_t steps)
+        while i < n:
+            scan.append(i)
+            if n >= 10 and i < n - 10:
+                i += 10
+            elif n < 10:
+                break
+            elif i < n - 1:
+                i = n - 1
+            else:
+                break
+        self._scan = np.array(scan, dtype=np.intp)
 
-    # -- the nearest node, through a bucket grid (deterministic, O(1) near the road)
-    def _build_buckets(self) -> dict[tuple[int, int], IntArray]:
-        ix = np.floor(self.px / self._bucket).astype(np.int64)
-        iy = np.floor(self.py / self._bucket).astype(np.int64)
-        keys, inv = np.unique(np.column_stack([ix, iy]), axis=0, return_inverse=True)
-        order = np.argsort(inv.ravel(), kind='stable')
-        parts = np.split(order, np.cumsum(np.bincount(inv.ravel(), minlength=len(keys)))[:-1])
-        return {(int(a), int(b)): p for (a, b), p in zip(keys, parts)}
-
-    def nearest_node(self, x: float, y: float) -> int:
-        if self._buckets is None:
-            self._buckets = self._build_buckets()
-        B = self._bucket
-        key = (math.floor(x / B), math.floor(y / B))
-        idx = self._near.get(key)
-        if idx is None:
-            ix, iy = key
-            cand = [b for dx in (-1, 0, 1) for dy in (-1, 0, 1)
-                    if (b := self._buckets.get((ix + dx, iy + dy))) is not None]
-            idx = np.concatenate(cand) if cand else np.empty(0, dtype=np.intp)
-            if len(self._near) >= 512:
-                self._near.clear()
-            self._near[key] = idx
-        if idx.size:
-            d2 = (self.px[idx] - x) ** 2 + (self.py[idx] - y) ** 2
-            j = int(np.argmin(d2))
-            if d2[j] <= B * B:           # nothing outside the 3 x 3 buckets can be nearer
-                return int(idx[j])
-        return int(np.argmin((self.px - x) ** 2 + (self.py - y) ** 2))
+    def start_node(self, x: float, y: float) -> int:
+        """crgEvalxy2uvPtr's start on a fresh contact point: the nearest of the scanned nodes
+        (every tenth and the last), the first of equals."""
+        k = self._scan
+        return int(k[int(np.argmin((self.px[k] - x) ** 2 + (self.py[k] - y) ** 2))])
 
     def locate(self, x: float, y: float) -> int | None:
-        """Extended cell index of (x, y) as a fresh C API contact point finds it (the nearest
+        """Extended cell index of (x, y) as a fresh C API contact point finds it (its start
         node, then the walk of ``crgEvalxy2uvPtr``); None on a closed track near its ends (the
         C API wraps there) or for a non-finite point."""
         if not (math.isfinite(x) and math.isfinite(y)):
             return None
         n, px, py, tx, ty = self.n, self.px, self.py, self.tx, self.ty
-        c = min(self.nearest_node(x, y), n - 2)
+        c = max(self.start_node(x, y), 1) - 1         # the C API's indexMin - 1
         while c < n - 2 and (x - px[c + 1]) * tx[c + 1] + (y - py[c + 1]) * ty[c + 1] > 0.0:
             c += 1
         while c > 0 and (x - px[c]) * tx[c] + (y - py[c]) * ty[c] < 0.0:

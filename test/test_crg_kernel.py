@@ -10,6 +10,7 @@ import numpy as np
 import pycrg
 import pytest
 
+from crg_capi import reference_api
 from crg_section_reference import geometry as reference_geometry
 from crg_section_reference import section as reference_section
 from helpers import thesis_params
@@ -204,19 +205,27 @@ def test_a_closed_tracks_sections_are_the_reference_sections() -> None:
     assert sampled > 0 and exact > 0
 
 
-def test_nearest_node_is_the_references_everywhere() -> None:
-    """The kernel's bucket grids and node blocks give the reference geometry's nearest node,
-    near the road (the 3 x 3 buckets) and far from it (the nearest of all)."""
-    for path in (BELGIAN, DATA / 'crg-txt' / 'handmade_arc.crg', CIRCLE):
-        road = load_crg(path)
-        _, fp, ip, va, vb, z2 = road.kernel_spec()
-        rng = np.random.default_rng(5)
-        u = rng.uniform(road.u_first - 3.0, road.u_last + 3.0, 3000)
-        v = rng.uniform(road.v_first - 5.0, road.v_last + 5.0, 3000)
-        x, y = road.uv_to_xy(u, v)
-        geo = reference_geometry(road)
-        for a, b in zip(x, y):
-            assert E.nearest_node(fp, ip, va, vb, float(a), float(b)) == geo.nearest_node(float(a), float(b))
+@pytest.mark.parametrize('path', [BELGIAN, DATA / 'crg-txt' / 'handmade_arc.crg', CIRCLE],
+                         ids=['belgian', 'arc', 'circle'])
+def test_a_section_starts_where_a_fresh_c_api_contact_point_maps_its_first_point(path: Path) -> None:
+    """Near the road and far from it, where the mapping is unique and where not: the first
+    breakpoint's height is the C API's xy -> z of it on a fresh contact point (the walk starts
+    from the C API's own start node: every tenth node, from a grid)."""
+    road = load_crg(path)
+    ref = reference_api().load(path)
+    assert ref is not None
+    rng = np.random.default_rng(5)
+    u = rng.uniform(road.u_first - 3.0, road.u_last + 3.0, 400)
+    v = rng.uniform(road.v_first - 5.0, road.v_last + 5.0, 400)
+    x, y = road.uv_to_xy(u, v)
+    head = rng.uniform(-math.pi, math.pi, 400)
+    first = np.array([kernel_section(road, (float(a), float(b), math.cos(h), math.sin(h), 0.0, 0.3))[1][0]
+                      for a, b, h in zip(x, y, head)])
+    assert_same(first, ref.xy2z(x, y), f'{path.name} first breakpoints')
+    geo = reference_geometry(road)
+    _, fp, ip, va, vb, _ = road.kernel_spec()
+    assert all(E.capi_start(fp, ip, va, vb, float(a), float(b)) == geo.start_node(float(a), float(b))
+               for a, b in zip(x, y))
 
 
 class _ReferenceSections:

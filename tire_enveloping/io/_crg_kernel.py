@@ -69,20 +69,6 @@ def _grid(px: FloatArray, py: FloatArray, nodes: IntArray, size: float) -> tuple
     return head, np.concatenate([*ints, members]), np.concatenate([px[members], py[members]])
 
 
-def _circles(px: FloatArray, py: FloatArray) -> FloatArray:
-    """Bounding circles (x, y, r) of blocks of BLOCK consecutive nodes, then of super blocks of
-    BLOCK blocks (radii with a margin of 1e-9 m and 1e-12 of the span, against rounding)."""
-    B = K.BLOCK
-    out = []
-    for group in (B, B * B):
-        for a in range(0, px.size, group):
-            x, y = px[a:a + group], py[a:a + group]
-            cx, cy = 0.5 * (x.min() + x.max()), 0.5 * (y.min() + y.max())
-            r = float(np.sqrt(np.max((x - cx) ** 2 + (y - cy) ** 2)))
-            out.append((cx, cy, r * (1.0 + 1e-12) + 1e-9))
-    return np.asarray(out, dtype=np.float64).ravel()
-
-
 def _capi_scan_nodes(n: int) -> IntArray:
     """The nodes a fresh contact point's search visits (crgEvalxy2uvPtr, size_t arithmetic)."""
     out, i = [], 0
@@ -202,7 +188,6 @@ def pack(road: CrgSurface) -> Spec:
             (('u', pycrg.CP_OPTION_BORDER_MODE_U), ('v', pycrg.CP_OPTION_BORDER_MODE_V))}
     sb, se = od[pycrg.CP_OPTION_SMOOTH_U_BEGIN], od[pycrg.CP_OPTION_SMOOTH_U_END]
     _ok, closed, uc_min, uc_max = road._ds.closed_track_data()
-    bucket = max(0.5, 4.0 * road.du)
     fp = np.zeros(K.N_FP)
     fp[K.F_U_FIRST], fp[K.F_U_LAST], fp[K.F_DU] = road.u_first, road.u_last, road.du
     fp[K.F_VI_FIRST], fp[K.F_VI_LAST], fp[K.F_VI_INC] = vi_first, vi_last, vi_inc
@@ -212,7 +197,6 @@ def pack(road: CrgSurface) -> Spec:
     fp[K.F_RES] = road.resolution
     fp[K.F_CF], fp[K.F_SF] = math.cos(g.phi[0]), math.sin(g.phi[0])
     fp[K.F_CL], fp[K.F_SL] = math.cos(g.phi[-1]), math.sin(g.phi[-1])
-    fp[K.F_BUCKET] = bucket
     fp[K.F_BUCKET10] = max(1.0, 10.0 * road.du)
     fp[K.F_V_FIRST], fp[K.F_V_LAST] = road.v_first, road.v_last
     fp[K.F_CLOSE2], fp[K.F_FAR2] = _DEFAULT_CLOSE * _DEFAULT_CLOSE, _DEFAULT_FAR * _DEFAULT_FAR
@@ -231,19 +215,13 @@ def pack(road: CrgSurface) -> Spec:
     head[K.I_VTAB] = tab_ok
     ints, floats = [head, tab], []
     at_i, at_f = K.N_IP + K.VTAB, 0
-    for G, nodes, size in ((K.I_G0, np.arange(n, dtype=np.int64), bucket),
-                           (K.I_G1, _capi_scan_nodes(n), fp[K.F_BUCKET10])):
-        gh, gi, gf = _grid(px, py, nodes, size)
-        for slot in (K.G_KEYS, K.G_STARTS, K.G_MEMBERS):
-            gh[slot] += at_i
-        gh[K.G_MXY] = at_f
-        head[G:G + K.GRID_INTS] = gh
-        ints.append(gi)
-        floats.append(gf)
-        at_i += gi.size
-        at_f += gf.size
-    head[K.I_BLOCKS] = at_f
-    floats.append(_circles(px, py))
+    gh, gi, gf = _grid(px, py, _capi_scan_nodes(n), fp[K.F_BUCKET10])
+    for slot in (K.G_KEYS, K.G_STARTS, K.G_MEMBERS):
+        gh[slot] += at_i
+    gh[K.G_MXY] = at_f
+    head[K.I_G1:K.I_G1 + K.GRID_INTS] = gh
+    ints.append(gi)
+    floats.append(gf)
     ip = np.concatenate(ints).astype(np.int64)
     vb = np.ascontiguousarray(np.concatenate(floats), dtype=np.float64)
     node, cell = _geometry(px, py)

@@ -5,9 +5,10 @@ holds the C API's evaluation, ``io/_crg_kernel.py`` the packing). :func:`crg_sec
 road along a straight line L(s) = (x0, y0) + s h with a breakpoint at every crossing of its
 data lines, the algorithm ``test/crg_section_reference.py`` implements in numpy:
 
-* the cell of the start point (the nearest reference node, then the walk over the node lines
-  of ``crgEvalxy2uvPtr``), in an extended node index (virtual nodes u_first + k du continue
-  the reference line straight beyond its ends);
+* the cell of the start point as a fresh C API contact point finds it (the nearest of every
+  tenth reference node, then the walk over the node lines of ``crgEvalxy2uvPtr``), in an
+  extended node index (virtual nodes u_first + k du continue the reference line straight
+  beyond its ends);
 * from there, one walk along the line: node line k (P - P_k) . T_k = 0 is crossed at
   s_k = (P_k . T_k - L0 . T_k) / (h . T_k), while these crossings form one monotone run; in
   each cell v(s) = v0 + s g is linear, and every long section crossed there is closed-form;
@@ -31,9 +32,10 @@ import numpy.typing as npt
 from numba import njit
 
 from .crg_eval import (EX_ZERO, F1, F2, F_CF, F_CL, F_CLOSE2, F_DU, F_DV_MIN, F_FAR2, F_OFF_U, F_OFF_V, F_RES,
-                       F_SF, F_SL, F_U_FIRST, F_U_LAST, F_V_FIRST, F_V_LAST, F_VI_FIRST, F_VI_LAST, I1, I_CLOSED,
-                       I_MODE_U, I_MODE_V, I_N, I_NV, NONE, REFLECT, REPEAT, capi_start, capi_walk, crg_height,
-                       crg_uv2z, crg_xy2uv, nearest_node, uv2z_core, va_cells, va_vnodes)
+                       F_SF, F_SL, F_U_FIRST, F_U_LAST, F_V_FIRST, F_V_LAST, F_VI_FIRST, F_VI_INC, F_VI_LAST, I1,
+                       I_CLOSED, I_HAS_BANK, I_MODE_U, I_MODE_V, I_N, I_NV, I_SMOOTH_B, I_SMOOTH_E, I_VPOS, I_WRAP,
+                       NONE, VA_REF_Z, REFLECT, REPEAT, capi_start, capi_walk, crg_height,
+                       crg_uv2z, crg_xy2uv, uv2z_core, va_cells, va_vnodes)
 
 __all__ = ['TWIN', 'NODUP', 'crg_height', 'crg_heights', 'crg_section', 'crg_section_size', 'crg_on_road',
            'crg_uv_heights']
@@ -45,13 +47,14 @@ NODUP = 1e-9         # [m] breakpoints closer than this to their predecessor are
 # ================================================================================ geometry
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _locate(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[bool, int]:
-    """(found, extended cell index) of (x, y): the nearest node, then the walk over the node
-    lines; not found for a non-finite point, or on a closed track next to its seam."""
+    """(found, extended cell index) of (x, y): a fresh C API contact point's interval (its start
+    node, then the walk over the node lines, ``crgEvalxy2uvPtr`` without the closed track's
+    wrap); not found for a non-finite point, or on a closed track next to its seam."""
     if not (math.isfinite(x) and math.isfinite(y)):
         return False, 0
     n = ip[I_N]
     t = 2 * n
-    c = min(nearest_node(fp, ip, va, vb, x, y), n - 2)
+    c = max(capi_start(fp, ip, va, vb, x, y), 1) - 1       # the C API's indexMin - 1
     while c < n - 2 and (x - va[c + 1]) * va[t + c + 1] + (y - va[n + c + 1]) * va[t + n + c + 1] > 0.0:
         c += 1
     while c > 0 and (x - va[c]) * va[t + c] + (y - va[n + c]) * va[t + n + c] < 0.0:
@@ -220,17 +223,11 @@ def _vline_above(fp: F1, ip: I1, va: F1, nb: int, lo: float) -> int:
 
 
 # ================================================================================ the walk
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _put(fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: float, s_hi: float,
-         s_out: F1, z_out: F1, m: int) -> int:
-    """Point (s, height at (u, v)) into s_out/z_out[:m] in s order (after any equal s) when s
-    lies in [s_lo, s_hi] and there is room; the new count (counted even without room)."""
-    if not (s >= s_lo and s <= s_hi):
-        return m
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _insert(s: float, z: float, s_out: F1, z_out: F1, m: int) -> int:
+    """(s, z) into s_out/z_out[:m] in s order (after any equal s) when there is room; the new
+    count (counted even without room)."""
     if m < s_out.size:
-        ok, z = uv2z_core(fp, ip, va, z2, u, v)
-        if not ok:
-            z = crg_uv2z(fp, ip, va, z2, u, v)
         j = m
         while j > 0 and s_out[j - 1] > s:
             s_out[j] = s_out[j - 1]
@@ -239,6 +236,42 @@ def _put(fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: flo
         s_out[j] = s
         z_out[j] = z
     return m + 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _put(fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: float, s_hi: float,
+         s_out: F1, z_out: F1, m: int) -> int:
+    """Point (s, height at (u, v)) into the section when s lies in [s_lo, s_hi]."""
+    if not (s >= s_lo and s <= s_hi):
+        return m
+    if m >= s_out.size:
+        return m + 1
+    ok, z = uv2z_core(fp, ip, va, z2, u, v)
+    if not ok:
+        z = crg_uv2z(fp, ip, va, z2, u, v)
+    return _insert(s, z, s_out, z_out, m)
+
+
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _node_z(fp: F1, ip: I1, va: F1, z2: F2, k: int, v: float) -> float:
+    """crgDataEvaluv2z on node line k (0 < k < n - 1: u = u_first + k du, frac_u = 0) at v
+    inside the core of a numbered v axis: the C API's operations with frac_u = 0."""
+    n = ip[I_N]
+    nv = ip[I_NV]
+    frac_v = (v - fp[F_VI_FIRST]) / fp[F_VI_INC]
+    if not frac_v < nv - 1.0:
+        index_v = nv - 2
+        frac_v = 1.0
+    else:
+        index_v = int(frac_v)
+        frac_v -= index_v
+    z00 = z2[k, index_v]
+    z = (z2[k, index_v + 1] - z00) * frac_v + z00
+    rz = VA_REF_Z * n
+    z += va[rz + k]
+    if ip[I_HAS_BANK] != 0:
+        z += va[rz + n + k] * v
+    return z
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -254,6 +287,10 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
     closed = ip[I_CLOSED] != 0
     mode_u = ip[I_MODE_U]
     virtual_dropped = mode_u != REPEAT and mode_u != REFLECT
+    # node lines 0 < k < n - 1 by the plain path (no jump there in any mode)
+    plain = (ip[I_VPOS] == 0 and ip[I_SMOOTH_B] == 0 and ip[I_SMOOTH_E] == 0 and ip[I_WRAP] == 0)
+    vi_first = fp[F_VI_FIRST]
+    vi_last = fp[F_VI_LAST]
     # which way the line leaves cell c0
     px1, py1, tx1, ty1, _ = _node_geo(fp, va, n, c0 + 1)
     px0, py0, tx0, ty0, _ = _node_geo(fp, va, n, c0)
@@ -274,8 +311,9 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
         u, v = _uv(fp, va, n, c0, x0 + s_lo * hx, y0 + s_lo * hy, True)
         m = _put(fp, ip, va, z2, s_lo, u, v, s_lo, s_hi, s_out, z_out, m)
     nb = _images(fp, ip)
-    j_lo = 0
-    have_j = False
+    j_lo = 0                               # the first long section above the cell's v range,
+    v_below = np.inf                       # its v and the one below it (v_below <= lo < v_above)
+    v_above = -np.inf
     s_a = s_lo
     limit = int(64 * (n + (s_hi - s_lo) / du)) + 8
     for j in range(limit + 1):
@@ -306,15 +344,16 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
         b = v0 + s_b * g
         lo = min(a, b)
         hi = max(a, b)
-        if lo < hi:
-            if not have_j:
-                j_lo = _vline_above(fp, ip, va, nb, lo)
-                have_j = True
-            else:
+        if lo < hi and not (v_below <= lo and hi <= v_above):
+            if not (v_below <= lo < v_above):
+                if v_below == np.inf:
+                    j_lo = _vline_above(fp, ip, va, nb, lo)
                 while _vline(fp, ip, va, nb, j_lo - 1) > lo:
                     j_lo -= 1
                 while _vline(fp, ip, va, nb, j_lo) <= lo:
                     j_lo += 1
+                v_below = _vline(fp, ip, va, nb, j_lo - 1)
+                v_above = _vline(fp, ip, va, nb, j_lo)
             j_hi = j_lo
             while _vline(fp, ip, va, nb, j_hi) < hi:
                 j_hi += 1
@@ -336,7 +375,10 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
         if not crossed:
             break
         if emit:
-            if _u_jump(fp, ip, k):
+            if plain and 0 < k < n - 1 and vi_first <= b <= vi_last:
+                if s_b >= s_lo:
+                    m = _insert(s_b, _node_z(fp, ip, va, z2, k, b) if m < s_out.size else 0.0, s_out, z_out, m)
+            elif _u_jump(fp, ip, k):
                 st = s_b - TWIN
                 u, v = _uv(fp, va, n, c, x0 + st * hx, y0 + st * hy, False)
                 m = _put(fp, ip, va, z2, st, u, v, s_lo, s_hi, s_out, z_out, m)

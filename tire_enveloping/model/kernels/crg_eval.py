@@ -19,7 +19,6 @@ sources (``third_party/opencrg-c-api/src``):
   ta / (ta + tb), the straight continuation beyond the ends (a closed track's range where
   the C API tests for it); :func:`crg_xy2uv` and :func:`crg_height` (``crgEvalxy2z``) are
   them on a fresh contact point (a function of (x, y) alone).
-* :func:`nearest_node` is the nearest reference node of all (the sections start from its cell).
 
 The per-point functions run without numba's reference counting (``_nrt=False``; they allocate
 nothing): numba 0.68 increfs every array argument of a branching function on entry and decrefs
@@ -51,32 +50,29 @@ VTAB = 200                  # dCrgVTableStdSize: the v index table (positioned l
  F_SMOOTH_B, F_SMOOTH_E,                    # smoothing zones (valid per I_SMOOTH_*)
  F_RES,                                     # CrgSurface.resolution
  F_CF, F_SF, F_CL, F_SL,                    # cos/sin of the first and last heading
- F_BUCKET, F_BUCKET10,                      # bucket sizes of the two nearest-node grids
+ F_BUCKET10,                                # bucket size of the grid of every tenth node
  F_V_FIRST, F_V_LAST,                       # first and last long section (CrgSurface.v_range)
  F_CLOSE2, F_FAR2,                          # the contact point's history radii, squared
  F_DV_MIN,                                  # smallest long-section spacing
  F_UC_MIN, F_UC_MAX,                        # a closed track's u range (util.uCloseMin/Max)
- F_TAB_MIN, F_TAB_RANGE) = range(26)        # the v index table's minVal and range
-N_FP = 26
+ F_TAB_MIN, F_TAB_RANGE) = range(25)        # the v index table's minVal and range
+N_FP = 25
 
-# --- ip: ints: a header, the v index table, then two bucket grids' int arrays -----------------
+# --- ip: ints: a header, the v index table, then the bucket grid's int arrays -----------------
 (I_N, I_NV,                                 # nodes of the reference line, long sections
  I_MODE_U, I_MODE_V,                        # border modes (UNSET when the option is not set)
  I_SMOOTH_B, I_SMOOTH_E,                    # smoothing zone options set (0/1)
  I_VPOS,                                    # 1: long sections by position (bisection in v)
  I_HAS_BANK,                                # the road has banking (util.hasBank)
- I_BLOCKS,                                  # offset in vb of the node blocks' circles
  I_CLOSED,                                  # the reference line is closed (util.uIsClosed)
  I_WRAP,                                    # ... and u wraps (option ref_line_continue: close track)
- I_VTAB) = range(12)                        # the v index table is valid
+ I_VTAB) = range(11)                        # the v index table is valid
 (G_DENSE, G_KX0, G_KY0, G_NX, G_NY,         # a dense cell table over nx x ny buckets from (kx0, ky0)
  G_NB, G_KEYS,                              # ... or nb sorted keys (x at ip[keys:], y at ip[keys + nb:])
  G_STARTS, G_MEMBERS,                       # bucket b holds members starts[b] .. starts[b + 1]
  G_MXY, G_COUNT) = range(11)                # member coordinates in vb (x, then y), their number
 GRID_INTS = 11
-BLOCK = 16                                  # nodes in a block, blocks in a super block (nearest_of_all)
-I_G0 = 12                                   # every node (the sections' nearest node)
-I_G1 = I_G0 + GRID_INTS                     # the nodes a fresh C API contact point scans
+I_G1 = 11                                   # the grid of the nodes a fresh C API contact point scans
 N_IP = I_G1 + GRID_INTS
 I_TAB = N_IP                                # ip[I_TAB:I_TAB + VTAB]: the v index table
 
@@ -86,7 +82,7 @@ CELL_ARRAYS = ('ex', 'ey', 'ce', 'cx', 'cy', 'clen', 'ax', 'ay', 'da', 'bx', 'by
 # node k: P_k, T_k = P_{k+1} - P_{k-1} (end indices clipped), P_k . T_k, the reference z and bank;
 # cell c (nodes c, c + 1): the chord's unit vector e and e x P_c, the chord C and |C|, the C API's
 # A = P_{c+1} - P_{c-1}, A . C, B = P_{c+2} - P_c, B . C (ends clipped)
-# --- vb: 1D floats: the grids' member coordinates, then the node blocks' circles ---------------
+# --- vb: 1D floats: the grid's member coordinates ---------------------------------------------
 # --- z2: the z grid (n, nv), channel means included (pycrg's CrgGrid.z) -------------------------
 VA_REF_Z = 5                                # va[5 n:6 n], va[6 n:7 n]: the reference z and bank
 
@@ -406,7 +402,7 @@ def crg_uv2z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
     return z
 
 
-# ================================================================================ nearest nodes
+# ================================================================================ the start node
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _bucket(ip: I1, G: int, kx: int, ky: int) -> tuple[int, int]:
     """The members (start, end) of bucket (kx, ky) of grid G (empty when it has none)."""
@@ -497,59 +493,6 @@ def capi_start(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> int:
         else:
             break
     return index_min
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def nearest_node(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> int:
-    """The reference node nearest to (x, y), the lowest index on a tie: in the 3 x 3 buckets
-    around it when one lies within a bucket size, else the nearest of all."""
-    B = fp[F_BUCKET]
-    best, bd = _grid_nearest(ip, vb, I_G0, B, x, y)
-    if best >= 0 and bd <= B * B:
-        return best
-    return nearest_of_all(ip, va, vb, x, y)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def nearest_of_all(ip: I1, va: F1, vb: F1, x: float, y: float) -> int:
-    """The node nearest to (x, y) of all, the lowest index on a tie (numpy's argmin): over
-    blocks of BLOCK consecutive nodes in bounding circles, in super blocks of BLOCK blocks,
-    visiting only circles that can hold a node as near as the best so far."""
-    n = ip[I_N]
-    nb = (n + BLOCK - 1) // BLOCK
-    ns = (nb + BLOCK - 1) // BLOCK
-    o = ip[I_BLOCKS]                       # vb: block circles (x, y, r), then super blocks'
-    so = o + 3 * nb
-    first = 0                              # the super block nearest first, then the others
-    lbest = np.inf
-    for S in range(ns):
-        dx = vb[so + 3 * S] - x
-        dy = vb[so + 3 * S + 1] - y
-        lb = math.sqrt(dx * dx + dy * dy) - vb[so + 3 * S + 2]
-        if lb < lbest:
-            lbest = lb
-            first = S
-    best = -1
-    bd = np.inf
-    for t in range(ns):
-        S = first if t == 0 else (t - 1 if t <= first else t)
-        dx = vb[so + 3 * S] - x
-        dy = vb[so + 3 * S + 1] - y
-        lb = math.sqrt(dx * dx + dy * dy) - vb[so + 3 * S + 2]
-        if best >= 0 and lb > 0.0 and lb * lb > bd * (1.0 + 1e-9):
-            continue
-        for blk in range(S * BLOCK, min(nb, (S + 1) * BLOCK)):
-            dx = vb[o + 3 * blk] - x
-            dy = vb[o + 3 * blk + 1] - y
-            lb = math.sqrt(dx * dx + dy * dy) - vb[o + 3 * blk + 2]
-            if best >= 0 and lb > 0.0 and lb * lb > bd * (1.0 + 1e-9):
-                continue
-            for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
-                d2 = (va[i] - x) * (va[i] - x) + (va[n + i] - y) * (va[n + i] - y)
-                if d2 < bd or (d2 == bd and i < best):
-                    bd = d2
-                    best = i
-    return best if best >= 0 else 0
 
 
 # ================================================================================ xy -> uv
