@@ -9,8 +9,19 @@
 --ros-args --params-file TYRE.yaml``, random ROS_DOMAIN_ID), runs the peer in this process in
 its own rclpy Context and records every topic it publishes and receives (``/wheel_center``,
 ``/road_profile``, ``/effective_road_plane``, ``/enveloping_state``, ``/vertical_force``,
-``/diagnostics``, ``/rim_center``, ``/axle_force``) into one bare MCAP file, log times =
-simulated time (the header stamps; /diagnostics at the peer's simulated time on receipt).
+``/contact_force``, ``/diagnostics``, ``/rim_center``, ``/axle_force``) into one bare MCAP file,
+log times = simulated time (the header stamps; /diagnostics at the peer's simulated time on
+receipt).
+
+Paths (``sim.path``, :mod:`tire_enveloping.sim.paths`): the poses are whole (x, y, z and the
+heading as a quaternion). With ``sim.road_file`` (an OpenCRG file; required by ``sim.path: crg``)
+the node is started with ``road.crg_file`` set to it and the peer's border modes, no
+``/road_profile`` is published or recorded, and the peer checks at start that the node runs that
+file. Replay such a bag with ``--road FILE.crg`` (``read_run(bag, require_road=False)``)::
+
+    .venv/bin/python -m tire_enveloping.sim.closed_loop --axle quarter_car --path crg \
+        --road data/opencrg/crg-bin/belgian_block.crg --border-mode-u repeat --lateral 0.8 \
+        --speed 30 --duration 0.5
 
 ``/wheel_center`` here is the ring (belt) centre the node saw. The rig's view of the same run
 (axle pose + hub load cell, a measurement bag in the contract's sense) is ``/rim_center`` +
@@ -37,8 +48,10 @@ import numpy as np
 
 from ..io import BagWriter
 from ..ros.domain import random_domain_id  # noqa: F401 (re-exported for tests and scripts)
+from ..model.paramspec import ParameterError
+from .paths import open_road_file
 from .peer import NodeTimeout, PeerStats, RigidRingPeer
-from .ring import RingParams, load_ring_yaml
+from .ring import PeerConfig, RingParams, load_ring_yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -54,9 +67,9 @@ class ClosedLoopResult:
     bag: Path
     mode: str
     t: np.ndarray                 # simulated time [s]
-    x_rim: np.ndarray
+    x_rim: np.ndarray             # rim's path coordinate s [m]
     z_rim: np.ndarray
-    x_ring: np.ndarray            # = the published wheel_center x
+    x_ring: np.ndarray            # ring's path coordinate s (sim.path x: the published wheel_center x)
     z_ring: np.ndarray            # = the published wheel_center z
     vz_ring: np.ndarray
     u_ring: np.ndarray            # ring x relative to the rim [m]
@@ -72,6 +85,10 @@ class ClosedLoopResult:
     latency: np.ndarray           # pose published -> last of the three answers [s]
     late: np.ndarray              # free running: 1 where the answer was not there in time
     start_lag: np.ndarray         # free running: how late each step began after its target [s]
+    x_pose: np.ndarray            # the published wheel_center x, y [m] (road frame) and heading [rad]
+    y_pose: np.ndarray
+    heading: np.ndarray
+    banking: np.ndarray           # effective road plane's banking [rad]
     rate_hz: float                # steps per wall second reached
     wall_time: float
     late_count: int
@@ -192,6 +209,17 @@ class InProcessNode:
 FREE_RUNNING_DEPTH = 100     # the node's wheel_center queue in free-running loops (see run_closed_loop)
 
 
+def crg_node_args(cfg: PeerConfig) -> list[str]:
+    """The node's ``-p`` arguments that make it run ``sim.road_file`` (absolute path) with the
+    peer's border modes: the node and the peer on the same road."""
+    args = ["-p", f"road.crg_file:={os.path.abspath(cfg.road_file)}"]
+    for axis in ("u", "v"):
+        mode = getattr(cfg, f"crg_border_mode_{axis}")
+        if mode:
+            args += ["-p", f"road.crg_border_mode_{axis}:={mode}"]
+    return args
+
+
 def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: float,
                     mode: str = "lockstep", *, ring: RingParams | None = None,
                     road: Any = None, bag_name: str | None = None, domain_id: int | None = None,
@@ -224,12 +252,17 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
     out_dir.mkdir(parents=True, exist_ok=True)
     ring0, cfg = load_ring_yaml(ring_yaml, speed_kmh=float(speed_kmh), mode=mode, **cfg_overrides)
     ring = ring or ring0
+    if road is not None and cfg.road_file:
+        raise ParameterError(f"'sim.road_file' {cfg.road_file!r} and a road object given: give one")
+    crg = open_road_file(cfg)       # a bad file fails here, before the node, the bag or the peer
     name = bag_name or f"closed_loop_{Path(tire_yaml).stem}_{mode}_{cfg.axle}_{speed_kmh:g}kmh.mcap"
     bag_path = out_dir / name
     domain = domain_id if domain_id is not None else random_domain_id()
     node_args = list(node_args or [])
     if mode == "free_running" and not any("qos.wheel_center_depth" in a for a in node_args):
         node_args += ["-p", f"qos.wheel_center_depth:={FREE_RUNNING_DEPTH}"]
+    if crg is not None and not any("road.crg_file" in a for a in node_args):
+        node_args += crg_node_args(cfg)
     ctx = rclpy.Context()
     rclpy.init(args=["rigid_ring"], context=ctx, domain_id=domain)
     node: NodeProcess | InProcessNode
@@ -238,6 +271,8 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
                 else NodeProcess(Path(tire_yaml), domain, node_args))
     except BaseException:
         rclpy.try_shutdown(context=ctx)
+        if crg is not None:
+            crg.close()
         raise
     rec = recorder(bag_path)
     peer = None
@@ -259,8 +294,9 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
             for k in range(0, cfg.steps, every):
                 all_hooks[k] = sample
         peer = RigidRingPeer(ring, cfg, context=ctx, road=road, recorder=rec, logger=logger,
-                             hooks=all_hooks,
+                             hooks=all_hooks, crg=crg,
                              serve=node.node.process_pending if isinstance(node, InProcessNode) else None)
+        crg = None                  # the peer's now (it closes it)
         if isinstance(node, InProcessNode):
             peer.executor.add_node(node.node)
         peer.loop = node  # type: ignore[attr-defined]
@@ -284,13 +320,16 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
         rec.close()
         if peer is not None:
             peer.close()
+        if crg is not None:
+            crg.close()
         node.close()
         rclpy.try_shutdown(context=ctx)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tire_enveloping.sim.closed_loop",
-                                 description="node + rigid-ring peer over the trapezoidal cleat, recorded")
+                                 description="node + rigid-ring peer over the trapezoidal cleat (or along a "
+                                             "path over an OpenCRG road), recorded")
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "closed_loop")
     ap.add_argument("--tire", type=Path, default=ROOT / "config" / "tire_a.yaml")
     ap.add_argument("--ring", type=Path, default=ROOT / "config" / "rigid_ring_tire_a.yaml")
@@ -299,17 +338,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--axle", choices=("rig", "quarter_car"), default=None)
     ap.add_argument("--composed", action="store_true",
                     help="run the node in this process (same Context) instead of as a subprocess")
+    ap.add_argument("--path", choices=("x", "heading", "crg"), default=None,
+                    help="sim.path: x (along +x), heading (straight at --heading), crg (along --road's "
+                         "reference line at --lateral)")
+    ap.add_argument("--heading", type=float, default=None, metavar="DEG", help="sim.heading_deg")
+    ap.add_argument("--road", default=None, metavar="FILE.crg",
+                    help="sim.road_file: the OpenCRG road (the node is started on it)")
+    ap.add_argument("--lateral", type=float, default=None, metavar="V", help="sim.lateral [m]")
+    ap.add_argument("--u-start", type=float, default=None, metavar="U", help="sim.u_start [m]")
+    ap.add_argument("--border-mode-u", default=None, metavar="MODE",
+                    help="sim.crg_border_mode_u (e.g. repeat to drive a short road again and again)")
+    ap.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="sim.duration: simulated seconds instead of x_start..x_end")
     a = ap.parse_args(argv)
-    over = {"axle": a.axle} if a.axle else {}
+    over: dict[str, Any] = {k: v for k, v in (
+        ("axle", a.axle), ("path", a.path), ("heading_deg", a.heading), ("road_file", a.road),
+        ("lateral", a.lateral), ("u_start", a.u_start), ("crg_border_mode_u", a.border_mode_u),
+        ("duration", a.duration)) if v is not None}
     for v in a.speed:
         try:
             r = run_closed_loop(a.out, a.tire, a.ring, v, a.mode, composed=a.composed, **over)
         except NodeTimeout as e:
             print(f"closed_loop: error: {e}", file=sys.stderr)
             return 1
+        except ParameterError as e:
+            print(f"closed_loop: error: {e}", file=sys.stderr)
+            return 2
         i = int(np.nanargmax(r.fz))
         print(f"closed_loop: {v:g} km/h {a.mode}: {len(r.t)} steps at {r.rate_hz:.0f} steps/s, "
-              f"peak contact {r.fz[i]:.0f} N at x={r.x_ring[i] * 1e3:.1f} mm, late {r.late_count}, "
+              f"peak contact {r.fz[i]:.0f} N at s={r.x_ring[i] * 1e3:.1f} mm, late {r.late_count}, "
               f"lost {r.lost_count}, gaps {len(r.gaps)}; bag {r.bag}")
     return 0
 

@@ -27,11 +27,13 @@ class SteppingLoops:
 
     cfg: Any
     stats: Any
+    path: Any
 
     def _store(self, out: dict[str, np.ndarray], k: int, s: RingState, ns: int, a: Any,
-               latency: float, late: bool) -> None:
+               latency: float, late: bool, pose: tuple[float, float, float]) -> None:
         fx, fz = self._publish_rim(s, ns)
         y = s.y
+        out["x_pose"][k], out["y_pose"][k], out["heading"][k] = pose
         out["t"][k] = ns * 1e-9
         out["x_rim"][k], out["z_rim"][k] = s.x_rim, y[IZA]
         out["x_ring"][k], out["z_ring"][k] = s.x_ring, y[IZB]
@@ -43,6 +45,15 @@ class SteppingLoops:
             p = a.plane
             out["height"][k], out["slope"][k] = p.height, p.slope
             out["curvature"][k], out["deflection"][k] = p.curvature, p.deflection
+            out["banking"][k] = p.banking
+
+    def _pose(self, s: RingState, ns: int) -> tuple[float, float, float, tuple[float, float, float, float]]:
+        """The ring centre's pose on the path (x, y, psi, q); sets ``current`` and ``current_pose``."""
+        x, y, psi, q = self.path.ring_pose(s.x_rim, float(s.y[IUB]))
+        z = s.z_ring
+        self.current = (x, z, ns)
+        self.current_pose = (x, y, z, q, ns)
+        return x, y, psi, q
 
     def _run_lockstep(self, s: RingState, n: int, dt: float, dt_ns: int, t0_ns: int,
                       out: dict[str, np.ndarray]) -> None:
@@ -50,13 +61,13 @@ class SteppingLoops:
         for k in range(n):
             ns = t0_ns + k * dt_ns
             self._sim_ns = ns
-            x, z = s.x_ring, s.z_ring
-            self.current = (x, z, ns)
+            x, y, psi, q = self._pose(s, ns)
+            z = s.z_ring
             hook = self.hooks.get(k)
             if hook is not None:
                 hook(self, k)
             self._awaited_min = ns
-            t_pub = self.publish_pose(x, z, ns)
+            t_pub = self.publish_pose(x, z, ns, y=y, q=q)
             a = None
             if self.spin_until(lambda: ns in self._answers and self._answers[ns].complete,
                                cfg.answer_timeout):
@@ -66,11 +77,11 @@ class SteppingLoops:
                 self._log(f"gap: no answer to step {k} (t={ns / 1e9:.6f} s) for {cfg.answer_timeout:g} s; "
                           f"re-sending every {cfg.resend_period:g} s for up to {cfg.node_timeout:g} s")
                 a = self.exchange(x, z, ns, cfg.node_timeout - cfg.answer_timeout, f"step {k}",
-                                  resend=cfg.resend_period)
+                                  resend=cfg.resend_period, y=y, q=q)
                 gap = time.monotonic() - t_gap + cfg.answer_timeout
                 self.stats.gaps.append({"step": k, "t": ns * 1e-9, "wall_s": gap})
                 self._log(f"gap: the node answered step {k} again after {gap:.2f} s; resumed")
-            self._store(out, k, s, ns, a, (a.t_done - t_pub) * 1e-9, False)
+            self._store(out, k, s, ns, a, (a.t_done - t_pub) * 1e-9, False, (x, y, psi))
             self.stats.steps += 1
             c = Contact(a.state.fz, a.state.stiffness, a.plane.slope, z)
             s = self.dyn.step(s, c, dt)
@@ -178,15 +189,15 @@ class SteppingLoops:
                                           f"{cfg.node_timeout:g} s (free running, step {k})"
                                           f"{self._diag_hint()}")
                 s = self.dyn.step(s, held, dt)
-            self.current = (s.x_ring, s.z_ring, ns)
+            x, y, psi, q = self._pose(s, ns)
             hook = self.hooks.get(k)
             if hook is not None:
                 hook(self, k)
             # Publish first, book-keep after: the node's answer is due one period after this.
-            sent[k] = self.publish_pose(s.x_ring, s.z_ring, ns)
+            sent[k] = self.publish_pose(x, s.z_ring, ns, y=y, q=q)
             pose_z[k] = s.z_ring
             prev_ns = ns
-            self._store(out, k, s, ns, None, math.nan, late)
+            self._store(out, k, s, ns, None, math.nan, late, (x, y, psi))
             out["start_lag"][k] = -left * 1e-9
             if len(self._answers) > 1:          # late arrivals of earlier poses
                 for ns_a in [t for t, a in self._answers.items() if a.complete]:

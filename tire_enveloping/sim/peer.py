@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import gc
 import math
+import os
 import sys
 import time
 from collections import OrderedDict
@@ -66,9 +67,11 @@ import numpy as np
 
 from ..io.codec import (decode_effective_road_plane, decode_enveloping_state, decode_stamp,
                         encode_pose_stamped, encode_wrench_stamped)
+from ..model.paramspec import ParameterError
 from ..io.names import (CONTACT_FORCE, EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE,
                         ENVELOPING_STATE, ENVELOPING_STATE_TYPE, VERTICAL_FORCE, WRENCH_STAMPED)
 from .loops import NodeTimeout, SteppingLoops
+from .paths import IDENTITY, make_path, open_road_file
 from .ring import (IZA, Contact, PeerConfig, RigidRingDynamics, RingParams, RingState, params_from_flat,
                    ring_infos, ring_to_flat)
 
@@ -146,7 +149,7 @@ class _Answer:
 
 RUN_FIELDS = ("t", "x_rim", "z_rim", "x_ring", "z_ring", "vz_ring", "u_ring", "z_sprung",
               "fz", "stiffness", "height", "slope", "curvature", "deflection",
-              "axle_fx", "axle_fz", "latency", "late", "start_lag")
+              "axle_fx", "axle_fz", "latency", "late", "start_lag", "x_pose", "y_pose", "heading", "banking")
 
 
 class RigidRingPeer(SteppingLoops):
@@ -160,6 +163,9 @@ class RigidRingPeer(SteppingLoops):
     this process (same Context) it is the node's ``process_pending``, so the answers are in
     this peer's readers when it returns (see :func:`tire_enveloping.sim.closed_loop.run_closed_loop`).
 
+    ``crg``: the road of ``sim.road_file`` loaded already (:func:`tire_enveloping.sim.paths.open_road_file`;
+    the peer closes it), else it is loaded here.
+
     ``ring`` and ``cfg`` None: both come from the parameters the peer's ROS node received
     (``--ros-args --params-file F -p key:=value``), validated by their specs; a bad one
     raises :class:`~tire_enveloping.model.paramspec.ParameterError` naming the key.
@@ -169,7 +175,7 @@ class RigidRingPeer(SteppingLoops):
                  context: Any = None,
                  road: Any = None, recorder: Any = None, logger: Callable[[str], None] | None = None,
                  hooks: Mapping[int, Callable[["RigidRingPeer", int], None]] | None = None,
-                 serve: Callable[[], Any] | None = None) -> None:
+                 serve: Callable[[], Any] | None = None, crg: Any = None) -> None:
         import uuid
 
         from rclpy.node import Node
@@ -192,6 +198,16 @@ class RigidRingPeer(SteppingLoops):
                 self.node.destroy_node()
                 raise
             ring, cfg = ring or ring0, cfg or cfg0
+        if road is not None and cfg.road_file:
+            self.node.destroy_node()
+            raise ParameterError(f"'sim.road_file' {cfg.road_file!r} and a road object given: give one")
+        try:
+            # the OpenCRG road of sim.road_file, which the node runs on (or None); ``crg``: loaded already
+            self.crg = crg if crg is not None else open_road_file(cfg)
+            self.path = make_path(cfg, self.crg)    # sim.path: where the rim drives
+        except BaseException:
+            self.node.destroy_node()
+            raise
         self.ring, self.cfg = ring, cfg
         self.dyn = RigidRingDynamics(ring, cfg)
         self.recorder = recorder
@@ -239,8 +255,11 @@ class RigidRingPeer(SteppingLoops):
         self.executor.add_node(n)
         self.executor.add_node(rx)
         self._sim_ns = self._t0_ns = int(round(cfg.t0 * 1e9))
-        self.road = road
+        self.road = road if self.crg is None else self.crg
         self.current: tuple[float, float, int] = (math.nan, math.nan, self._t0_ns)
+        #: the pose about to be published, whole: (x, y, z, (qx, qy, qz, qw), stamp_ns)
+        self.current_pose: tuple[float, float, float, tuple[float, float, float, float], int] = (
+            math.nan, math.nan, math.nan, IDENTITY, self._t0_ns)
 
     def _declare_parameters(self) -> None:
         """Every peer parameter as a read-only ROS parameter, its descriptor from its spec."""
@@ -345,10 +364,12 @@ class RigidRingPeer(SteppingLoops):
         self._record("/road_profile", "tire_enveloping_msgs/msg/RoadProfile", self._sim_ns, raw, always=True)
         self.pub_profile.publish(raw)
 
-    def publish_pose(self, x: float, z: float, ns: int, record: bool = True) -> int:
-        """Publish ``wheel_center`` (pre-encoded CDR, io/codec.py: no rclpy message conversion)."""
+    def publish_pose(self, x: float, z: float, ns: int, record: bool = True, *, y: float = 0.0,
+                     q: tuple[float, float, float, float] = IDENTITY) -> int:
+        """Publish ``wheel_center`` (pre-encoded CDR, io/codec.py: no rclpy message conversion):
+        position (x, y, z) [m], orientation q = (x, y, z, w) (default the identity)."""
         sec, nsec = divmod(int(ns), 1_000_000_000)
-        raw = encode_pose_stamped(sec, nsec, "road", float(x), 0.0, float(z))
+        raw = encode_pose_stamped(sec, nsec, "road", float(x), float(y), float(z), *q)
         if record:
             self._record("/wheel_center", "geometry_msgs/msg/PoseStamped", ns, raw)
         t = time.perf_counter_ns()
@@ -359,11 +380,12 @@ class RigidRingPeer(SteppingLoops):
 
     def _publish_rim(self, s: RingState, ns: int) -> tuple[float, float]:
         sec, nsec = divmod(int(ns), 1_000_000_000)
-        raw = encode_pose_stamped(sec, nsec, "road", float(s.x_rim), 0.0, float(s.y[IZA]))
+        x, y, _, q = self.path.rim_pose(s.x_rim)
+        raw = encode_pose_stamped(sec, nsec, "road", float(x), float(y), float(s.y[IZA]), *q)
         self._record("/rim_center", "geometry_msgs/msg/PoseStamped", ns, raw)
         if self._rim_listeners:
             self.pub_rim.publish(raw)
-        fx, fz = self.dyn.axle_force(s)
+        fx, fz = self.dyn.axle_force(s)        # in the wheel plane: fx along the heading
         raw = encode_wrench_stamped(sec, nsec, "road", fx, 0.0, fz, 0.0, 0.0, 0.0)
         self._record("/axle_force", "geometry_msgs/msg/WrenchStamped", ns, raw)
         if self._rim_listeners:
@@ -401,12 +423,13 @@ class RigidRingPeer(SteppingLoops):
                               f"/{self.cfg.node_name}/reset missing): is it running on this ROS_DOMAIN_ID?")
 
     def exchange(self, x: float, z: float, ns: int, timeout: float, what: str,
-                 resend: float | None = None) -> _Answer:
+                 resend: float | None = None, *, y: float = 0.0,
+                 q: tuple[float, float, float, float] = IDENTITY) -> _Answer:
         """Publish a pose and wait for its four answers, re-sending every ``resend`` s."""
         self._awaited_min = ns
         t_end = time.monotonic() + timeout
         while True:
-            self.publish_pose(x, z, ns, record=False)
+            self.publish_pose(x, z, ns, record=False, y=y, q=q)
             period = resend if resend is not None else timeout
             got = self.spin_until(lambda: ns in self._answers and self._answers[ns].complete,
                                   min(period, max(t_end - time.monotonic(), 0.0)))
@@ -414,7 +437,7 @@ class RigidRingPeer(SteppingLoops):
                 return self._take(ns)  # type: ignore[return-value]
             if time.monotonic() >= t_end:
                 raise NodeTimeout(f"the tire_enveloping node did not answer {what} (pose x={x:.6g} m "
-                                  f"z={z:.6g} m stamped {ns / 1e9:.9f} s) within {timeout:g} s: no "
+                                  f"y={y:.6g} m z={z:.6g} m stamped {ns / 1e9:.9f} s) within {timeout:g} s: no "
                                   "complete effective_road_plane/enveloping_state/vertical_force"
                                   + self._diag_hint())
 
@@ -447,28 +470,58 @@ class RigidRingPeer(SteppingLoops):
         return {k: parameter_value_to_python(v) for k, v in zip(names, r.values)}
 
     # --- start-up --------------------------------------------------------------------------------
+    def _check_node_road(self, got: Mapping[str, Any]) -> None:
+        """With ``sim.road_file``, the node must run that file with the same border modes."""
+        cfg = self.cfg
+        keys = ("road.crg_file", "road.crg_border_mode_u", "road.crg_border_mode_v")
+        if any(got.get(k) is None for k in keys):       # a host whose wheels share its road
+            self._log(f"the node '{cfg.node_name}' has no road.* parameters: its road is not checked "
+                      f"against sim.road_file")
+            return
+        file, mu, mv = (str(got[k]) for k in keys)
+        same = bool(file) and os.path.exists(file) and os.path.samefile(file, cfg.road_file)
+        if not same or (mu, mv) != (cfg.crg_border_mode_u, cfg.crg_border_mode_v):
+            raise ParameterError(
+                f"'sim.road_file': the node '{cfg.node_name}' runs road.crg_file {file!r} (border modes "
+                f"u {mu!r}, v {mv!r}), not {cfg.road_file!r} (u {cfg.crg_border_mode_u!r}, "
+                f"v {cfg.crg_border_mode_v!r}): start it with -p road.crg_file:={os.path.abspath(cfg.road_file)}"
+                + "".join(f" -p road.crg_border_mode_{a}:={m}" for a, m in
+                          (("u", cfg.crg_border_mode_u), ("v", cfg.crg_border_mode_v)) if m))
+
     def initialise(self) -> tuple[RingState, Contact]:
-        """Handshake, static equilibrium on the flat road at x_start (Newton), node reset."""
+        """Handshake, static equilibrium on the road at the path's start (Newton), node reset.
+
+        The road: ``sim.road_file`` when set (the node runs it; checked), else the cleat or flat
+        profile of ``sim.profile`` (or the ``road`` given), published on ``road_profile``."""
         cfg, dyn = self.cfg, self.dyn
-        if self.road is None:
-            from ..model.road import RoadProfile, trapezoidal_cleat
-            self.road = (trapezoidal_cleat() if cfg.profile == "cleat"
-                         else RoadProfile(np.array([-10.0, 10.0]), np.zeros(2)))
-        self.publish_profile(self.road)
+        if self.crg is None:
+            if self.road is None:
+                from ..model.road import RoadProfile, trapezoidal_cleat
+                self.road = (trapezoidal_cleat() if cfg.profile == "cleat"
+                             else RoadProfile(np.array([-10.0, 10.0]), np.zeros(2)))
+            self.publish_profile(self.road)
         self._wait_matched()
-        tp = self.node_parameters(["tire.unloaded_radius", "tire.vertical_stiffness"])
+        names = ["tire.unloaded_radius", "tire.vertical_stiffness"]
+        if self.crg is not None:
+            names += ["road.crg_file", "road.crg_border_mode_u", "road.crg_border_mode_v"]
+        tp = self.node_parameters(names)
+        if self.crg is not None:
+            self._check_node_road(tp)
         r0, cz = float(tp["tire.unloaded_radius"]), float(tp["tire.vertical_stiffness"])
-        x0 = cfg.x_start
+        x0, y0, _, q0 = self.path.ring_pose(cfg.x_start, 0.0)
         probe_ns = [0]
 
         def probe(z: float, timeout: float, resend: float | None = None) -> _Answer:
             probe_ns[0] += 1000
-            return self.exchange(x0, z, probe_ns[0], timeout, "a start-up probe", resend)
+            return self.exchange(x0, z, probe_ns[0], timeout, "a start-up probe", resend, y=y0, q=q0)
 
         self.reset_node()
         fixed_rim = cfg.axle == "rig" and math.isfinite(cfg.axle_height)
         z = (cfg.axle_height + cfg.load / self.ring.c_bz if fixed_rim else r0 - cfg.load / cz)
         a = probe(z, cfg.start_timeout, resend=0.2)     # proves the whole path (volatile topics)
+        if not fixed_rim and a.plane.height != 0.0:     # a road not at height 0 under the start
+            z += a.plane.height
+            a = probe(z, cfg.node_timeout)
         for _ in range(50):
             f, k = a.state.fz, a.state.stiffness
             if fixed_rim:
@@ -503,7 +556,7 @@ class RigidRingPeer(SteppingLoops):
         t0_ns = int(round(cfg.t0 * 1e9))
         out = {k: np.full(n, np.nan) for k in RUN_FIELDS}
         self._log(f"{cfg.mode}, {cfg.axle}, {cfg.speed_kmh:g} km/h, {n} steps of {dt * 1e3:.4g} ms "
-                  f"({cfg.speed * dt * 1e3:.3g} mm)")
+                  f"({cfg.speed * dt * 1e3:.3g} mm), path {self._path_text()}")
         t_wall0 = time.perf_counter()
         if cfg.mode == "lockstep":
             self._run_lockstep(s, n, dt, dt_ns, t0_ns, out)
@@ -523,8 +576,19 @@ class RigidRingPeer(SteppingLoops):
         p = a.plane
         out["height"][k], out["slope"][k] = p.height, p.slope
         out["curvature"][k], out["deflection"][k] = p.curvature, p.deflection
+        out["banking"][k] = p.banking
+
+    def _path_text(self) -> str:
+        cfg = self.cfg
+        if cfg.path == "heading":
+            return f"heading {cfg.heading_deg:g} deg"
+        if cfg.path == "crg":
+            return f"crg {os.path.basename(cfg.road_file)} at v = {cfg.lateral:g} m from u = {self.path.u0:g} m"
+        return "x" + (f" on {os.path.basename(cfg.road_file)}" if cfg.road_file else "")
 
     def close(self) -> None:
+        if self.crg is not None:
+            self.crg.close()
         try:
             self.executor.shutdown(timeout_sec=1.0)
         except Exception:

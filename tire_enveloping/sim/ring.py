@@ -66,11 +66,14 @@ import numpy as np
 
 from ..model.paramspec import ParameterError, ParamGroup, ParamInfo, param
 
-__all__ = ["G", "expm", "SidewallParams", "RimParams", "SuspensionParams", "PeerConfig", "RingParams",
+__all__ = ["G", "PATHS", "CRG_BORDER_MODES", "expm", "SidewallParams", "RimParams", "SuspensionParams", "PeerConfig", "RingParams",
            "RING_GROUPS", "ring_infos", "ring_to_flat", "params_from_flat", "load_ring_yaml", "RingState", "Contact",
            "RigidRingDynamics", "IZB", "IWB", "IUB", "IWU", "IZA", "IWA", "IZS", "IWS"]
 
 G = 9.81
+PATHS = ("x", "heading", "crg")
+#: OpenCRG border modes by name, '' = as the file says (the node's road.crg_border_mode_u/_v).
+CRG_BORDER_MODES = ("", "none", "ex_zero", "ex_keep", "repeat", "reflect")
 
 
 def expm(m: np.ndarray) -> np.ndarray:
@@ -132,7 +135,9 @@ class SuspensionParams(ParamGroup):
 
 @dataclass(frozen=True)
 class PeerConfig(ParamGroup):
-    """The run: ``sim.*`` (``sim.axle_height`` left out: found from ``sim.load``)."""
+    """The run: ``sim.*`` (``sim.axle_height`` left out: found from ``sim.load``; ``sim.u_start`` left
+    out: the road's first u). The rim's *path coordinate* s runs from ``x_start`` to ``x_end``
+    (:mod:`tire_enveloping.sim.paths` maps it to the road frame)."""
 
     PREFIX: ClassVar[str] = "sim"
     mode: str = param("lockstep", doc="lockstep (wait for every answer) or free_running (paced)",
@@ -142,8 +147,8 @@ class PeerConfig(ParamGroup):
     load: float = param(3500.0, unit="N", doc="static contact force (rig without axle_height; quarter car)",
                         lo=0.0)
     axle_height: float = param(math.nan, unit="m", doc="rig: fixed rim height (absent: found from load)")
-    x_start: float = param(-0.5, unit="m", doc="rim x at the first pose")
-    x_end: float = param(0.5, unit="m", doc="rim x at the last pose")
+    x_start: float = param(-0.5, unit="m", doc="rim path coordinate s at the first pose (path x: its x)")
+    x_end: float = param(0.5, unit="m", doc="rim path coordinate s at the last pose")
     max_travel: float = param(1e-3, unit="m", doc="travel per step (dt = max_travel / v)", lo=1e-9)
     max_dt: float = param(0.1, unit="s", doc="step cap", lo=1e-9)
     duration: float = param(0.0, unit="s", doc="> 0: run this long in simulated time instead of to x_end",
@@ -161,18 +166,53 @@ class PeerConfig(ParamGroup):
     bag: str = param("", doc="record every topic here (bare .mcap); empty: no bag")
     profile: str = param("cleat", doc="cleat (thesis Fig. 2.5 trapezoid) or flat", choices=("cleat", "flat"))
     gravity: float = param(G, unit="m/s^2", doc="gravity on every mass", lo=0.0)
+    path: str = param("x", doc="x (along +x), heading (straight at sim.heading_deg through the origin) or "
+                      "crg (along sim.road_file's reference line at sim.lateral from sim.u_start)",
+                      choices=PATHS)
+    heading_deg: float = param(0.0, unit="deg", doc="path heading: the heading of its straight line",
+                               lo=-360.0, hi=360.0)
+    road_file: str = param("", doc="OpenCRG road file (path) the node runs on (road.crg_file) instead of "
+                           "sim.profile; required by path crg")
+    lateral: float = param(0.0, unit="m", doc="path crg: offset v from the reference line, + left")
+    u_start: float = param(math.nan, unit="m", doc="path crg: u at path coordinate 0 (absent: the road's "
+                           "first u)")
+    crg_border_mode_u: str = param("", doc="sim.road_file's border mode along u: '' (the file's), none, "
+                                   "ex_zero, ex_keep, repeat or reflect")
+    crg_border_mode_v: str = param("", doc="sim.road_file's border mode along v: '' (the file's), none, "
+                                   "ex_zero, ex_keep, repeat or reflect")
 
     def __post_init__(self) -> None:
         self.check("sim")
 
+    @classmethod
+    def from_flat(cls, flat: Mapping[str, Any], source: str = "parameters") -> PeerConfig:
+        """As :meth:`ParamGroup.from_flat`; the cross-field checks (run at construction, where
+        the source is not known) name ``source`` too."""
+        try:
+            return super().from_flat(flat, source)
+        except ParameterError as e:
+            text = str(e)
+            if text.startswith("sim: "):
+                raise ParameterError(f"{source}: {text[len('sim: '):]}") from None
+            raise
+
     def check(self, source: str) -> None:
         for f, choices in (("mode", ("lockstep", "free_running")), ("axle", ("rig", "quarter_car")),
-                           ("profile", ("cleat", "flat"))):
+                           ("profile", ("cleat", "flat")), ("path", PATHS),
+                           ("crg_border_mode_u", CRG_BORDER_MODES), ("crg_border_mode_v", CRG_BORDER_MODES)):
             if getattr(self, f) not in choices:
-                raise ParameterError(f"{source}: 'sim.{f}' must be one of {', '.join(choices)}, "
-                                     f"got {getattr(self, f)!r}")
+                raise ParameterError(f"{source}: 'sim.{f}' must be one of "
+                                     f"{', '.join(c or repr('') for c in choices)}, got {getattr(self, f)!r}")
         if not self.speed_kmh > 0:
             raise ParameterError(f"{source}: 'sim.speed_kmh' must be > 0, got {self.speed_kmh!r}")
+        if self.path == "crg" and not self.road_file:
+            raise ParameterError(f"{source}: 'sim.road_file' is required by sim.path crg (an OpenCRG file)")
+        if self.road_file and not os.path.isfile(self.road_file):
+            what = "is a directory" if os.path.isdir(self.road_file) else "does not exist"
+            raise ParameterError(f"{source}: 'sim.road_file' {self.road_file!r} {what}")
+        if self.path == "crg" and self.axle == "rig":
+            raise ParameterError(f"{source}: 'sim.axle' rig cannot drive sim.path crg: a fixed axle on a "
+                                 "real road lifts off or crushes the tyre; use sim.axle quarter_car")
 
     def replace(self, **changes: Any) -> PeerConfig:
         """A copy with some fields changed, validated like a YAML load (NaN axle_height: absent)."""
@@ -255,8 +295,9 @@ def params_from_flat(flat: Mapping[str, Any], source: str = "parameters") -> tup
     flat = dict(flat)
     if "gravity" in flat:
         flat.setdefault("sim.gravity", flat.pop("gravity"))
-    if isinstance(flat.get("sim.axle_height"), float) and math.isnan(flat["sim.axle_height"]):
-        del flat["sim.axle_height"]                 # NaN: the default, found from the load
+    for key in ("sim.axle_height", "sim.u_start"):     # NaN: the default (found from the load / the road)
+        if isinstance(flat.get(key), float) and math.isnan(flat[key]):
+            del flat[key]
     ring, rim, suspension, cfg = (group.from_flat(flat, source) for group in RING_GROUPS)
     return RingParams.from_groups(ring, rim, suspension, cfg.gravity), cfg
 
@@ -272,7 +313,7 @@ def ring_to_flat(ring: RingParams, cfg: PeerConfig) -> dict[str, Any]:
     return flat
 
 
-def load_ring_yaml(path: str | os.PathLike[str], **overrides: Any) -> tuple[RingParams, PeerConfig]:
+def load_ring_yaml(path: str | os.PathLike[str], /, **overrides: Any) -> tuple[RingParams, PeerConfig]:
     """(RingParams, PeerConfig) from a rigid-ring YAML (read by the model's ROS parameter-file
     reader); ``overrides`` are PeerConfig fields, validated the same way."""
     from ..model.params import read_parameter_file
