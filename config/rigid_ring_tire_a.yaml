@@ -34,3 +34,5 @@
     sim.answer_timeout: 1.0        # [s]
     sim.node_timeout: 10.0         # [s]
     sim.profile: cleat             # cleat (thesis Fig. 2.5) | flat
+    sim.path: x                    # x | heading (sim.heading_deg [deg]) | crg (along sim.road_file's
+                                   # reference line at sim.lateral [m] from sim.u_start [m]; quarter car)

@@ -40,3 +40,4 @@
     sim.answer_timeout: 1.0
     sim.node_timeout: 10.0
     sim.profile: cleat
+    sim.path: x                    # x | heading (sim.heading_deg) | crg (sim.road_file, sim.lateral, sim.u_start)

@@ -279,7 +279,7 @@ def test_the_peer_refuses_a_node_on_another_road(tmp_path):
     naming the key and saying how to start the node."""
     from tire_enveloping.sim.closed_loop import run_closed_loop
     with pytest.raises(ParameterError, match=r"^'sim.road_file': the node 'tire_enveloping' runs road.crg_file "
-                                             r"'' .* start it with -p road.crg_file:=/") as e:
+                                             r"'' .* start the node with -p road.crg_file:=/") as e:
         run_closed_loop(tmp_path, TIRE_A, RING_A, 30.0, quiet=True, composed=True, node_args=["-p", "road.crg_file:=''"],
                         bag_name="other.mcap", **{k: v for k, v in BB.items() if k != "node_args"})
     assert "\n" not in str(e.value)

@@ -16,11 +16,12 @@ reference line of the OpenCRG road sim.road_file at v = sim.lateral from u = sim
 the heading as a quaternion. With sim.road_file the node must run the same file, e.g. the
 Belgian block driven again and again (30 km/h, 0.8 m left of its reference line):
 
-    tire_enveloping_node --ros-args --params-file config/tire_a.yaml \
-        -p road.crg_file:=$PWD/data/opencrg/crg-bin/belgian_block.crg -p road.crg_border_mode_u:=repeat
-    tire_enveloping_rigid_ring --ros-args --params-file config/rigid_ring_tire_a.yaml \
-        -p sim.axle:=quarter_car -p sim.path:=crg -p sim.lateral:=0.8 -p sim.speed_kmh:=30.0 \
-        -p sim.road_file:=data/opencrg/crg-bin/belgian_block.crg -p sim.crg_border_mode_u:=repeat \
+    tire_enveloping_node --ros-args --params-file config/tire_a.yaml -p cam.n_width:=10 \\
+        -p tire.width:=0.195 -p road.crg_border_mode_u:=repeat \\
+        -p road.crg_file:=$PWD/data/opencrg/crg-bin/belgian_block.crg
+    tire_enveloping_rigid_ring --ros-args --params-file config/rigid_ring_tire_a.yaml \\
+        -p sim.axle:=quarter_car -p sim.path:=crg -p sim.lateral:=0.8 -p sim.speed_kmh:=30.0 \\
+        -p sim.road_file:=data/opencrg/crg-bin/belgian_block.crg -p sim.crg_border_mode_u:=repeat \\
         -p sim.duration:=0.5
 
 (the peer checks at start that the node's road.crg_file is that file, with the same border

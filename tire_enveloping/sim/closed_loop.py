@@ -19,9 +19,9 @@ the node is started with ``road.crg_file`` set to it and the peer's border modes
 ``/road_profile`` is published or recorded, and the peer checks at start that the node runs that
 file. Replay such a bag with ``--road FILE.crg`` (``read_run(bag, require_road=False)``)::
 
-    .venv/bin/python -m tire_enveloping.sim.closed_loop --axle quarter_car --path crg \
-        --road data/opencrg/crg-bin/belgian_block.crg --border-mode-u repeat --lateral 0.8 \
-        --speed 30 --duration 0.5
+    .venv/bin/python -m tire_enveloping.sim.closed_loop --axle quarter_car --path crg \\
+        --road data/opencrg/crg-bin/belgian_block.crg --border-mode-u repeat --lateral 0.8 \\
+        --speed 30 --duration 0.5 --node-param cam.n_width:=10 --node-param tire.width:=0.195
 
 ``/wheel_center`` here is the ring (belt) centre the node saw. The rig's view of the same run
 (axle pose + hub load cell, a measurement bag in the contract's sense) is ``/rim_center`` +
@@ -350,14 +350,18 @@ def main(argv: list[str] | None = None) -> int:
                     help="sim.crg_border_mode_u (e.g. repeat to drive a short road again and again)")
     ap.add_argument("--duration", type=float, default=None, metavar="S",
                     help="sim.duration: simulated seconds instead of x_start..x_end")
+    ap.add_argument("--node-param", action="append", default=[], metavar="KEY:=VALUE",
+                    help="a parameter for the node (repeatable), e.g. cam.n_width:=10")
     a = ap.parse_args(argv)
+    node_args = [arg for kv in a.node_param for arg in ("-p", kv)]
     over: dict[str, Any] = {k: v for k, v in (
         ("axle", a.axle), ("path", a.path), ("heading_deg", a.heading), ("road_file", a.road),
         ("lateral", a.lateral), ("u_start", a.u_start), ("crg_border_mode_u", a.border_mode_u),
         ("duration", a.duration)) if v is not None}
     for v in a.speed:
         try:
-            r = run_closed_loop(a.out, a.tire, a.ring, v, a.mode, composed=a.composed, **over)
+            r = run_closed_loop(a.out, a.tire, a.ring, v, a.mode, composed=a.composed, node_args=node_args,
+                                **over)
         except NodeTimeout as e:
             print(f"closed_loop: error: {e}", file=sys.stderr)
             return 1

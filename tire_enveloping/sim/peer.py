@@ -7,8 +7,11 @@ runs node + peer and records every topic.
 
 ROS interface (:class:`RigidRingPeer`)
 --------------------------------------
-pub ``wheel_center`` (PoseStamped, reliable depth 10), ``road_profile`` (reliable, transient
-local, depth 1: a restarted node gets it again), ``rim_center`` (PoseStamped: the axle),
+pub ``wheel_center`` (PoseStamped, reliable depth 10: the ring centre on the path, x, y, z and
+the heading as a quaternion, :mod:`tire_enveloping.sim.paths`), ``road_profile`` (reliable,
+transient local, depth 1: a restarted node gets it again; not with ``sim.road_file``, an OpenCRG
+road the node runs itself, checked at start against the node's ``road.crg_file`` and border
+modes), ``rim_center`` (PoseStamped: the axle),
 ``axle_force`` (WrenchStamped: the sidewall force on the rim, what a hub load cell measures,
 force.x and force.z; these two are always recorded, and sent over DDS only while someone
 subscribes, checked every 0.5 s); sub ``effective_road_plane``, ``enveloping_state``, ``vertical_force``, ``contact_force``
@@ -41,7 +44,7 @@ Modes
   (ring step + node step + recording) keeps the pace: ``behind``.
 
 Before the run, :meth:`RigidRingPeer.initialise` does the start-up handshake with probe poses
-on the flat road (retried until one comes back, as the DDS client does), finds the static
+at the path's start (retried until one comes back, as the DDS client does), finds the static
 equilibrium by Newton iterations on the node's own answers (force and stiffness), then calls
 the node's ``~/reset`` so the run starts from the virgin tyre.
 
@@ -484,12 +487,14 @@ class RigidRingPeer(SteppingLoops):
             raise ParameterError(
                 f"'sim.road_file': the node '{cfg.node_name}' runs road.crg_file {file!r} (border modes "
                 f"u {mu!r}, v {mv!r}), not {cfg.road_file!r} (u {cfg.crg_border_mode_u!r}, "
-                f"v {cfg.crg_border_mode_v!r}): start it with -p road.crg_file:={os.path.abspath(cfg.road_file)}"
+                f"v {cfg.crg_border_mode_v!r}): the same file and border modes for both, e.g. start the node "
+                f"with -p road.crg_file:={os.path.abspath(cfg.road_file)}"
                 + "".join(f" -p road.crg_border_mode_{a}:={m}" for a, m in
                           (("u", cfg.crg_border_mode_u), ("v", cfg.crg_border_mode_v)) if m))
 
     def initialise(self) -> tuple[RingState, Contact]:
-        """Handshake, static equilibrium on the road at the path's start (Newton), node reset.
+        """Handshake, static equilibrium on the road at the path's start (Newton; on a road not at
+        height 0 there the first guess is moved by the node's effective height), node reset.
 
         The road: ``sim.road_file`` when set (the node runs it; checked), else the cleat or flat
         profile of ``sim.profile`` (or the ``road`` given), published on ``road_profile``."""

@@ -8,7 +8,10 @@ tread/contact-patch dynamics.
 
 Mechanics (SI, z up, x forward; all linear except the contact)
 -----------------------------------------------------------------
-* Rim (axle): moves forward at the set speed ``v``. Vertically either fixed (``axle: rig``,
+* Rim (axle): moves forward at the set speed ``v`` along its path (``sim.path``: along +x, straight
+  at a heading, or along an OpenCRG road's reference line; :mod:`tire_enveloping.sim.paths` maps
+  the path coordinate s to the road frame; every DOF below stays in the wheel's own plane, x
+  meaning along the local heading). Vertically either fixed (``axle: rig``,
   a flat-plank/drum rig: height from the static load or given) or a quarter car
   (``axle: quarter_car``): rim/unsprung mass ``m_a`` under a sprung mass ``m_s`` on a
   suspension spring/damper ``c_s``/``k_s``, gravity on every mass; ``m_s`` is chosen so the
@@ -29,7 +32,10 @@ Mechanics (SI, z up, x forward; all linear except the contact)
   the node's C_z0 changed, which we leave to the user's tyre YAML.
 * Longitudinal: the effective plane tilts the contact force: F_x = -F_c tan(beta_y) on the
   ring (backward when the road rises ahead), the only driver of the ring's x DOF (no
-  rolling resistance, no brake/drive torque). ``ring.longitudinal: false`` locks it.
+  rolling resistance, no brake/drive torque). ``ring.longitudinal: false`` locks it. The
+  node's slope is along the heading, so on any path this is ``contact_force`` . h, the
+  contact force's component along the heading; its lateral part (the banking's, along l)
+  acts on no DOF (the ring has no lateral or camber freedom).
 
 Integration: an exponential integrator per step. Over one step the system is linear: the
 sidewall and suspension exactly, the contact force linearised about the node's answer with the
@@ -171,8 +177,8 @@ class PeerConfig(ParamGroup):
                       choices=PATHS)
     heading_deg: float = param(0.0, unit="deg", doc="path heading: the heading of its straight line",
                                lo=-360.0, hi=360.0)
-    road_file: str = param("", doc="OpenCRG road file (path) the node runs on (road.crg_file) instead of "
-                           "sim.profile; required by path crg")
+    road_file: str = param("", doc="OpenCRG road file (path, from the working directory) the node runs on "
+                           "(road.crg_file) instead of sim.profile; required by path crg")
     lateral: float = param(0.0, unit="m", doc="path crg: offset v from the reference line, + left")
     u_start: float = param(math.nan, unit="m", doc="path crg: u at path coordinate 0 (absent: the road's "
                            "first u)")
@@ -318,8 +324,12 @@ def load_ring_yaml(path: str | os.PathLike[str], /, **overrides: Any) -> tuple[R
     reader); ``overrides`` are PeerConfig fields, validated the same way."""
     from ..model.params import read_parameter_file
 
-    ring, cfg = params_from_flat(read_parameter_file(path), str(path))
-    return ring, cfg.replace(**overrides) if overrides else cfg
+    flat = read_parameter_file(path)
+    if not overrides:
+        return params_from_flat(flat, str(path))
+    params_from_flat(flat, str(path))               # the file alone first: its own errors name it
+    flat.update({f"sim.{k}": v for k, v in overrides.items() if not (isinstance(v, float) and math.isnan(v))})
+    return params_from_flat(flat, f"{path} with {', '.join(f'sim.{k}' for k in overrides)}")
 
 
 # =============================================================================================
