@@ -283,3 +283,24 @@ def test_the_peer_refuses_a_node_on_another_road(tmp_path):
         run_closed_loop(tmp_path, TIRE_A, RING_A, 30.0, quiet=True, composed=True, node_args=["-p", "road.crg_file:=''"],
                         bag_name="other.mcap", **{k: v for k, v in BB.items() if k != "node_args"})
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.dds
+def test_free_running_on_a_path_publishes_whole_poses(tmp_path):
+    """Free running (composed, 250 Hz) at 30 deg: every pose on the line with the heading's
+    quaternion, every one answered, the ring and rim recorded along the path."""
+    from tire_enveloping.io import open_bag
+    psi = math.radians(30.0)
+    r = _loop(tmp_path, "free", speed=3.6, mode="free_running", duration=0.1, rate_hz=250.0, composed=True,
+              path="heading", heading_deg=30.0)
+    n = len(r.t)
+    assert n == 101 and r.lost_count == 0 and np.isfinite(r.fz).all()
+    np.testing.assert_allclose(r.y_pose, r.x_ring * math.sin(psi), rtol=0, atol=1e-12)
+    bag = open_bag(r.bag, strict=True)
+    cols = ["pose.position.x", "pose.position.y", "pose.orientation.z", "pose.orientation.w"]
+    for topic, s in (("/wheel_center", r.x_ring), ("/rim_center", r.x_rim)):
+        p = bag.columns(topic, cols)
+        np.testing.assert_allclose(p["pose.position.x"], s * math.cos(psi), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(p["pose.position.y"], s * math.sin(psi), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(2 * np.arctan2(p["pose.orientation.z"], p["pose.orientation.w"]), psi,
+                                   rtol=0, atol=1e-12)
