@@ -3,6 +3,7 @@
 Builds with colcon (``colcon build``) on a ROS 2 Jazzy machine and installs with
 plain ``pip install -e .`` into the project's venv (``make setup``).
 """
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -25,7 +26,7 @@ setup(
     maintainer='tire_enveloping maintainers',
     maintainer_email='maintainer@example.com',
     description='Asymmetric tyre enveloping: tandem-cam effective road and vertical force '
-                'with stress softening, as a ROS 2 node and an offline tool.',
+    'with stress softening, as a ROS 2 node and an offline tool.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

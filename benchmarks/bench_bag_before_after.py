@@ -17,6 +17,7 @@ on the same synthetic run of N poses (1 kHz, a cleat):
 Reported: the best of R repeats per tree, in poses per second (wall, or per CPU second of
 the child with ``--cpu``, steadier on a busy machine), and the ratio this / base.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -81,8 +82,14 @@ STAGES = ("write_run", "read_run", "write_series", "replay")
 def measure(tree: Path, n: int, clock: str = "wall") -> dict[str, float]:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     # cwd = the tree: ``python -c`` puts the working directory first on sys.path.
-    r = subprocess.run([sys.executable, "-c", CHILD, str(n), str(tree), clock], env=env, cwd=tree,
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-c", CHILD, str(n), str(tree), clock],
+        env=env,
+        cwd=tree,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     if r.returncode:
         raise SystemExit(f"bench_bag_before_after: {tree}: {r.stderr.strip().splitlines()[-1]}")
     got = json.loads(r.stdout.strip().splitlines()[-1])
@@ -96,8 +103,11 @@ def main() -> None:
     ap.add_argument("--base", type=Path, required=True, help="the other checkout (a git worktree)")
     ap.add_argument("--poses", type=int, default=200_000)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--cpu", action="store_true",
-                    help="CPU time of the child (process_time) instead of wall time: steadier on a busy machine")
+    ap.add_argument(
+        "--cpu",
+        action="store_true",
+        help="CPU time of the child (process_time) instead of wall time: steadier on a busy machine",
+    )
     args = ap.parse_args()
     trees = {"base": args.base.resolve(), "this": ROOT}
     best: dict[str, dict[str, float]] = {k: {} for k in trees}

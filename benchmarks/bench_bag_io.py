@@ -10,6 +10,7 @@ Write: the replay output, three messages per pose (/effective_road_plane, /verti
 ``BagWriter.write_series``. Reported as messages per second.
 Best of R repeats; the ratios are fast / naive.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,16 +22,30 @@ import numpy as np
 
 from tire_enveloping.io import msgtypes
 from tire_enveloping.io import (
-    EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE, ENVELOPING_STATE, ENVELOPING_STATE_TYPE,
-    VERTICAL_FORCE, WRENCH_STAMPED, BagWriter, read_run, seconds_to_ns, typestore, write_run,
+    EFFECTIVE_ROAD_PLANE,
+    EFFECTIVE_ROAD_PLANE_TYPE,
+    ENVELOPING_STATE,
+    ENVELOPING_STATE_TYPE,
+    VERTICAL_FORCE,
+    WRENCH_STAMPED,
+    BagWriter,
+    read_run,
+    seconds_to_ns,
+    typestore,
+    write_run,
 )
 
 
 def make_run(n: int) -> dict:
     t = 1.0 + np.arange(n) * 1e-3
     x = np.linspace(-1.0, 1.0, n)
-    return {'x': x, 'z': 0.28 + 0.01 * np.sin(x), 't': t, 'fz': 4400.0 + 100.0 * np.cos(x),
-            'profile': (np.array([-2.0, 0.0, 0.05, 0.1, 2.0]), np.array([0.0, 0.0, 0.01, 0.0, 0.0]))}
+    return {
+        'x': x,
+        'z': 0.28 + 0.01 * np.sin(x),
+        't': t,
+        'fz': 4400.0 + 100.0 * np.cos(x),
+        'profile': (np.array([-2.0, 0.0, 0.05, 0.1, 2.0]), np.array([0.0, 0.0, 0.01, 0.0, 0.0])),
+    }
 
 
 def naive_read(path: Path) -> tuple[np.ndarray, ...]:
@@ -55,14 +70,31 @@ def outputs(n: int) -> tuple[np.ndarray, dict]:
     stamps = seconds_to_ns(1.0 + np.arange(n) * 1e-3)
     v = np.linspace(0.0, 1.0, n)
     topics = {
-        EFFECTIVE_ROAD_PLANE: (EFFECTIVE_ROAD_PLANE_TYPE, {
-            'x': v, 'height': v * 0.01, 'slope': v * 0.1, 'curvature': v, 'deflection': v * 0.02,
-            'contact_half_length': 0.05 + v, 'tandem_base': 0.3 + v, 'front_cam_z': v,
-            'rear_cam_z': -v}),
+        EFFECTIVE_ROAD_PLANE: (
+            EFFECTIVE_ROAD_PLANE_TYPE,
+            {
+                'x': v,
+                'height': v * 0.01,
+                'slope': v * 0.1,
+                'curvature': v,
+                'deflection': v * 0.02,
+                'contact_half_length': 0.05 + v,
+                'tandem_base': 0.3 + v,
+                'front_cam_z': v,
+                'rear_cam_z': -v,
+            },
+        ),
         VERTICAL_FORCE: (WRENCH_STAMPED, {'wrench.force.z': 4400.0 * v}),
-        ENVELOPING_STATE: (ENVELOPING_STATE_TYPE, {
-            'fz': 4400.0 * v, 'fz_symmetric': 4300.0 * v, 'stiffness': 2e5 + v, 'cycle_count': v,
-            'stiffness_scale': 1.9e5 + v}),
+        ENVELOPING_STATE: (
+            ENVELOPING_STATE_TYPE,
+            {
+                'fz': 4400.0 * v,
+                'fz_symmetric': 4300.0 * v,
+                'stiffness': 2e5 + v,
+                'cycle_count': v,
+                'stiffness_scale': 1.9e5 + v,
+            },
+        ),
     }
     return stamps, topics
 
@@ -82,9 +114,10 @@ def naive_write(path: Path, stamps: np.ndarray, topics: dict) -> int:
                 values = {k: float(v[i]) for k, v in cols.items()}
                 header = Header(stamp=Time(sec=sec, nanosec=nsec), frame_id='road')
                 if msgtype == WRENCH_STAMPED:
-                    msg = msgtypes.build_msg(store, msgtype, {
-                        'header': header, 'wrench': {'force': {'z': values['wrench.force.z']}}})
-                else:       # (build_msg fills the fields not given: the 3D plane's)
+                    msg = msgtypes.build_msg(
+                        store, msgtype, {'header': header, 'wrench': {'force': {'z': values['wrench.force.z']}}}
+                    )
+                else:  # (build_msg fills the fields not given: the 3D plane's)
                     msg = msgtypes.build_msg(store, msgtype, {'header': header, **values})
                 writer.write(conns[topic], stamp, store.serialize_cdr(msg, msgtype))
                 count += 1

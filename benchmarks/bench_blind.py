@@ -9,6 +9,7 @@ set is for the frozen diagnosis only: run it with --sets tuning while tuning (se
 docs/truth_model.md, "Frozen sets"). Exit 1 when a target is not met on a set that was run.
 Takes long (cases: about half a minute each on two processes; the diagnosis: its own time).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,7 +28,11 @@ from tire_enveloping.truth.cases import SET_SIZE  # noqa: E402
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "bench_blind")
-    ap.add_argument("--sets", default="tuning", help="tuning (default: the holdout set stays unseen while the diagnosis is tuned), holdout, or both")
+    ap.add_argument(
+        "--sets",
+        default="tuning",
+        help="tuning (default: the holdout set stays unseen while the diagnosis is tuned), holdout, or both",
+    )
     ap.add_argument("--cases", type=int, default=SET_SIZE, help="cases per set (all: %(default)s)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
@@ -39,8 +44,18 @@ def main() -> int:
         out = args.out / name
         p = argparse.ArgumentParser()
         benchmark.add_arguments(p)
-        argv = ["--out", str(out), "--cases", str(args.cases), "--set", name, "--jobs", str(args.jobs),
-                "--workers", str(args.workers)] + (["--quick"] if args.quick else [])
+        argv = [
+            "--out",
+            str(out),
+            "--cases",
+            str(args.cases),
+            "--set",
+            name,
+            "--jobs",
+            str(args.jobs),
+            "--workers",
+            str(args.workers),
+        ] + (["--quick"] if args.quick else [])
         t0 = time.monotonic()
         print(f"== {name}: {args.cases} cases -> {out}", flush=True)
         benchmark.run(p.parse_args(argv))

@@ -19,6 +19,7 @@ Best of R repeats, times per call; CPU time of this process (``time.process_time
 busy machine inflates the figures less than wall time would. The ratio column is the baseline
 over ours. A 200-element numpy multiply is timed too, as the machine's yardstick.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -74,12 +75,24 @@ def main() -> int:
     per_point_xy = cpu(lambda: [cp.xy_to_z(float(p), float(q)) for p, q in zip(x[:k], y[:k])], 1, a.repeat) / k
     per_point_uv = cpu(lambda: [cp.uv_to_z(float(p), float(q)) for p, q in zip(u[:k], v[:k])], 1, a.repeat) / k
     reps = max(1, 20_000 // n)
-    row(f'height() of {n} scattered points', cpu(lambda: road.height(x, y), reps, a.repeat),
-        per_point_xy * n, 'per-point crgEvalxy2z')
-    row(f'height() of {n} points along the reference line', cpu(lambda: road.height(xl, yl), reps, a.repeat),
-        per_point_xy * n, 'per-point crgEvalxy2z')
-    row(f'uv_height() of {n} points', cpu(lambda: road.uv_height(u, v), reps, a.repeat),
-        per_point_uv * n, 'per-point crgEvaluv2z')
+    row(
+        f'height() of {n} scattered points',
+        cpu(lambda: road.height(x, y), reps, a.repeat),
+        per_point_xy * n,
+        'per-point crgEvalxy2z',
+    )
+    row(
+        f'height() of {n} points along the reference line',
+        cpu(lambda: road.height(xl, yl), reps, a.repeat),
+        per_point_xy * n,
+        'per-point crgEvalxy2z',
+    )
+    row(
+        f'uv_height() of {n} points',
+        cpu(lambda: road.uv_height(u, v), reps, a.repeat),
+        per_point_uv * n,
+        'per-point crgEvaluv2z',
+    )
     for u0, v0, length in ((733.0, 0.8, 2.0), (733.0, -0.8, 2.0), (733.0, 0.8, 3.0), (739.0, 0.8, 2.0)):
         xr, yr, head = road.reference_line(np.array([u0]))
         px, py = road.uv_to_xy(u0, v0)
@@ -89,9 +102,14 @@ def main() -> int:
         q = np.linspace(0.0, length, int(round(length / road.resolution)) + 1)
         base = cpu(lambda: road.height(px + q * hx, py + q * hy), a.sections, a.repeat)
         seam = ', across the repeat seam' if u0 + length > road.u_last else ''
-        row(f'section() {length:g} m at u0 {u0:g}, v {v0:+g}{seam}: {s.size} pts',
-            cpu(lambda: road.section(*args), a.sections, a.repeat), base, 'height() at 1 cm')
+        row(
+            f'section() {length:g} m at u0 {u0:g}, v {v0:+g}{seam}: {s.size} pts',
+            cpu(lambda: road.section(*args), a.sections, a.repeat),
+            base,
+            'height() at 1 cm',
+        )
     from tire_enveloping.model.kernels import crg_section as kc
+
     _, fp, ip, va, _, z2 = road.kernel_spec()
     for length in (2.0, 0.6):
         xr, yr, head = road.reference_line(np.array([733.0]))
@@ -101,8 +119,10 @@ def main() -> int:
         so, zo = np.empty(m), np.empty(m)
         args = (fp, ip, va, z2, float(px), float(py), hx, hy, 0.0, length, so, zo)
         npts = kc.section(*args)
-        row(f'kernel section {length:g} m at v +0.8 (preallocated): {npts} pts',
-            cpu(lambda: kc.section(*args), 10 * a.sections, a.repeat))
+        row(
+            f'kernel section {length:g} m at v +0.8 (preallocated): {npts} pts',
+            cpu(lambda: kc.section(*args), 10 * a.sections, a.repeat),
+        )
     return 0
 
 

@@ -18,6 +18,7 @@ simulator's process (``bench_soak.py --composed``) takes the round trip out.
 
     .venv/bin/python benchmarks/bench_dds_floor.py [--seconds 20] [--rate 1000] [--replies 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,7 +33,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-STEP_BEFORE_PUBLISH_NS = 120_000      # the peer's poll + ring step before its publish (measured)
+STEP_BEFORE_PUBLISH_NS = 120_000  # the peer's poll + ring step before its publish (measured)
 
 
 def echo(mode: str, replies: int) -> int:
@@ -41,6 +42,7 @@ def echo(mode: str, replies: int) -> int:
     from rclpy.qos import QoSProfile
 
     from tire_enveloping.ros.node import make_executor
+
     rclpy.init()
     node = rclpy.create_node("echo")
     pubs = [node.create_publisher(PoseStamped, f"pong{i}", QoSProfile(depth=10)) for i in range(replies)]
@@ -48,6 +50,7 @@ def echo(mode: str, replies: int) -> int:
     def on_ping(raw: bytes) -> None:
         for p in pubs:
             p.publish(raw)
+
     sub = node.create_subscription(PoseStamped, "ping", on_ping, QoSProfile(depth=10), raw=True)
     try:
         if mode == "poll":
@@ -76,6 +79,7 @@ def run(mode: str, seconds: float, rate: float, replies: int) -> dict[str, float
 
     from tire_enveloping.io.codec import encode_pose_stamped
     from tire_enveloping.ros.domain import random_domain_id
+
     domain = random_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     child = subprocess.Popen([sys.executable, __file__, "--echo", mode, "--replies", str(replies)], env=env)
@@ -83,11 +87,13 @@ def run(mode: str, seconds: float, rate: float, replies: int) -> dict[str, float
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("pinger", context=ctx)
     pub = node.create_publisher(PoseStamped, "ping", QoSProfile(depth=10))
-    subs = [node.create_subscription(PoseStamped, f"pong{i}", lambda m: None, QoSProfile(depth=1000), raw=True)
-            for i in range(replies)]
+    subs = [
+        node.create_subscription(PoseStamped, f"pong{i}", lambda m: None, QoSProfile(depth=1000), raw=True)
+        for i in range(replies)
+    ]
     try:
         deadline = time.monotonic() + 20.0
-        while (pub.get_subscription_count() == 0 or any(s.get_publisher_count() == 0 for s in subs)):
+        while pub.get_subscription_count() == 0 or any(s.get_publisher_count() == 0 for s in subs):
             if time.monotonic() > deadline:
                 raise RuntimeError("the echo process did not come up")
             time.sleep(0.05)
@@ -104,9 +110,10 @@ def run(mode: str, seconds: float, rate: float, replies: int) -> dict[str, float
             for j, s in enumerate(subs):
                 with s.handle:
                     while (r := s.handle.take_message(s.msg_type, True)) is not None:
-                        k = int.from_bytes(r[0][4:8], "little")     # stamp.sec = the ping index
+                        k = int.from_bytes(r[0][4:8], "little")  # stamp.sec = the ping index
                         if 0 <= k < n:
                             done[k, j] = r[1]["received_timestamp"] + off
+
         for k in range(n):
             target = start + k * period
             left = target - clock()
@@ -129,9 +136,14 @@ def run(mode: str, seconds: float, rate: float, replies: int) -> dict[str, float
     got = (done > 0).all(axis=1)
     rtt = (done.max(axis=1) - sent)[got] * 1e-3
     budget = (period - STEP_BEFORE_PUBLISH_NS) * 1e-3
-    return {"pings": n, "lost": int((~got).sum()), **{f"p{p:g}": float(np.percentile(rtt, p)) for p in (50, 90, 99, 99.9)},
-            "max": float(rtt.max()), "late_pct": 100.0 * float(np.sum(rtt > budget) + (~got).sum()) / n,
-            "budget_us": budget}
+    return {
+        "pings": n,
+        "lost": int((~got).sum()),
+        **{f"p{p:g}": float(np.percentile(rtt, p)) for p in (50, 90, 99, 99.9)},
+        "max": float(rtt.max()),
+        "late_pct": 100.0 * float(np.sum(rtt > budget) + (~got).sum()) / n,
+        "budget_us": budget,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -143,13 +155,20 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.echo:
         return echo(a.echo, a.replies)
-    print(f"echo over loopback DDS at {a.rate:g} Hz for {a.seconds:g} s, {a.replies} replies per ping; "
-          f"load average {os.getloadavg()[0]:.2f}", flush=True)
+    print(
+        f"echo over loopback DDS at {a.rate:g} Hz for {a.seconds:g} s, {a.replies} replies per ping; "
+        f"load average {os.getloadavg()[0]:.2f}",
+        flush=True,
+    )
     rows = {m: run(m, a.seconds, a.rate, a.replies) for m in ("executor", "poll")}
-    print(f"{'echo':<10} {'pings':>6} {'lost':>5} {'p50':>6} {'p90':>6} {'p99':>6} {'p99.9':>6} {'max':>7}  late (> {rows['poll']['budget_us']:.0f} us)")
+    print(
+        f"{'echo':<10} {'pings':>6} {'lost':>5} {'p50':>6} {'p90':>6} {'p99':>6} {'p99.9':>6} {'max':>7}  late (> {rows['poll']['budget_us']:.0f} us)"
+    )
     for m, r in rows.items():
-        print(f"{m:<10} {r['pings']:>6} {r['lost']:>5} {r['p50']:>6.0f} {r['p90']:>6.0f} {r['p99']:>6.0f} "
-              f"{r['p99.9']:>6.0f} {r['max']:>7.0f}  {r['late_pct']:.2f} %")
+        print(
+            f"{m:<10} {r['pings']:>6} {r['lost']:>5} {r['p50']:>6.0f} {r['p90']:>6.0f} {r['p99']:>6.0f} "
+            f"{r['p99.9']:>6.0f} {r['max']:>7.0f}  {r['late_pct']:.2f} %"
+        )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 

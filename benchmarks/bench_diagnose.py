@@ -11,6 +11,7 @@ quick <= 60 s and full <= 180 s with the geometric candidates.
     .venv/bin/python benchmarks/bench_diagnose.py [--cases bags,misfit] [--modes quick,full]
                                                   [--samples N]   (N < 1601: a brief sanity run)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,13 +42,27 @@ def case(name: str):  # type: ignore[no-untyped-def]
         return read_measurements(sorted((ROOT / "bags").glob("*.mcap")), "bench"), start
     road = trapezoidal_cleat(0.010, 0.050, 45.0, 0.0, -0.8, 0.8)
     base = start.with_values(**{"softening.enabled": False, "softening.form": "nested"})
-    truth = base.with_values(**{"geometry.env_c1": 0.75, "geometry.env_c2": 0.6, "softening.enabled": True,
-                                "softening.b": 0.1, "softening.c": 1.0})
+    truth = base.with_values(
+        **{
+            "geometry.env_c1": 0.75,
+            "geometry.env_c2": 0.6,
+            "softening.enabled": True,
+            "softening.b": 0.1,
+            "softening.c": 1.0,
+        }
+    )
     runs, k = [], 0
     for v in (0.01, 0.05):
         for load in (3500.0, 5000.0, 6000.0):
-            runs.append(generate_run(truth, road, RunSpec(load, v, -0.4, 0.4, 5e-4, 5.0, "force", 40 + k),
-                                     f"misfit_{load:.0f}N_{v:g}", algorithm="fast"))
+            runs.append(
+                generate_run(
+                    truth,
+                    road,
+                    RunSpec(load, v, -0.4, 0.4, 5e-4, 5.0, "force", 40 + k),
+                    f"misfit_{load:.0f}N_{v:g}",
+                    algorithm="fast",
+                )
+            )
             k += 1
     return runs, base
 
@@ -68,16 +83,32 @@ def main() -> int:
         for mode in args.modes.split(","):
             for geometry in (False, True):
                 t0 = time.perf_counter()
-                res = diagnose_runs(runs, start, DiagnoseOptions(quick=mode == "quick", workers=args.workers,
-                                                                 progress=False, geometry=geometry))
+                res = diagnose_runs(
+                    runs,
+                    start,
+                    DiagnoseOptions(quick=mode == "quick", workers=args.workers, progress=False, geometry=geometry),
+                )
                 wall = time.perf_counter() - t0
                 js = res.to_json()
                 steps = ", ".join(f"{k} {v:.0f}" for k, v in js["timing_s"].items() if k != "total")
-                rows.append((cname, mode, geometry, wall, os.getloadavg()[0], js["diagnosis"]["effects"],
-                             js["diagnosis"]["geometry"], steps))
-                print(f"{cname:7} {mode:5} geometry {'on ' if geometry else 'off'} {wall:7.1f} s  "
-                      f"(load {os.getloadavg()[0]:.2f})  effects {js['diagnosis']['effects']}  "
-                      f"geometry {js['diagnosis']['geometry']}  [{steps}]", flush=True)
+                rows.append(
+                    (
+                        cname,
+                        mode,
+                        geometry,
+                        wall,
+                        os.getloadavg()[0],
+                        js["diagnosis"]["effects"],
+                        js["diagnosis"]["geometry"],
+                        steps,
+                    )
+                )
+                print(
+                    f"{cname:7} {mode:5} geometry {'on ' if geometry else 'off'} {wall:7.1f} s  "
+                    f"(load {os.getloadavg()[0]:.2f})  effects {js['diagnosis']['effects']}  "
+                    f"geometry {js['diagnosis']['geometry']}  [{steps}]",
+                    flush=True,
+                )
     print("\ncase    mode  geometry   wall s   load")
     for c, m, g, w, ld, *_ in rows:
         print(f"{c:7} {m:5} {'on ' if g else 'off'}      {w:7.1f}  {ld:5.2f}")

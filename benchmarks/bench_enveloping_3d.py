@@ -14,6 +14,7 @@
 
     .venv/bin/python benchmarks/bench_enveloping_3d.py [--ticks 20000] [--speeds 1 30 100] [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,8 +56,9 @@ def cleat(quick: bool) -> None:
         ref = per_tick_2d(p.with_values(**{"enveloping.algorithm": "reference"}), ref_x, z)
     finally:
         gc.enable()
-    print(f"1. over the cleat (Tire A 3500 N, x -0.1..0.1 m at 0.1 mm; reference on every "
-          f"{x.size // ref_x.size}th pose)")
+    print(
+        f"1. over the cleat (Tire A 3500 N, x -0.1..0.1 m at 0.1 mm; reference on every {x.size // ref_x.size}th pose)"
+    )
     print(f"   {'algorithm':<28}{'median us':>11}{'p99 us':>10}")
     for name, c in (("reference (App. E.2)", ref), ("fast (compiled loop)", fast)):
         print(f"   {name:<28}{np.median(c):>11.1f}{np.percentile(c, 99):>10.1f}")
@@ -74,15 +76,22 @@ def drive(crg, u0: float, v: float, speed: float, ticks: int, rate: float = 1000
 def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> None:
     crg = load_crg(BELGIAN, border_mode_u="repeat")
     p = load_params(ROOT / "config" / "tire_a.yaml").with_values(
-        **{"cam.n_width": n_width, "tire.width": 0.195, "softening.form": "nested"})
+        **{"cam.n_width": n_width, "tire.width": 0.195, "softening.form": "nested"}
+    )
     defl = 3500.0 / p.tire.vertical_stiffness
-    print(f"\n2. Belgian block ({crg.u_range[1] - crg.u_range[0]:g} m, repeated), n_width {n_width}, "
-          f"{ticks} ticks per speed and side at 1 kHz, compiled road sampler: "
-          f"{'yes' if getattr(crg, 'kernel_spec', None) and _has_kernel(crg) else 'no (Python sections)'}")
-    print(f"   per tick: wall time, and CPU time of this thread (load-proof; its clock read costs "
-          f"{_cpu_clock_cost():.1f} us, included)")
-    print(f"   {'km/h':>6}{'v m':>6}{'median us':>11}{'p99 us':>9}{'max us':>9}{'CPU med':>9}{'CPU p99':>9}"
-          f"{'finite':>8}{'cam checks':>12}{'max |dZ| um':>13}")
+    print(
+        f"\n2. Belgian block ({crg.u_range[1] - crg.u_range[0]:g} m, repeated), n_width {n_width}, "
+        f"{ticks} ticks per speed and side at 1 kHz, compiled road sampler: "
+        f"{'yes' if getattr(crg, 'kernel_spec', None) and _has_kernel(crg) else 'no (Python sections)'}"
+    )
+    print(
+        f"   per tick: wall time, and CPU time of this thread (load-proof; its clock read costs "
+        f"{_cpu_clock_cost():.1f} us, included)"
+    )
+    print(
+        f"   {'km/h':>6}{'v m':>6}{'median us':>11}{'p99 us':>9}{'max us':>9}{'CPU med':>9}{'CPU p99':>9}"
+        f"{'finite':>8}{'cam checks':>12}{'max |dZ| um':>13}"
+    )
     for kmh in speeds:
         for v in (0.8, -0.8):
             xs, ys, hd, t = drive(crg, crg.u_range[0] + 0.5, v, kmh / 3.6, ticks)
@@ -117,9 +126,11 @@ def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> 
                 gc.enable()
             cost /= 1e3
             cpu /= 1e3
-            print(f"   {kmh:>6g}{v:>6g}{np.median(cost):>11.1f}{np.percentile(cost, 99):>9.1f}{cost.max():>9.0f}"
-                  f"{np.median(cpu):>9.1f}{np.percentile(cpu, 99):>9.1f}"
-                  f"{finite / ticks:>8.3f}{checks:>12d}{worst * 1e6:>13.4f}")
+            print(
+                f"   {kmh:>6g}{v:>6g}{np.median(cost):>11.1f}{np.percentile(cost, 99):>9.1f}{cost.max():>9.0f}"
+                f"{np.median(cpu):>9.1f}{np.percentile(cpu, 99):>9.1f}"
+                f"{finite / ticks:>8.3f}{checks:>12d}{worst * 1e6:>13.4f}"
+            )
 
 
 def _cpu_clock_cost() -> float:
@@ -149,8 +160,10 @@ def main() -> None:
     ap.add_argument("--n-width", type=int, default=10)
     ap.add_argument("--quick", action="store_true", help="2,000 ticks per speed (a smoke run)")
     a = ap.parse_args()
-    print(f"# tandem cam per tick ({platform.processor() or platform.machine()}, python "
-          f"{platform.python_version()}, load {os.getloadavg()[0]:.1f})")
+    print(
+        f"# tandem cam per tick ({platform.processor() or platform.machine()}, python "
+        f"{platform.python_version()}, load {os.getloadavg()[0]:.1f})"
+    )
     cleat(a.quick)
     belgian(2000 if a.quick else a.ticks, a.speeds, a.check_every, a.n_width)
 

@@ -13,6 +13,7 @@
 
     .venv/bin/python benchmarks/bench_model.py [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,7 +54,9 @@ def main() -> None:
     print(f"{'algorithm':<12}{'median us':>12}{'p99 us':>12}")
     for name, c in (("reference", ref), ("fast", fast)):
         print(f"{name:<12}{np.median(c):>12.1f}{np.percentile(c, 99):>12.1f}")
-    print(f"{'ratio':<12}{np.median(ref) / np.median(fast):>11.0f}x{np.percentile(ref, 99) / np.percentile(fast, 99):>11.0f}x")
+    print(
+        f"{'ratio':<12}{np.median(ref) / np.median(fast):>11.0f}x{np.percentile(ref, 99) / np.percentile(fast, 99):>11.0f}x"
+    )
 
     m = Model(p, trapezoidal_cleat())
     xb = np.linspace(-0.5, 0.5, 200_001)
@@ -69,20 +72,37 @@ def main() -> None:
     for k in range(20):
         q = p.with_values(**{"cam.a_e": 0.40 + 0.002 * k, "cam.c_e": 1.45 + 0.01 * k})
         times.append(_timed(lambda: Model(q, road).simulate(xs, zs)))
-    print(f"one fit evaluation (new cam shape + {xs.size} poses): median {np.median(times) * 1e3:.2f} ms, "
-          f"max {np.max(times) * 1e3:.2f} ms")
+    print(
+        f"one fit evaluation (new cam shape + {xs.size} poses): median {np.median(times) * 1e3:.2f} ms, "
+        f"max {np.max(times) * 1e3:.2f} ms"
+    )
     effects_side_by_side(p, z, a.quick)
 
 
 EFFECTS = [  # (label, overrides on top of every effect off)
     ("symmetric", {}),
-    ("softening/global", {"softening.enabled": True, "softening.form": "nested", "softening.b": 0.05, "softening.c": 2.0}),
-    ("softening/rolling", {"softening.enabled": True, "softening.form": "nested", "softening.variant": "rolling",
-                           "softening.b": 0.05, "softening.c": 2.0}),
-    ("softening/strain_rolling", {"softening.enabled": True, "softening.variant": "strain_rolling",
-                                  "softening.b": 0.05, "softening.c": 2.0}),
-    ("softening/strain_global", {"softening.enabled": True, "softening.variant": "strain_global",
-                                 "softening.b": 0.05, "softening.c": 2.0}),
+    (
+        "softening/global",
+        {"softening.enabled": True, "softening.form": "nested", "softening.b": 0.05, "softening.c": 2.0},
+    ),
+    (
+        "softening/rolling",
+        {
+            "softening.enabled": True,
+            "softening.form": "nested",
+            "softening.variant": "rolling",
+            "softening.b": 0.05,
+            "softening.c": 2.0,
+        },
+    ),
+    (
+        "softening/strain_rolling",
+        {"softening.enabled": True, "softening.variant": "strain_rolling", "softening.b": 0.05, "softening.c": 2.0},
+    ),
+    (
+        "softening/strain_global",
+        {"softening.enabled": True, "softening.variant": "strain_global", "softening.b": 0.05, "softening.c": 2.0},
+    ),
     ("hysteresis/residual", {"hysteresis.enabled": True, "hysteresis.residual_deflection": 2e-4}),
     ("hysteresis/lead", {"hysteresis.enabled": True, "hysteresis.variant": "lead", "hysteresis.lead": 1e-3}),
     ("damping", {"damping.enabled": True, "damping.alpha": 0.02}),
@@ -102,11 +122,17 @@ def effects_side_by_side(p, z: float, quick: bool) -> None:
         q = base.with_values(**ovr)
         tick = float(np.median(per_tick(q, xt, z)))
         m = Model(q, road)
-        m.forces(plane, xs, ts, zs)                        # warm (caches the strain tables)
+        m.forces(plane, xs, ts, zs)  # warm (caches the strain tables)
         evals = []
         for k in range(3 if quick else 10):
-            key = next((k2 for k2 in ("softening.b", "hysteresis.residual_deflection", "hysteresis.lead",
-                                      "damping.alpha") if k2 in ovr), None)
+            key = next(
+                (
+                    k2
+                    for k2 in ("softening.b", "hysteresis.residual_deflection", "hysteresis.lead", "damping.alpha")
+                    if k2 in ovr
+                ),
+                None,
+            )
             qk = q.with_values(**{key: ovr[key] * (1.0 + 0.01 * k)}) if key else q
             m.set_params(qk)
             evals.append(_timed(lambda: m.forces(plane, xs, ts, zs)))

@@ -14,6 +14,7 @@ load average is printed with the results (other processes distort both figures).
     .venv/bin/python benchmarks/bench_node_latency.py [--seconds S] [--rate HZ]
         [--executor events|single_threaded|both]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,7 +56,7 @@ def thread_cpu_seconds(pid: int) -> dict[str, float]:
         try:
             with open(f"/proc/{pid}/task/{tid}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()
-        except OSError:         # the thread ended
+        except OSError:  # the thread ended
             continue
         out[tid] = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
     return out
@@ -76,9 +77,14 @@ def run(executor: str, seconds: float, rate: float, speed: float, params_file: P
 
         def delta(s, k):
             return int(values_of(s)[k]) - int(before[k])
+
         # Once idle, the node's drop count is exact: wait for processed + dropped == sent.
-        after = c.wait_diagnostics(lambda s: delta(s, "processed") + delta(s, "dropped_poses") >= x.size,
-                                   timeout=5.0, since_now=True, what="the node to account for every pose")
+        after = c.wait_diagnostics(
+            lambda s: delta(s, "processed") + delta(s, "dropped_poses") >= x.size,
+            timeout=5.0,
+            since_now=True,
+            what="the node to account for every pose",
+        )
     counts = {k: delta(after, k) for k in ("processed", "dropped_poses", "rejected_poses")}
     counts["cpu_us_per_pose"] = cpu / x.size * 1e6
     counts["main_us_per_pose"] = main / x.size * 1e6
@@ -90,8 +96,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=10.0, help="feed duration [s] (10)")
     ap.add_argument("--rate", type=float, default=1000.0, help="pose rate [Hz] (1000)")
     ap.add_argument("--speed", type=float, default=0.2, help="wheel speed [m/s] (0.2)")
-    ap.add_argument("--executor", choices=("events", "single_threaded", "both"), default="both",
-                    help="node.executor of the node under test (both: one run each)")
+    ap.add_argument(
+        "--executor",
+        choices=("events", "single_threaded", "both"),
+        default="both",
+        help="node.executor of the node under test (both: one run each)",
+    )
     ap.add_argument("--params", type=Path, default=ROOT / "config" / "tire_a.yaml")
     a = ap.parse_args(argv)
     kinds = ("events", "single_threaded") if a.executor == "both" else (a.executor,)
@@ -103,24 +113,58 @@ def main(argv: list[str] | None = None) -> int:
         last = last[~np.isnan(last)] * 1e3
         pct = (lambda q: float(np.percentile(lf, q))) if lf.size else (lambda q: float("nan"))
         lost_in = res.n - counts["processed"]
-        rows.append((kind, res.n, res.n / res.duration if res.duration else float("nan"), counts["processed"],
-                     lost_in, counts["dropped_poses"], res.dropped - lost_in, pct(50), pct(90), pct(99),
-                     float(lf.max()) if lf.size else float("nan"),
-                     float(np.median(last)) if last.size else float("nan"), counts["cpu_us_per_pose"],
-                     counts["main_us_per_pose"]))
+        rows.append(
+            (
+                kind,
+                res.n,
+                res.n / res.duration if res.duration else float("nan"),
+                counts["processed"],
+                lost_in,
+                counts["dropped_poses"],
+                res.dropped - lost_in,
+                pct(50),
+                pct(90),
+                pct(99),
+                float(lf.max()) if lf.size else float("nan"),
+                float(np.median(last)) if last.size else float("nan"),
+                counts["cpu_us_per_pose"],
+                counts["main_us_per_pose"],
+            )
+        )
     load = " ".join(f"{v:.2f}" for v in os.getloadavg())
-    print(f"node latency: {a.seconds:g} s of poses at {a.rate:g} Hz over loopback DDS (node in a subprocess); "
-          f"latency pose -> vertical_force [ms]; load average {load} ({os.cpu_count()} CPUs)")
-    head = ("executor", "sent", "rate Hz", "processed", "lost in", "node drop", "lost out", "median", "p90",
-            "p99", "max", "all 3 med", "node us/pose", "main us/pose")
+    print(
+        f"node latency: {a.seconds:g} s of poses at {a.rate:g} Hz over loopback DDS (node in a subprocess); "
+        f"latency pose -> vertical_force [ms]; load average {load} ({os.cpu_count()} CPUs)"
+    )
+    head = (
+        "executor",
+        "sent",
+        "rate Hz",
+        "processed",
+        "lost in",
+        "node drop",
+        "lost out",
+        "median",
+        "p90",
+        "p99",
+        "max",
+        "all 3 med",
+        "node us/pose",
+        "main us/pose",
+    )
     print("  ".join(f"{h:>15}" if i == 0 else f"{h:>9}" for i, h in enumerate(head)))
     for r in rows:
-        print(f"{r[0]:>15}  {r[1]:>9d}  {r[2]:>9.1f}  {r[3]:>9d}  {r[4]:>9d}  {r[5]:>9d}  {r[6]:>9d}  " +
-              "  ".join(f"{v:>9.3f}" for v in r[7:12]) + f"  {r[12]:>12.1f}  {r[13]:>12.1f}")
-    print("lost in: poses the node never processed (its wheel_center queue, depth 10, overflowed); node drop: "
-          "the node's own dropped_poses count (/diagnostics); lost out: processed poses with an output "
-          "missing at the feeder; node us/pose: the node process's CPU (utime+stime) per pose sent; main us/pose: that of its "
-          "main (executor) thread alone, the rest is Fast DDS's threads")
+        print(
+            f"{r[0]:>15}  {r[1]:>9d}  {r[2]:>9.1f}  {r[3]:>9d}  {r[4]:>9d}  {r[5]:>9d}  {r[6]:>9d}  "
+            + "  ".join(f"{v:>9.3f}" for v in r[7:12])
+            + f"  {r[12]:>12.1f}  {r[13]:>12.1f}"
+        )
+    print(
+        "lost in: poses the node never processed (its wheel_center queue, depth 10, overflowed); node drop: "
+        "the node's own dropped_poses count (/diagnostics); lost out: processed poses with an output "
+        "missing at the feeder; node us/pose: the node process's CPU (utime+stime) per pose sent; main us/pose: that of its "
+        "main (executor) thread alone, the rest is Fast DDS's threads"
+    )
     return 0
 
 

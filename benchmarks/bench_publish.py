@@ -32,6 +32,7 @@ callback.
     .venv/bin/python benchmarks/bench_publish.py [--n 2000] [--rounds 3] [--rate 1000]
         [--executor events|single_threaded] [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -77,8 +78,10 @@ def child_sub(domain: int) -> int:
     node = Node("bench_publish_sub", context=ctx)
     counts = dict.fromkeys(TOPICS, 0)
     for topic, typ in zip(TOPICS, TYPES):
+
         def cb(msg, topic=topic):
             counts[topic] += 1
+
         node.create_subscription(typ, topic, cb, OUTPUT_QOS)
     ex = make_executor("events", context=ctx)
     ex.add_node(node)
@@ -89,6 +92,7 @@ def child_sub(domain: int) -> int:
         for line in sys.stdin:
             requests.append(line)
         done.set()
+
     threading.Thread(target=read, daemon=True).start()
     print("ready", flush=True)
     while not done.is_set():
@@ -140,8 +144,13 @@ def child_pub(domain: int) -> int:
 
 def spawn(kind: str, domain: int) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(domain))
-    p = subprocess.Popen([sys.executable, __file__, "--child", kind, "--domain", str(domain)], env=env,
-                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, __file__, "--child", kind, "--domain", str(domain)],
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     line = p.stdout.readline().strip()
     if line != "ready":
         p.kill()
@@ -191,9 +200,11 @@ class PublishBench:
     def _encoded(self, i: int) -> tuple[bytes, bytes, bytes]:
         sec, nsec = self.stamps[i]
         v = self.vals[i]
-        return (cdr.encode_vertical_force(sec, nsec, FRAME, v[0]),
-                cdr.encode_enveloping_state(sec, nsec, FRAME, *v[:5]),
-                cdr.encode_effective_road_plane(sec, nsec, FRAME, *v[:16], (v[1],)))
+        return (
+            cdr.encode_vertical_force(sec, nsec, FRAME, v[0]),
+            cdr.encode_enveloping_state(sec, nsec, FRAME, *v[:5]),
+            cdr.encode_effective_road_plane(sec, nsec, FRAME, *v[:16], (v[1],)),
+        )
 
     def block(self, mode: str, paced: bool = True) -> tuple[list[int], int, int]:
         """n iterations of 3 publishes, paced or back to back: (thread ns per type, process ns, n)."""
@@ -234,10 +245,32 @@ class PublishBench:
                 t1 = thread_ns()
                 ps(enc_s(sec, nsec, fr, v[0], v[1], v[2], v[3], v[4]))
                 t2 = thread_ns()
-                pp(enc_p(sec, nsec, fr, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9],
-                         v[10], v[11], v[12], v[13], v[14], v[15], (v[1],)))
+                pp(
+                    enc_p(
+                        sec,
+                        nsec,
+                        fr,
+                        v[0],
+                        v[1],
+                        v[2],
+                        v[3],
+                        v[4],
+                        v[5],
+                        v[6],
+                        v[7],
+                        v[8],
+                        v[9],
+                        v[10],
+                        v[11],
+                        v[12],
+                        v[13],
+                        v[14],
+                        v[15],
+                        (v[1],),
+                    )
+                )
                 t3 = thread_ns()
-            else:   # "idle": the pacing loop alone (baseline for the process CPU)
+            else:  # "idle": the pacing loop alone (baseline for the process CPU)
                 if mode != "idle":
                     raise ValueError(mode)
                 t0 = t1 = t2 = t3 = thread_ns()
@@ -254,7 +287,7 @@ class PublishBench:
     def run(self, rounds: int, paced: bool) -> dict:
         modes = (*MODES, "idle") if paced else MODES
         tot = {m: [[0, 0, 0], 0, 0] for m in modes}
-        self.block("msg", paced)   # warm-up (first-time allocations, writer history fill)
+        self.block("msg", paced)  # warm-up (first-time allocations, writer history fill)
         for r in range(rounds):
             order = list(modes)
             if r % 2:
@@ -269,8 +302,10 @@ class PublishBench:
         res = {}
         for m in MODES:
             acc, cpu, n = tot[m]
-            res[m] = {"call_us": [max(a / n - self.overhead, 0.0) / 1e3 for a in acc],
-                      "pose_us": (cpu / n - idle_cpu) / 1e3}
+            res[m] = {
+                "call_us": [max(a / n - self.overhead, 0.0) / 1e3 for a in acc],
+                "pose_us": (cpu / n - idle_cpu) / 1e3,
+            }
         res["idle_pose_us"] = idle_cpu / 1e3
         return res
 
@@ -314,9 +349,9 @@ def bench_subscribe(ctx, node: Node, domain: int, n: int, rate: float, rounds: i
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
         idle_rate = (process_ns() - c0) / (time.monotonic() - w0)
-        tot = {k: [0, 0.0, 0] for k in got}     # cpu ns, wall s, received
-        for r in range(rounds + 1):             # round 0 = warm-up (discovery, first messages)
-            for kind in (("msg", "raw") if r % 2 == 0 else ("raw", "msg")):
+        tot = {k: [0, 0.0, 0] for k in got}  # cpu ns, wall s, received
+        for r in range(rounds + 1):  # round 0 = warm-up (discovery, first messages)
+            for kind in ("msg", "raw") if r % 2 == 0 else ("raw", "msg"):
                 before = got[kind]
                 cb_before = cb_ns[kind]
                 child.stdin.write(f"{POSE_TOPICS[kind]} {n} {rate}\n")
@@ -337,9 +372,12 @@ def bench_subscribe(ctx, node: Node, domain: int, n: int, rate: float, rounds: i
                     out.setdefault(f"cb_{kind}", 0)
                     out[f"cb_{kind}"] += cb_ns[kind] - cb_before
         for kind, (cpu, wall, k) in tot.items():
-            out[kind] = {"received": k, "sent": n * rounds,
-                         "pose_us": (cpu - idle_rate * wall) / max(k, 1) / 1e3,
-                         "cb_us": out.pop(f"cb_{kind}") / max(k, 1) / 1e3}
+            out[kind] = {
+                "received": k,
+                "sent": n * rounds,
+                "pose_us": (cpu - idle_rate * wall) / max(k, 1) / 1e3,
+                "cb_us": out.pop(f"cb_{kind}") / max(k, 1) / 1e3,
+            }
         out["idle_cpu_percent"] = idle_rate / 1e7
     finally:
         child.stdin.close()
@@ -372,9 +410,12 @@ def main(argv: list[str] | None = None) -> int:
     node = Node("bench_publish", context=ctx)
     try:
         pb = PublishBench(node, a.n, a.rate)
-        print(f"# rclpy publish(msg) vs publish(bytes); {a.n} iterations x {a.rounds} rounds per mode at "
-              f"{a.rate:g} Hz, 3 publishes per iteration, frame_id {FRAME!r}, domain {domain}, "
-              f"{os.cpu_count()} CPUs", flush=True)
+        print(
+            f"# rclpy publish(msg) vs publish(bytes); {a.n} iterations x {a.rounds} rounds per mode at "
+            f"{a.rate:g} Hz, 3 publishes per iteration, frame_id {FRAME!r}, domain {domain}, "
+            f"{os.cpu_count()} CPUs",
+            flush=True,
+        )
         results = {}
         for paced in (True, False):
             results[("no subscriber", paced)] = pb.run(a.rounds, paced)
@@ -400,39 +441,51 @@ def main(argv: list[str] | None = None) -> int:
         sent = a.n * (a.rounds * len(MODES) + 1)
         pacing = {True: f"paced {a.rate:g} Hz", False: "back to back"}
         print()
-        print("thread CPU per publish() call [us]                      publish(msg)  publish(bytes)  ratio"
-              "  encode+publish(bytes)  ratio")
+        print(
+            "thread CPU per publish() call [us]                      publish(msg)  publish(bytes)  ratio"
+            "  encode+publish(bytes)  ratio"
+        )
         for (cond, paced), res in results.items():
             for k, name in enumerate(("WrenchStamped", "EnvelopingState", "EffectiveRoadPlane", "sum of 3")):
                 if k < 3:
                     m, b, e = (res[x]["call_us"][k] for x in MODES)
                 else:
                     m, b, e = (sum(res[x]["call_us"]) for x in MODES)
-                print(f"  {cond:<29s} {pacing[paced]:<12s} {name:<18s} {m:8.1f}  {b:14.1f}  {ratio(b, m)}"
-                      f"  {e:21.1f}  {ratio(e, m)}")
-        print("  (paced: the first publish after each sleep also pays this VM's cold-cache-after-wake-up cost,"
-              " ~10-40 us, whatever its type)")
+                print(
+                    f"  {cond:<29s} {pacing[paced]:<12s} {name:<18s} {m:8.1f}  {b:14.1f}  {ratio(b, m)}"
+                    f"  {e:21.1f}  {ratio(e, m)}"
+                )
+        print(
+            "  (paced: the first publish after each sleep also pays this VM's cold-cache-after-wake-up cost,"
+            " ~10-40 us, whatever its type)"
+        )
         print()
-        print("process CPU per pose = 3 publishes, all threads [us]  msg (incl. fill)   bytes  ratio"
-              "  enc+bytes  ratio")
+        print("process CPU per pose = 3 publishes, all threads [us]  msg (incl. fill)   bytes  ratio  enc+bytes  ratio")
         for (cond, paced), res in results.items():
             m, b, e = (res[x]["pose_us"] for x in MODES)
             print(f"  {cond:<29s} {pacing[paced]:<22s} {m:15.1f} {b:8.1f}  {ratio(b, m)}  {e:9.1f}  {ratio(e, m)}")
         idle = [res["idle_pose_us"] for (c, paced), res in results.items() if paced]
-        print(f"  (paced rows: minus the pacing loop alone, {min(idle):.0f}-{max(idle):.0f} us of CPU per sleep/wake-up)")
+        print(
+            f"  (paced rows: minus the pacing loop alone, {min(idle):.0f}-{max(idle):.0f} us of CPU per sleep/wake-up)"
+        )
         back = {k: v - counts[True][k] for k, v in counts[False].items()}
-        print(f"  subscriber process received per topic, of {sent} sent: paced {counts[True]}; "
-              f"back to back {back} (KEEP_LAST 10: it cannot keep up with back-to-back)")
+        print(
+            f"  subscriber process received per topic, of {sent} sent: paced {counts[True]}; "
+            f"back to back {back} (KEEP_LAST 10: it cannot keep up with back-to-back)"
+        )
         print()
         sres = bench_subscribe(ctx, node, domain, a.n, a.rate, a.rounds, a.executor)
-        print(f"subscriber side: PoseStamped at {a.rate:g} Hz from another process, {a.executor} executor "
-              f"(idle spinning {sres['idle_cpu_percent']:.1f}% CPU subtracted)")
+        print(
+            f"subscriber side: PoseStamped at {a.rate:g} Hz from another process, {a.executor} executor "
+            f"(idle spinning {sres['idle_cpu_percent']:.1f}% CPU subtracted)"
+        )
         print("                                    msg callback   raw=True + cdr.decode  ratio")
         m, r = sres["msg"], sres["raw"]
         for label, key in (("process CPU per pose [us]  ", "pose_us"), ("thread CPU in callback [us]", "cb_us")):
             print(f"  {label}   {m[key]:14.1f}  {r[key]:21.1f}  {ratio(r[key], m[key])}")
-        print(f"  received / sent               {m['received']:>7d}/{m['sent']:<6d}  "
-              f"{r['received']:>14d}/{r['sent']:<6d}")
+        print(
+            f"  received / sent               {m['received']:>7d}/{m['sent']:<6d}  {r['received']:>14d}/{r['sent']:<6d}"
+        )
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

@@ -7,6 +7,7 @@
 
     .venv/bin/python benchmarks/bench_replay_fit.py [--poses N] [--skip-fit]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -45,8 +46,13 @@ def bench_replay(n: int) -> None:
     total = t3 - t0
     print(f"replay of {n} poses (bag in -> 4 outputs per pose -> bag out)")
     print(f"{'stage':<24}{'s':>8}{'poses/s':>14}")
-    for name, dt in (("read bag", t1 - t0), ("model (replay_run)", t2 - t1), ("write bag", t3 - t2),
-                     ("end to end", total), ("batch core alone", core)):
+    for name, dt in (
+        ("read bag", t1 - t0),
+        ("model (replay_run)", t2 - t1),
+        ("write bag", t3 - t2),
+        ("end to end", total),
+        ("batch core alone", core),
+    ):
         print(f"{name:<24}{dt:>8.3f}{n / dt:>14,.0f}")
     print(f"end to end / core: {total / core:.1f}x the core's time")
 
@@ -56,8 +62,9 @@ def bench_fit() -> None:
     road = trapezoidal_cleat()
     runs = [generate_run(truth, road, RunSpec(load, seed=i), f"a_{load}") for i, load in enumerate((3500, 5000, 6000))]
     b = load_params(ROOT / "config" / "tire_b.yaml")
-    start = truth.with_values(**{k: v for k, v in b.to_flat().items() if k.startswith("cam.")},
-                              **{"softening.enabled": False})
+    start = truth.with_values(
+        **{k: v for k, v in b.to_flat().items() if k.startswith("cam.")}, **{"softening.enabled": False}
+    )
     t0 = time.perf_counter()
     res = fit_tyre(runs, start, FitOptions(progress=False))
     total = time.perf_counter() - t0

@@ -29,6 +29,7 @@ the pace reached. The pace and the latency are measured here, not asserted in th
 has none late, which holds under any load).
 ``bench_dds_floor.py`` measures what a do-nothing echo gets over the same path.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -69,31 +70,65 @@ DEPLOYMENTS = {"two": "two processes", "composed": "composed"}
 
 def soak(out: Path, a: argparse.Namespace, composed: bool) -> dict[str, Any]:
     """One free-running soak and one lockstep run in one deployment; the figures as a dict."""
-    speed_kmh = 3.6 * a.rate * 1e-3            # 1 mm per step at the pace: simulated time = wall time
+    speed_kmh = 3.6 * a.rate * 1e-3  # 1 mm per step at the pace: simulated time = wall time
     road = cleat_road(speed_kmh / 3.6 * a.seconds + 1.0)
     tag = "composed" if composed else "two"
-    r = run_closed_loop(out, TIRE, RING, speed_kmh, mode="free_running", road=road, rate_hz=a.rate,
-                        duration=a.seconds, x_start=-0.5, quiet=True, rss_every=1.0, bag_name=f"soak_{tag}.mcap",
-                        node_args=(["-p", f"qos.wheel_center_depth:={a.node_depth}"] if a.node_depth else None),
-                        composed=composed)
+    r = run_closed_loop(
+        out,
+        TIRE,
+        RING,
+        speed_kmh,
+        mode="free_running",
+        road=road,
+        rate_hz=a.rate,
+        duration=a.seconds,
+        x_start=-0.5,
+        quiet=True,
+        rss_every=1.0,
+        bag_name=f"soak_{tag}.mcap",
+        node_args=(["-p", f"qos.wheel_center_depth:={a.node_depth}"] if a.node_depth else None),
+        composed=composed,
+    )
     lat = r.latency[np.isfinite(r.latency)] * 1e6
     lag = r.start_lag[np.isfinite(r.start_lag)] * 1e6
     rss = [v for v in r.node_rss_kb if v > 0]
     warm = rss[min(5, len(rss) - 1)] if rss else -1
-    ls = run_closed_loop(out, TIRE, RING, a.lockstep_speed, mode="lockstep", quiet=True,
-                         bag_name=f"lockstep_{tag}.mcap", final_diagnostics=False, composed=composed)
+    ls = run_closed_loop(
+        out,
+        TIRE,
+        RING,
+        a.lockstep_speed,
+        mode="lockstep",
+        quiet=True,
+        bag_name=f"lockstep_{tag}.mcap",
+        final_diagnostics=False,
+        composed=composed,
+    )
     d = r.stats.node_diagnostics
-    return {"composed": composed, "steps": len(r.t), "pace_reached_hz": r.rate_hz,
-            "late": r.late_count, "lost": r.lost_count, "behind": r.stats.behind, "overruns": r.stats.overruns,
-            "node_dropped": d.get("dropped_poses", "?"), "node_rejected": d.get("rejected_poses", "?"),
-            "latency_us": {p: float(np.percentile(lat, p)) if lat.size else math.nan for p in (50, 90, 99, 99.9)},
-            "latency_max_us": float(lat.max()) if lat.size else math.nan,
-            "start_lag_us": {p: float(np.percentile(lag, p)) if lag.size else math.nan for p in (50, 99, 99.9)},
-            "start_lag_max_us": float(lag.max()) if lag.size else math.nan,
-            "rss_kb": rss, "rss_warm_kb": warm,
-            "lockstep": {"speed_kmh": a.lockstep_speed, "steps": len(ls.t), "rate_hz": ls.rate_hz,
-                         "round_trip_p50_us": float(np.median(ls.latency) * 1e6),
-                         "round_trip_p99_us": float(np.percentile(ls.latency, 99) * 1e6)}}
+    return {
+        "composed": composed,
+        "steps": len(r.t),
+        "pace_reached_hz": r.rate_hz,
+        "late": r.late_count,
+        "lost": r.lost_count,
+        "behind": r.stats.behind,
+        "overruns": r.stats.overruns,
+        "node_dropped": d.get("dropped_poses", "?"),
+        "node_rejected": d.get("rejected_poses", "?"),
+        "latency_us": {p: float(np.percentile(lat, p)) if lat.size else math.nan for p in (50, 90, 99, 99.9)},
+        "latency_max_us": float(lat.max()) if lat.size else math.nan,
+        "start_lag_us": {p: float(np.percentile(lag, p)) if lag.size else math.nan for p in (50, 99, 99.9)},
+        "start_lag_max_us": float(lag.max()) if lag.size else math.nan,
+        "rss_kb": rss,
+        "rss_warm_kb": warm,
+        "lockstep": {
+            "speed_kmh": a.lockstep_speed,
+            "steps": len(ls.t),
+            "rate_hz": ls.rate_hz,
+            "round_trip_p50_us": float(np.median(ls.latency) * 1e6),
+            "round_trip_p99_us": float(np.percentile(ls.latency, 99) * 1e6),
+        },
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,20 +138,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lockstep-speed", type=float, default=20.0)
     ap.add_argument("--out", type=Path, default=None, help="keep the bags here (default: a temp dir)")
     ap.add_argument("--json", type=Path, default=None)
-    ap.add_argument("--node-depth", type=int, default=None,
-                    help="the node's qos.wheel_center_depth (default: the closed loop's for free running, 100)")
-    ap.add_argument("--deployment", choices=("two", "composed", "both"), default="both",
-                    help="node and peer in two processes, the node composed into the peer's process, "
-                         "or both side by side (default)")
+    ap.add_argument(
+        "--node-depth",
+        type=int,
+        default=None,
+        help="the node's qos.wheel_center_depth (default: the closed loop's for free running, 100)",
+    )
+    ap.add_argument(
+        "--deployment",
+        choices=("two", "composed", "both"),
+        default="both",
+        help="node and peer in two processes, the node composed into the peer's process, "
+        "or both side by side (default)",
+    )
     a = ap.parse_args(argv)
     tmp = tempfile.TemporaryDirectory(prefix="bench_soak_")
     out = a.out or Path(tmp.name)
     which = ["two", "composed"] if a.deployment == "both" else [a.deployment]
     res: dict[str, dict[str, Any]] = {}
     for key in which:
-        print(f"soak ({DEPLOYMENTS[key]}): free running at {a.rate:g} Hz for {a.seconds:g} s "
-              f"({3.6 * a.rate * 1e-3:g} km/h, 1 mm steps, a cleat every 2 m), then lockstep at "
-              f"{a.lockstep_speed:g} km/h; load average {os.getloadavg()[0]:.2f} ...", flush=True)
+        print(
+            f"soak ({DEPLOYMENTS[key]}): free running at {a.rate:g} Hz for {a.seconds:g} s "
+            f"({3.6 * a.rate * 1e-3:g} km/h, 1 mm steps, a cleat every 2 m), then lockstep at "
+            f"{a.lockstep_speed:g} km/h; load average {os.getloadavg()[0]:.2f} ...",
+            flush=True,
+        )
         res[key] = soak(out, a, key == "composed")
 
     def pct(d: Mapping[Any, float], keys: tuple[float, ...]) -> str:
@@ -127,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         if not rss:
             return "n/a"
         return f"{(rss[-1] - r['rss_warm_kb']) / 1024:+.2f}" + (" (whole process)" if r["composed"] else "")
+
     rows: list[tuple[str, Callable[[Mapping[str, Any]], str]]] = [
         ("free running: steps", lambda r: f"{r['steps']}"),
         ("  pace reached [steps/s]", lambda r: f"{r['pace_reached_hz']:.1f}"),
@@ -142,8 +189,10 @@ def main(argv: list[str] | None = None) -> int:
         ("  node RSS after 5 s [MB]", lambda r: f"{r['rss_warm_kb'] / 1024:.1f}"),
         ("  node RSS growth after [MB]", growth),
         ("lockstep: rate reached [steps/s]", lambda r: f"{r['lockstep']['rate_hz']:.0f}"),
-        ("  round trip p50 / p99 [us]",
-         lambda r: f"{r['lockstep']['round_trip_p50_us']:.0f} / {r['lockstep']['round_trip_p99_us']:.0f}"),
+        (
+            "  round trip p50 / p99 [us]",
+            lambda r: f"{r['lockstep']['round_trip_p50_us']:.0f} / {r['lockstep']['round_trip_p99_us']:.0f}",
+        ),
     ]
     w = max(len(k) for k, _ in rows)
     widths = {key: max(len(DEPLOYMENTS[key]), *(len(f(res[key])) for _, f in rows)) for key in which}

@@ -17,6 +17,7 @@ simulator needs; ``--all-topics`` subscribes to every output). Side by side in o
 
     .venv/bin/python benchmarks/bench_vehicle.py [--seconds 10] [--rates 250 500 750 1000]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -48,10 +49,17 @@ SPEED = 30.0 / 3.6
 def vehicle_yaml(path: Path) -> Path:
     lines = ["/**:", "  ros__parameters:", f"    vehicle.wheels: [{', '.join(WHEELS)}]"]
     for w in WHEELS:
-        lines += [f"    vehicle.{w}.params_file: {ROOT / 'config' / 'tire_a.yaml'}",
-                  f"    vehicle.{w}.n_width: 10", f"    vehicle.{w}.width: 0.195"]
-    lines += [f"    road.crg_file: {CRG}", "    road.crg_border_mode_u: repeat", "    qos.wheel_center_depth: 100",
-              "    node.diagnostics_period: 0.5"]
+        lines += [
+            f"    vehicle.{w}.params_file: {ROOT / 'config' / 'tire_a.yaml'}",
+            f"    vehicle.{w}.n_width: 10",
+            f"    vehicle.{w}.width: 0.195",
+        ]
+    lines += [
+        f"    road.crg_file: {CRG}",
+        "    road.crg_border_mode_u: repeat",
+        "    qos.wheel_center_depth: 100",
+        "    node.diagnostics_period: 0.5",
+    ]
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -77,7 +85,7 @@ class Path4:
             out[:, j, 0], out[:, j, 1] = xs, ys
             out[:, j, 2] = self.crg.height(xs, ys) + self.defl
             out[:, j, 3], out[:, j, 4] = np.sin(0.5 * hd), np.cos(0.5 * hd)
-            out[:, j, 5] = 1.0 + k * 1e-3       # stamps at 1 kHz steps whatever the pace
+            out[:, j, 5] = 1.0 + k * 1e-3  # stamps at 1 kHz steps whatever the pace
         return out
 
 
@@ -88,21 +96,28 @@ class Driver:
         self.node = rclpy.create_node("vehicle_bench", context=ctx)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.pubs = [self.node.create_publisher(PoseStamped, f"/{w}/wheel_center", qos) for w in WHEELS]
-        self.subs = [self.node.create_subscription(WrenchStamped, f"/{w}/contact_force", lambda m: None, qos, raw=True)
-                     for w in WHEELS]
+        self.subs = [
+            self.node.create_subscription(WrenchStamped, f"/{w}/contact_force", lambda m: None, qos, raw=True)
+            for w in WHEELS
+        ]
         self.extra = []
         if all_topics:
             from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
+
             for w in WHEELS:
-                for topic, typ in (("vertical_force", WrenchStamped), ("enveloping_state", EnvelopingState),
-                                   ("effective_road_plane", EffectiveRoadPlane)):
-                    self.extra.append(self.node.create_subscription(typ, f"/{w}/{topic}", lambda m: None, qos,
-                                                                    raw=True))
+                for topic, typ in (
+                    ("vertical_force", WrenchStamped),
+                    ("enveloping_state", EnvelopingState),
+                    ("effective_road_plane", EffectiveRoadPlane),
+                ):
+                    self.extra.append(
+                        self.node.create_subscription(typ, f"/{w}/{topic}", lambda m: None, qos, raw=True)
+                    )
         self.diag: dict[str, dict[str, str]] = {}
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 100)
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
-        self.next_k = 0          # steps continue across phases: stamps never go backwards
+        self.next_k = 0  # steps continue across phases: stamps never go backwards
 
     def steps(self, path: "Path4", n: int) -> np.ndarray:
         poses = path.poses(self.next_k, n)
@@ -154,14 +169,13 @@ def lockstep(driver: Driver, path: Path4, steps: int, serve=None) -> float:
         need = 4
         end = time.monotonic() + (30.0 if k == 0 else 5.0)
         while need:
-            need -= len(driver.take())      # straight from the readers (no executor: it would eat them)
+            need -= len(driver.take())  # straight from the readers (no executor: it would eat them)
             if time.monotonic() > end:
                 raise RuntimeError(f"no answer to step {k} in time")
     return steps / (time.perf_counter() - t0)
 
 
-def free_running(driver: Driver, path: Path4, rate: float, seconds: float,
-                 serve=None) -> tuple[float, float, float]:
+def free_running(driver: Driver, path: Path4, rate: float, seconds: float, serve=None) -> tuple[float, float, float]:
     """(late share, lost share, behind share) over `seconds` at `rate` Hz: late = answers taken
     after the next step began, lost = never taken (2 s of draining after the last step),
     behind = steps begun more than a period after their time (the loop could not keep pace)."""
@@ -201,35 +215,46 @@ def free_running(driver: Driver, path: Path4, rate: float, seconds: float,
 def two_process(args: argparse.Namespace, yaml: Path) -> None:
     domain = 1 + int.from_bytes(os.urandom(2), "little") % 200
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
-    host = subprocess.Popen([str(Path(sys.executable).with_name("tire_enveloping_vehicle")), "--ros-args",
-                             "--params-file", str(yaml)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    host = subprocess.Popen(
+        [str(Path(sys.executable).with_name("tire_enveloping_vehicle")), "--ros-args", "--params-file", str(yaml)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     driver = Driver(ctx, args.all_topics)
     try:
         end = time.monotonic() + 60
-        while (any(p.get_subscription_count() == 0 for p in driver.pubs)
-               or any(s.get_publisher_count() == 0 for s in driver.subs)) and time.monotonic() < end:
+        while (
+            any(p.get_subscription_count() == 0 for p in driver.pubs)
+            or any(s.get_publisher_count() == 0 for s in driver.subs)
+        ) and time.monotonic() < end:
             driver.ex.spin_once(timeout_sec=0.05)
         path = Path4(1000.0)
-        lockstep(driver, path, 200)                         # warm-up
+        lockstep(driver, path, 200)  # warm-up
         c0 = cpu_of(host.pid)
         rate_ls = lockstep(driver, path, args.lockstep_steps)
         cpu = (cpu_of(host.pid) - c0) / (4 * args.lockstep_steps)
         t_end = time.monotonic() + 2
         while time.monotonic() < t_end:
             driver.ex.spin_once(timeout_sec=0.05)
-        model = np.mean([float(d.get("model_time_s", "nan")) / max(1, int(d.get("processed", "1")))
-                         for d in driver.diag.values()])
-        print(f"two processes, lockstep: {rate_ls:,.0f} steps/s (4 wheels a step); host CPU per wheel-tick "
-              f"{cpu * 1e6:.0f} us (model {model * 1e6:.0f} us, ROS {(cpu - model) * 1e6:.0f} us)")
+        model = np.mean(
+            [float(d.get("model_time_s", "nan")) / max(1, int(d.get("processed", "1"))) for d in driver.diag.values()]
+        )
+        print(
+            f"two processes, lockstep: {rate_ls:,.0f} steps/s (4 wheels a step); host CPU per wheel-tick "
+            f"{cpu * 1e6:.0f} us (model {model * 1e6:.0f} us, ROS {(cpu - model) * 1e6:.0f} us)"
+        )
         best = 0.0
         for r in args.rates:
             late, lost, behind = free_running(driver, Path4(r), r, args.seconds)
             ok = lost == 0 and late <= 0.01 and behind <= 0.01
             best = max(best, r) if ok else best
-            print(f"two processes, free running {r:>6.0f} Hz: late {late * 100:6.2f} %, lost {lost * 100:6.2f} %, "
-                  f"steps begun late {behind * 100:6.2f} %{'' if ok else '  (over the limit)'}")
+            print(
+                f"two processes, free running {r:>6.0f} Hz: late {late * 100:6.2f} %, lost {lost * 100:6.2f} %, "
+                f"steps begun late {behind * 100:6.2f} %{'' if ok else '  (over the limit)'}"
+            )
         print(f"two processes: highest rate with 0 lost and <= 1 % late: {best:.0f} Hz")
     finally:
         driver.node.destroy_node()
@@ -240,6 +265,7 @@ def two_process(args: argparse.Namespace, yaml: Path) -> None:
 
 def composed(args: argparse.Namespace, yaml: Path) -> None:
     from tire_enveloping.ros.vehicle import VehicleHost
+
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=1 + int.from_bytes(os.urandom(2), "little") % 200)
     host = VehicleHost(context=ctx, cli_args=["--ros-args", "--params-file", str(yaml)], poses_by_executor=False)
@@ -248,6 +274,7 @@ def composed(args: argparse.Namespace, yaml: Path) -> None:
     def serve() -> None:
         for w in host.wheels:
             w.process_pending()
+
     try:
         path = Path4(1000.0)
         lockstep(driver, path, 200, serve)
@@ -256,11 +283,15 @@ def composed(args: argparse.Namespace, yaml: Path) -> None:
         rate = lockstep(driver, path, args.lockstep_steps, serve)
         cpu = (time.process_time() - c0) / (4 * args.lockstep_steps)
         model = (sum(w.health.model_time_s for w in host.wheels) - m0) / (4 * args.lockstep_steps)
-        print(f"composed, lockstep: {rate:,.0f} steps/s; process CPU per wheel-tick {cpu * 1e6:.0f} us "
-              f"(model {model * 1e6:.0f} us, the rest incl. the driver {(cpu - model) * 1e6:.0f} us)")
+        print(
+            f"composed, lockstep: {rate:,.0f} steps/s; process CPU per wheel-tick {cpu * 1e6:.0f} us "
+            f"(model {model * 1e6:.0f} us, the rest incl. the driver {(cpu - model) * 1e6:.0f} us)"
+        )
         late, lost, behind = free_running(driver, Path4(1000.0), 1000.0, args.seconds, serve)
-        print(f"composed, free running 1000 Hz: late {late * 100:.2f} %, lost {lost * 100:.2f} %, "
-              f"steps begun late {behind * 100:.2f} %")
+        print(
+            f"composed, free running 1000 Hz: late {late * 100:.2f} %, lost {lost * 100:.2f} %, "
+            f"steps begun late {behind * 100:.2f} %"
+        )
     finally:
         driver.node.destroy_node()
         host.destroy_node()
@@ -274,8 +305,10 @@ def main() -> None:
     ap.add_argument("--lockstep-steps", type=int, default=2000)
     ap.add_argument("--all-topics", action="store_true", help="also subscribe to every other output")
     a = ap.parse_args()
-    print(f"# vehicle host: 4 wheels x n_width 10 on the Belgian block (load {os.getloadavg()[0]:.1f}, "
-          f"{'all outputs' if a.all_topics else 'contact_force'} subscribed)")
+    print(
+        f"# vehicle host: 4 wheels x n_width 10 on the Belgian block (load {os.getloadavg()[0]:.1f}, "
+        f"{'all outputs' if a.all_topics else 'contact_force'} subscribed)"
+    )
     with tempfile.TemporaryDirectory() as d:
         yaml = vehicle_yaml(Path(d) / "vehicle.yaml")
         two_process(a, yaml)

@@ -1,4 +1,5 @@
 """Run every benchmark in this folder, one after the other (`make bench`)."""
+
 from __future__ import annotations
 
 import subprocess

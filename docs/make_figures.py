@@ -1,5 +1,6 @@
 """Figures of the README: `.venv/bin/python docs/make_figures.py` writes docs/crossing.png and
 docs/effects.png."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -42,15 +43,31 @@ def crossing_figure(out: Path) -> None:
 
 
 EFFECTS = [  # what each candidate term adds to the symmetric force, at a strength a diagnosis finds
-    ("softening/global (thesis E.1)", {"softening.enabled": True, "softening.form": "nested",
-                                       "softening.b": 0.3, "softening.c": 2.0}, "tab:blue", "-"),
-    ("softening/strain_rolling", {"softening.enabled": True, "softening.variant": "strain_rolling",
-                                  "softening.b": 0.1, "softening.c": 2.0}, "tab:orange", "-"),
-    ("softening/strain_global", {"softening.enabled": True, "softening.variant": "strain_global",
-                                 "softening.b": 0.02, "softening.c": 2.0}, "tab:red", "-"),
+    (
+        "softening/global (thesis E.1)",
+        {"softening.enabled": True, "softening.form": "nested", "softening.b": 0.3, "softening.c": 2.0},
+        "tab:blue",
+        "-",
+    ),
+    (
+        "softening/strain_rolling",
+        {"softening.enabled": True, "softening.variant": "strain_rolling", "softening.b": 0.1, "softening.c": 2.0},
+        "tab:orange",
+        "-",
+    ),
+    (
+        "softening/strain_global",
+        {"softening.enabled": True, "softening.variant": "strain_global", "softening.b": 0.02, "softening.c": 2.0},
+        "tab:red",
+        "-",
+    ),
     ("hysteresis/residual", {"hysteresis.enabled": True, "hysteresis.residual_deflection": 1e-4}, "tab:green", "-"),
-    ("hysteresis/lead (any speed)", {"hysteresis.enabled": True, "hysteresis.variant": "lead",
-                                     "hysteresis.lead": 1e-3}, "tab:purple", "-"),
+    (
+        "hysteresis/lead (any speed)",
+        {"hysteresis.enabled": True, "hysteresis.variant": "lead", "hysteresis.lead": 1e-3},
+        "tab:purple",
+        "-",
+    ),
     ("damping at 0.5 m/s", {"damping.enabled": True, "damping.alpha": 0.05}, "tab:brown", "--"),
 ]
 

@@ -16,6 +16,7 @@ Prints one line per group of modules that import each other (a shortest cycle th
 group, with the file and line of each import, and the group's other modules) and exits 1 when there is any, 0 when there is none, 2 on
 bad input.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -60,8 +61,9 @@ def modules_under(roots: Sequence[Path]) -> dict[str, Path]:
 
 
 def _is_type_checking(test: ast.expr) -> bool:
-    return ((isinstance(test, ast.Name) and test.id == "TYPE_CHECKING")
-            or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"))
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _imports(tree: ast.AST) -> Iterator[ast.Import | ast.ImportFrom]:
@@ -101,8 +103,7 @@ def import_edges(modules: dict[str, Path]) -> list[Edge]:
                 targets = [a.name for a in node.names]
             else:
                 base = _resolve(name, is_package, node.level, node.module)
-                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
-                           for a in node.names]
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
             for dst in dict.fromkeys(targets):
                 if dst in modules and dst != name:
                     edges.append(Edge(name, dst, path, node.lineno))
@@ -207,11 +208,13 @@ def find_cycles(roots: Sequence[Path]) -> list[Cycle]:
 
 def format_cycle(cycle: Cycle, base: Path) -> str:
     """``a -> b (a.py:3) -> a (b.py:7)``, and the other modules of the group if any."""
+
     def rel(p: Path) -> str:
         try:
             return str(p.resolve().relative_to(base.resolve()))
         except ValueError:
             return str(p)
+
     e = cycle.edges
     text = e[0].src + "".join(f" -> {x.dst} ({rel(x.path)}:{x.line})" for x in e)
     others = sorted(set(cycle.modules) - {x.src for x in e})
@@ -221,8 +224,12 @@ def format_cycle(cycle: Cycle, base: Path) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     here = Path(__file__).resolve().parent.parent
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("roots", nargs="*", type=Path, help="package directories or files "
-                    "(default: tire_enveloping/ of this repository)")
+    ap.add_argument(
+        "roots",
+        nargs="*",
+        type=Path,
+        help="package directories or files (default: tire_enveloping/ of this repository)",
+    )
     args = ap.parse_args(argv)
     roots = args.roots or [here / "tire_enveloping"]
     for r in roots:

@@ -1,5 +1,6 @@
 """Shared fixtures: the trapezoidal cleat of Fig. 2.5 and an isolated rclpy context.
 (Importable helpers: helpers.py, dds_helpers.py.)"""
+
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -23,6 +24,7 @@ def ctx() -> Iterator[Any]:
     import rclpy
 
     from tire_enveloping.ros.domain import random_domain_id
+
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=random_domain_id())
     try:

@@ -7,6 +7,7 @@ here is the plain C call: ``crgLoaderReadFile`` + ``crgDataSetModifiersApply``, 
 ``crgEvaluv2z`` / ``crgEvalxy2uv`` / ... on contact points, a fresh one per query where the
 C API's answer depends on a contact point's search history (xy -> uv).
 """
+
 from __future__ import annotations
 
 import ctypes as C
@@ -40,8 +41,11 @@ def build() -> Path:
             raise RuntimeError('gcc is needed to build the OpenCRG reference (third_party/opencrg-c-api)')
         CACHE.mkdir(parents=True, exist_ok=True)
         tmp = lib.with_name(f'{lib.name}.{os.getpid()}.tmp')
-        subprocess.run(['gcc', '-O2', '-shared', '-fPIC', '-I', str(SOURCES / 'inc'), *map(str, files),
-                        '-o', str(tmp), '-lm'], check=True, capture_output=True)
+        subprocess.run(
+            ['gcc', '-O2', '-shared', '-fPIC', '-I', str(SOURCES / 'inc'), *map(str, files), '-o', str(tmp), '-lm'],
+            check=True,
+            capture_output=True,
+        )
         os.replace(tmp, lib)
     return lib
 
@@ -71,7 +75,7 @@ class RefApi:
             getattr(L, name).argtypes = [C.c_int, d, d]
         L.crgContactPointOptionSetInt.argtypes = [C.c_int, C.c_uint, C.c_int]
         L.crgContactPointOptionSetDouble.argtypes = [C.c_int, C.c_uint, C.c_double]
-        L.crgMsgSetLevel(0)       # fatal messages only: keep the test output clean
+        L.crgMsgSetLevel(0)  # fatal messages only: keep the test output clean
 
     def load(self, path: Path, *, cwd: Path | None = None) -> RefDataSet | None:
         """Load and apply the modifiers; None when the C API refuses the file. Relative file
@@ -91,14 +95,19 @@ class RefDataSet:
     def __init__(self, api: RefApi, ds: int, **options: object) -> None:
         self.api, self.ds, self.options = api, ds, options
 
-    def with_options(self, *, border_u: str | None = None, border_v: str | None = None,
-                     offset_u: float | None = None, offset_v: float | None = None) -> RefDataSet:
-        return RefDataSet(self.api, self.ds, border_u=border_u, border_v=border_v,
-                          offset_u=offset_u, offset_v=offset_v)
+    def with_options(
+        self,
+        *,
+        border_u: str | None = None,
+        border_v: str | None = None,
+        offset_u: float | None = None,
+        offset_v: float | None = None,
+    ) -> RefDataSet:
+        return RefDataSet(self.api, self.ds, border_u=border_u, border_v=border_v, offset_u=offset_u, offset_v=offset_v)
 
     def _pair(self, fn: object) -> tuple[float, float]:
         a, b = C.c_double(), C.c_double()
-        fn(self.ds, C.byref(a), C.byref(b))    # type: ignore[operator]
+        fn(self.ds, C.byref(a), C.byref(b))  # type: ignore[operator]
         return a.value, b.value
 
     def u_range(self) -> tuple[float, float]:

@@ -12,6 +12,7 @@ and c + 1, and in it v is the signed distance from the chord P_c P_{c+1} and u =
 T_k / (h . T_k) and, inside cell c, v(s) is linear: the crossings of the long sections are
 closed-form too. The heights at the crossings come from the C API's uv -> z.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,8 +30,8 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
-_TWIN = 1e-7      # [m] half width of the step put at a height jump
-_NODUP = 1e-9     # [m] breakpoints closer than this are one (as the kernels)
+_TWIN = 1e-7  # [m] half width of the step put at a height jump
+_NODUP = 1e-9  # [m] breakpoints closer than this are one (as the kernels)
 _REPEAT, _REFLECT = pycrg.BORDER_MODE_REPEAT, pycrg.BORDER_MODE_REFLECT
 _JUMPY = (pycrg.BORDER_MODE_NONE, pycrg.BORDER_MODE_EX_ZERO)
 
@@ -38,8 +39,17 @@ _JUMPY = (pycrg.BORDER_MODE_NONE, pycrg.BORDER_MODE_EX_ZERO)
 class RefGeometry:
     """The reference line as the C API maps (x, y) <-> (u, v), as flat numpy arrays."""
 
-    def __init__(self, x: FloatArray, y: FloatArray, phi_first: float, phi_last: float,
-                 u_first: float, u_last: float, du: float, closed: bool) -> None:
+    def __init__(
+        self,
+        x: FloatArray,
+        y: FloatArray,
+        phi_first: float,
+        phi_last: float,
+        u_first: float,
+        u_last: float,
+        du: float,
+        closed: bool,
+    ) -> None:
         n = self.n = int(x.size)
         self.u_first, self.u_last, self.du, self.closed = u_first, u_last, du, closed
         self.px, self.py = np.array(x, float), np.array(y, float)
@@ -50,7 +60,7 @@ class RefGeometry:
         self.clen = np.hypot(cx, cy)
         self.cx, self.cy = cx, cy
         self.ex, self.ey = cx / self.clen, cy / self.clen
-        self.pt = self.px * self.tx + self.py * self.ty          # P_k . T_k
+        self.pt = self.px * self.tx + self.py * self.ty  # P_k . T_k
         self.ce = self.ex * self.py[:-1] - self.ey * self.px[:-1]  # e_c x P_c
         self.heading = np.arctan2(cy, cx)
         i0, i3 = np.maximum(i - 1, 0), np.minimum(i + 2, n - 1)
@@ -61,7 +71,7 @@ class RefGeometry:
         self.cf, self.sf = math.cos(phi_first), math.sin(phi_first)
         self.cl, self.sl = math.cos(phi_last), math.sin(phi_last)
         self.phi_first, self.phi_last = phi_first, phi_last
-        scan, i = [], 0                 # the nodes a fresh contact point compares (size_t steps)
+        scan, i = [], 0  # the nodes a fresh contact point compares (size_t steps)
         while i < n:
             scan.append(i)
             if n >= 10 and i < n - 10:
@@ -87,7 +97,7 @@ class RefGeometry:
         if not (math.isfinite(x) and math.isfinite(y)):
             return None
         n, px, py, tx, ty = self.n, self.px, self.py, self.tx, self.ty
-        c = max(self.start_node(x, y), 1) - 1         # the C API's indexMin - 1
+        c = max(self.start_node(x, y), 1) - 1  # the C API's indexMin - 1
         while c < n - 2 and (x - px[c + 1]) * tx[c + 1] + (y - py[c + 1]) * ty[c + 1] > 0.0:
             c += 1
         while c > 0 and (x - px[c]) * tx[c] + (y - py[c]) * ty[c] < 0.0:
@@ -136,13 +146,13 @@ class RefGeometry:
             cx, cy = float(self.cx[c]), float(self.cy[c])
             v = (cx * yyy1 - cy * xxx1) / float(self.clen[c])
             ta = (xxx1 * float(self.ax[c]) + yyy1 * float(self.ay[c])) / float(self.da[c])
-            tb = (float(self.bx[c]) * (float(self.px[c + 1]) - x)
-                  + float(self.by[c]) * (float(self.py[c + 1]) - y)) / float(self.db[c])
+            tb = (
+                float(self.bx[c]) * (float(self.px[c + 1]) - x) + float(self.by[c]) * (float(self.py[c + 1]) - y)
+            ) / float(self.db[c])
             u = c * self.du + ta / (ta + tb) * self.du + self.u_first
             if not ((c == 0 and u < self.u_first) or (c == n - 2 and u > self.u_last)):
                 return u, v
-        base, u0, cs, sn = ((0, self.u_first, self.cf, self.sf) if c <= 0 else
-                            (n - 1, self.u_last, self.cl, self.sl))
+        base, u0, cs, sn = (0, self.u_first, self.cf, self.sf) if c <= 0 else (n - 1, self.u_last, self.cl, self.sl)
         dx, dy = x - float(self.px[base]), y - float(self.py[base])
         return u0 + dx * cs + dy * sn, dy * cs - dx * sn
 
@@ -160,8 +170,10 @@ class RefGeometry:
             return u, v
         before = (c < 0) | ((c == 0) & (u < self.u_first))
         after = (c > n - 2) | ((c == n - 2) & (u > self.u_last))
-        for mask, base, u0, cs, sn in ((before, 0, self.u_first, self.cf, self.sf),
-                                       (after, n - 1, self.u_last, self.cl, self.sl)):
+        for mask, base, u0, cs, sn in (
+            (before, 0, self.u_first, self.cf, self.sf),
+            (after, n - 1, self.u_last, self.cl, self.sl),
+        ):
             if mask.any():
                 dx, dy = X[mask] - self.px[base], Y[mask] - self.py[base]
                 u[mask] = u0 + dx * cs + dy * sn
@@ -180,7 +192,7 @@ def _vlines(road: CrgSurface, lo: float, hi: float) -> FloatArray:
     or reflects the data."""
     V = road._vnodes
     mode = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_V]
-    c0, c1 = _core_v(road)                       # the C API's core v range: empty, no images
+    c0, c1 = _core_v(road)  # the C API's core v range: empty, no images
     if mode not in (_REPEAT, _REFLECT) or not c1 > c0 or (lo >= road.v_first and hi <= road.v_last):
         return V
     W = road.v_last - road.v_first
@@ -209,13 +221,14 @@ def v_jumps(road: CrgSurface, vj: FloatArray) -> npt.NDArray[np.bool_] | None:
         W = road.v_last - road.v_first
         return np.abs(np.remainder(vj - road.v_first + 0.5 * W, W) - 0.5 * W) < 1e-9
     if mode in _JUMPY or (road._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0) != 0.0:
-        v0, v1 = _core_v(road)                    # the C API's core v range
+        v0, v1 = _core_v(road)  # the C API's core v range
         return (np.abs(vj - v0) < 1e-9) | (np.abs(vj - v1) < 1e-9)
     return None
 
 
-def _sampled(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-             s_hi: float) -> tuple[FloatArray, FloatArray]:
+def _sampled(
+    road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+) -> tuple[FloatArray, FloatArray]:
     s = np.linspace(s_lo, s_hi, max(2, math.ceil((s_hi - s_lo) / road.resolution) + 1))
     return s, road.height(x0 + s * hx, y0 + s * hy)
 
@@ -228,8 +241,9 @@ def _span(k0: int, count: int, step: int, hi: int) -> slice | None:
     return slice(k0, last + 1) if step > 0 else slice(k0, (last - 1) if last > 0 else None, -1)
 
 
-def _node_run(geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: float,
-              s_lo: float, s_hi: float) -> tuple[IntArray, FloatArray, int] | None:
+def _node_run(
+    geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+) -> tuple[IntArray, FloatArray, int] | None:
     """Node lines crossed in (s_lo, s_hi) from cell c0 on: indices, s, direction (+1 forward,
     -1 backward, 0 none); None when they do not form one monotone run (a non-unique region)."""
     Px, Py, Tx, Ty = geo.nodes(np.array([c0 + 1, c0], dtype=np.intp))
@@ -247,7 +261,7 @@ def _node_run(geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: fl
     m = int(1.25 * (s_hi - s_lo) / geo.du) + 8
     while True:
         sl = _span(k0, m, direction, geo.n - 1)
-        if sl is not None:                  # real nodes only: views, no gathers
+        if sl is not None:  # real nodes only: views, no gathers
             Tx, Ty, PT = geo.tx[sl], geo.ty[sl], geo.pt[sl]
         else:
             Px, Py, Tx, Ty = geo.nodes(k0 + direction * np.arange(m, dtype=np.intp))
@@ -263,8 +277,11 @@ def _node_run(geo: RefGeometry, c0: int, x0: float, y0: float, hx: float, hy: fl
     if not beyond[stop]:
         stop = m
     sk = s_all[:stop]
-    ok = stop == 0 or (sk[0] >= s_lo - 1e-9 and (stop == 1 or bool((sk[1:] - sk[:-1]).min() > 0.0))
-                       and bool((hT[:stop].min() > 0.0) if direction > 0 else (hT[:stop].max() < 0.0)))
+    ok = stop == 0 or (
+        sk[0] >= s_lo - 1e-9
+        and (stop == 1 or bool((sk[1:] - sk[:-1]).min() > 0.0))
+        and bool((hT[:stop].min() > 0.0) if direction > 0 else (hT[:stop].max() < 0.0))
+    )
     ks = k0 + direction * np.arange(stop, dtype=np.intp)
     if ok and geo.closed and stop:
         ok = min(ks[0], ks[-1]) >= 1 and max(ks[0], ks[-1]) <= geo.n - 2
@@ -276,14 +293,14 @@ def geometry(road: CrgSurface) -> RefGeometry:
     geo = getattr(road, '_ref_geo', None)
     if geo is None:
         g = road._ds.grid()
-        geo = RefGeometry(g.x, g.y, float(g.phi[0]), float(g.phi[-1]), road.u_first, road.u_last,
-                          road.du, road.closed)
+        geo = RefGeometry(g.x, g.y, float(g.phi[0]), float(g.phi[-1]), road.u_first, road.u_last, road.du, road.closed)
         road._ref_geo = geo
     return geo
 
 
-def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-            s_hi: float) -> tuple[FloatArray, FloatArray]:
+def section(
+    road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+) -> tuple[FloatArray, FloatArray]:
     """The reference section: as :meth:`CrgSurface.section`."""
     if not s_hi >= s_lo:
         raise ValueError(f'section: s_hi ({s_hi}) must be >= s_lo ({s_lo})')
@@ -295,7 +312,7 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
     ks, sk, direction = run
     n, du = geo.n, geo.du
     step = direction or 1
-    segs = c0 + step * np.arange(ks.size + 1, dtype=np.intp)      # the cells passed, in order
+    segs = c0 + step * np.arange(ks.size + 1, dtype=np.intp)  # the cells passed, in order
     bounds = np.concatenate([[s_lo], sk, [s_hi]])
     # -- v(s) = v0 + s g in each cell; the long sections crossed there
     sl = _span(c0, segs.size, step, n - 2)
@@ -316,10 +333,10 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
     u_hi, v_hi = geo.uv1(int(segs[-1]), x0 + s_hi * hx, y0 + s_hi * hy)
     parts_s = [np.array([s_lo]), sk]
     parts_u = [np.array([u_lo]), geo.u_first + ks * du]
-    parts_v = [np.array([v_lo]), vb[:-1]]     # v at a node line: the end of the cell before it
+    parts_v = [np.array([v_lo]), vb[:-1]]  # v at a node line: the end of the cell before it
     mode_u = road._opts_int[pycrg.CP_OPTION_BORDER_MODE_U]
     if ks.size and mode_u not in (_REPEAT, _REFLECT) and (min(ks[0], ks[-1]) < 0 or max(ks[0], ks[-1]) > n - 1):
-        keep = (ks >= 0) & (ks <= n - 1)       # virtual node lines matter only where u repeats
+        keep = (ks >= 0) & (ks <= n - 1)  # virtual node lines matter only where u repeats
         parts_s[1], parts_u[1], parts_v[1] = sk[keep], parts_u[1][keep], parts_v[1][keep]
     vj = np.empty(0)
     if total:
@@ -328,16 +345,15 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
         s_v = (vj - v0[rep]) / g[rep]
         seg_v = segs[rep]
         parts_s.append(s_v)
-        if total <= 8:                       # the usual few: cheaper one by one
-            parts_u.append(np.array([geo.uv1(int(c), x0 + q * hx, y0 + q * hy)[0]
-                                     for c, q in zip(seg_v, s_v)]))
+        if total <= 8:  # the usual few: cheaper one by one
+            parts_u.append(np.array([geo.uv1(int(c), x0 + q * hx, y0 + q * hy)[0] for c, q in zip(seg_v, s_v)]))
         else:
             parts_u.append(geo.uv(seg_v, x0 + s_v * hx, y0 + s_v * hy)[0])
         parts_v.append(vj)
     # -- height jumps (repeat seams, ex_zero/none borders, border offsets): a point either
     #    side, so that the step is 2 _TWIN wide
     jump = u_jumps(road, ks) if ks.size else None
-    if jump is not None and jump.any():             # the twins replace the crossing itself
+    if jump is not None and jump.any():  # the twins replace the crossing itself
         kept = np.isin(parts_s[1], sk[jump], invert=True)
         parts_s[1], parts_u[1], parts_v[1] = parts_s[1][kept], parts_u[1][kept], parts_v[1][kept]
         st = np.concatenate([sk[jump] - _TWIN, sk[jump] + _TWIN])
@@ -355,7 +371,7 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
     s = np.concatenate(parts_s)
     u = np.concatenate(parts_u)
     v = np.concatenate(parts_v)
-    if len(parts_s) > 3:                     # crossings of long sections / twins: sort
+    if len(parts_s) > 3:  # crossings of long sections / twins: sort
         order = np.argsort(s, kind='stable')
         s, u, v = s[order], u[order], v[order]
         inside = (s >= s_lo) & (s <= s_hi)
@@ -364,7 +380,7 @@ def section(road: CrgSurface, x0: float, y0: float, hx: float, hy: float, s_lo: 
     gap = s[1:] - s[:-1]
     if s.size > 1 and gap.min() <= _NODUP:
         keep_pt = np.concatenate([[True], gap > _NODUP])
-        if not keep_pt[-1]:                  # keep s_hi's own entry, drop the one before it
+        if not keep_pt[-1]:  # keep s_hi's own entry, drop the one before it
             keep_pt[-1] = True
             j = int(np.flatnonzero(keep_pt[:-1])[-1])
             if j > 0:

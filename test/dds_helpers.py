@@ -1,5 +1,6 @@
 """DDS helpers shared by the DDS tests: spinning until a condition holds, unique topic names.
 (The isolated rclpy context on a random domain id is conftest.py's ``ctx`` fixture.)"""
+
 from __future__ import annotations
 
 import time

@@ -1,6 +1,7 @@
 """Helpers the tests import (``from helpers import ...``): the repository's paths, the
 thesis' per-load parameter sets and the wheel-centre positions of a cleat crossing.
 Fixtures live in conftest.py; the DDS helpers in dds_helpers.py."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -4,6 +4,7 @@ Bags "written by another tool" come from rosbags' Writer, from mcap + mcap-ros2-
 from the bare mcap Writer with raw CDR, so the reader is not only tested against its own
 writer.
 """
+
 from __future__ import annotations
 
 import os
@@ -52,8 +53,13 @@ def make_run(n: int = 400, *, t0: float = 1.0, dt: float = 1e-3, speed: float = 
     rng = np.random.default_rng(n)
     t = t0 + dt * np.arange(n)
     x = -0.3 + speed * (t - t0)
-    return {'x': x, 'z': 0.28 + 1e-3 * rng.standard_normal(n), 't': t,
-            'fz': 4400.0 + 50.0 * rng.standard_normal(n), 'profile': PROFILE}
+    return {
+        'x': x,
+        'z': 0.28 + 1e-3 * rng.standard_normal(n),
+        't': t,
+        'fz': 4400.0 + 50.0 * rng.standard_normal(n),
+        'profile': PROFILE,
+    }
 
 
 def assert_same_run(run: Run, ref: dict) -> None:
@@ -72,19 +78,23 @@ def store():
 
 
 def pose_msg(stamp_ns: int, x: float, z: float, frame_id: str = 'road'):
-    return bagmod.build_msg(store(), POSE_STAMPED, {
-        'header': _header(stamp_ns, frame_id),
-        'pose': {'position': {'x': x, 'z': z}}})
+    return bagmod.build_msg(
+        store(), POSE_STAMPED, {'header': _header(stamp_ns, frame_id), 'pose': {'position': {'x': x, 'z': z}}}
+    )
 
 
 def force_msg(stamp_ns: int, fz: float, frame_id: str = 'road'):
-    return bagmod.build_msg(store(), WRENCH_STAMPED, {
-        'header': _header(stamp_ns, frame_id), 'wrench': {'force': {'z': fz}}})
+    return bagmod.build_msg(
+        store(), WRENCH_STAMPED, {'header': _header(stamp_ns, frame_id), 'wrench': {'force': {'z': fz}}}
+    )
 
 
 def profile_msg(stamp_ns: int, x=PROFILE[0], z=PROFILE[1]):
-    return bagmod.build_msg(store(), ROAD_PROFILE_TYPE, {
-        'header': _header(stamp_ns, 'road'), 'x': np.asarray(x, float), 'z': np.asarray(z, float)})
+    return bagmod.build_msg(
+        store(),
+        ROAD_PROFILE_TYPE,
+        {'header': _header(stamp_ns, 'road'), 'x': np.asarray(x, float), 'z': np.asarray(z, float)},
+    )
 
 
 def _header(stamp_ns: int, frame_id: str) -> dict:
@@ -92,14 +102,14 @@ def _header(stamp_ns: int, frame_id: str) -> dict:
     return {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': frame_id}
 
 
-def measurement_messages(ref: dict, *, pose_topic=WHEEL_CENTER, force_topic=MEASURED_FORCE,
-                         profile_topic=ROAD_PROFILE, force_stamps=None):
+def measurement_messages(
+    ref: dict, *, pose_topic=WHEEL_CENTER, force_topic=MEASURED_FORCE, profile_topic=ROAD_PROFILE, force_stamps=None
+):
     """(topic, log_time, rosbags message) of a measurement, time-ordered."""
     stamps = seconds_to_ns(ref['t'])
     fstamps = stamps if force_stamps is None else force_stamps
     out = [(profile_topic, int(stamps[0]), profile_msg(int(stamps[0])))]
-    out += [(pose_topic, int(s), pose_msg(int(s), float(x), float(z)))
-            for s, x, z in zip(stamps, ref['x'], ref['z'])]
+    out += [(pose_topic, int(s), pose_msg(int(s), float(x), float(z))) for s, x, z in zip(stamps, ref['x'], ref['z'])]
     if force_topic is not None:
         out += [(force_topic, int(s), force_msg(int(s), float(f))) for s, f in zip(fstamps, ref['fz'])]
     return sorted(out, key=lambda m: m[1])
@@ -130,7 +140,8 @@ def write_with_mcap(path: Path, messages, *, use_chunking: bool = True) -> Path:
             msgtype = msg.__msgtype__
             if msgtype not in schemas:
                 schemas[msgtype] = writer.register_schema(
-                    msgtype, 'ros2msg', store().generate_msgdef(msgtype, ros_version=2)[0].encode())
+                    msgtype, 'ros2msg', store().generate_msgdef(msgtype, ros_version=2)[0].encode()
+                )
             if topic not in channels:
                 channels[topic] = writer.register_channel(topic, 'cdr', schemas[msgtype])
             writer.add_message(channels[topic], log_time, store().serialize_cdr(msg, msgtype), log_time)
@@ -157,14 +168,13 @@ def test_round_trip_is_exact_in_both_layouts(tmp_path, name, layout):
     path = write_run(tmp_path / name, ref, layout=layout)
     assert path.is_dir() == (layout == 'rosbag2')
     with warnings.catch_warnings():
-        warnings.simplefilter('error', BagWarning)   # a clean bag gives no warning at all
+        warnings.simplefilter('error', BagWarning)  # a clean bag gives no warning at all
         run = read_run(path)
     assert_same_run(run, ref)
     assert run.name == Path(name).stem
     assert run.source == path
     assert run.warnings == [] and not run.truncated
-    assert run.topics == {'wheel_center': WHEEL_CENTER, 'road_profile': ROAD_PROFILE,
-                          'measured_force': MEASURED_FORCE}
+    assert run.topics == {'wheel_center': WHEEL_CENTER, 'road_profile': ROAD_PROFILE, 'measured_force': MEASURED_FORCE}
 
 
 @pytest.mark.parametrize('layout', ['rosbag2', 'mcap'])
@@ -178,8 +188,11 @@ def test_written_bags_are_read_by_rosbags_and_by_mcap_with_crc_checks(tmp_path, 
     path = write_run(tmp_path / ('b.mcap' if layout == 'mcap' else 'b'), ref, layout=layout)
     with AnyReader([path], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-        xs = [reader.deserialize(raw, c.msgtype).pose.position.x
-              for c, _t, raw in reader.messages() if c.topic == WHEEL_CENTER]
+        xs = [
+            reader.deserialize(raw, c.msgtype).pose.position.x
+            for c, _t, raw in reader.messages()
+            if c.topic == WHEEL_CENTER
+        ]
     assert counts == {ROAD_PROFILE: 1, WHEEL_CENTER: 300, MEASURED_FORCE: 300}
     assert np.array_equal(xs, ref['x'])
     mcap_file = path if layout == 'mcap' else path / 'b_0.mcap'
@@ -187,12 +200,12 @@ def test_written_bags_are_read_by_rosbags_and_by_mcap_with_crc_checks(tmp_path, 
         reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         assert summary.statistics.message_count == 601
-        fz = [m.wrench.force.z for _s, ch, _r, m in reader.iter_decoded_messages()
-              if ch.topic == MEASURED_FORCE]
+        fz = [m.wrench.force.z for _s, ch, _r, m in reader.iter_decoded_messages() if ch.topic == MEASURED_FORCE]
     assert np.array_equal(fz, ref['fz'])
     if layout == 'rosbag2':
         from rosbags.rosbag2 import Reader
-        with Reader(path) as reader:   # rosbags parses our metadata.yaml
+
+        with Reader(path) as reader:  # rosbags parses our metadata.yaml
             assert reader.message_count == 601
             assert {c.topic for c in reader.connections} == {ROAD_PROFILE, WHEEL_CENTER, MEASURED_FORCE}
 
@@ -230,12 +243,11 @@ def test_metadata_yaml_path_and_split_rosbag2_directory_are_read(tmp_path):
     split.mkdir()
     for i in (0, 1):
         (tmp_path / f'p{i}.mcap').rename(split / f'split_{i}.mcap')
-    meta = (whole / 'metadata.yaml').read_text().replace(
-        '  - whole_0.mcap', '  - split_0.mcap\n  - split_1.mcap')
+    meta = (whole / 'metadata.yaml').read_text().replace('  - whole_0.mcap', '  - split_0.mcap\n  - split_1.mcap')
     (split / 'metadata.yaml').write_text(meta)
     run = read_run(split)
     assert np.array_equal(run.x, ref['x']) and np.array_equal(run.fz, ref['fz'])
-    assert len(run.profiles) == 2   # each file carries one
+    assert len(run.profiles) == 2  # each file carries one
 
 
 def test_replay_outputs_written_as_series_decode_with_rosbags(tmp_path):
@@ -245,13 +257,32 @@ def test_replay_outputs_written_as_series_decode_with_rosbags(tmp_path):
     n = 500
     stamps = seconds_to_ns(2.0 + 1e-3 * np.arange(n))
     v = np.random.default_rng(3).standard_normal((9, n))
-    plane = dict(zip(['x', 'height', 'slope', 'curvature', 'deflection', 'contact_half_length',
-                      'tandem_base', 'front_cam_z', 'rear_cam_z'], v))
+    plane = dict(
+        zip(
+            [
+                'x',
+                'height',
+                'slope',
+                'curvature',
+                'deflection',
+                'contact_half_length',
+                'tandem_base',
+                'front_cam_z',
+                'rear_cam_z',
+            ],
+            v,
+        )
+    )
     state = dict(zip(['fz', 'fz_symmetric', 'stiffness', 'cycle_count', 'stiffness_scale'], v[:5]))
-    with BagWriter(tmp_path / 'out', chunk_size=8192) as w:   # many chunks
-        w.write_series(stamps, {EFFECTIVE_ROAD_PLANE: (EFFECTIVE_ROAD_PLANE_TYPE, plane),
-                                VERTICAL_FORCE: (WRENCH_STAMPED, {'wrench.force.z': v[0]}),
-                                ENVELOPING_STATE: (ENVELOPING_STATE_TYPE, state)})
+    with BagWriter(tmp_path / 'out', chunk_size=8192) as w:  # many chunks
+        w.write_series(
+            stamps,
+            {
+                EFFECTIVE_ROAD_PLANE: (EFFECTIVE_ROAD_PLANE_TYPE, plane),
+                VERTICAL_FORCE: (WRENCH_STAMPED, {'wrench.force.z': v[0]}),
+                ENVELOPING_STATE: (ENVELOPING_STATE_TYPE, state),
+            },
+        )
     got: dict = {EFFECTIVE_ROAD_PLANE: [], VERTICAL_FORCE: [], ENVELOPING_STATE: []}
     with AnyReader([tmp_path / 'out'], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         for conn, log_time, raw in reader.messages():
@@ -279,9 +310,12 @@ def test_replay_outputs_written_as_series_decode_with_rosbags(tmp_path):
 @pytest.mark.parametrize('prefix', ['/', '/rig/', '/a/b/'])
 def test_topics_are_matched_by_their_last_name_segment(tmp_path, prefix):
     ref = make_run(100)
-    msgs = measurement_messages(ref, pose_topic=f'{prefix}wheel_center',
-                                force_topic=f'{prefix}measured_force',
-                                profile_topic=f'{prefix}road_profile')
+    msgs = measurement_messages(
+        ref,
+        pose_topic=f'{prefix}wheel_center',
+        force_topic=f'{prefix}measured_force',
+        profile_topic=f'{prefix}road_profile',
+    )
     run = read_run(write_with_rosbags(tmp_path / 'bag', msgs))
     assert_same_run(run, ref)
     assert run.topics['wheel_center'] == f'{prefix}wheel_center'
@@ -298,10 +332,14 @@ def test_relative_topic_names_written_by_another_tool_match(tmp_path):
 def test_ambiguous_topics_are_an_error_listing_them_unless_one_is_chosen(tmp_path):
     ref = make_run(100)
     msgs = measurement_messages(ref) + [
-        ('/rig/wheel_center', int(s), pose_msg(int(s), 9.0, 9.0)) for s in seconds_to_ns(ref['t'])]
+        ('/rig/wheel_center', int(s), pose_msg(int(s), 9.0, 9.0)) for s in seconds_to_ns(ref['t'])
+    ]
     path = write_with_rosbags(tmp_path / 'two', sorted(msgs, key=lambda m: m[1]))
-    with pytest.raises(BagError, match=r'two: topic wheel_center: 2 topics match: '
-                                       r'/rig/wheel_center, /wheel_center'):
+    with pytest.raises(
+        BagError,
+        match=r'two: topic wheel_center: 2 topics match: '
+        r'/rig/wheel_center, /wheel_center',
+    ):
         read_run(path)
     assert_same_run(read_run(path, topic_choice={'wheel_center': '/wheel_center'}), ref)
     other = read_run(path, topic_choice={'wheel_center': '/rig/wheel_center'})
@@ -315,8 +353,10 @@ def test_topic_of_the_wrong_type_is_an_error(tmp_path):
     msgs = [(t, s, m) for t, s, m in measurement_messages(ref) if t != MEASURED_FORCE]
     msgs += [(MEASURED_FORCE, s, pose_msg(s, 0.0, 0.0)) for s in seconds_to_ns(ref['t']).tolist()]
     path = write_with_rosbags(tmp_path / 'wrong', sorted(msgs, key=lambda m: m[1]))
-    with pytest.raises(BagError, match='topic /measured_force: has type geometry_msgs/msg/PoseStamped, '
-                                       'expected geometry_msgs/msg/WrenchStamped'):
+    with pytest.raises(
+        BagError,
+        match='topic /measured_force: has type geometry_msgs/msg/PoseStamped, expected geometry_msgs/msg/WrenchStamped',
+    ):
         read_run(path)
 
 
@@ -326,7 +366,7 @@ def test_topic_of_the_wrong_type_is_an_error(tmp_path):
 def test_pose_and_force_are_paired_by_stamp_to_1us(tmp_path):
     ref = make_run(300)
     stamps = seconds_to_ns(ref['t'])
-    jitter = np.random.default_rng(1).integers(-1000, 1001, len(stamps))   # within 1 us
+    jitter = np.random.default_rng(1).integers(-1000, 1001, len(stamps))  # within 1 us
     path = write_with_rosbags(tmp_path / 'jit', measurement_messages(ref, force_stamps=stamps + jitter))
     with warnings.catch_warnings():
         warnings.simplefilter('error', BagWarning)
@@ -338,14 +378,20 @@ def test_unpaired_samples_are_dropped_with_a_warning_or_an_error_in_strict_mode(
     ref = make_run(300)
     stamps = seconds_to_ns(ref['t'])
     keep = np.ones(300, dtype=bool)
-    keep[[10, 11, 200]] = False          # three forces lost
+    keep[[10, 11, 200]] = False  # three forces lost
     fstamps = stamps.copy()
-    fstamps[250] += 1001                 # one force 1.001 us off: no partner either
-    msgs = [m for m in measurement_messages(ref, force_stamps=fstamps)
-            if not (m[0] == MEASURED_FORCE and not keep[np.searchsorted(fstamps, m[1])])]
+    fstamps[250] += 1001  # one force 1.001 us off: no partner either
+    msgs = [
+        m
+        for m in measurement_messages(ref, force_stamps=fstamps)
+        if not (m[0] == MEASURED_FORCE and not keep[np.searchsorted(fstamps, m[1])])
+    ]
     path = write_with_rosbags(tmp_path / 'lossy', sorted(msgs, key=lambda m: m[1]))
-    with pytest.warns(BagWarning, match=r'4 of 300 poses have no /measured_force within 1 us and '
-                                        r'1 of 297 forces no /wheel_center .*dropped'):
+    with pytest.warns(
+        BagWarning,
+        match=r'4 of 300 poses have no /measured_force within 1 us and '
+        r'1 of 297 forces no /wheel_center .*dropped',
+    ):
         run = read_run(path)
     paired = keep.copy()
     paired[250] = False
@@ -380,11 +426,16 @@ def test_out_of_order_stamps_are_an_error_naming_file_topic_and_index(tmp_path):
     msgs = measurement_messages(ref)
     stamps = seconds_to_ns(ref['t'])
     # message 40 stamped before message 39, logged in file order
-    msgs = [(t, s, pose_msg(int(stamps[38]) - 5, 0.0, 0.0) if (t == WHEEL_CENTER and s == stamps[40]) else m)
-            for t, s, m in msgs]
+    msgs = [
+        (t, s, pose_msg(int(stamps[38]) - 5, 0.0, 0.0) if (t == WHEEL_CENTER and s == stamps[40]) else m)
+        for t, s, m in msgs
+    ]
     path = write_with_rosbags(tmp_path / 'order', msgs)
-    with pytest.raises(BagError, match=r'order: topic /wheel_center: message 40 \(stamp .*\) is not after '
-                                       r'message 39 .*increasing time'):
+    with pytest.raises(
+        BagError,
+        match=r'order: topic /wheel_center: message 40 \(stamp .*\) is not after '
+        r'message 39 .*increasing time',
+    ):
         read_run(path)
 
 
@@ -415,18 +466,22 @@ def test_profile_is_the_one_in_effect_at_the_first_pose_and_all_are_kept(tmp_pat
     stamps = seconds_to_ns(ref['t'])
     early = profile_msg(int(stamps[0]) - 10**9, [0.0, 1.0], [0.0, 0.0])
     late = profile_msg(int(stamps[50]), [0.0, 2.0], [0.0, 0.5])
-    msgs = measurement_messages(ref) + [(ROAD_PROFILE, int(stamps[0]) - 10**9, early),
-                                        (ROAD_PROFILE, int(stamps[50]), late)]
+    msgs = measurement_messages(ref) + [
+        (ROAD_PROFILE, int(stamps[0]) - 10**9, early),
+        (ROAD_PROFILE, int(stamps[50]), late),
+    ]
     run = read_run(write_with_rosbags(tmp_path / 'profiles', sorted(msgs, key=lambda m: m[1])))
-    assert np.array_equal(run.profile[0], PROFILE[0])          # the last one at or before pose 0
+    assert np.array_equal(run.profile[0], PROFILE[0])  # the last one at or before pose 0
     assert [p.stamp_ns for p in run.profiles] == [int(stamps[0]) - 10**9, int(stamps[0]), int(stamps[50])]
     assert np.array_equal(run.profiles[2].z, [0.0, 0.5])
 
 
 def test_bad_road_profile_is_an_error_naming_file_and_topic(tmp_path):
     ref = make_run(50)
-    msgs = [(t, s, profile_msg(s, [0.0, 1.0, 0.5], [0.0, 0.0, 0.0]) if t == ROAD_PROFILE else m)
-            for t, s, m in measurement_messages(ref)]
+    msgs = [
+        (t, s, profile_msg(s, [0.0, 1.0, 0.5], [0.0, 0.0, 0.0]) if t == ROAD_PROFILE else m)
+        for t, s, m in measurement_messages(ref)
+    ]
     with pytest.raises(BagError, match=r'bad.mcap: topic /road_profile: message 0: .*strictly increasing'):
         read_run(write_with_mcap(tmp_path / 'bad.mcap', msgs))
 
@@ -480,14 +535,14 @@ def test_topic_with_no_messages_is_an_error(tmp_path):
     with BagWriter(tmp_path / 'silent.mcap') as w:
         w.write_msg(ROAD_PROFILE, profile_msg(0))
         w.add_topic(WHEEL_CENTER, POSE_STAMPED)
-        w.write_series(seconds_to_ns(ref['t']),
-                       {MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']})})
+        w.write_series(seconds_to_ns(ref['t']), {MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']})})
     with pytest.raises(BagError, match='silent.mcap: topic /wheel_center: has no messages'):
         read_run(tmp_path / 'silent.mcap')
 
 
-@pytest.mark.parametrize('content', [b'not a bag at all, just text\n', bytes(range(256)) * 10,
-                                     b'\x89MCAP0\r\n'[:5] + b'xyz' + bytes(100)])
+@pytest.mark.parametrize(
+    'content', [b'not a bag at all, just text\n', bytes(range(256)) * 10, b'\x89MCAP0\r\n'[:5] + b'xyz' + bytes(100)]
+)
 def test_bytes_that_are_not_mcap_are_an_error(tmp_path, content):
     path = tmp_path / 'junk.mcap'
     path.write_bytes(content)
@@ -528,17 +583,20 @@ def long_bags(tmp_path_factory):
         path = folder / f'long_{comp}.mcap'
         with BagWriter(path, chunk_size=16 << 10, compression=comp) as w:
             w.write_msg(ROAD_PROFILE, profile_msg(int(seconds_to_ns(ref['t'][0]))))
-            w.write_series(seconds_to_ns(ref['t']), {
-                WHEEL_CENTER: (POSE_STAMPED, {'pose.position.x': ref['x'], 'pose.position.z': ref['z']}),
-                MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']})})
+            w.write_series(
+                seconds_to_ns(ref['t']),
+                {
+                    WHEEL_CENTER: (POSE_STAMPED, {'pose.position.x': ref['x'], 'pose.position.z': ref['z']}),
+                    MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']}),
+                },
+            )
         out[comp] = path.read_bytes()
     return ref, out
 
 
 @pytest.mark.parametrize('comp', ['none', 'zstd', 'lz4'])
 @pytest.mark.parametrize('fraction', [0.05, 0.31, 0.5, 0.77, 0.95])
-def test_truncated_bag_is_read_up_to_the_cut_with_a_warning_and_strict_raises(tmp_path, long_bags,
-                                                                             comp, fraction):
+def test_truncated_bag_is_read_up_to_the_cut_with_a_warning_and_strict_raises(tmp_path, long_bags, comp, fraction):
     ref, data = long_bags
     cut = int(len(data[comp]) * fraction)
     path = tmp_path / 'cut.mcap'
@@ -546,8 +604,11 @@ def test_truncated_bag_is_read_up_to_the_cut_with_a_warning_and_strict_raises(tm
     with pytest.warns(BagWarning) as record:
         run = read_run(path)
     # The cut may also leave the last pose without its force (dropped, a second warning).
-    assert re.match(r'.*cut.mcap: truncated or damaged \(.* at byte \d+\); read the \d+ complete '
-                    r'messages up to there', str(record[0].message))
+    assert re.match(
+        r'.*cut.mcap: truncated or damaged \(.* at byte \d+\); read the \d+ complete '
+        r'messages up to there',
+        str(record[0].message),
+    )
     assert run.warnings == [str(w.message) for w in record]
     n = len(run)
     assert run.truncated and n > 0
@@ -564,19 +625,19 @@ def test_uncompressed_bag_cut_at_every_offset_near_a_message_reads_the_whole_mes
     full = data['none']
     start = len(full) // 3
     counts = []
-    for cut in range(start, start + 140, 7):   # a little more than one pose + force
+    for cut in range(start, start + 140, 7):  # a little more than one pose + force
         path = tmp_path / f'c{cut}.mcap'
         path.write_bytes(full[:cut])
         run = quiet_read(path, unpaired='nan')
         counts.append(len(run))
-        assert np.array_equal(run.x, ref['x'][:len(run)])
+        assert np.array_equal(run.x, ref['x'][: len(run)])
     assert counts == sorted(counts) and counts[-1] > counts[0]
 
 
 def test_bag_cut_after_its_data_section_reads_everything_with_a_warning(tmp_path, long_bags):
     ref, data = long_bags
     path = tmp_path / 'nosummary.mcap'
-    path.write_bytes(data['none'][:-40])        # footer lost
+    path.write_bytes(data['none'][:-40])  # footer lost
     with pytest.warns(BagWarning, match='no MCAP summary/footer'):
         run = read_run(path)
     assert len(run) == len(ref['x']) and not run.truncated
@@ -588,19 +649,19 @@ def test_crashed_rosbag2_recording_without_metadata_yaml_is_read_with_warnings(t
     ref, data = long_bags
     folder = tmp_path / 'crashed'
     folder.mkdir()
-    (folder / 'crashed_0.mcap').write_bytes(data['zstd'][:len(data['zstd']) // 2])
+    (folder / 'crashed_0.mcap').write_bytes(data['zstd'][: len(data['zstd']) // 2])
     with pytest.warns(BagWarning) as record:
         run = read_run(folder)
     texts = [str(w.message) for w in record]
     assert any('no metadata.yaml' in t for t in texts) and any('truncated' in t for t in texts)
-    assert run.name == 'crashed' and np.array_equal(run.x, ref['x'][:len(run)])
+    assert run.name == 'crashed' and np.array_equal(run.x, ref['x'][: len(run)])
 
 
 def top_level_record_starts(data: bytes) -> list[int]:
     pos, out = 8, []
     while pos + 9 <= len(data):
         out.append(pos)
-        pos += 9 + int.from_bytes(data[pos + 1:pos + 9], 'little')
+        pos += 9 + int.from_bytes(data[pos + 1 : pos + 9], 'little')
     return out
 
 
@@ -613,23 +674,23 @@ def test_zero_filled_tail_is_treated_as_truncation(tmp_path, long_bags, where):
     else:
         cut = next(p for p in top_level_record_starts(full) if p > len(full) // 2)
     path = tmp_path / 'zeros.mcap'
-    path.write_bytes(full[:cut] + bytes(4096))    # what a crash can leave on some file systems
+    path.write_bytes(full[:cut] + bytes(4096))  # what a crash can leave on some file systems
     run = quiet_read(path, unpaired='nan')
     assert 'truncated or damaged' in run.warnings[0]
     if where == 'record_boundary':
         assert f'invalid record (opcode 0) at byte {cut}' in run.warnings[0]
-    assert 0 < len(run) and np.array_equal(run.x, ref['x'][:len(run)])
+    assert 0 < len(run) and np.array_equal(run.x, ref['x'][: len(run)])
 
 
 def test_corrupted_chunk_stops_reading_there(tmp_path, long_bags):
     ref, data = long_bags
     raw = bytearray(data['none'])
-    raw[len(raw) // 2] ^= 0xFF                 # a flipped byte inside a chunk: its CRC fails
+    raw[len(raw) // 2] ^= 0xFF  # a flipped byte inside a chunk: its CRC fails
     path = tmp_path / 'flip.mcap'
     path.write_bytes(bytes(raw))
     run = quiet_read(path, unpaired='nan')
     assert 'fails its CRC' in run.warnings[0]
-    assert 0 < len(run) < len(ref['x']) and np.array_equal(run.x, ref['x'][:len(run)])
+    assert 0 < len(run) < len(ref['x']) and np.array_equal(run.x, ref['x'][: len(run)])
 
 
 def test_rosbags_itself_refuses_a_truncated_file(tmp_path, long_bags):
@@ -639,7 +700,7 @@ def test_rosbags_itself_refuses_a_truncated_file(tmp_path, long_bags):
 
     _ref, data = long_bags
     path = tmp_path / 'cut.mcap'
-    path.write_bytes(data['none'][:len(data['none']) // 2])
+    path.write_bytes(data['none'][: len(data['none']) // 2])
     with pytest.raises(AnyReaderError, match='File end magic is invalid'):
         with AnyReader([path], default_typestore=get_typestore(Stores.EMPTY)):
             pass
@@ -661,16 +722,14 @@ def test_a_failed_write_leaves_nothing_behind(tmp_path, name):
             w.write_series(np.arange(3), {VERTICAL_FORCE: (WRENCH_STAMPED, {'nope': 1.0})})
     assert leftovers(tmp_path) == []
     bad = make_run(10)
-    bad['t'] = bad['t'] - 5.0                  # negative stamps cannot be written
+    bad['t'] = bad['t'] - 5.0  # negative stamps cannot be written
     with pytest.raises(BagError, match='must not be negative'):
         write_run(target, bad)
     assert leftovers(tmp_path) == []
 
 
-@pytest.mark.parametrize('backend,name', [('fast', 'o'), ('fast', 'o.mcap'), ('rosbags', 'o'),
-                                          ('mcap_ros2', 'o.mcap')])
-def test_existing_output_is_an_error_unless_overwrite_and_a_failed_overwrite_keeps_it(tmp_path, backend,
-                                                                                     name):
+@pytest.mark.parametrize('backend,name', [('fast', 'o'), ('fast', 'o.mcap'), ('rosbags', 'o'), ('mcap_ros2', 'o.mcap')])
+def test_existing_output_is_an_error_unless_overwrite_and_a_failed_overwrite_keeps_it(tmp_path, backend, name):
     first, second = make_run(50), make_run(80)
     target = write_run(tmp_path / name, first, backend=backend)
     before = leftovers(tmp_path)
@@ -678,7 +737,7 @@ def test_existing_output_is_an_error_unless_overwrite_and_a_failed_overwrite_kee
         write_run(target, second, backend=backend)
     assert len(read_run(target)) == 50
     bad = pose_msg(int(seconds_to_ns(second['t'][-1])), 0.0, 0.0)
-    bad.pose.position.x = 'not a number'                 # fails once the other messages are out
+    bad.pose.position.x = 'not a number'  # fails once the other messages are out
     with pytest.raises(Exception):  # noqa: B017 - each backend raises its own kind
         write_run(target, second, backend=backend, overwrite=True, extra_topics={'/bad': [bad]})
     assert len(read_run(target)) == 50 and leftovers(tmp_path) == before
@@ -706,7 +765,7 @@ def test_writer_requires_absolute_topics_and_known_types(tmp_path):
     bag = open_bag(tmp_path / 'w.mcap')
     cols = bag.columns(WHEEL_CENTER, ['pose.position.x', 'header.stamp', 'pose.orientation.w'])
     assert cols['pose.position.x'].tolist() == [1.5] and cols['header.stamp'].tolist() == [5]
-    assert cols['pose.orientation.w'].tolist() == [1.0]   # the .msg default of an unset field
+    assert cols['pose.orientation.w'].tolist() == [1.0]  # the .msg default of an unset field
 
 
 # ----------------------------------------------------------------------------------------
@@ -718,13 +777,22 @@ finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
 @pytest.mark.parametrize('msgtype', FIXED_TYPES)
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(frame_id=st.text(st.characters(codec='utf-8', exclude_characters='\x00'), max_size=12),
-       stamp=st.integers(0, 2**31 * 10**9 - 1), data=st.data())
+@given(
+    frame_id=st.text(st.characters(codec='utf-8', exclude_characters='\x00'), max_size=12),
+    stamp=st.integers(0, 2**31 * 10**9 - 1),
+    data=st.data(),
+)
 def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, data):
     s = store()
     leaves = [(p, t) for p, t in bagmod.leaves(s, msgtype) if t != 'string' and not p.startswith('header.')]
-    values = {p: (np.array(data.draw(st.lists(finite_or_not, max_size=5)), dtype=float)
-                  if t.endswith('[]') else data.draw(finite_or_not)) for p, t in leaves}
+    values = {
+        p: (
+            np.array(data.draw(st.lists(finite_or_not, max_size=5)), dtype=float)
+            if t.endswith('[]')
+            else data.draw(finite_or_not)
+        )
+        for p, t in leaves
+    }
     packed = pack_cdr(msgtype, {p: [v] for p, v in values.items()}, stamps_ns=[stamp], frame_id=frame_id)
     nested: dict = {'header': _header(stamp, frame_id)}
     for p, v in values.items():
@@ -736,7 +804,7 @@ def test_fast_cdr_packing_equals_rosbags_serializer(msgtype, frame_id, stamp, da
     msg = bagmod.build_msg(s, msgtype, nested)
     ref = s.serialize_cdr(msg, msgtype)
     assert packed.shape == (1, len(ref))
-    assert packed[0].tobytes() == bytes(ref)          # byte for byte, padding included
+    assert packed[0].tobytes() == bytes(ref)  # byte for byte, padding included
     back = s.deserialize_cdr(packed[0].tobytes(), msgtype)
     assert back.header.frame_id == frame_id and bagmod.stamp_of(back) == stamp
     for p, v in values.items():
@@ -774,8 +842,10 @@ def test_packed_cdr_deserializes_with_rclpy():
 
 def test_io_module_does_not_import_rclpy(tmp_path):
     path = write_run(tmp_path / 'r.mcap', make_run(20))
-    code = ('import sys; from tire_enveloping.io import read_run; read_run(sys.argv[1]); '
-            'assert "rclpy" not in sys.modules, "rclpy imported"')
+    code = (
+        'import sys; from tire_enveloping.io import read_run; read_run(sys.argv[1]); '
+        'assert "rclpy" not in sys.modules, "rclpy imported"'
+    )
     env = {**os.environ, 'PYTHONPATH': str(Path(__file__).resolve().parents[1])}
     subprocess.run([sys.executable, '-c', code, str(path)], check=True, env=env, timeout=60)
 
@@ -784,8 +854,17 @@ def test_io_module_does_not_import_rclpy(tmp_path):
 # The 3D extension of EffectiveRoadPlane: old bags read by their own schema, new ones fast
 # ----------------------------------------------------------------------------------------
 OLD_REPLAY = Path(__file__).resolve().parent / 'data' / 'replay_before_3d.mcap'
-PLANE_2D = ['x', 'height', 'slope', 'curvature', 'deflection', 'contact_half_length',
-            'tandem_base', 'front_cam_z', 'rear_cam_z']
+PLANE_2D = [
+    'x',
+    'height',
+    'slope',
+    'curvature',
+    'deflection',
+    'contact_half_length',
+    'tandem_base',
+    'front_cam_z',
+    'rear_cam_z',
+]
 PLANE_3D = ['y', 'heading', 'inclination', 'banking', 'normal_x', 'normal_y', 'normal_z']
 
 
@@ -800,8 +879,11 @@ def test_a_replay_bag_written_before_the_3d_fields_reads_by_its_own_schema(tmp_p
     assert 'float64 y ' not in old._store.generate_msgdef(EFFECTIVE_ROAD_PLANE_TYPE)[0]
     cols = old.columns(EFFECTIVE_ROAD_PLANE, PLANE_2D)
     assert len(cols['x']) == 60 and np.all(np.isfinite(cols['height']))
-    with pytest.raises(BagError, match="replay_before_3d.mcap: topic /effective_road_plane: "
-                                       "tire_enveloping_msgs/msg/EffectiveRoadPlane has no field 'y'"):
+    with pytest.raises(
+        BagError,
+        match="replay_before_3d.mcap: topic /effective_road_plane: "
+        "tire_enveloping_msgs/msg/EffectiveRoadPlane has no field 'y'",
+    ):
         old.columns(EFFECTIVE_ROAD_PLANE, ['y'])
     run = read_run(OLD_REPLAY)
     params = load_params(Path(__file__).resolve().parents[1] / 'config' / 'tire_a.yaml')
@@ -810,8 +892,9 @@ def test_a_replay_bag_written_before_the_3d_fields_reads_by_its_own_schema(tmp_p
     again = new.columns(EFFECTIVE_ROAD_PLANE, PLANE_2D + PLANE_3D + ['row_heights'])
     for f in PLANE_2D:
         np.testing.assert_allclose(again[f], cols[f], rtol=0, atol=1e-12, err_msg=f)
-    np.testing.assert_array_equal(new.columns(ENVELOPING_STATE, ['fz'])['fz'],
-                                  old.columns(ENVELOPING_STATE, ['fz'])['fz'])
+    np.testing.assert_array_equal(
+        new.columns(ENVELOPING_STATE, ['fz'])['fz'], old.columns(ENVELOPING_STATE, ['fz'])['fz']
+    )
     assert again['row_heights'].shape == (60, 1)
     np.testing.assert_array_equal(again['row_heights'][:, 0], again['height'])
     np.testing.assert_array_equal(again['heading'], 0.0)
@@ -834,8 +917,9 @@ def test_extended_plane_series_decode_with_rosbags_mcap_and_the_column_reader(tm
     rng = np.random.default_rng(rows)
     plane = {f: rng.standard_normal(n) for f in PLANE_2D + PLANE_3D}
     plane['row_heights'] = rng.standard_normal((n, rows))
-    path = write_run(tmp_path / 'p.mcap', make_run(n), extra_topics={
-        EFFECTIVE_ROAD_PLANE: (EFFECTIVE_ROAD_PLANE_TYPE, plane)})
+    path = write_run(
+        tmp_path / 'p.mcap', make_run(n), extra_topics={EFFECTIVE_ROAD_PLANE: (EFFECTIVE_ROAD_PLANE_TYPE, plane)}
+    )
     cols = open_bag(path).columns(EFFECTIVE_ROAD_PLANE, ['header.stamp', *plane])
     for f, v in plane.items():
         np.testing.assert_array_equal(cols[f], v, err_msg=f)
@@ -854,8 +938,17 @@ def test_road_surface_messages_are_written_and_read_as_their_type(tmp_path):
 
     z = np.arange(12, dtype=float) * 1e-3
     with BagWriter(tmp_path / 's.mcap') as w:
-        w.write('/road_surface', 'tire_enveloping_msgs/msg/RoadSurface', 5, origin_x=-1.0,
-                resolution_x=0.5, resolution_y=0.25, size_x=4, size_y=3, z=z)
+        w.write(
+            '/road_surface',
+            'tire_enveloping_msgs/msg/RoadSurface',
+            5,
+            origin_x=-1.0,
+            resolution_x=0.5,
+            resolution_y=0.25,
+            size_x=4,
+            size_y=3,
+            z=z,
+        )
     bag = open_bag(tmp_path / 's.mcap')
     cols = bag.columns('/road_surface', ['origin_x', 'size_x', 'size_y', 'z', 'header.stamp'])
     assert cols['size_x'].tolist() == [4] and cols['z'].shape == (1, 12)
@@ -884,15 +977,19 @@ def test_every_crc_and_the_summary_check_out_with_the_mcap_package(tmp_path, com
     path = tmp_path / 'crc.mcap'
     with BagWriter(path, chunk_size=8 << 10, compression=comp) as w:
         w.write_msg(ROAD_PROFILE, profile_msg(0))
-        w.write_series(seconds_to_ns(ref['t']), {
-            WHEEL_CENTER: (POSE_STAMPED, {'pose.position.x': ref['x']}),
-            MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']})})
+        w.write_series(
+            seconds_to_ns(ref['t']),
+            {
+                WHEEL_CENTER: (POSE_STAMPED, {'pose.position.x': ref['x']}),
+                MEASURED_FORCE: (WRENCH_STAMPED, {'wrench.force.z': ref['fz']}),
+            },
+        )
     with open(path, 'rb') as fh:
         records = list(StreamReader(fh, validate_crcs=True).records)
     messages = [r for r in records if isinstance(r, Message)]
     assert len(messages) == 4001
-    assert [r.data_section_crc for r in records if isinstance(r, DataEnd)] == [0]   # not computed
-    for cid in (2, 3):                                   # sequence numbers count per channel
+    assert [r.data_section_crc for r in records if isinstance(r, DataEnd)] == [0]  # not computed
+    for cid in (2, 3):  # sequence numbers count per channel
         assert [m.sequence for m in messages if m.channel_id == cid] == list(range(2000))
     with open(path, 'rb') as fh:
         summary = make_reader(fh).get_summary()
@@ -902,7 +999,7 @@ def test_every_crc_and_the_summary_check_out_with_the_mcap_package(tmp_path, com
     assert all(ci.compression == ('' if comp == 'none' else comp) for ci in summary.chunk_indexes)
     footer = next(r for r in records if isinstance(r, Footer))
     data = path.read_bytes()
-    assert zlib.crc32(data[footer.summary_start:-8 - 4]) == footer.summary_crc
+    assert zlib.crc32(data[footer.summary_start : -8 - 4]) == footer.summary_crc
 
 
 STREAM_SCRIPT = r'''
@@ -928,8 +1025,9 @@ def test_a_streaming_bag_killed_mid_run_reads_up_to_its_last_flushed_chunk(tmp_p
 
     path = tmp_path / 'killed.mcap'
     env = {**os.environ, 'PYTHONPATH': str(Path(__file__).resolve().parents[1])}
-    proc = subprocess.Popen([sys.executable, '-c', STREAM_SCRIPT, str(path)], env=env,
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, '-c', STREAM_SCRIPT, str(path)], env=env, stdout=subprocess.PIPE, text=True
+    )
     try:
         assert proc.stdout.readline().strip() == 'ready'
         proc.send_signal(signal.SIGKILL)
@@ -942,7 +1040,7 @@ def test_a_streaming_bag_killed_mid_run_reads_up_to_its_last_flushed_chunk(tmp_p
         bag = open_bag(path)
     cols = bag.columns(WHEEL_CENTER, ['pose.position.x', 'header.stamp'])
     n = len(cols['pose.position.x'])
-    assert n >= 2000                                   # flushed every 50 ms: most of the 3000
+    assert n >= 2000  # flushed every 50 ms: most of the 3000
     np.testing.assert_array_equal(cols['pose.position.x'], np.arange(n, dtype=float))
     np.testing.assert_array_equal(cols['header.stamp'], np.arange(n) * 1000)
     with pytest.raises(BagError, match='strict mode'):
@@ -956,7 +1054,7 @@ def test_a_streaming_bag_that_is_closed_or_left_by_an_exception_is_complete(tmp_
         path = tmp_path / name
         try:
             with BagWriter(path, streaming=True, overwrite=True) as w:
-                assert path.is_file()                  # written in place from the start
+                assert path.is_file()  # written in place from the start
                 for i in range(500):
                     w.write_raw(WHEEL_CENTER, POSE_STAMPED, i, encode_pose_stamped(0, i, 'road', i, 0.0, 0.0))
                 if fail:
@@ -964,7 +1062,7 @@ def test_a_streaming_bag_that_is_closed_or_left_by_an_exception_is_complete(tmp_
         except RuntimeError:
             pass
         with warnings.catch_warnings():
-            warnings.simplefilter('error', BagWarning)   # finished properly: no warning
+            warnings.simplefilter('error', BagWarning)  # finished properly: no warning
             bag = open_bag(path, strict=True)
         assert bag.topics[WHEEL_CENTER].count == 500
     with pytest.raises(BagError, match='exists already'):
@@ -981,7 +1079,7 @@ def test_why_the_record_loop_is_ours_mcaps_stream_reader_loses_the_cut_chunk(tmp
     ref, data = long_bags
     full = data['none']
     chunk = next(p for p in top_level_record_starts(full) if p > len(full) // 2 and full[p] == 0x06)
-    cut = chunk + 9 + int.from_bytes(full[chunk + 1:chunk + 9], 'little') // 2   # mid-chunk
+    cut = chunk + 9 + int.from_bytes(full[chunk + 1 : chunk + 9], 'little') // 2  # mid-chunk
     path = tmp_path / 'mid.mcap'
     path.write_bytes(full[:cut])
     seen = 0
@@ -989,9 +1087,9 @@ def test_why_the_record_loop_is_ours_mcaps_stream_reader_loses_the_cut_chunk(tmp
         for rec in StreamReader(fh).records:
             seen += isinstance(rec, Message)
     run = quiet_read(path, unpaired='nan')
-    poses_theirs = (seen - 1) // 2                   # the profile, then pose + force per sample
+    poses_theirs = (seen - 1) // 2  # the profile, then pose + force per sample
     assert len(run) > poses_theirs + 10
-    assert np.array_equal(run.x, ref['x'][:len(run)])
+    assert np.array_equal(run.x, ref['x'][: len(run)])
 
 
 def test_the_vectorised_records_are_the_mcap_record_classes_bytes():
@@ -1001,11 +1099,18 @@ def test_the_vectorised_records_are_the_mcap_record_classes_bytes():
     from tire_enveloping.io.mcap_sink import ArrayMessageIndex, chunk_head, record_bytes
 
     pairs = [(10 * i + 7, 31 * i) for i in range(50)]
-    assert (record_bytes(ArrayMessageIndex(channel_id=3, records=np.array(pairs, dtype=np.uint64)))
-            == record_bytes(MessageIndex(channel_id=3, records=pairs)))
+    assert record_bytes(ArrayMessageIndex(channel_id=3, records=np.array(pairs, dtype=np.uint64))) == record_bytes(
+        MessageIndex(channel_id=3, records=pairs)
+    )
     cid, got = ArrayMessageIndex.read_body(record_bytes(MessageIndex(3, pairs)), 9, 9 + 6 + 16 * 50)
     assert cid == 3 and got.tolist() == [list(p) for p in pairs]
     for comp, data in (('', bytes(range(256)) * 3), ('zstd', b'\x28\xb5\x2f\xfd' + bytes(40)), ('', b'')):
-        chunk = Chunk(compression=comp, data=data, message_end_time=9, message_start_time=2,
-                      uncompressed_crc=1234, uncompressed_size=len(data) + 5)
+        chunk = Chunk(
+            compression=comp,
+            data=data,
+            message_end_time=9,
+            message_start_time=2,
+            uncompressed_crc=1234,
+            uncompressed_size=len(data) + 5,
+        )
         assert chunk_head(chunk) + data == record_bytes(chunk)

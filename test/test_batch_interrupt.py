@@ -72,8 +72,8 @@ def test_ctrl_c_keeps_finished_tyres_leaves_no_partial_file_and_exits_non_zero(c
     assert len(rows) == 4
     assert {t for t, r in rows.items() if r["status"] == "ok"} == set(done)
     assert all(r["status"] == "failed: engine: not run (interrupted)" for t, r in rows.items() if t not in done)
-    assert "interrupted" in [ln for ln in lines if ln.strip()][-2]     # the batch's own stdout
-    assert "Traceback" not in text       # the workers ignore the terminal's SIGINT: the batch stops them
+    assert "interrupted" in [ln for ln in lines if ln.strip()][-2]  # the batch's own stdout
+    assert "Traceback" not in text  # the workers ignore the terminal's SIGINT: the batch stops them
 
     r = cli("batch", catalogue, "--out", out, "--workers", "2", "--dashboard", *FIT_ONLY)
     assert r.returncode == 0, r.stdout + r.stderr

@@ -4,6 +4,7 @@ The scorer is tested on hand-made reports that follow the contract's JSON keys a
 hand-made answer key; then one generated case goes through the benchmark command with the
 real diagnosis (quick), and an oracle report is scored against the generated key.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -18,44 +19,62 @@ from tire_enveloping.truth.score import TARGETS, memory_kind, score, score_case,
 
 
 def _entry(effect: str, variant: str = "", e_rms: float = 20.0, meas_rms: float = 5000.0) -> dict:
-    return {"effect": effect, "variant": variant, "strengths": {}, "runs": {},
-            "pooled": {"samples": 6000, "measured_rms_n": meas_rms, "effect_rms_n": 0.0 if effect == "none" else e_rms}}
+    return {
+        "effect": effect,
+        "variant": variant,
+        "strengths": {},
+        "runs": {},
+        "pooled": {"samples": 6000, "measured_rms_n": meas_rms, "effect_rms_n": 0.0 if effect == "none" else e_rms},
+    }
 
 
 def _report(effects: list[str], before: float = 1.0, after: float = 0.9, tried: list[dict] | None = None) -> dict:
-    return {"scoring": "heldout", "folds": [], "baseline": {"error_pct": before, "segments": [], "runs": []},
-            "effects": tried or [],
-            "diagnosis": {"effects": effects, "ambiguous": [], "heldout_error_before_pct": before,
-                          "heldout_error_after_pct": after}}
+    return {
+        "scoring": "heldout",
+        "folds": [],
+        "baseline": {"error_pct": before, "segments": [], "runs": []},
+        "effects": tried or [],
+        "diagnosis": {
+            "effects": effects,
+            "ambiguous": [],
+            "heldout_error_before_pct": before,
+            "heldout_error_after_pct": after,
+        },
+    }
 
 
-KEY = {"set": "tuning", "cases": {
-    "case_001": _entry("softening", "rolling"),
-    "case_002": _entry("hysteresis"),
-    "case_003": _entry("damping"),
-    "case_004": _entry("none"),
-    "case_005": _entry("softening", "global"),
-}}
+KEY = {
+    "set": "tuning",
+    "cases": {
+        "case_001": _entry("softening", "rolling"),
+        "case_002": _entry("hysteresis"),
+        "case_003": _entry("damping"),
+        "case_004": _entry("none"),
+        "case_005": _entry("softening", "global"),
+    },
+}
 
 
 def test_variance_share_is_the_share_of_the_effect_variance_removed():
     # B = 1.0 % of 5000 N = 50 N, A = 0.9 % = 45 N, E = 20 N: (2500 - 2025) / 400
     row = score_case(_entry("damping"), _report(["damping"], 1.0, 0.9))
     assert row["b_n"] == pytest.approx(50.0) and row["a_n"] == pytest.approx(45.0)
-    assert row["variance_share"] == pytest.approx((50.0 ** 2 - 45.0 ** 2) / 20.0 ** 2)
+    assert row["variance_share"] == pytest.approx((50.0**2 - 45.0**2) / 20.0**2)
     assert row["shrink_pct"] == pytest.approx(10.0)
     assert row["right"]
     # removing exactly the effect's variance from B^2 = noise^2 + E^2 gives 1
     noise = 30.0
-    b = math.sqrt(noise ** 2 + 20.0 ** 2) / 5000.0 * 100.0
+    b = math.sqrt(noise**2 + 20.0**2) / 5000.0 * 100.0
     a = noise / 5000.0 * 100.0
     assert score_case(_entry("damping"), _report(["damping"], b, a))["variance_share"] == pytest.approx(1.0)
 
 
 def test_perfect_reports_meet_every_target():
-    b = math.sqrt(30.0 ** 2 + 20.0 ** 2) / 50.0
-    reports = {c: _report([] if e["effect"] == "none" else [e["effect"]], b,
-                          30.0 / 50.0 if e["effect"] != "none" else b) for c, e in KEY["cases"].items()}
+    b = math.sqrt(30.0**2 + 20.0**2) / 50.0
+    reports = {
+        c: _report([] if e["effect"] == "none" else [e["effect"]], b, 30.0 / 50.0 if e["effect"] != "none" else b)
+        for c, e in KEY["cases"].items()
+    }
     res = score(KEY, reports)
     s = res["summary"]
     assert s["main_effect_right_share"] == 1.0 and s["none_right_share"] == 1.0
@@ -69,11 +88,13 @@ def test_perfect_reports_meet_every_target():
 
 
 def test_wrong_missing_and_spurious_reports_are_counted():
-    reports = {"case_001": _report(["hysteresis", "softening"]),   # wrong main effect
-               "case_002": _report(["hysteresis"]),                 # right
-               "case_003": None,                                    # missing: wrong
-               "case_004": _report(["damping"], 1.0, 0.99),         # effect-free reported with one
-               "case_005": {"error": "DiagnoseError: boom"}}        # failed: wrong
+    reports = {
+        "case_001": _report(["hysteresis", "softening"]),  # wrong main effect
+        "case_002": _report(["hysteresis"]),  # right
+        "case_003": None,  # missing: wrong
+        "case_004": _report(["damping"], 1.0, 0.99),  # effect-free reported with one
+        "case_005": {"error": "DiagnoseError: boom"},
+    }  # failed: wrong
     res = score(KEY, reports)
     s = res["summary"]
     assert s["main_effect_right_share"] == pytest.approx(0.25)
@@ -89,9 +110,11 @@ def test_wrong_missing_and_spurious_reports_are_counted():
 
 
 def test_softening_variant_is_read_from_the_candidates():
-    tried = [{"name": "softening", "variant": "global", "heldout_error_pct": 0.80, "shrink_pct": 5.0, "params": {}},
-             {"name": "softening", "variant": "rolling", "heldout_error_pct": 0.70, "shrink_pct": 9.0, "params": {}},
-             {"name": "damping", "variant": "default", "heldout_error_pct": 0.60, "shrink_pct": 9.0, "params": {}}]
+    tried = [
+        {"name": "softening", "variant": "global", "heldout_error_pct": 0.80, "shrink_pct": 5.0, "params": {}},
+        {"name": "softening", "variant": "rolling", "heldout_error_pct": 0.70, "shrink_pct": 9.0, "params": {}},
+        {"name": "damping", "variant": "default", "heldout_error_pct": 0.60, "shrink_pct": 9.0, "params": {}},
+    ]
     row = score_case(_entry("softening", "rolling"), _report(["softening"], tried=tried))
     assert row["variant_reported"] == "rolling" and row["right"]
     row = score_case(_entry("softening", "global"), _report(["softening"], tried=tried))
@@ -99,15 +122,16 @@ def test_softening_variant_is_read_from_the_candidates():
 
 
 def test_softening_variant_is_the_chosen_one_and_judged_by_its_memory_kind():
-    tried = [{"name": "softening", "variant": "global", "heldout_error_pct": 0.70, "shrink_pct": 5.0, "params": {}},
-             {"name": "softening", "variant": "strain_rolling", "heldout_error_pct": 0.75, "shrink_pct": 4.0,
-              "params": {}}]
+    tried = [
+        {"name": "softening", "variant": "global", "heldout_error_pct": 0.70, "shrink_pct": 5.0, "params": {}},
+        {"name": "softening", "variant": "strain_rolling", "heldout_error_pct": 0.75, "shrink_pct": 4.0, "params": {}},
+    ]
     rep = _report(["softening"], tried=tried)
     rep["diagnosis"]["variants"] = {"softening": "strain_rolling"}
     key = {"set": "x", "cases": {"a": _entry("softening", "rolling"), "b": _entry("softening", "global")}}
     res = score(key, {"a": rep, "b": rep})
     assert res["cases"]["a"]["variant_reported"] == "strain_rolling"
-    assert res["summary"]["softening_variant_right_share"] == 0.5     # right for a, wrong for b
+    assert res["summary"]["softening_variant_right_share"] == 0.5  # right for a, wrong for b
     assert memory_kind("strain_global") == "global" and memory_kind("rolling") == "rolling"
     assert memory_kind("bogus") is None
 
@@ -121,9 +145,11 @@ def test_null_errors_do_not_crash_the_score():
 
 
 def test_diagnose_never_imports_the_truth():
-    code = ("import sys, tire_enveloping.diagnose, tire_enveloping.cli.main; "
-            "bad = [m for m in sys.modules if m.startswith('tire_enveloping.truth')]; "
-            "print(bad); sys.exit(1 if bad else 0)")
+    code = (
+        "import sys, tire_enveloping.diagnose, tire_enveloping.cli.main; "
+        "bad = [m for m in sys.modules if m.startswith('tire_enveloping.truth')]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
 
@@ -137,13 +163,19 @@ def test_small_benchmark_runs_end_to_end(tmp_path):
     p = argparse.ArgumentParser()
     benchmark.add_arguments(p)
     out = tmp_path / "bench"
-    args = p.parse_args(["--out", str(out), "--cases", "1", "--quick", "--span", "0.2", "--dx", "0.002",
-                         "--jobs", "1"])
+    args = p.parse_args(["--out", str(out), "--cases", "1", "--quick", "--span", "0.2", "--dx", "0.002", "--jobs", "1"])
     assert benchmark.run(args) == 0
     key = json.loads((out / "answer_key.json").read_text())
     assert set(key["cases"]) == {"case_001"}
     assert sorted(x.name for x in (out / "case_001").iterdir()) == [
-        "run_01.mcap", "run_02.mcap", "run_03.mcap", "run_04.mcap", "run_05.mcap", "run_06.mcap", "start.yaml"]
+        "run_01.mcap",
+        "run_02.mcap",
+        "run_03.mcap",
+        "run_04.mcap",
+        "run_05.mcap",
+        "run_06.mcap",
+        "start.yaml",
+    ]
     report = json.loads((out / "reports" / "case_001.json").read_text())
     if "error" in report:
         pytest.fail(f"diagnosis failed: {report['error']}")
@@ -165,10 +197,12 @@ def test_effect_fidelity_is_one_for_the_truth_zero_for_nothing_and_ignores_a_lin
     from tire_enveloping.truth.score import effect_fidelity
 
     k = np.arange(400, dtype=float)
-    bump = 20.0 * np.exp(-((k - 200.0) / 30.0) ** 2)
+    bump = 20.0 * np.exp(-(((k - 200.0) / 30.0) ** 2))
     entry = _entry("softening", "global")
-    entry["runs"] = {"run_00": {"effect_contribution_n": (bump + 3.0 + 0.01 * k).tolist()},
-                     "run_01": {"effect_contribution_n": (0.5 * bump).tolist()}}
+    entry["runs"] = {
+        "run_00": {"effect_contribution_n": (bump + 3.0 + 0.01 * k).tolist()},
+        "run_01": {"effect_contribution_n": (0.5 * bump).tolist()},
+    }
     lined = lambda v: (v - np.polyval(np.polyfit(k, v, 1), k)).tolist()  # noqa: E731
     perfect = {"effect_estimate_n": {"run_00": lined(bump), "run_01": lined(0.5 * bump)}}
     assert effect_fidelity(entry, perfect) == pytest.approx(1.0, abs=1e-9)

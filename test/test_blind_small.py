@@ -2,6 +2,7 @@
 (damping, hysteresis, softening/global, softening/rolling, none), at the benchmark's own size
 (0.8 m runs every 0.5 mm), through `tire-enveloping benchmark --quick --check`. The diagnosis
 sees only the bags and start.yaml; every case's main effect must be right."""
+
 from __future__ import annotations
 
 import argparse

@@ -11,6 +11,7 @@ identical, our padding zero, and rclpy deserialises our bytes to the message. (W
 sequence rclpy returns a few junk bytes more than the message; those are compared as padding.) The DDS test follows test/test_messages.py: its own rclpy.Context on a random
 domain and unique topic names.
 """
+
 import math
 import random
 import string
@@ -36,7 +37,7 @@ from dds_helpers import spin_until, unique_topic
 pytestmark = pytest.mark.timeout(60)
 
 FRAME_LENGTHS = [*range(10), 15, 16, 17, 31, 32, 33, 100]
-SAMPLES = 25   # per frame length and message type
+SAMPLES = 25  # per frame length and message type
 PLANE_FIELDS = PLANE_SCALAR_FIELDS
 ROW_COUNTS = (0, 1, 2, 7)
 
@@ -49,15 +50,16 @@ def rand_frame(rng, n):
 def rand_float(rng):
     kind = rng.random()
     if kind < 0.1:
-        return rng.choice([0.0, -0.0, 1.0, -1.0, 5e-324, -2.2250738585072014e-308,
-                           1.7976931348623157e308, -1.7976931348623157e308])
+        return rng.choice(
+            [0.0, -0.0, 1.0, -1.0, 5e-324, -2.2250738585072014e-308, 1.7976931348623157e308, -1.7976931348623157e308]
+        )
     if kind < 0.3:
         return rng.uniform(-1.0, 1.0) * 10.0 ** rng.randint(-300, 300)
     return rng.uniform(-1e5, 1e5)
 
 
 def rand_stamp(rng):
-    sec = rng.choice([0, -1, 2**31 - 1, -2**31, rng.randint(-2**31, 2**31 - 1), rng.randint(-10**6, 10**6)])
+    sec = rng.choice([0, -1, 2**31 - 1, -(2**31), rng.randint(-(2**31), 2**31 - 1), rng.randint(-(10**6), 10**6)])
     nanosec = rng.choice([0, 999_999_999, 2**32 - 1, rng.randint(0, 999_999_999)])
     return sec, nanosec
 
@@ -75,16 +77,14 @@ def get_path(msg, dotted):
     return msg
 
 
-HEADER_LEAVES = [("header.stamp.sec", "int32"), ("header.stamp.nanosec", "uint32"),
-                 ("header.frame_id", "string")]
-LEAVES = {   # wire order, as the .msg files define it (the codec's layout of each type)
+HEADER_LEAVES = [("header.stamp.sec", "int32"), ("header.stamp.nanosec", "uint32"), ("header.frame_id", "string")]
+LEAVES = {  # wire order, as the .msg files define it (the codec's layout of each type)
     WrenchStamped: HEADER_LEAVES + [(f, "float64") for f in WRENCH_FIELDS],
     EnvelopingState: HEADER_LEAVES + [(f, "float64") for f in STATE_FIELDS],
     PoseStamped: HEADER_LEAVES + [(f, "float64") for f in POSE_FIELDS],
-    EffectiveRoadPlane: HEADER_LEAVES + [(f, "float64") for f in PLANE_FIELDS]
-    + [("row_heights", "float64[]")],
-    RoadSurface: HEADER_LEAVES + [(f, "float64") for f in ("origin_x", "origin_y", "resolution_x",
-                                                           "resolution_y")]
+    EffectiveRoadPlane: HEADER_LEAVES + [(f, "float64") for f in PLANE_FIELDS] + [("row_heights", "float64[]")],
+    RoadSurface: HEADER_LEAVES
+    + [(f, "float64") for f in ("origin_x", "origin_y", "resolution_x", "resolution_y")]
     + [("size_x", "uint32"), ("size_y", "uint32"), ("z", "float64[]")],
     RoadProfile: HEADER_LEAVES + [("x", "float64[]"), ("z", "float64[]")],
 }
@@ -103,12 +103,12 @@ def padding_mask(msg, size):
     covered = np.zeros(size, dtype=bool)
     covered[:4] = True
     for dtype, off in lay.fields.values():
-        covered[off:off + np.dtype(dtype).itemsize] = True
+        covered[off : off + np.dtype(dtype).itemsize] = True
     for off, n in lay.strings.values():
-        covered[off:off + 4 + n] = True
+        covered[off : off + 4 + n] = True
     for dtype, off, data_off, count in lay.sequences.values():
-        covered[off:off + 4] = True
-        covered[data_off:data_off + np.dtype(dtype).itemsize * count] = True
+        covered[off : off + 4] = True
+        covered[data_off : data_off + np.dtype(dtype).itemsize * count] = True
     return ~covered
 
 
@@ -124,7 +124,7 @@ def assert_same_cdr(ours, msg):
         assert len(ours) == len(theirs)
     pad = padding_mask(msg, len(ours))
     a = np.frombuffer(ours, dtype=np.uint8)
-    b = np.frombuffer(theirs[:len(ours)], dtype=np.uint8)
+    b = np.frombuffer(theirs[: len(ours)], dtype=np.uint8)
     assert np.array_equal(a[~pad], b[~pad])
     assert not a[pad].any()
     assert deserialize_message(ours, type(msg)) == msg
@@ -169,7 +169,7 @@ def test_encoder_bytes_equal_rclpy_serialize_message(name, length):
         values = [rand_float(rng) for _ in fields]
         ours = encode(sec, nanosec, frame, *values)
         assert_same_cdr(ours, make_msg(typ, prefix, fields, sec, nanosec, frame, values))
-        rows = 4 + 4 + 8 if typ is EffectiveRoadPlane else 0   # count, padding, one row
+        rows = 4 + 4 + 8 if typ is EffectiveRoadPlane else 0  # count, padding, one row
         assert len(ours) == 4 + ((12 + length + 1 + 7) // 8) * 8 + 8 * len(fields) + rows
 
 
@@ -188,7 +188,7 @@ def test_vertical_force_is_a_wrench_with_only_force_z(length):
 @pytest.mark.parametrize("name", list(ENCODERS))
 def test_non_finite_values_encode_to_rclpy_bit_patterns(name):
     typ, prefix, fields, encode = ENCODERS[name]
-    values = ([math.inf, -math.inf, math.nan] * 6)[:len(fields)]
+    values = ([math.inf, -math.inf, math.nan] * 6)[: len(fields)]
     ours = encode(5, 6, "road", *values)
     msg = make_msg(typ, prefix, fields, 5, 6, "road", values)
     theirs = serialize_message(msg)
@@ -222,8 +222,9 @@ def test_frame_id_cache_interleaved_and_bounded():
     for i in range(200):
         frame = frames[i % len(frames)]
         v = [rand_float(rng) for _ in STATE_FIELDS]
-        assert_same_cdr(cdr.encode_enveloping_state(i, i, frame, *v),
-                        make_msg(EnvelopingState, "", STATE_FIELDS, i, i, frame, v))
+        assert_same_cdr(
+            cdr.encode_enveloping_state(i, i, frame, *v), make_msg(EnvelopingState, "", STATE_FIELDS, i, i, frame, v)
+        )
     for i in range(3 * cdr._CACHE_LIMIT):
         cdr.encode_effective_road_plane(0, 0, f"f{i % 40}", *range(16), [0.0] * (i % 9))
     assert len(cdr._PLANE) <= cdr._CACHE_LIMIT
@@ -258,20 +259,21 @@ def test_plane_with_any_row_count_equals_rclpy_and_decodes_back(rows, length):
         assert_same_cdr(ours, plane_msg(sec, nanosec, frame, values, heights))
         got = cdr.decode_effective_road_plane(ours)
         assert got[:19] == (sec, nanosec, frame, *values) and got[19].tolist() == heights
-        theirs = cdr.decode_effective_road_plane(serialize_message(plane_msg(sec, nanosec, frame,
-                                                                              values, heights)))
+        theirs = cdr.decode_effective_road_plane(serialize_message(plane_msg(sec, nanosec, frame, values, heights)))
         assert theirs[:19] == got[:19] and theirs[19].tolist() == heights
     # numpy rows encode like a list
     arr = np.array([0.25, -0.5])
-    assert (cdr.encode_effective_road_plane(1, 2, "road", *range(16), arr)
-            == cdr.encode_effective_road_plane(1, 2, "road", *range(16), arr.tolist()))
+    assert cdr.encode_effective_road_plane(1, 2, "road", *range(16), arr) == cdr.encode_effective_road_plane(
+        1, 2, "road", *range(16), arr.tolist()
+    )
 
 
 def test_contact_force_is_a_wrench_with_torque_zero():
     ours = cdr.encode_contact_force(3, 4, "road", -12.5, 0.25, 3500.0)
     assert ours == cdr.encode_wrench_stamped(3, 4, "road", -12.5, 0.25, 3500.0, 0.0, 0.0, 0.0)
-    assert_same_cdr(ours, make_msg(WrenchStamped, "wrench.", ["force.x", "force.y", "force.z"],
-                                   3, 4, "road", [-12.5, 0.25, 3500.0]))
+    assert_same_cdr(
+        ours, make_msg(WrenchStamped, "wrench.", ["force.x", "force.y", "force.z"], 3, 4, "road", [-12.5, 0.25, 3500.0])
+    )
     assert cdr.decode_wrench_stamped(ours) == (3, 4, "road", -12.5, 0.25, 3500.0, 0.0, 0.0, 0.0)
 
 
@@ -337,8 +339,12 @@ def test_sequence_decoders_reject_counts_beyond_the_buffer():
     good = cdr.encode_effective_road_plane(1, 2, "road", *range(16), [1.0, 2.0])
     count_at = len(good) - 8 * 2 - 4 - 4
     assert struct.unpack_from("<I", good, count_at) == (2,)
-    for bad in (good[:-1], good[:count_at + 2], good[:count_at] + struct.pack("<I", 3) + good[count_at + 4:],
-                good[:count_at] + struct.pack("<I", 2**31) + good[count_at + 4:]):
+    for bad in (
+        good[:-1],
+        good[: count_at + 2],
+        good[:count_at] + struct.pack("<I", 3) + good[count_at + 4 :],
+        good[:count_at] + struct.pack("<I", 2**31) + good[count_at + 4 :],
+    ):
         with pytest.raises(ValueError, match="EffectiveRoadPlane"):
             cdr.decode_effective_road_plane(bad)
     surface = cdr.encode_road_surface(0, 0, "r", 0.0, 0.0, 1.0, 1.0, 2, 2, [0.0] * 4)
@@ -348,7 +354,7 @@ def test_sequence_decoders_reject_counts_beyond_the_buffer():
 
 finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
 frames = st.text(st.characters(codec="utf-8", exclude_characters="\x00"), max_size=20)
-stamps = st.tuples(st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+stamps = st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(0, 2**32 - 1))
 
 
 def same(a, b):
@@ -358,17 +364,25 @@ def same(a, b):
 
 
 @settings(max_examples=200, deadline=None)
-@given(stamp=stamps, frame=frames, values=st.lists(finite_or_not, min_size=16, max_size=16),
-       rows=st.lists(finite_or_not, max_size=60))
+@given(
+    stamp=stamps,
+    frame=frames,
+    values=st.lists(finite_or_not, min_size=16, max_size=16),
+    rows=st.lists(finite_or_not, max_size=60),
+)
 def test_plane_decode_of_encode_is_the_identity(stamp, frame, values, rows):
     got = cdr.decode_effective_road_plane(cdr.encode_effective_road_plane(*stamp, frame, *values, rows))
     assert got[:3] == (*stamp, frame) and same(got[3:19], values) and same(got[19], rows)
 
 
 @settings(max_examples=200, deadline=None)
-@given(stamp=stamps, frame=frames, pose=st.lists(finite_or_not, min_size=7, max_size=7),
-       wrench=st.lists(finite_or_not, min_size=6, max_size=6),
-       state=st.lists(finite_or_not, min_size=5, max_size=5))
+@given(
+    stamp=stamps,
+    frame=frames,
+    pose=st.lists(finite_or_not, min_size=7, max_size=7),
+    wrench=st.lists(finite_or_not, min_size=6, max_size=6),
+    state=st.lists(finite_or_not, min_size=5, max_size=5),
+)
 def test_fixed_messages_decode_of_encode_is_the_identity(stamp, frame, pose, wrench, state):
     got = cdr.decode_pose_stamped(cdr.encode_pose_stamped(*stamp, frame, *pose))
     assert got[:3] == (*stamp, frame) and same(got[3:], pose)
@@ -379,9 +393,14 @@ def test_fixed_messages_decode_of_encode_is_the_identity(stamp, frame, pose, wre
 
 
 @settings(max_examples=100, deadline=None)
-@given(stamp=stamps, frame=frames, head=st.lists(finite_or_not, min_size=4, max_size=4),
-       sizes=st.tuples(st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1)),
-       z=st.lists(finite_or_not, max_size=50), x=st.lists(finite_or_not, max_size=20))
+@given(
+    stamp=stamps,
+    frame=frames,
+    head=st.lists(finite_or_not, min_size=4, max_size=4),
+    sizes=st.tuples(st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1)),
+    z=st.lists(finite_or_not, max_size=50),
+    x=st.lists(finite_or_not, max_size=20),
+)
 def test_road_surface_and_profile_decode_of_encode_is_the_identity(stamp, frame, head, sizes, z, x):
     got = cdr.decode_road_surface(cdr.encode_road_surface(*stamp, frame, *head, *sizes, z))
     assert got[:3] == (*stamp, frame) and same(got[3:7], head) and got[7:9] == sizes and same(got.z, z)
@@ -396,8 +415,10 @@ def test_column_packing_equals_the_one_message_encoder(frame, n, rows, data):
     leaves = LEAVES[EffectiveRoadPlane]
     lay = cdr.layout(leaves, [len(frame.encode()) + 1, rows])
     tmpl = cdr.template(lay, {"header.frame_id": frame.encode() + b"\x00"})
-    values = np.array(data.draw(st.lists(st.lists(finite_or_not, min_size=16 + rows, max_size=16 + rows),
-                                         min_size=n, max_size=n)), dtype=float).reshape(n, 16 + rows)
+    values = np.array(
+        data.draw(st.lists(st.lists(finite_or_not, min_size=16 + rows, max_size=16 + rows), min_size=n, max_size=n)),
+        dtype=float,
+    ).reshape(n, 16 + rows)
     cols = {f: values[:, i] for i, f in enumerate(PLANE_FIELDS)}
     cols["row_heights"] = values[:, 16:]
     cols["header.stamp.sec"] = np.arange(n)
@@ -440,10 +461,17 @@ def test_decoder_big_endian():
 
 def test_decoder_rejects_malformed_bytes():
     good = serialize_message(make_msg(PoseStamped, "pose.", POSE_FIELDS, 1, 2, "road", range(7)))
-    for bad in (good[:-1], good[:20], good[:4], b"", b"\x00\x07\x00\x00" + good[4:],
-                b"\x01\x01\x00\x00" + good[4:], good[:12] + struct.pack("<I", 0) + good[16:],
-                good[:12] + struct.pack("<I", 2**32 - 1) + good[16:],
-                good[:16] + b"\xff" + good[17:]):
+    for bad in (
+        good[:-1],
+        good[:20],
+        good[:4],
+        b"",
+        b"\x00\x07\x00\x00" + good[4:],
+        b"\x01\x01\x00\x00" + good[4:],
+        good[:12] + struct.pack("<I", 0) + good[16:],
+        good[:12] + struct.pack("<I", 2**32 - 1) + good[16:],
+        good[:16] + b"\xff" + good[17:],
+    ):
         with pytest.raises(ValueError):
             cdr.decode_pose_stamped(bad)
 
@@ -461,15 +489,21 @@ def test_published_bytes_arrive_as_the_messages(ctx):
     try:
         frame = "rig/road"
         sec, nanosec = -3, 999_999_999
-        cases = []   # (publisher, bytes, expected message, received list)
+        cases = []  # (publisher, bytes, expected message, received list)
         for name, (typ, prefix, fields, encode) in ENCODERS.items():
             values = [0.5 + i for i in range(len(fields))]
             topic = unique_topic(name.lower())
             got = []
             sub_node.create_subscription(typ, topic, got.append, OUTPUT_QOS)
             pub = pub_node.create_publisher(typ, topic, OUTPUT_QOS)
-            cases.append((pub, encode(sec, nanosec, frame, *values),
-                          make_msg(typ, prefix, fields, sec, nanosec, frame, values), got))
+            cases.append(
+                (
+                    pub,
+                    encode(sec, nanosec, frame, *values),
+                    make_msg(typ, prefix, fields, sec, nanosec, frame, values),
+                    got,
+                )
+            )
         topic = unique_topic("wheel_center")
         raw_got = []
         sub_node.create_subscription(PoseStamped, topic, raw_got.append, wheel_center_qos(), raw=True)
@@ -484,8 +518,9 @@ def test_published_bytes_arrive_as_the_messages(ctx):
         assert spin_until(executor, lambda: all(c[0].get_subscription_count() > 0 for c in cases)), "no match"
         for pub, data, _, _ in cases:
             pub.publish(data)
-        assert spin_until(executor, lambda: all(c[3] for c in cases)), \
+        assert spin_until(executor, lambda: all(c[3] for c in cases)), (
             f"received {[len(c[3]) for c in cases]} of 1 each"
+        )
         for _, _, expected, got in cases[:-1]:
             assert len(got) == 1
             assert got[0] == expected

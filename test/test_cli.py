@@ -1,5 +1,6 @@
 """The offline tool: each subcommand's success path and its bad-input rules (one line on
 stderr, non-zero exit, no partial output)."""
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,24 @@ def cli(*args, capsys=None):
 @pytest.fixture(scope="module")
 def synth_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("synth") / "bags"
-    assert main(["synth", "--params", str(CONFIG / "thesis" / "tire_a_5000.yaml"), "--out", str(d),
-                 "--loads", "3500,6000", "--dx", "1e-3", "--span", "0.3"]) == 0
+    assert (
+        main(
+            [
+                "synth",
+                "--params",
+                str(CONFIG / "thesis" / "tire_a_5000.yaml"),
+                "--out",
+                str(d),
+                "--loads",
+                "3500,6000",
+                "--dx",
+                "1e-3",
+                "--span",
+                "0.3",
+            ]
+        )
+        == 0
+    )
     return d
 
 
@@ -48,11 +65,29 @@ def test_synth_writes_one_bag_per_load_and_an_index(synth_dir):
 def test_fit_writes_a_yaml_the_node_loads_and_a_json_summary(synth_dir, tmp_path, capsys):
     out, js = tmp_path / "fitted.yaml", tmp_path / "fit.json"
     bags = sorted(synth_dir.glob("*.mcap"))
-    assert main(["fit", *map(str, bags), "--params", str(CONFIG / "tire_a.yaml"), "--out", str(out),
-                 "--json", str(js), "--stages", "softening", "--maxiter", "3"]) == 0
+    assert (
+        main(
+            [
+                "fit",
+                *map(str, bags),
+                "--params",
+                str(CONFIG / "tire_a.yaml"),
+                "--out",
+                str(out),
+                "--json",
+                str(js),
+                "--stages",
+                "softening",
+                "--maxiter",
+                "3",
+            ]
+        )
+        == 0
+    )
     p = load_params(out)
     assert p.softening.enabled and p.softening.form == "nested"
     import json
+
     summary = json.loads(js.read_text())
     assert set(summary["fits"][0]["stages"][0]["error_after_pct"]) == {"run_3500N_0.01mps", "run_6000N_0.01mps"}
     assert "stage softening" in capsys.readouterr().out
@@ -60,16 +95,44 @@ def test_fit_writes_a_yaml_the_node_loads_and_a_json_summary(synth_dir, tmp_path
 
 def test_fit_per_run_writes_one_yaml_per_run(synth_dir, tmp_path):
     bags = sorted(synth_dir.glob("*.mcap"))
-    assert main(["fit", *map(str, bags), "--params", str(CONFIG / "tire_a.yaml"), "--out",
-                 str(tmp_path / "t.yaml"), "--per-run", "--stages", "softening", "--maxiter", "2"]) == 0
+    assert (
+        main(
+            [
+                "fit",
+                *map(str, bags),
+                "--params",
+                str(CONFIG / "tire_a.yaml"),
+                "--out",
+                str(tmp_path / "t.yaml"),
+                "--per-run",
+                "--stages",
+                "softening",
+                "--maxiter",
+                "2",
+            ]
+        )
+        == 0
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t_run_3500N_0.01mps.yaml", "t_run_6000N_0.01mps.yaml"]
 
 
 def test_fit_refuses_to_overwrite_and_leaves_the_existing_file(synth_dir, tmp_path, capsys):
     out = tmp_path / "fitted.yaml"
     out.write_text("keep")
-    code = main(["fit", str(next(synth_dir.glob("*.mcap"))), "--params", str(CONFIG / "tire_a.yaml"),
-                 "--out", str(out), "--stages", "softening", "--maxiter", "1"])
+    code = main(
+        [
+            "fit",
+            str(next(synth_dir.glob("*.mcap"))),
+            "--params",
+            str(CONFIG / "tire_a.yaml"),
+            "--out",
+            str(out),
+            "--stages",
+            "softening",
+            "--maxiter",
+            "1",
+        ]
+    )
     assert code != 0 and out.read_text() == "keep"
     one_line_error(capsys, "exists")
 
@@ -84,13 +147,20 @@ def test_fit_with_a_bad_start_yaml_names_the_key(synth_dir, tmp_path, capsys):
 
 def test_replay_writes_the_node_outputs_beside_the_inputs(synth_dir, tmp_path):
     from tire_enveloping.io import open_bag, read_run
+
     bag = synth_dir / "run_6000N_0.01mps.mcap"
     out = tmp_path / "replayed.mcap"
     assert main(["replay", str(bag), "--params", str(CONFIG / "tire_a.yaml"), "--out", str(out)]) == 0
     b = open_bag(out)
     topics = set(b.topics) if hasattr(b, "topics") else set()
-    for t in ("/wheel_center", "/road_profile", "/measured_force", "/effective_road_plane", "/vertical_force",
-              "/enveloping_state"):
+    for t in (
+        "/wheel_center",
+        "/road_profile",
+        "/measured_force",
+        "/effective_road_plane",
+        "/vertical_force",
+        "/enveloping_state",
+    ):
         assert t in topics, topics
     r = read_run(out)
     assert r.x.size == read_run(bag).x.size
@@ -112,7 +182,7 @@ def test_import_tir_maps_the_mf_swift_names_and_derives_q_fz1(tmp_path):
     a = load_params(CONFIG / "tire_a.yaml")
     assert p.cam.a_e == pytest.approx(a.cam.a_e) and p.cam.b_e == pytest.approx(a.cam.b_e)
     assert p.cam.c_e == a.cam.c_e and p.cam.p_ls == a.cam.p_ls
-    assert p.tire.q_fz1 == pytest.approx(12.54, abs=0.005)          # MODEL.md: implied by C_z0
+    assert p.tire.q_fz1 == pytest.approx(12.54, abs=0.005)  # MODEL.md: implied by C_z0
     assert p.tire.q_fz1 == pytest.approx(math.sqrt((202414.7 * 0.3 / 4400) ** 2 - 4 * 8.31))
 
 
@@ -130,26 +200,56 @@ def write_csv(path, header, rows):
 
 def test_import_csv_makes_a_bag_that_fit_and_replay_read(tmp_path):
     from tire_enveloping.io import read_run
+
     x = np.linspace(-0.3, 0.3, 301)
     write_csv(tmp_path / "m.csv", ["x", "z", "fz"], [(v, 0.28, 3500.0) for v in x])
     write_csv(tmp_path / "p.csv", ["x", "z"], [(-1, 0), (-0.025, 0), (-0.015, 0.01), (0.015, 0.01), (0.025, 0), (1, 0)])
-    assert main(["import-csv", str(tmp_path / "m.csv"), "--profile", str(tmp_path / "p.csv"), "--out",
-                 str(tmp_path / "m.mcap"), "--speed", "0.02"]) == 0
+    assert (
+        main(
+            [
+                "import-csv",
+                str(tmp_path / "m.csv"),
+                "--profile",
+                str(tmp_path / "p.csv"),
+                "--out",
+                str(tmp_path / "m.mcap"),
+                "--speed",
+                "0.02",
+            ]
+        )
+        == 0
+    )
     r = read_run(tmp_path / "m.mcap")
     assert np.allclose(r.x, x) and np.allclose(r.t, (x - x[0]) / 0.02, atol=1e-9) and r.profile[0].size == 6
 
 
-@pytest.mark.parametrize("header,rows,profile_ok,fragment", [
-    (["x", "fz"], [(0, 1), (1, 2)], True, "missing column 'z'"),
-    (["x", "z", "fz"], [(0, 0.28, 1), (1, "nan", 2)], True, "column 'z' row 3"),
-    (["x", "z", "fz"], [(0, 0.28, 1), (1, 0.28, "abc")], True, "column 'fz' row 3: not a number"),
-    (["x", "z", "fz"], [(0, 0.28, 1), (1, 0.28, 2)], False, "strictly increasing"),
-])
+@pytest.mark.parametrize(
+    "header,rows,profile_ok,fragment",
+    [
+        (["x", "fz"], [(0, 1), (1, 2)], True, "missing column 'z'"),
+        (["x", "z", "fz"], [(0, 0.28, 1), (1, "nan", 2)], True, "column 'z' row 3"),
+        (["x", "z", "fz"], [(0, 0.28, 1), (1, 0.28, "abc")], True, "column 'fz' row 3: not a number"),
+        (["x", "z", "fz"], [(0, 0.28, 1), (1, 0.28, 2)], False, "strictly increasing"),
+    ],
+)
 def test_import_csv_bad_input_names_file_column_and_row(tmp_path, capsys, header, rows, profile_ok, fragment):
     write_csv(tmp_path / "m.csv", header, rows)
     write_csv(tmp_path / "p.csv", ["x", "z"], [(0, 0), (1, 0)] if profile_ok else [(0, 0), (0, 0)])
-    assert main(["import-csv", str(tmp_path / "m.csv"), "--profile", str(tmp_path / "p.csv"), "--out",
-                 str(tmp_path / "o.mcap"), "--speed", "0.1"]) == 2
+    assert (
+        main(
+            [
+                "import-csv",
+                str(tmp_path / "m.csv"),
+                "--profile",
+                str(tmp_path / "p.csv"),
+                "--out",
+                str(tmp_path / "o.mcap"),
+                "--speed",
+                "0.1",
+            ]
+        )
+        == 2
+    )
     one_line_error(capsys, fragment)
     assert not (tmp_path / "o.mcap").exists()
 

@@ -9,6 +9,7 @@ readers when ``process_pending`` returns; the pace reached is bench_soak.py's), 
 node's pose reader is served only by ``process_pending`` (no executor event piles up per
 pose), and a bad tyre YAML is a clear error.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -43,7 +44,7 @@ def test_composed_lockstep_equals_two_processes(tmp_path):
     np.testing.assert_array_equal(one.fz, two.fz)
     np.testing.assert_array_equal(one.z_ring, two.z_ring)
     np.testing.assert_array_equal(one.slope, two.slope)
-    assert one.fz.max() > one.fz[0] + 500.0          # the cleat is in it
+    assert one.fz.max() > one.fz[0] + 500.0  # the cleat is in it
     # the same bag: every pose and its three answers
     bag = open_bag(one.bag, strict=True)
     n = len(one.t)
@@ -53,12 +54,23 @@ def test_composed_lockstep_equals_two_processes(tmp_path):
 
 @pytest.mark.slow
 def test_composed_free_running_1khz_has_no_late_or_lost_answer(tmp_path):
-    r = run_closed_loop(tmp_path, TIRE_A, RING_A, 3.6, mode="free_running", duration=2.0, rate_hz=1000.0,
-                        quiet=True, bag_name="free.mcap", composed=True, final_diagnostics=False)
+    r = run_closed_loop(
+        tmp_path,
+        TIRE_A,
+        RING_A,
+        3.6,
+        mode="free_running",
+        duration=2.0,
+        rate_hz=1000.0,
+        quiet=True,
+        bag_name="free.mcap",
+        composed=True,
+        final_diagnostics=False,
+    )
     n = len(r.t)
     assert n == 2001
     assert r.late_count == 0 and r.lost_count == 0
-    assert np.isfinite(r.latency).all()            # every answer came, and its time was taken
+    assert np.isfinite(r.latency).all()  # every answer came, and its time was taken
     assert np.isfinite(r.start_lag).all() and r.stats.behind == int(np.sum(r.start_lag > 1e-3))
     # The pace reached and the latency depend on the machine's load: benchmarks/bench_soak.py
     # measures them (its "pace reached" and latency rows), not this test.
@@ -66,6 +78,7 @@ def test_composed_free_running_1khz_has_no_late_or_lost_answer(tmp_path):
 
 def _node(ctx, **kw):
     from tire_enveloping.ros.node import EnvelopingNode
+
     return EnvelopingNode(context=ctx, cli_args=["--ros-args", "--params-file", str(TIRE_A)], **kw)
 
 
@@ -91,15 +104,15 @@ def test_composed_node_is_served_only_by_process_pending(ctx):
     assert all(s.topic_name != "/wheel_center" for s in node.subscriptions)
     for k in range(5):
         pub_pose.publish(encode_pose_stamped(1, k * 1000, "road", -0.3 + 1e-3 * k, 0.0, 0.27))
-    assert not spin_until(ex, lambda: bool(got), 0.3)    # spinning does not handle the poses
-    assert node.process_pending() == 5      # they were waiting, all five
+    assert not spin_until(ex, lambda: bool(got), 0.3)  # spinning does not handle the poses
+    assert node.process_pending() == 5  # they were waiting, all five
     assert node.process_pending() == 0
     assert spin_until(ex, lambda: len(got) >= 5, 2.0)
     assert [m.header.stamp.nanosec for m in got] == [k * 1000 for k in range(5)]
     assert all(m.wrench.force.z > 1000.0 for m in got)
     ex.shutdown(timeout_sec=1.0)
     node.destroy_node()
-    assert node.process_pending() == 0      # destroyed: nothing to take, no crash
+    assert node.process_pending() == 0  # destroyed: nothing to take, no crash
     host.destroy_node()
 
 
@@ -114,8 +127,19 @@ def test_composed_loop_with_a_bad_tyre_yaml_names_the_key(tmp_path):
 @pytest.mark.parametrize("node_args, depth", [(None, 100), (["-p", "qos.wheel_center_depth:=7"], 7)])
 def test_free_running_loop_starts_the_node_with_a_deep_queue_unless_told(tmp_path, node_args, depth):
     seen = []
-    r = run_closed_loop(tmp_path, TIRE_A, RING_A, 3.6, mode="free_running", duration=0.05, rate_hz=250.0,
-                        quiet=True, composed=True, final_diagnostics=False, node_args=node_args,
-                        hooks={3: lambda peer, k: seen.append(peer.node_parameters(["qos.wheel_center_depth"]))})
+    r = run_closed_loop(
+        tmp_path,
+        TIRE_A,
+        RING_A,
+        3.6,
+        mode="free_running",
+        duration=0.05,
+        rate_hz=250.0,
+        quiet=True,
+        composed=True,
+        final_diagnostics=False,
+        node_args=node_args,
+        hooks={3: lambda peer, k: seen.append(peer.node_parameters(["qos.wheel_center_depth"]))},
+    )
     assert seen == [{"qos.wheel_center_depth": depth}]
     assert r.lost_count == 0

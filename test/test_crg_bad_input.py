@@ -1,5 +1,6 @@
 """Bad OpenCRG input: one error class (CrgError, a ValueError), a one-line message naming the
 file, nothing half-done (a writer leaves no file behind)."""
+
 from __future__ import annotations
 
 import math
@@ -35,10 +36,17 @@ def test_a_directory_is_refused(tmp_path: Path) -> None:
     assert 'is a directory' in refused(tmp_path)
 
 
-@pytest.mark.parametrize('content', [b'', b'hello world\n$$$$\n1 2 3\n', os.urandom(4096),
-                                     STRAIGHT.read_bytes()[:3000],
-                                     (DATA / 'crg-bin' / 'belgian_block.crg').read_bytes()[:700_000]],
-                         ids=['empty', 'text', 'random-bytes', 'truncated-text', 'truncated-binary'])
+@pytest.mark.parametrize(
+    'content',
+    [
+        b'',
+        b'hello world\n$$$$\n1 2 3\n',
+        os.urandom(4096),
+        STRAIGHT.read_bytes()[:3000],
+        (DATA / 'crg-bin' / 'belgian_block.crg').read_bytes()[:700_000],
+    ],
+    ids=['empty', 'text', 'random-bytes', 'truncated-text', 'truncated-binary'],
+)
 def test_a_file_that_does_not_parse_is_refused(tmp_path: Path, content: bytes) -> None:
     bad = tmp_path / 'bad.crg'
     bad.write_bytes(content)
@@ -56,7 +64,7 @@ def test_a_reference_to_a_missing_file_is_refused(tmp_path: Path) -> None:
     assert 'references data/gone.crg, which does not exist' in refused(ref)
     (tmp_path / 'data').mkdir()
     (tmp_path / 'data' / 'gone.crg').write_bytes(STRAIGHT.read_bytes())
-    assert load_crg(ref).u_range == (0.0, 22.0)        # the same file loads once it is there
+    assert load_crg(ref).u_range == (0.0, 22.0)  # the same file loads once it is there
 
 
 def test_heights_beyond_a_kilometre_are_refused(tmp_path: Path) -> None:
@@ -76,7 +84,7 @@ def test_heights_beyond_a_kilometre_after_the_modifiers_are_refused(tmp_path: Pa
     assert 'after the modifiers' in refused(lifted)
     scaled = tmp_path / 'scaled.crg'
     scaled.write_text(text.replace('$ROAD_CRG ', '$ROAD_CRG_MODS\n SCALE_Z_GRID = 1.0e6\n$ROAD_CRG ', 1))
-    plain = tmp_path / 'plain.crg'                  # the same file without them loads
+    plain = tmp_path / 'plain.crg'  # the same file without them loads
     plain.write_text(text)
     assert np.nanmax(np.abs(load_crg(plain).uv_height(np.arange(23.0), 0.0))) < 1.0
     assert 'exceeds 1000 m' in refused(scaled)
@@ -85,7 +93,8 @@ def test_heights_beyond_a_kilometre_after_the_modifiers_are_refused(tmp_path: Pa
 def test_absurd_border_offsets_and_unknown_options_are_refused() -> None:
     assert 'border offsets' in refused(STRAIGHT, border_offset_u=5000.0)
     assert 'border_mode_u must be one of none, ex_zero, ex_keep, repeat, reflect' in refused(
-        STRAIGHT, border_mode_u='wrap')
+        STRAIGHT, border_mode_u='wrap'
+    )
     assert 'border_offset_v must be a finite number' in refused(STRAIGHT, border_offset_v=math.nan)
 
 

@@ -1,6 +1,7 @@
 """The compiled OpenCRG sampler (model/kernels/crg.py, crg_eval.py; rows.KIND_CRG) against pycrg
 (the ASAM C API) and the numpy reference section (test/crg_section_reference.py): heights,
 sections as the tick samples them, the nearest node, and the 3D tick on it."""
+
 from __future__ import annotations
 
 import math
@@ -31,7 +32,7 @@ MODES = [(None, None), ('repeat', 'repeat'), ('reflect', 'ex_zero'), ('none', 'n
 # numbered long sections, and a v range the C API keeps empty (0 .. 0 m): repeat / reflect in v
 # divide by zero there (undefined in C); the kernel gives no height beyond it
 EMPTY_V = {('handmade_straight_minimalist.crg', 'repeat'), ('handmade_straight_minimalist.crg', 'reflect')}
-TOL = 1e-9   # [m]
+TOL = 1e-9  # [m]
 
 
 def assert_same(ours: np.ndarray, ref: np.ndarray, what: str) -> None:
@@ -60,7 +61,7 @@ def kernel_section(road: CrgSurface, line: tuple[float, ...], room: int = 0) -> 
     m = room or int(K.crg_section_size(fp, ip, line[4], line[5]))
     s, z = np.full(m, np.nan), np.full(m, np.nan)
     k = K.crg_section(fp, ip, va, vb, z2, *line, s, z)
-    if k > m:                                       # it says how much room it needs
+    if k > m:  # it says how much room it needs
         return kernel_section(road, line, k)
     return s[:k].copy(), z[:k].copy()
 
@@ -70,7 +71,7 @@ def test_every_sample_packs_once_closed_tracks_included() -> None:
         road = load_crg(p)
         kind, fp, ip, va, vb, z2 = road.kernel_spec()
         assert kind == R.KIND_CRG and z2.shape == (road.n, road.v_nodes.size)
-        assert road.kernel_spec()[1] is fp                     # built once, at load
+        assert road.kernel_spec()[1] is fp  # built once, at load
         assert ip[E.I_CLOSED] == (p.name == CIRCLE.name) == road.closed
         assert not any(a.flags.writeable for a in (fp, ip, va, vb, z2))
 
@@ -91,8 +92,12 @@ def test_an_empty_c_api_v_range_repeated_in_v_gives_no_height_beyond_it() -> Non
 
 def cases(modes: list[tuple[str | None, str | None]]) -> list:
     """(path, modes) of every sample in every mode combination the C API defines."""
-    return [pytest.param(p, m, id=f'{p.name}-{m[0]}/{m[1]}') for p in SAMPLES for m in modes
-            if (p.name, m[1]) not in EMPTY_V]
+    return [
+        pytest.param(p, m, id=f'{p.name}-{m[0]}/{m[1]}')
+        for p in SAMPLES
+        for m in modes
+        if (p.name, m[1]) not in EMPTY_V
+    ]
 
 
 @pytest.mark.parametrize(('path', 'modes'), cases(MODES))
@@ -103,13 +108,14 @@ def test_compiled_heights_equal_crg_surface_height(path: Path, modes: tuple) -> 
     v = rng.uniform(road.v_first - 1.0, road.v_last + 1.0, 10_000)
     x, y = road.uv_to_xy(u, v)
     ours = heights(road, x, y)
-    k = slice(0, 300)                             # one fresh contact point per point: everywhere
+    k = slice(0, 300)  # one fresh contact point per point: everywhere
     one = np.array([road.height(np.array([a]), np.array([b]))[0] for a, b in zip(x[k], y[k])])
     assert_same(ours[k], one, f'{path.name} {modes} xy -> z, fresh contact points')
-    many = road.height(x, y)                      # one contact point, its history carried along
+    many = road.height(x, y)  # one contact point, its history carried along
     assert_same(ours, many, f'{path.name} {modes} xy -> z')
-    assert_same(uv_heights(road, u[:2000], v[:2000]), road.uv_height(u[:2000], v[:2000]),
-                f'{path.name} {modes} uv -> z')
+    assert_same(
+        uv_heights(road, u[:2000], v[:2000]), road.uv_height(u[:2000], v[:2000]), f'{path.name} {modes} uv -> z'
+    )
 
 
 @pytest.mark.parametrize('path', SAMPLES, ids=[p.name for p in SAMPLES])
@@ -120,22 +126,30 @@ def test_on_road_is_a_fresh_c_api_contact_points_u_v_in_the_data(path: Path) -> 
     v = rng.uniform(road.v_first - 1.0, road.v_last + 1.0, 400)
     x, y = road.uv_to_xy(u, v)
     fresh = np.array([road.xy_to_uv(np.array([a]), np.array([b])) for a, b in zip(x, y)])[:, :, 0]
-    want = ((fresh[:, 0] >= road.u_first) & (fresh[:, 0] <= road.u_last) & (fresh[:, 1] >= road.v_first)
-            & (fresh[:, 1] <= road.v_last))
+    want = (
+        (fresh[:, 0] >= road.u_first)
+        & (fresh[:, 0] <= road.u_last)
+        & (fresh[:, 1] >= road.v_first)
+        & (fresh[:, 1] <= road.v_last)
+    )
     got = road.on_road(x, y)
     assert got.dtype == np.bool_ and got.shape == x.shape and np.array_equal(got, want)
-    assert 0 < want.sum() < want.size                   # both kinds of points were asked
+    assert 0 < want.sum() < want.size  # both kinds of points were asked
     assert not road.on_road(np.array([np.nan]), np.array([0.0]))[0]
     assert road.on_road(x.reshape(20, 20), y.reshape(20, 20)).shape == (20, 20)
 
 
 def test_border_offsets_and_smoothing_zones_are_evaluated_as_the_c_api_does() -> None:
-    road = load_crg(DATA / 'crg-txt' / 'handmade_curved_banked_sloped.crg', border_mode_u='ex_keep',
-                    border_offset_u=0.25, border_offset_v=-0.5)
+    road = load_crg(
+        DATA / 'crg-txt' / 'handmade_curved_banked_sloped.crg',
+        border_mode_u='ex_keep',
+        border_offset_u=0.25,
+        border_offset_v=-0.5,
+    )
     for opt, val in ((pycrg.CP_OPTION_SMOOTH_U_BEGIN, 3.0), (pycrg.CP_OPTION_SMOOTH_U_END, 2.5)):
-        road._cp.option_set_double(opt, val)      # the C API's smoothing options on the road's
-        road._opts_dbl[opt] = val                 # contact points (load_crg does not set them)
-    road._spec = _crg_kernel.pack(road)          # packed again with them
+        road._cp.option_set_double(opt, val)  # the C API's smoothing options on the road's
+        road._opts_dbl[opt] = val  # contact points (load_crg does not set them)
+    road._spec = _crg_kernel.pack(road)  # packed again with them
     rng = np.random.default_rng(3)
     u = rng.uniform(road.u_first - 2.0, road.u_last + 2.0, 5000)
     v = rng.uniform(road.v_first - 1.0, road.v_last + 1.0, 5000)
@@ -144,7 +158,7 @@ def test_border_offsets_and_smoothing_zones_are_evaluated_as_the_c_api_does() ->
     ref = road.uv_height(u, v)
     assert_same(uv_heights(road, u, v), ref, 'offsets and smoothing')
     flat = load_crg(DATA / 'crg-txt' / 'handmade_curved_banked_sloped.crg', border_mode_u='ex_keep')
-    assert np.nanmax(np.abs(ref - flat.uv_height(u, v))) >= 0.25       # the options did act
+    assert np.nanmax(np.abs(ref - flat.uv_height(u, v))) >= 0.25  # the options did act
 
 
 def test_belgian_block_rows_along_the_reference_line_and_across_the_repeat_seam() -> None:
@@ -163,7 +177,7 @@ def test_belgian_block_rows_along_the_reference_line_and_across_the_repeat_seam(
                 s1, z1 = reference_section(road, *line)
                 assert so.size == s1.size and np.max(np.abs(so - s1)) <= 1e-12
                 assert_same(zo, z1, f'u0 {u0} v0 {v0}')
-                if u0 < u_seam < u0 + 0.55:         # the seam is a 0.2 um step in the section
+                if u0 < u_seam < u0 + 0.55:  # the seam is a 0.2 um step in the section
                     assert np.any(np.abs(np.diff(so) - 2 * K.TWIN) < 1e-12)
 
 
@@ -171,7 +185,7 @@ def test_a_section_longer_than_its_room_says_how_much_it_needs() -> None:
     road = load_crg(BELGIAN)
     _, fp, ip, va, vb, z2 = road.kernel_spec()
     x, y = road.uv_to_xy(733.0, 0.3)
-    head = float(road.reference_line(np.array([733.0]))[2][0]) + 0.7      # oblique: many crossings
+    head = float(road.reference_line(np.array([733.0]))[2][0]) + 0.7  # oblique: many crossings
     line = (float(x), float(y), math.cos(head), math.sin(head), -0.55, 0.55)
     s_ref, z_ref = reference_section(road, *line)
     small_s, small_z = np.full(8, -1.0), np.full(8, -1.0)
@@ -180,7 +194,7 @@ def test_a_section_longer_than_its_room_says_how_much_it_needs() -> None:
     so, zo = kernel_section(road, line, room=need)
     assert so.size == s_ref.size and np.max(np.abs(so - s_ref)) <= 1e-12
     assert_same(zo, z_ref, 'oblique')
-    assert np.array_equal(so, road.section(*line)[0])   # CrgSurface.section grows the same way
+    assert np.array_equal(so, road.section(*line)[0])  # CrgSurface.section grows the same way
 
 
 def test_a_closed_tracks_sections_are_the_reference_sections() -> None:
@@ -205,8 +219,9 @@ def test_a_closed_tracks_sections_are_the_reference_sections() -> None:
     assert sampled > 0 and exact > 0
 
 
-@pytest.mark.parametrize('path', [BELGIAN, DATA / 'crg-txt' / 'handmade_arc.crg', CIRCLE],
-                         ids=['belgian', 'arc', 'circle'])
+@pytest.mark.parametrize(
+    'path', [BELGIAN, DATA / 'crg-txt' / 'handmade_arc.crg', CIRCLE], ids=['belgian', 'arc', 'circle']
+)
 def test_a_section_starts_where_a_fresh_c_api_contact_point_maps_its_first_point(path: Path) -> None:
     """Near the road and far from it, where the mapping is unique and where not: the first
     breakpoint's height is the C API's xy -> z of it on a fresh contact point (the walk starts
@@ -219,13 +234,18 @@ def test_a_section_starts_where_a_fresh_c_api_contact_point_maps_its_first_point
     v = rng.uniform(road.v_first - 5.0, road.v_last + 5.0, 400)
     x, y = road.uv_to_xy(u, v)
     head = rng.uniform(-math.pi, math.pi, 400)
-    first = np.array([kernel_section(road, (float(a), float(b), math.cos(h), math.sin(h), 0.0, 0.3))[1][0]
-                      for a, b, h in zip(x, y, head)])
+    first = np.array(
+        [
+            kernel_section(road, (float(a), float(b), math.cos(h), math.sin(h), 0.0, 0.3))[1][0]
+            for a, b, h in zip(x, y, head)
+        ]
+    )
     assert_same(first, ref.xy2z(x, y), f'{path.name} first breakpoints')
     geo = reference_geometry(road)
     _, fp, ip, va, vb, _ = road.kernel_spec()
-    assert all(E.capi_start(fp, ip, va, vb, float(a), float(b)) == geo.start_node(float(a), float(b))
-               for a, b in zip(x, y))
+    assert all(
+        E.capi_start(fp, ip, va, vb, float(a), float(b)) == geo.start_node(float(a), float(b)) for a, b in zip(x, y)
+    )
 
 
 class _ReferenceSections:
@@ -252,5 +272,5 @@ def test_tandem3d_on_the_compiled_sampler_equals_it_on_the_reference_sections() 
         a = fast.solve(float(x), float(y), z, head, gamma)
         b = slow.solve(float(x), float(y), z, head, gamma)
         assert a.iterations > 0 and abs(a.banking) < 0.2
-        for name, fa, fb in zip(a._fields, a, b):         # every field of the plane, rows included
+        for name, fa, fb in zip(a._fields, a, b):  # every field of the plane, rows included
             assert np.allclose(fa, fb, rtol=0.0, atol=1e-12), name

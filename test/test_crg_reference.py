@@ -1,5 +1,6 @@
 """tire_enveloping.io.crg against the ASAM OpenCRG C API 1.2.0 (compiled from third_party/), on
 every sample road that loads: 10,000 (u, v) over the road and a 1 m band around it."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -14,11 +15,12 @@ from tire_enveloping.io.crg import CrgSurface, load_crg
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / 'data' / 'opencrg'
-REFUSED = {'testOptionBorderMode.crg'}          # names a file that does not exist: bad input
+REFUSED = {'testOptionBorderMode.crg'}  # names a file that does not exist: bad input
 SAMPLES = sorted(p for p in (DATA / 'crg-txt').glob('*.crg') if p.name not in REFUSED) + [
-    DATA / 'crg-bin' / 'belgian_block.crg']
+    DATA / 'crg-bin' / 'belgian_block.crg'
+]
 IDS = [p.name for p in SAMPLES]
-TOL = 1e-6   # [m]
+TOL = 1e-6  # [m]
 N = 10_000
 MODES = [('repeat', 'repeat'), ('reflect', 'ex_zero'), ('none', 'none'), ('ex_keep', 'reflect')]
 
@@ -27,12 +29,12 @@ MODES = [('repeat', 'repeat'), ('reflect', 'ex_zero'), ('none', 'none'), ('ex_ke
 class Ref:
     u: np.ndarray
     v: np.ndarray
-    z: np.ndarray       # crgEvaluv2z
-    x: np.ndarray       # crgEvaluv2xy
+    z: np.ndarray  # crgEvaluv2z
+    x: np.ndarray  # crgEvaluv2xy
     y: np.ndarray
-    uu: np.ndarray      # crgEvalxy2uv of (x, y), a fresh contact point each
+    uu: np.ndarray  # crgEvalxy2uv of (x, y), a fresh contact point each
     vv: np.ndarray
-    zxy: np.ndarray     # crgEvalxy2z of (x, y), a fresh contact point each
+    zxy: np.ndarray  # crgEvalxy2z of (x, y), a fresh contact point each
 
     @property
     def unique(self) -> np.ndarray:
@@ -66,7 +68,8 @@ def assert_close(ours: np.ndarray, ref: np.ndarray, tol: float, what: str) -> No
     nan_ours, nan_ref = np.isnan(ours), np.isnan(ref)
     assert np.array_equal(nan_ours, nan_ref), (
         f'{what}: no height at {int((nan_ours & ~nan_ref).sum())} points where the C API has one, '
-        f'a height at {int((~nan_ours & nan_ref).sum())} where it has none')
+        f'a height at {int((~nan_ours & nan_ref).sum())} where it has none'
+    )
     err = np.abs(ours - ref)[~nan_ref]
     assert err.size == 0 or err.max() <= tol, f'{what}: max |error| {err.max():.3g} m'
 
@@ -74,7 +77,7 @@ def assert_close(ours: np.ndarray, ref: np.ndarray, tol: float, what: str) -> No
 def test_every_sample_but_the_broken_reference_loads_in_the_c_api_and_here() -> None:
     assert len(SAMPLES) == 17
     for p in SAMPLES:
-        assert surface(p.name).u_range == reference_api().load(p).u_range()   # type: ignore[union-attr]
+        assert surface(p.name).u_range == reference_api().load(p).u_range()  # type: ignore[union-attr]
 
 
 @pytest.mark.parametrize('name', IDS)
@@ -111,12 +114,20 @@ def test_xy_to_z_matches_a_fresh_c_api_contact_point_where_unique(name: str) -> 
 # positions, both C versions keep a v range of half the data there (so even repeat gives
 # heights unlike the data's inside the road, identically in both), and with reflect in v they
 # fold differently. Kept strict: it fails (and must be revisited) once they agree.
-_KNOWN = {('handmade_straight_minimalist.crg', 'ex_keep', 'reflect'): 'pycrg 2.0.1 vs C API 1.2.0: '
-          'reflect in v on a file without long-section positions'}
-BORDER_CASES = [pytest.param(name, m, id=f'{name}-{m[0]}/{m[1]}',
-                             marks=[pytest.mark.xfail(strict=True, reason=_KNOWN[(name, *m)])]
-                             if (name, *m) in _KNOWN else [])
-                for name in IDS for m in MODES]
+_KNOWN = {
+    ('handmade_straight_minimalist.crg', 'ex_keep', 'reflect'): 'pycrg 2.0.1 vs C API 1.2.0: '
+    'reflect in v on a file without long-section positions'
+}
+BORDER_CASES = [
+    pytest.param(
+        name,
+        m,
+        id=f'{name}-{m[0]}/{m[1]}',
+        marks=[pytest.mark.xfail(strict=True, reason=_KNOWN[(name, *m)])] if (name, *m) in _KNOWN else [],
+    )
+    for name in IDS
+    for m in MODES
+]
 
 
 @pytest.mark.slow
@@ -140,7 +151,7 @@ def test_border_offsets_set_at_load_match_the_c_api_options() -> None:
     ref = ds.with_options(offset_u=0.25, offset_v=-0.5).uv2z(r.u[:3000], r.v[:3000])
     road = load_crg(DATA / 'crg-txt' / name, border_offset_u=0.25, border_offset_v=-0.5)
     assert_close(road.uv_height(r.u[:3000], r.v[:3000]), ref, TOL, 'border offsets')
-    assert np.nanmax(np.abs(ref - reference(name).z[:3000])) >= 0.25   # the offsets did act
+    assert np.nanmax(np.abs(ref - reference(name).z[:3000])) >= 0.25  # the offsets did act
 
 
 def test_belgian_block_reference_height() -> None:
@@ -148,9 +159,10 @@ def test_belgian_block_reference_height() -> None:
     assert surface('belgian_block.crg').uv_height(735.0, 0.0) == pytest.approx(-0.05342, abs=1e-5)
 
 
-def test_file_references_resolve_from_the_referencing_files_folder(tmp_path: Path,
-                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(tmp_path)                  # not the data folder: pycrg's own resolution
+def test_file_references_resolve_from_the_referencing_files_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # not the data folder: pycrg's own resolution
     a = load_crg(DATA / 'crg-txt' / 'fileref_mods.crg')
     b = surface('fileref_mods.crg')
     r = reference('fileref_mods.crg')
@@ -183,6 +195,7 @@ def test_on_road_is_the_data_area() -> None:
 def _kernel(road: CrgSurface):
     from tire_enveloping.model.kernels import crg as ks
     from tire_enveloping.model.kernels import crg_eval as ke
+
     _, fp, ip, va, vb, z2 = road.kernel_spec()
 
     def uvz(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -201,13 +214,23 @@ def _kernel(road: CrgSurface):
     return uvz, xyz, xyuv
 
 
-_UB = ('the C API 1.2.0 keeps an empty v range [0, 0] for files that number their long sections; '
-       'repeating or reflecting it is undefined behaviour (the kernel answers NaN)')
+_UB = (
+    'the C API 1.2.0 keeps an empty v range [0, 0] for files that number their long sections; '
+    'repeating or reflecting it is undefined behaviour (the kernel answers NaN)'
+)
 KERNEL_MODES = [(None, None)] + MODES
-KERNEL_CASES = [pytest.param(name, m, id=f'{name}-{m[0]}/{m[1]}',
-                             marks=[pytest.mark.xfail(strict=True, reason=_UB)]
-                             if name == 'handmade_straight_minimalist.crg' and m[1] in ('repeat', 'reflect') else [])
-                for name in IDS for m in KERNEL_MODES]
+KERNEL_CASES = [
+    pytest.param(
+        name,
+        m,
+        id=f'{name}-{m[0]}/{m[1]}',
+        marks=[pytest.mark.xfail(strict=True, reason=_UB)]
+        if name == 'handmade_straight_minimalist.crg' and m[1] in ('repeat', 'reflect')
+        else [],
+    )
+    for name in IDS
+    for m in KERNEL_MODES
+]
 
 
 @pytest.mark.parametrize(('name', 'modes'), KERNEL_CASES)
@@ -245,4 +268,4 @@ def test_a_closed_tracks_xy_to_uv_with_u_ex_zero_is_the_c_apis_on_every_point() 
     _, _, xyuv = _kernel(surface(name, ('ex_zero', None)))
     u, v = xyuv(r.x[k], r.y[k])
     assert np.max(np.hypot(u - uu, v - vv)) <= TOL
-    assert np.sum(np.abs(uu - r.uu[k]) > 1e-3) > 10       # the quirk acts (ex_keep maps them elsewhere)
+    assert np.sum(np.abs(uu - r.uu[k]) > 1e-3) > 10  # the quirk acts (ex_keep maps them elsewhere)

@@ -6,6 +6,7 @@ these cases: effect-free and drift-only runs give no effect (every candidate's z
 antisymmetric held-out gain below 1); softening (global, nested form) is found with z > 20
 and the held-out error shrinks to the noise level (about 60 %).
 """
+
 from __future__ import annotations
 
 import json
@@ -68,6 +69,7 @@ def none_result(none_runs):
 
 # ----------------------------------------------------------------------------- verdicts
 
+
 @pytest.mark.slow
 def test_effect_free_runs_are_diagnosed_as_none(none_result):
     js = none_result.to_json()
@@ -91,8 +93,15 @@ def test_report_follows_the_contract(none_result):
         assert set(s) >= {"name", "x_start", "x_end", "rms_residual_n", "share_of_error", "symmetric_share"}
         assert 0.0 <= s["share_of_error"] <= 1.0 and 0.0 <= s["symmetric_share"] <= 1.0
     assert sum(s["share_of_error"] for s in b["segments"]) == pytest.approx(1.0, abs=1e-9)
-    assert [s["name"] for s in b["segments"]] == ["before", "peak_1", "trough_1", "peak_2", "trough_2", "peak_3",
-                                                  "after"]
+    assert [s["name"] for s in b["segments"]] == [
+        "before",
+        "peak_1",
+        "trough_1",
+        "peak_2",
+        "trough_2",
+        "peak_3",
+        "after",
+    ]
     for r in b["runs"]:
         assert set(r) >= {"run", "load_n", "speed_mps", "signatures"}
         for key in ("peak_asymmetry_n", "residual_force_n", "trough_asymmetry_n"):
@@ -115,12 +124,12 @@ def test_softening_is_found_and_the_heldout_error_shrinks(soft_runs):
     d = res.to_json()["diagnosis"]
     assert d["effects"][:1] == ["softening"]
     assert d["shrink_pct"] > 30.0
-    assert d["heldout_error_after_pct"] < 0.15            # noise level of these runs: ~0.1 %
+    assert d["heldout_error_after_pct"] < 0.15  # noise level of these runs: ~0.1 %
     p = res.extended_params
     assert "softening" in p.enabled_effects() and p.softening.form == "nested" and p.softening.b > 0
     rf = [r.signatures["measured"].residual_force for r in res.runs]
     ext = [r.signatures["extended"].residual_force.value for r in res.runs]
-    for m, e in zip(rf, ext):      # the extended model reproduces the measured residual force
+    for m, e in zip(rf, ext):  # the extended model reproduces the measured residual force
         assert abs(m.value - e) < 4 * m.std + 3.0
 
 
@@ -133,12 +142,13 @@ def test_a_drifting_load_cell_is_not_an_effect(none_runs):
         drifting.append(with_force(m, m.fz + 60.0 * rng.choice([-1.0, 1.0]) * tau + 25.0))
     res = diagnose_runs(drifting, tyre(), QUICK)
     assert res.to_json()["diagnosis"]["effects"] == []
-    for r in res.runs:       # the measured residual force is drift-corrected: zero within its noise
+    for r in res.runs:  # the measured residual force is drift-corrected: zero within its noise
         rf = r.signatures["measured"].residual_force
         assert abs(rf.value) < 4.0 * rf.std
 
 
 # ----------------------------------------------------------------------------- folds
+
 
 def _fake(name, load, speed, n=200):
     x = np.linspace(-0.3, 0.3, n)
@@ -146,18 +156,23 @@ def _fake(name, load, speed, n=200):
 
 
 def test_folds_one_per_load_group_and_per_speed_group():
-    runs = [_fake("a", 3500, 0.01), _fake("b", 3550, 0.02), _fake("c", 5000, 0.01), _fake("d", 5000, 0.02),
-            _fake("e", 6000, 0.0101)]
+    runs = [
+        _fake("a", 3500, 0.01),
+        _fake("b", 3550, 0.02),
+        _fake("c", 5000, 0.01),
+        _fake("d", 5000, 0.02),
+        _fake("e", 6000, 0.0101),
+    ]
     plan = plan_folds(runs)
     assert plan.scoring == "heldout" and plan.scoring_kind == "load"
     loads = [f for f in plan.folds if f.kind == "load"]
-    assert [sorted(f.heldout) for f in loads] == [[0, 1], [2, 3], [4]]       # 3500 and 3550 N: within 2 %
+    assert [sorted(f.heldout) for f in loads] == [[0, 1], [2, 3], [4]]  # 3500 and 3550 N: within 2 %
     speeds = [f for f in plan.folds if f.kind == "speed"]
     assert [sorted(f.heldout) for f in speeds] == [[0, 2, 4], [1, 3]]
     for f in plan.folds:
         assert set(f.heldout) | set(f.train) == set(range(5)) and not set(f.heldout) & set(f.train)
     held = sorted(i for f in loads for i in f.heldout)
-    assert held == list(range(5))                                            # each run held out once
+    assert held == list(range(5))  # each run held out once
 
 
 def test_folds_without_a_second_load():
@@ -178,6 +193,7 @@ def test_a_single_run_is_scored_in_sample_and_flagged(soft_runs):
 
 
 # ----------------------------------------------------------------------------- phases, mirror, noise
+
 
 def test_phases_follow_the_baselines_deflection_cycles():
     p = tyre()
@@ -201,7 +217,7 @@ def test_mirror_split_about_the_obstacle_centre():
     x = np.linspace(-0.28, 0.32, 601)
     mir = Mirror(x, g.centre)
     u = x - g.centre
-    s, a = mir.split(np.exp(-u ** 2 / 0.01))
+    s, a = mir.split(np.exp(-(u**2) / 0.01))
     assert np.abs(a).max() < 1e-9
     s, a = mir.split(np.tanh(u / 0.05))
     assert np.abs(s).max() < 1e-9
@@ -209,8 +225,9 @@ def test_mirror_split_about_the_obstacle_centre():
 
 def test_noise_level_from_the_residual():
     rng = np.random.default_rng(0)
-    r = rng.normal(0.0, 5.0, 4000) + 30.0 * np.exp(-np.linspace(-3, 3, 4000) ** 2)
+    r = rng.normal(0.0, 5.0, 4000) + 30.0 * np.exp(-(np.linspace(-3, 3, 4000) ** 2))
     from tire_enveloping.diagnose.segments import Segment
+
     segs = [Segment("before", 0, 800, 0.0, 0.0), Segment("after", 3200, 4000, 0.0, 0.0)]
     n = estimate_noise(r, segs)
     assert n.sigma == pytest.approx(5.0, rel=0.1) and n.inflation < 1.3
@@ -218,18 +235,25 @@ def test_noise_level_from_the_residual():
 
 def test_signatures_of_a_step_and_of_unequal_peaks():
     from tire_enveloping.diagnose.segments import Segment
+
     x = np.linspace(0.0, 1.0, 1000)
     f = 100.0 + 20.0 * (x > 0.55)
-    f += 50.0 * np.exp(-((x - 0.3) / 0.03) ** 2) + 40.0 * np.exp(-((x - 0.45) / 0.03) ** 2)
-    segs = [Segment("before", 0, 250, 0, 0), Segment("peak_1", 250, 375, 0, 0), Segment("trough_1", 375, 400, 0, 0),
-            Segment("peak_2", 400, 520, 0, 0), Segment("after", 600, 1000, 0, 0)]
-    sg = signatures(f + 7.0 * x, x, segs, sigma=1.0)          # a drift is removed
+    f += 50.0 * np.exp(-(((x - 0.3) / 0.03) ** 2)) + 40.0 * np.exp(-(((x - 0.45) / 0.03) ** 2))
+    segs = [
+        Segment("before", 0, 250, 0, 0),
+        Segment("peak_1", 250, 375, 0, 0),
+        Segment("trough_1", 375, 400, 0, 0),
+        Segment("peak_2", 400, 520, 0, 0),
+        Segment("after", 600, 1000, 0, 0),
+    ]
+    sg = signatures(f + 7.0 * x, x, segs, sigma=1.0)  # a drift is removed
     assert sg.residual_force.value == pytest.approx(20.0, abs=0.5)
     assert sg.peak_asymmetry.value == pytest.approx(10.0, abs=1.0)
     assert sg.trough_asymmetry.value is None and sg.residual_force.std > 0
 
 
 # ----------------------------------------------------------------------------- candidates
+
 
 def test_every_registered_effect_is_a_candidate_and_zero_strength_is_the_baseline(none_runs):
     p = tyre()
@@ -240,13 +264,14 @@ def test_every_registered_effect_is_a_candidate_and_zero_strength_is_the_baselin
     space = baseline_space(p)
     m = none_runs[0]
     f0 = Model(space.base, m.road).simulate(m.x, m.z, m.t).fz
-    for c in cands:          # every candidate runs, and at zero strength it is the baseline
+    for c in cands:  # every candidate runs, and at zero strength it is the baseline
         sp, u = model_space(space, space.read(space.base), [c])
         f = Model(sp.params(u), m.road).simulate(m.x, m.z, m.t).fz
         assert np.abs(f - f0).max() < 0.05, c.label
 
 
 # ----------------------------------------------------------------------------- bad input
+
 
 @pytest.mark.slow
 def test_a_run_without_obstacle_is_left_out_and_reported(none_runs):
@@ -280,15 +305,18 @@ def test_unusable_runs_are_named():
 
 # ----------------------------------------------------------------------------- command line
 
+
 @pytest.fixture
 def cli(monkeypatch):
     from tire_enveloping.cli import main
+
     monkeypatch.setitem(main.SUBCOMMANDS, "diagnose", "diagnose")
     return main.main
 
 
 def _bags(tmp_path, runs):
     from tire_enveloping.io.bags import write_run
+
     paths = []
     for m in runs:
         p = tmp_path / f"{m.name}.mcap"
@@ -302,10 +330,26 @@ def test_cli_writes_json_html_and_the_extended_tyre(tmp_path, soft_runs, cli, ca
     bags = _bags(tmp_path, soft_runs)
     yaml_in = tmp_path / "start.yaml"
     from tire_enveloping.model import save_params
+
     save_params(tyre(), yaml_in)
     out = tmp_path / "out"
-    rc = cli(["diagnose", *map(str, bags), "--params", str(yaml_in), "--json", str(out / "r.json"),
-              "--html", str(out / "r.html"), "--out-params", str(out / "ext.yaml"), "--quick", "--workers", "1"])
+    rc = cli(
+        [
+            "diagnose",
+            *map(str, bags),
+            "--params",
+            str(yaml_in),
+            "--json",
+            str(out / "r.json"),
+            "--html",
+            str(out / "r.html"),
+            "--out-params",
+            str(out / "ext.yaml"),
+            "--quick",
+            "--workers",
+            "1",
+        ]
+    )
     assert rc == 0
     js = json.loads((out / "r.json").read_text())
     assert js["diagnosis"]["effects"][:1] == ["softening"]
@@ -315,8 +359,19 @@ def test_cli_writes_json_html_and_the_extended_tyre(tmp_path, soft_runs, cli, ca
     assert "softening" in ext.enabled_effects()
     assert "diagnosis: softening" in capsys.readouterr().out
     # existing outputs are not overwritten without --overwrite, and nothing else is written
-    rc = cli(["diagnose", *map(str, bags), "--params", str(yaml_in), "--json", str(out / "r.json"),
-              "--html", str(out / "other.html"), "--quick"])
+    rc = cli(
+        [
+            "diagnose",
+            *map(str, bags),
+            "--params",
+            str(yaml_in),
+            "--json",
+            str(out / "r.json"),
+            "--html",
+            str(out / "other.html"),
+            "--quick",
+        ]
+    )
     assert rc != 0 and not (out / "other.html").exists()
 
 
@@ -324,9 +379,21 @@ def test_cli_bad_input_fails_with_one_line_and_writes_nothing(tmp_path, cli, cap
     flat_run = make_runs(tyre(), loads=(5000.0,), seed=9, road=flat(-1.0, 1.0), prefix="flat")[0]
     bags = _bags(tmp_path, [flat_run])
     from tire_enveloping.model import save_params
+
     save_params(tyre(), tmp_path / "start.yaml")
-    rc = cli(["diagnose", str(bags[0]), "--params", str(tmp_path / "start.yaml"), "--json",
-              str(tmp_path / "r.json"), "--html", str(tmp_path / "r.html"), "--quick"])
+    rc = cli(
+        [
+            "diagnose",
+            str(bags[0]),
+            "--params",
+            str(tmp_path / "start.yaml"),
+            "--json",
+            str(tmp_path / "r.json"),
+            "--html",
+            str(tmp_path / "r.html"),
+            "--quick",
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) >= 1 and "no run crosses an obstacle" in err[-1]
     assert not (tmp_path / "r.json").exists() and not (tmp_path / "r.html").exists()
@@ -335,7 +402,10 @@ def test_cli_bad_input_fails_with_one_line_and_writes_nothing(tmp_path, cli, cap
 def test_diagnose_never_imports_the_truth():
     import subprocess
     import sys
-    code = ("import sys, tire_enveloping.diagnose, tire_enveloping.diagnose.report_html, tire_enveloping.cli.diagnose; "
-            "bad = [m for m in sys.modules if m.startswith('tire_enveloping.truth')]; "
-            "sys.exit(1 if bad else 0)")
+
+    code = (
+        "import sys, tire_enveloping.diagnose, tire_enveloping.diagnose.report_html, tire_enveloping.cli.diagnose; "
+        "bad = [m for m in sys.modules if m.startswith('tire_enveloping.truth')]; "
+        "sys.exit(1 if bad else 0)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

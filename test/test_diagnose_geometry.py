@@ -2,6 +2,7 @@
 reported as a geometric gap (the extension named, parameters at a bound listed), not as an
 effect; an effect on top of it is still found, with its own contribution, p-value and the
 shrink beyond the geometry. And the deadband chosen by the data (13.7)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -57,7 +58,7 @@ def test_a_geometric_gap_is_named_as_geometry_and_not_as_an_effect(misfit_report
 
 @pytest.mark.slow
 def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -> None:
-    truth = tyre(**{"geometry.env_c1": 0.8, "softening.enabled": True})     # Tire A's softening, nested
+    truth = tyre(**{"geometry.env_c1": 0.8, "softening.enabled": True})  # Tire A's softening, nested
     opts = DiagnoseOptions(quick=True, workers=1, effects=("softening",))
     rep = diagnose_runs(runs_of(truth, seed=10), tyre(), opts).to_json()
     d = rep["diagnosis"]
@@ -67,8 +68,10 @@ def test_an_effect_beyond_a_geometric_gap_is_found_with_its_own_contribution() -
     assert soft["p_value"] < 0.05 and 0.0 <= soft["antisymmetric_share"] <= 1.0
     table = soft["contribution_rms_n"]
     assert set(table) == {r["run"] for r in rep["baseline"]["runs"]}
-    assert all(set(v) <= {"before", "peak_1", "trough_1", "peak_2", "trough_2", "peak_3", "after"}
-               and v["after"] > 1.0 for v in table.values())       # the term's own force, newtons, per phase
+    assert all(
+        set(v) <= {"before", "peak_1", "trough_1", "peak_2", "trough_2", "peak_3", "after"} and v["after"] > 1.0
+        for v in table.values()
+    )  # the term's own force, newtons, per phase
     assert all(v > 1.0 for v in soft["contribution_rms_run_n"].values())
     assert d["contribution_rms_n"]["softening"] > 1.0
     assert np.isfinite(d["shrink_beyond_geometry_pct"]) and d["shrink_beyond_geometry_pct"] > 0.0
@@ -85,25 +88,29 @@ def test_deadband_floor_is_zero_on_noiseless_poses_and_grows_with_pose_noise() -
     rng = np.random.default_rng(3)
     noisy = [Measurement(m.name, m.x, m.z + rng.normal(0.0, 2e-6, m.z.size), m.t, m.fz, m.road) for m in clean]
     ch = choose_deadband(noisy, p)
-    assert 10e-6 <= ch.floor <= 25e-6, ch.floor          # 8 sigma of the deflection's 2 um noise
+    assert 10e-6 <= ch.floor <= 25e-6, ch.floor  # 8 sigma of the deflection's 2 um noise
     assert ch.decided and ch.value >= ch.floor
     assert "chosen from the data" in ch.describe()
     big = choose_deadband(noisy, p.with_values(**{"softening.deadband": 1e-6}))
-    assert big.value == big.floor                        # never below the pose noise
+    assert big.value == big.floor  # never below the pose noise
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1800)      # two full softening + joint fits (the deadband candidates) of 1,601-sample runs
+@pytest.mark.timeout(1800)  # two full softening + joint fits (the deadband candidates) of 1,601-sample runs
 def test_thesis_form_fit_reaches_the_noise_with_default_options() -> None:
     """Issue 13.7's check: Tire A's 5000 N row used at 3500, 5000 and 6000 N (thesis form, fixed
     axle, 5 N noise), fitted from the 3500 N set with the thesis form: eps <= 1.2 x the noise's."""
     truth = thesis_params("a", 5000)
-    runs = [generate_run(truth, ROAD, RunSpec(load, 0.01, -0.4, 0.4, 5e-4, 5.0, "axle", 20 + k), f"t_{load:.0f}")
-            for k, load in enumerate((3500.0, 5000.0, 6000.0))]
-    clean = [generate_run(truth, ROAD, RunSpec(load, 0.01, -0.4, 0.4, 5e-4, 0.0, "axle", 0), "c")
-             for load in (3500.0, 5000.0, 6000.0)]
+    runs = [
+        generate_run(truth, ROAD, RunSpec(load, 0.01, -0.4, 0.4, 5e-4, 5.0, "axle", 20 + k), f"t_{load:.0f}")
+        for k, load in enumerate((3500.0, 5000.0, 6000.0))
+    ]
+    clean = [
+        generate_run(truth, ROAD, RunSpec(load, 0.01, -0.4, 0.4, 5e-4, 0.0, "axle", 0), "c")
+        for load in (3500.0, 5000.0, 6000.0)
+    ]
     noise_sq = sum(float(np.sum((m.fz - c.fz) ** 2)) for m, c in zip(runs, clean))
-    eps_noise = 100.0 * np.sqrt(noise_sq / sum(float(np.sum(m.fz ** 2)) for m in runs))
+    eps_noise = 100.0 * np.sqrt(noise_sq / sum(float(np.sum(m.fz**2)) for m in runs))
     res = fit_tyre(runs, thesis_params("a", 3500), FitOptions(softening_form="thesis", progress=False))
     assert res.deadband is not None and res.deadband.value == 0.0 and set(res.deadband.errors) == {0.0, 2e-5}
     assert res.stages[-1].pooled_after <= 1.2 * eps_noise, (res.stages[-1].pooled_after, eps_noise)
@@ -113,9 +120,12 @@ def test_thesis_form_fit_reaches_the_noise_with_default_options() -> None:
 def test_fit_stage_of_a_geometric_extension_recovers_it() -> None:
     """What the diagnosis names, ``fit --stages attenuation`` fits (the cam with the extension)."""
     truth = tyre(**{"geometry.env_c1": 0.8})
-    runs = [generate_run(truth, ROAD, RunSpec(load, 0.01, -0.3, 0.3, 2e-3, 5.0, "force", k), f"r{load:.0f}",
-                         algorithm="fast") for k, load in enumerate((3500.0, 6000.0))]
-    res = fit_tyre(runs, tyre(), FitOptions(stages=("attenuation",), popsize=5, maxiter=4, workers=1,
-                                            progress=False))
+    runs = [
+        generate_run(
+            truth, ROAD, RunSpec(load, 0.01, -0.3, 0.3, 2e-3, 5.0, "force", k), f"r{load:.0f}", algorithm="fast"
+        )
+        for k, load in enumerate((3500.0, 6000.0))
+    ]
+    res = fit_tyre(runs, tyre(), FitOptions(stages=("attenuation",), popsize=5, maxiter=4, workers=1, progress=False))
     assert res.params.geometry.env_c1 == pytest.approx(0.8, abs=0.01)
     assert res.stages[-1].pooled_after < 0.15 < res.stages[-1].pooled_before

@@ -1,11 +1,19 @@
 """diagnose/stats.py: the run-block bootstrap p-value, Benjamini-Hochberg, Ljung-Box, bounds."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tire_enveloping.diagnose.stats import (LB_LAGS, N_BOOT, at_bounds, benjamini_hochberg, block_bootstrap_p,
-                                            ljung_box, param_shift)
+from tire_enveloping.diagnose.stats import (
+    LB_LAGS,
+    N_BOOT,
+    at_bounds,
+    benjamini_hochberg,
+    block_bootstrap_p,
+    ljung_box,
+    param_shift,
+)
 
 
 def test_bootstrap_uses_at_least_2000_resamples_and_is_seeded() -> None:
@@ -19,7 +27,7 @@ def test_bootstrap_p_is_small_for_consistent_gains_and_large_for_gains_around_ze
     rng = np.random.default_rng(1)
     noise = rng.normal(0.0, 1.0, 30)
     assert block_bootstrap_p(noise - noise.mean()) > 0.2
-    assert block_bootstrap_p([-3.0, -2.0, -4.0]) > 0.9          # a candidate that hurts
+    assert block_bootstrap_p([-3.0, -2.0, -4.0]) > 0.9  # a candidate that hurts
 
 
 def test_benjamini_hochberg_matches_statsmodels() -> None:
@@ -49,8 +57,14 @@ def test_ljung_box_tells_white_noise_from_a_correlated_residual() -> None:
 def test_at_bounds_names_the_parameter_and_the_side() -> None:
     lo, hi = np.array([1.1, 0.3, -4.0]), np.array([4.0, 1.2, -1.0])
     u = np.array([1.1, 0.7, -1.0])
-    rows = at_bounds(["cam.c_e", "cam.p_ls", "damping.alpha"], u, lo, hi,
-                     {"cam.c_e": 1.1, "cam.p_ls": 0.7, "damping.alpha": 0.1}, [False, False, True])
+    rows = at_bounds(
+        ["cam.c_e", "cam.p_ls", "damping.alpha"],
+        u,
+        lo,
+        hi,
+        {"cam.c_e": 1.1, "cam.p_ls": 0.7, "damping.alpha": 0.1},
+        [False, False, True],
+    )
     assert [(r["param"], r["bound"]) for r in rows] == [("cam.c_e", "lower"), ("damping.alpha", "upper")]
     assert rows[1]["bound_value"] == pytest.approx(0.1)
 

@@ -3,6 +3,7 @@
 Tire A at 5000 N on the trapezoidal cleat at fixed axle height; damping alone (softening off)
 unless a test says otherwise.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,12 +16,13 @@ from tire_enveloping.signatures import crossing_signatures
 
 from helpers import CONFIG, crossing, thesis_params
 
-ALPHA = 0.05          # [s/m]: 250 N s/m at 5000 N
+ALPHA = 0.05  # [s/m]: 250 N s/m at 5000 N
 
 
 def run(speed, alpha=ALPHA, dx=1e-4, noise=0.0, **over):
-    p = thesis_params("a", 5000, **{"softening.enabled": False, "damping.enabled": True,
-                                    "damping.alpha": alpha, **over})
+    p = thesis_params(
+        "a", 5000, **{"softening.enabled": False, "damping.enabled": True, "damping.alpha": alpha, **over}
+    )
     x = crossing(dx=dx)
     z = fixed_axle_height(5000, p) + (np.random.default_rng(3).normal(0, noise, x.size) if noise else 0.0)
     m = Model(p, trapezoidal_cleat())
@@ -52,8 +54,12 @@ def test_zero_damping_returns_the_incoming_force_exactly():
 
 
 def test_stepper_equals_batch_sample_for_sample_with_softening_and_noise():
-    p, m, x, z, r = run(0.5, dx=2e-4, noise=2e-6, **{"softening.enabled": True, "hysteresis.enabled": True,
-                                                    "hysteresis.residual_deflection": 2e-4})
+    p, m, x, z, r = run(
+        0.5,
+        dx=2e-4,
+        noise=2e-6,
+        **{"softening.enabled": True, "hysteresis.enabled": True, "hysteresis.residual_deflection": 2e-4},
+    )
     st = m.stepper()
     ticks = [st.step(float(a), float(b), float(c)) for a, b, c in zip(x, z, x / 0.5)]
     assert np.max(np.abs(np.array([tk.fz for tk in ticks]) - r.fz)) < 1e-9
@@ -81,7 +87,7 @@ def test_damping_force_scales_with_speed():
 
 def test_damping_vanishes_quasi_statically():
     r = run(1e-4)[-1]
-    assert np.max(np.abs(r.fz - r.fz_symmetric)) < 0.01          # [N]
+    assert np.max(np.abs(r.fz - r.fz_symmetric)) < 0.01  # [N]
     sig = crossing_signatures(r.fz)
     assert abs(sig.peak_asymmetry) < 0.01 and abs(sig.residual_force) < 1e-9
 

@@ -3,6 +3,7 @@
 Tire A on the trapezoidal cleat at fixed axle height, as test_thesis_tire_a_cleat; the
 hysteresis alone (softening off) unless a test says otherwise.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,8 +17,12 @@ from tire_enveloping.signatures import crossing_signatures
 
 from helpers import CONFIG, crossing, thesis_params
 
-ON = {"softening.enabled": False, "hysteresis.enabled": True,
-      "hysteresis.residual_deflection": 3e-4, "hysteresis.travel": 5e-3}
+ON = {
+    "softening.enabled": False,
+    "hysteresis.enabled": True,
+    "hysteresis.residual_deflection": 3e-4,
+    "hysteresis.travel": 5e-3,
+}
 
 
 def run(load=5000, speed=0.05, dx=1e-4, noise=0.0, **over):
@@ -34,21 +39,27 @@ def test_registry_order_is_softening_hysteresis_damping():
 
 def test_parameters_have_units_bounds_and_docs():
     infos = {i.key: i for i in all_infos() if i.key.startswith("hysteresis.")}
-    assert set(infos) == {"hysteresis.enabled", "hysteresis.variant", "hysteresis.residual_deflection",
-                          "hysteresis.travel", "hysteresis.play", "hysteresis.lead"}
+    assert set(infos) == {
+        "hysteresis.enabled",
+        "hysteresis.variant",
+        "hysteresis.residual_deflection",
+        "hysteresis.travel",
+        "hysteresis.play",
+        "hysteresis.lead",
+    }
     assert infos["hysteresis.variant"].spec.choices == ("residual", "lead")
     assert infos["hysteresis.variant"].default == "residual"
     for key in ("hysteresis.residual_deflection", "hysteresis.travel", "hysteresis.play", "hysteresis.lead"):
         i = infos[key]
         assert i.spec.unit == "m" and i.spec.doc and i.spec.lo is not None and i.spec.lo < i.spec.hi
     assert infos["hysteresis.enabled"].default is False
-    assert infos["hysteresis.residual_deflection"].default == 0.0          # off: nests the baseline
+    assert infos["hysteresis.residual_deflection"].default == 0.0  # off: nests the baseline
 
 
 def test_yaml_with_hysteresis_enabled_loads_and_checks_bounds(tmp_path):
-    text = (CONFIG / "tire_a.yaml").read_text() + ("    hysteresis.enabled: true\n"
-                                                  "    hysteresis.residual_deflection: 3.0e-4\n"
-                                                  "    hysteresis.travel: 0.005\n")
+    text = (CONFIG / "tire_a.yaml").read_text() + (
+        "    hysteresis.enabled: true\n    hysteresis.residual_deflection: 3.0e-4\n    hysteresis.travel: 0.005\n"
+    )
     f = tmp_path / "h.yaml"
     f.write_text(text)
     p = load_params(f)
@@ -65,8 +76,9 @@ def test_yaml_with_hysteresis_enabled_loads_and_checks_bounds(tmp_path):
 def test_zero_strength_returns_the_incoming_force_exactly():
     p, m, x, z, r = run(**{"hysteresis.residual_deflection": 0.0})
     assert np.array_equal(r.fz, r.fz_symmetric)
-    p, m, x, z, r = run(**{"hysteresis.residual_deflection": 0.0, "softening.enabled": True,
-                           "softening.form": "nested"})
+    p, m, x, z, r = run(
+        **{"hysteresis.residual_deflection": 0.0, "softening.enabled": True, "softening.form": "nested"}
+    )
     q = p.with_values(**{"hysteresis.enabled": False})
     assert np.array_equal(r.fz, Model(q, trapezoidal_cleat()).simulate(x, z, x / 0.05).fz)
 
@@ -85,7 +97,7 @@ def test_cleat_crossing_gives_a_trough_asymmetry(load):
     sig = crossing_signatures(r.fz)
     assert sig.troughs.size == 2
     assert crossing_signatures(r.fz_symmetric).trough_asymmetry == pytest.approx(0.0, abs=0.1)
-    assert sig.trough_asymmetry > 1.0                   # the second trough follows one more unloading
+    assert sig.trough_asymmetry > 1.0  # the second trough follows one more unloading
 
 
 def test_trough_asymmetry_falls_with_load_like_the_measurements():
@@ -97,7 +109,7 @@ def test_residual_deflection_lowers_the_force_after_the_cleat():
     p, m, x, z, r = run()
     e = 3e-4
     sig = crossing_signatures(r.fz)
-    assert r.fz[0] == r.fz_symmetric[0]                 # loaded onto the flat road: no residual yet
+    assert r.fz[0] == r.fz_symmetric[0]  # loaded onto the flat road: no residual yet
     assert -r.stiffness[-1] * e < sig.residual_force < 0.0
 
 
@@ -112,12 +124,12 @@ def test_force_does_not_depend_on_the_sampling_of_the_path():
     p, m, x2, z2, coarse = run(dx=2e-4)
     common = np.searchsorted(x, x2)
     assert np.allclose(x[common], x2, atol=1e-12)
-    assert np.max(np.abs(fine.fz[common] - coarse.fz)) < 0.2     # [N]: only reversals between samples
+    assert np.max(np.abs(fine.fz[common] - coarse.fz)) < 0.2  # [N]: only reversals between samples
 
 
 def test_force_is_continuous():
     p, m, x, z, r = run()
-    assert np.max(np.abs(np.diff(r.fz - r.fz_symmetric))) < 0.5      # [N] per 0.1 mm of travel
+    assert np.max(np.abs(np.diff(r.fz - r.fz_symmetric))) < 0.5  # [N] per 0.1 mm of travel
 
 
 def test_play_keeps_sensor_noise_from_building_residual_deflection():
@@ -127,7 +139,8 @@ def test_play_keeps_sensor_noise_from_building_residual_deflection():
     quiet = Hysteresis(HysteresisParams(enabled=True, residual_deflection=3e-4)).apply(rho, zeros, zeros, f, k)
     assert np.array_equal(quiet.fz, f)
     noisy = Hysteresis(HysteresisParams(enabled=True, residual_deflection=3e-4, play=0.0)).apply(
-        rho, zeros, zeros, f, k)
+        rho, zeros, zeros, f, k
+    )
     assert noisy.state["residual_deflection"][-1] > 1e-4
 
 

@@ -1,5 +1,6 @@
 """The `lead` variant of hysteresis: rate-independent lead of the contact pressure,
 F = F_in + k_in delta drho/ds (model/effects/hysteresis.py)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,7 +16,14 @@ from helpers import CONFIG
 
 def _params(lead: float):
     p = load_params(CONFIG / "tire_a.yaml")
-    return p.with_values(**{"softening.enabled": False, "hysteresis.enabled": True, "hysteresis.variant": "lead", "hysteresis.lead": lead})
+    return p.with_values(
+        **{
+            "softening.enabled": False,
+            "hysteresis.enabled": True,
+            "hysteresis.variant": "lead",
+            "hysteresis.lead": lead,
+        }
+    )
 
 
 def _run(p, speed: float = 0.02, n: int = 1201):
@@ -32,12 +40,12 @@ def test_zero_lead_is_the_symmetric_model():
 def test_lead_is_a_forward_shift_of_the_force_to_first_order():
     delta = 1e-3
     r, x = _run(_params(delta))
-    shifted = np.interp(x + delta, x, r.fz_symmetric)       # F_in evaluated delta ahead
+    shifted = np.interp(x + delta, x, r.fz_symmetric)  # F_in evaluated delta ahead
     inner = (x > -0.25) & (x < 0.25)
     err = np.abs(r.fz - shifted)[inner]
     gain = np.abs(r.fz - r.fz_symmetric)[inner]
-    assert gain.max() > 10.0                                  # a real effect over a 10 mm cleat (27 N)
-    assert np.sqrt(np.mean(err ** 2)) < 0.25 * np.sqrt(np.mean(gain ** 2))
+    assert gain.max() > 10.0  # a real effect over a 10 mm cleat (27 N)
+    assert np.sqrt(np.mean(err**2)) < 0.25 * np.sqrt(np.mean(gain**2))
 
 
 def test_lead_does_not_depend_on_the_speed():
@@ -64,7 +72,7 @@ def test_stepper_matches_batch(speed):
     road = trapezoidal_cleat()
     n = 500
     x = np.linspace(-0.3, 0.3, n)
-    x[200:205] = x[200]                                       # a pause
+    x[200:205] = x[200]  # a pause
     z = fixed_axle_height(5000.0, p) + 0.001 * np.sin(np.linspace(0, 7, n))
     t = np.arange(n) * (x[1] - x[0]) / speed
     batch = Model(p, road).simulate(x, z, t)
@@ -81,14 +89,14 @@ def test_noise_on_a_standing_or_creeping_wheel_does_not_blow_up_the_slope():
     rho = 0.02 + rng.normal(0, 1e-6, n)
     standing = lead_slope(rho, rng.normal(0, 1e-6, n))
     creeping = lead_slope(rho, np.arange(n) * 2e-9)
-    assert np.max(np.abs(standing)) < 0.05 and np.max(np.abs(creeping)) < 0.05   # k lead slope < 50 N at 2e5 N/m, 5 mm
+    assert np.max(np.abs(standing)) < 0.05 and np.max(np.abs(creeping)) < 0.05  # k lead slope < 50 N at 2e5 N/m, 5 mm
 
 
 def test_small_steps_use_the_anchor_rule_and_stepper_agrees():
     p = _params(2e-3)
     road = trapezoidal_cleat()
     n = 3000
-    x = np.linspace(-0.3, 0.3, n) + np.random.default_rng(4).normal(0, 2e-5, n)   # 0.2 mm steps, noisy
+    x = np.linspace(-0.3, 0.3, n) + np.random.default_rng(4).normal(0, 2e-5, n)  # 0.2 mm steps, noisy
     z = np.full(n, fixed_axle_height(5000.0, p))
     batch = Model(p, road).simulate(x, z, np.arange(n) * 1e-3)
     st = Model(p, road).stepper()

@@ -1,5 +1,6 @@
 """Every registered effect and softening variant is built and called through the one Effect
 interface (effects/base.py): one class per softening.variant, what it needs declared."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -10,8 +11,14 @@ import pytest
 from tire_enveloping.model import fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.model.effects import REGISTRY, VariantFactory
 from tire_enveloping.model.effects.hysteresis import Hysteresis
-from tire_enveloping.model.effects.softening import (VARIANTS, GlobalSoftening, Softening, SofteningParams,
-                                                     SofteningVariant, StrainSoftening)
+from tire_enveloping.model.effects.softening import (
+    VARIANTS,
+    GlobalSoftening,
+    Softening,
+    SofteningParams,
+    SofteningVariant,
+    StrainSoftening,
+)
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.model.paramspec import ParameterError
 
@@ -35,7 +42,7 @@ def test_softening_builds_the_class_of_its_variant(variant):
     eff = Softening(_group(variant), tire=p.tire, road=trapezoidal_cleat())
     assert type(eff) is VARIANTS[variant] and isinstance(eff, SofteningVariant)
     assert (eff.NAME, eff.Params, eff.STATE) == ("softening", SofteningParams, ("cycle_count", "stiffness_scale"))
-    assert eff.uses_pose is variant.startswith("strain_")        # only the strain variants read z
+    assert eff.uses_pose is variant.startswith("strain_")  # only the strain variants read z
 
 
 def test_global_variant_needs_neither_tyre_nor_road_and_the_others_say_what_they_miss():
@@ -49,8 +56,9 @@ def test_global_variant_needs_neither_tyre_nor_road_and_the_others_say_what_they
 def test_unknown_variant_is_a_one_line_error_naming_the_key():
     with pytest.raises(ParameterError) as e:
         Softening(dataclasses.replace(_group("global"), variant="nope"))
-    assert str(e.value) == ("'softening.variant' must be one of global, rolling, max_strain, strain_rolling, "
-                            "strain_global, got 'nope'")
+    assert str(e.value) == (
+        "'softening.variant' must be one of global, rolling, max_strain, strain_rolling, strain_global, got 'nope'"
+    )
 
 
 def test_a_variant_factory_refuses_a_class_of_another_effect():
@@ -61,7 +69,7 @@ def test_a_variant_factory_refuses_a_class_of_another_effect():
 def _entries():
     for name, entry in REGISTRY.items():
         variants = [i.spec.choices for i in all_infos() if i.key == f"{name}.variant"]
-        for v in (variants[0] if variants and variants[0] else [None]):
+        for v in variants[0] if variants and variants[0] else [None]:
             yield pytest.param(name, v, id=f"{name}-{v}" if v else name)
 
 
@@ -84,7 +92,7 @@ def test_every_effect_takes_the_pose_and_a_new_road_through_the_interface(name, 
     x = np.linspace(-0.25, 0.25, 400)
     z = np.full(x.size, fixed_axle_height(5000, p))
     t = x / 0.5
-    rho = 0.02 + 0.01 * (np.exp(-((x + 0.1) / 0.04) ** 2) + np.exp(-((x - 0.1) / 0.04) ** 2))  # two loadings
+    rho = 0.02 + 0.01 * (np.exp(-(((x + 0.1) / 0.04) ** 2)) + np.exp(-(((x - 0.1) / 0.04) ** 2)))  # two loadings
     fz, kz = 3e5 * rho, np.full(x.size, 3e5)
     tr = eff.apply(rho, x, t, fz, kz, z=z)
     st, st2 = eff.stepper(), eff.stepper()
@@ -92,10 +100,10 @@ def test_every_effect_takes_the_pose_and_a_new_road_through_the_interface(name, 
     got = [st.step(*a) for a in zip(rho.tolist(), x.tolist(), t.tolist(), fz.tolist(), kz.tolist(), z.tolist())]
     for i, a in enumerate(zip(rho.tolist(), x.tolist(), t.tolist(), fz.tolist(), kz.tolist(), z.tolist())):
         if i == half:
-            st2.set_road(trapezoidal_cleat())                     # an equal road, memory kept
+            st2.set_road(trapezoidal_cleat())  # an equal road, memory kept
         assert st2.step(*a) == got[i]
     assert np.max(np.abs(np.array([g[0] for g in got]) - tr.fz)) < 1e-9
-    assert np.max(np.abs(tr.fz - fz)) > 1.0                         # the effect acts on this run
+    assert np.max(np.abs(tr.fz - fz)) > 1.0  # the effect acts on this run
     if not eff.uses_pose:
         assert np.array_equal(eff.apply(rho, x, t, fz, kz).fz, tr.fz)
         st3 = eff.stepper()

@@ -1,5 +1,6 @@
 """The `max_strain` softening variant (Ogden-Roxburgh pseudo-elastic law of the largest past
 deflection): nests the baseline, stepper equals batch, negative residual force, continuity."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,16 +30,16 @@ def test_softer_below_the_past_maximum_gives_a_negative_residual_force():
     p, x, z, r = run()
     sig = crossing_signatures(r.fz)
     assert sig.residual_force < -10.0
-    assert sig.peak_asymmetry >= -1e-9        # the last peak never exceeds the first (it reaches the same max)
+    assert sig.peak_asymmetry >= -1e-9  # the last peak never exceeds the first (it reaches the same max)
     after = slice(-200, None)
     assert np.all(r.fz[after] < r.fz_symmetric[after] - 10.0)
-    assert r.fz[0] == r.fz_symmetric[0]                # virgin until the deflection exceeds its start
+    assert r.fz[0] == r.fz_symmetric[0]  # virgin until the deflection exceeds its start
 
 
 def test_force_is_continuous():
     p, x, z, r = run()
     jump = np.max(np.abs(np.diff(r.fz - r.fz_symmetric)))
-    assert jump < 2.0                                   # N per 0.1 mm of travel
+    assert jump < 2.0  # N per 0.1 mm of travel
 
 
 @pytest.mark.parametrize("tau", [0.0, 5.0])

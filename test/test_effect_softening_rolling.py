@@ -5,6 +5,7 @@ nested form. The effect is fed the baseline run's deflection and symmetric force
 (the Effect interface); the Model-level tests need Model to hand the effects the tyre
 parameters and say so when it does not.
 """
+
 from __future__ import annotations
 
 import math
@@ -12,8 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from tire_enveloping.model import (Model, ParameterError, RoadProfile, fixed_axle_height, load_params,
-                                   trapezoidal_cleat)
+from tire_enveloping.model import Model, ParameterError, RoadProfile, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.model.effects.softening import Softening, SofteningParams
 from tire_enveloping.model.params import all_infos
 from tire_enveloping.signatures import crossing_signatures
@@ -23,13 +23,11 @@ from helpers import CONFIG, crossing, thesis_params
 LOAD = 5000
 
 
-def baseline(load: int = LOAD, x: np.ndarray | None = None, road: RoadProfile | None = None,
-             speed: float = 0.05):
+def baseline(load: int = LOAD, x: np.ndarray | None = None, road: RoadProfile | None = None, speed: float = 0.05):
     """(params, x, t, rho, F_sym, k_sym) of a fixed-axle run without effects."""
     p = thesis_params("a", load, **{"softening.enabled": False})
     x = crossing(-0.3, 0.6) if x is None else x
-    r = Model(p, road or trapezoidal_cleat()).simulate(x, np.full_like(x, fixed_axle_height(load, p)),
-                                                      x / speed)
+    r = Model(p, road or trapezoidal_cleat()).simulate(x, np.full_like(x, fixed_axle_height(load, p)), x / speed)
     return p, x, r.t, r.plane.deflection, r.fz_symmetric, r.stiffness
 
 
@@ -51,7 +49,11 @@ def traces(run):
 
 def test_variant_defaults_to_global_and_has_its_choices():
     info = {i.key: i for i in all_infos()}["softening.variant"]
-    assert info.default == "global" and info.spec.choices == ("global", "rolling", "max_strain", "strain_rolling", "strain_global") and info.spec.doc
+    assert (
+        info.default == "global"
+        and info.spec.choices == ("global", "rolling", "max_strain", "strain_rolling", "strain_global")
+        and info.spec.doc
+    )
     assert SofteningParams().variant == "global"
 
 
@@ -74,13 +76,13 @@ def test_zero_strength_returns_the_incoming_force_exactly(run):
     p, x, t, rho, f, k = run
     tr = effect(p, variant="rolling", b=0.0).apply(rho, x, t, f, k)
     assert np.array_equal(tr.fz, f) and np.array_equal(tr.kz, k)
-    assert tr.state["cycle_count"].max() > 1.5          # the memory still runs
+    assert tr.state["cycle_count"].max() > 1.5  # the memory still runs
 
 
 def test_virgin_patch_gives_the_baseline_before_the_first_valley(run, traces):
     p, x, t, rho, f, k = run
     fr = traces["rolling"].fz
-    before = x < -0.1                                   # before the first deflection valley
+    before = x < -0.1  # before the first deflection valley
     assert np.array_equal(fr[before], f[before])
 
 
@@ -90,9 +92,9 @@ def test_rolling_gives_a_peak_asymmetry_but_no_lasting_residual_force(traces, ru
     glo = crossing_signatures(traces["global"].fz)
     assert rol.peaks.size == glo.peaks.size == 3
     assert rol.peak_asymmetry > 15.0 and glo.peak_asymmetry > 15.0
-    assert glo.residual_force > 30.0                    # global: the tyre stays softened
-    assert abs(rol.residual_force) < 1e-9               # rolling: fresh rubber after the cleat
-    after = x > 0.25                                    # the cleat's rubber is out of the patch
+    assert glo.residual_force > 30.0  # global: the tyre stays softened
+    assert abs(rol.residual_force) < 1e-9  # rolling: fresh rubber after the cleat
+    after = x > 0.25  # the cleat's rubber is out of the patch
     assert np.array_equal(traces["rolling"].fz[after], f[after])
 
 
@@ -102,21 +104,24 @@ def test_rolling_softens_less_at_the_last_peak_than_global(traces):
     glo = crossing_signatures(traces["global"].fz)
     assert 0.0 < rol.peak_asymmetry < glo.peak_asymmetry
     n_rol = traces["rolling"].state["cycle_count"][rol.peaks]
-    assert n_rol[0] == 1.0 and 1.5 < n_rol[2] < 3.0      # a weighted mean over the patch
+    assert n_rol[0] == 1.0 and 1.5 < n_rol[2] < 3.0  # a weighted mean over the patch
 
 
 def test_force_is_continuous_as_points_enter_and_leave_the_patch(run, traces):
     p, x, t, rho, f, k = run
     jump = np.abs(np.diff(traces["rolling"].fz - f))
-    assert jump.max() < 0.5                              # [N] per 0.1 mm of travel
+    assert jump.max() < 0.5  # [N] per 0.1 mm of travel
 
 
 def test_stepper_equals_batch_with_noise_recovery_and_both_forms(run):
     p, x, t, rho, f, k = run
     rng = np.random.default_rng(5)
     rho_n = rho + rng.normal(0, 3e-6, rho.size)
-    for over in ({"variant": "rolling"}, {"variant": "rolling", "recovery_time": 2.0},
-                 {"variant": "rolling", "form": "thesis", "d_kz": 198260.0}):
+    for over in (
+        {"variant": "rolling"},
+        {"variant": "rolling", "recovery_time": 2.0},
+        {"variant": "rolling", "form": "thesis", "d_kz": 198260.0},
+    ):
         eff = effect(p, **over)
         tr = eff.apply(rho_n, x, t, f, k)
         st = eff.stepper()
@@ -129,8 +134,10 @@ def test_stepper_equals_batch_with_noise_recovery_and_both_forms(run):
 
 
 def two_cleats(gap: float) -> RoadProfile:
-    a, b = trapezoidal_cleat(x_start=-1.0, x_end=0.5 * gap), trapezoidal_cleat(x_center=gap, x_start=0.5 * gap,
-                                                                                x_end=gap + 1.0)
+    a, b = (
+        trapezoidal_cleat(x_start=-1.0, x_end=0.5 * gap),
+        trapezoidal_cleat(x_center=gap, x_start=0.5 * gap, x_end=gap + 1.0),
+    )
     return RoadProfile(np.concatenate((a.x, b.x[1:])), np.concatenate((a.z, b.z[1:])))
 
 
@@ -151,7 +158,7 @@ def test_second_cleat_depends_on_which_rubber_hits_it(revolutions, symmetric):
     if symmetric:
         assert abs(pa2) < 0.3 * pa1
     else:
-        assert pa2 == pytest.approx(pa1, rel=0.05)         # grid and sampling offsets
+        assert pa2 == pytest.approx(pa1, rel=0.05)  # grid and sampling offsets
 
 
 def test_recovery_restores_the_rubber_before_it_comes_round_again():
@@ -159,7 +166,7 @@ def test_recovery_restores_the_rubber_before_it_comes_round_again():
     gap = 2.0 * math.pi * p0.tire.unloaded_radius
     x = crossing(-0.3, gap + 0.3, dx=2e-4)
     p, x, t, rho, f, k = baseline(x=x, road=two_cleats(gap))
-    t = np.where(x < 0.5 * gap, t, t + 1000.0)          # a 1000 s rest between the cleats
+    t = np.where(x < 0.5 * gap, t, t + 1000.0)  # a 1000 s rest between the cleats
     fz = effect(p, variant="rolling", recovery_time=50.0).apply(rho, x, t, f, k).fz
     first, second = x < 0.5 * gap, x >= 0.5 * gap
     pa1 = crossing_signatures(fz[first]).peak_asymmetry
@@ -187,9 +194,10 @@ def test_model_runs_the_rolling_variant_and_its_stepper_equals_batch():
 def brute_force(sp: SofteningParams, tire, rho, x, fz) -> np.ndarray:
     """The module docstring's definition, point by point and sample by sample (no recovery)."""
     from tire_enveloping.model.effects.softening import ValleyDetector
+
     st = Softening(sp, tire=tire).stepper()
     n, ds = st.n, st.ds
-    s = lambda m: sp.a - sp.b * np.tanh(m * sp.c)          # noqa: E731
+    s = lambda m: sp.a - sp.b * np.tanh(m * sp.c)  # noqa: E731
     s1, d0 = float(s(1.0)), sp.d_kz if sp.d_kz > 0 else 1.0
     kv = s1 * d0
     m, dkz, d, gmax, seen = np.ones(n), np.full(n, d0), np.zeros(n), np.zeros(n), np.zeros(n)
@@ -205,7 +213,7 @@ def brute_force(sp: SofteningParams, tire, rho, x, fz) -> np.ndarray:
         f0 = f if sp.form == "nested" else kv * r
         takes = present & (seen > valley + det.deadband) if fired else np.zeros(n, dtype=bool)
         seen[present] = np.maximum(seen[present], r)
-        for j in np.flatnonzero(takes):                       # eq. 4.10, point by point
+        for j in np.flatnonzero(takes):  # eq. 4.10, point by point
             k_old = s(m[j]) * dkz[j]
             if seen[j] > gmax[j]:
                 m[j], dkz[j] = 2.0, k_old / s1
@@ -222,8 +230,9 @@ def brute_force(sp: SofteningParams, tire, rho, x, fz) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("over", [{"form": "nested"}, {"form": "nested", "deadband": 0.0},
-                                  {"form": "thesis", "d_kz": 198260.0}])
+@pytest.mark.parametrize(
+    "over", [{"form": "nested"}, {"form": "nested", "deadband": 0.0}, {"form": "thesis", "d_kz": 198260.0}]
+)
 def test_runs_and_closed_form_sums_equal_a_point_by_point_reference(over):
     """Noisy axle, jittery (sometimes backwards) wheel positions."""
     rng = np.random.default_rng(7)
@@ -237,13 +246,14 @@ def test_runs_and_closed_form_sums_equal_a_point_by_point_reference(over):
     fast = Softening(sp, tire=p.tire).apply(r.plane.deflection, x, r.t, r.fz_symmetric, r.stiffness).fz
     ref = brute_force(sp, p.tire, r.plane.deflection, x, r.fz_symmetric)
     assert np.max(np.abs(fast - r.fz_symmetric)) > 10.0
-    assert np.max(np.abs(fast - ref)) < 1e-7          # [N]: rounding of the prefix sums
+    assert np.max(np.abs(fast - ref)) < 1e-7  # [N]: rounding of the prefix sums
 
 
 def test_history_stack_stays_bounded_on_a_standing_wheel():
     from tire_enveloping.model.effects.softening_rolling import STACK_LIMIT
+
     p = thesis_params("a", LOAD)
     st = effect(p, variant="rolling").stepper()
-    for i, r in enumerate(np.linspace(0.03, 0.02, 3 * STACK_LIMIT)):    # slow unloading, no valley
+    for i, r in enumerate(np.linspace(0.03, 0.02, 3 * STACK_LIMIT)):  # slow unloading, no valley
         st.step(float(r), 0.1, i * 0.01, 2e5 * r, 2e5)
     assert len(st.st_v) <= STACK_LIMIT + 1

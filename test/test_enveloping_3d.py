@@ -1,6 +1,7 @@
 """The 3D tandem cam (n_width rows across the tread) on height grids: its 2D limit, banking,
 partial-width and oblique obstacles, the inclined wheel and the contact force (issue 10,
 "Checks that must hold"). docs/enveloping_3d.md gives the equations."""
+
 from __future__ import annotations
 
 import math
@@ -33,15 +34,15 @@ def grid_of(fn, x0=-0.6, x1=0.6, y0=-0.6, y1=0.6, res=0.005) -> GridSurface:
     return GridSurface(x0, y0, res, res, xs.size, ys.size, fn(X, Y).ravel())
 
 
-def drive(model: Model, heading: float, d: np.ndarray, z: float, lateral: float = 0.0,
-          inclination: float = 0.0):
+def drive(model: Model, heading: float, d: np.ndarray, z: float, lateral: float = 0.0, inclination: float = 0.0):
     """Poses along the heading at distances d [m] (lateral offset along l), centre height z."""
     h = np.array([math.cos(heading), math.sin(heading)])
     lv = np.array([-math.sin(heading), math.cos(heading)])
     xy = d[:, None] * h + lateral * lv
     st = model.stepper()
-    ticks = [st.step_pose(float(px), float(py), z, heading, inclination, float(k) * 0.01)
-             for k, (px, py) in enumerate(xy)]
+    ticks = [
+        st.step_pose(float(px), float(py), z, heading, inclination, float(k) * 0.01) for k, (px, py) in enumerate(xy)
+    ]
     return ticks
 
 
@@ -93,6 +94,7 @@ def test_plane_banked_by_phi_gives_banking_phi_across_the_heading(heading_deg):
     # sit on a slope m = tan(phi) sin(psi) and lift the tandem by max_s(m s + z_e(s)) - b_e
     # (2.3e-5 m at 30 deg, 1.7e-4 m at 90 deg), as the 2D tandem does on any slope.
     from tire_enveloping.model.cam import CamShape
+
     shape = CamShape(p.cam.a_e, p.cam.b_e, p.cam.c_e)
     m_slope = math.tan(phi) * math.sin(psi)
     s_star = float(shape.tangent_offset(np.array(m_slope)))
@@ -110,7 +112,7 @@ def test_inclined_wheel_on_a_plane_banked_alike_gives_the_flat_road_force():
         phi = math.radians(deg)
         g = grid_of(lambda X, Y: Y * math.tan(phi))
         n = np.array([0.0, -math.sin(phi), math.cos(phi)])
-        c = z0 * n                    # the foot point (0, 0, 0) is on the plane
+        c = z0 * n  # the foot point (0, 0, 0) is on the plane
         tick = Model(p, g).stepper().step_pose(float(c[0]), float(c[1]), float(c[2]), 0.0, phi, 0.0)
         assert tick.fz == pytest.approx(flat, abs=0.1), f"phi = gamma = {deg} deg"
 
@@ -128,7 +130,7 @@ def test_cleat_under_one_half_of_the_tread_banks_the_plane_with_mirrored_histori
     right = drive(Model(p, _half_cleat(-1)), 0.0, D, z)
     bl = np.array([t.plane.banking for t in left])
     br = np.array([t.plane.banking for t in right])
-    assert bl.max() > 1e-3 and br.min() < -1e-3           # rises to the left / right
+    assert bl.max() > 1e-3 and br.min() < -1e-3  # rises to the left / right
     np.testing.assert_allclose(bl, -br, atol=1e-9)
     np.testing.assert_allclose(fz_of(left), fz_of(right), atol=1e-6)
     base = full[0]
@@ -151,9 +153,10 @@ def test_oblique_cleat_widens_the_disturbed_stretch_and_flips_the_banking(theta_
         return d[away[-1]] - d[away[0]], np.array([t.plane.banking for t in ticks])
 
     square, _ = extent(grid_of(lambda X, Y: prof.height(X), x0=-0.8, x1=0.8))
-    oblique, bank = extent(grid_of(lambda X, Y: prof.height(X * math.cos(theta) + Y * math.sin(theta)),
-                                   x0=-0.8, x1=0.8, res=0.0025))
-    span = WIDTH * (10 - 1) / 10          # the rows' lateral span
+    oblique, bank = extent(
+        grid_of(lambda X, Y: prof.height(X * math.cos(theta) + Y * math.sin(theta)), x0=-0.8, x1=0.8, res=0.0025)
+    )
+    span = WIDTH * (10 - 1) / 10  # the rows' lateral span
     length = 0.050
     want = span * math.tan(theta) + length * (1.0 / math.cos(theta) - 1.0)
     assert oblique - square == pytest.approx(want, rel=0.15)
@@ -162,6 +165,7 @@ def test_oblique_cleat_widens_the_disturbed_stretch_and_flips_the_banking(theta_
 
 def test_step_climbed_at_fixed_axle_height_pushes_back_along_the_plane_normal():
     from tire_enveloping.model import step
+
     prof = step(0.010, 0.0)
     g = grid_of(lambda X, Y: prof.height(X))
     p = params(10)
@@ -220,10 +224,15 @@ def test_compiled_cam_heights_equal_a_direct_evaluation_on_a_rough_road():
     """Every row's front and rear cam height, at the converged tandem base, within 5e-8 m of a
     brute-force max over the row's section (contour table error <= 2.5e-8 m)."""
     from tire_enveloping.model.tandem3d import direct_cam_height
+
     rng = np.random.default_rng(7)
     blocks = rng.normal(0.0, 0.006, (30, 30))
-    g = grid_of(lambda X, Y: blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30]
-                + 0.002 * np.sin(40 * X), res=0.01)
+    g = grid_of(
+        lambda X, Y: (
+            blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30] + 0.002 * np.sin(40 * X)
+        ),
+        res=0.01,
+    )
     p = params(10)
     m = Model(p, g)
     s3 = m.solver3d

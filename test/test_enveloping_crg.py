@@ -1,6 +1,7 @@
 """The 3D tandem cam on OpenCRG roads: the 2D limit on a CRG whose reference line is rotated
 with the path, and the banking of the standard's handmade_banked.crg against the C API's
 heights (issue 10, "Checks that must hold")."""
+
 from __future__ import annotations
 
 import math
@@ -39,15 +40,20 @@ def fz_2d() -> np.ndarray:
 @pytest.mark.parametrize("heading_deg", [0.0, 30.0, 90.0, 180.0])
 def test_crg_uniform_across_v_gives_the_2d_force_at_any_heading(tmp_path, fz_2d, n_width, heading_deg):
     psi = math.radians(heading_deg)
-    x0, y0 = 3.0, -2.0                  # the profile's x = 0 at (x0, y0), growing along psi
-    path = write_profile_crg(tmp_path / "cleat.crg", trapezoidal_cleat(), du=0.005, heading=psi, x0=x0, y0=y0,
-                             width=3.0)
+    x0, y0 = 3.0, -2.0  # the profile's x = 0 at (x0, y0), growing along psi
+    path = write_profile_crg(
+        tmp_path / "cleat.crg", trapezoidal_cleat(), du=0.005, heading=psi, x0=x0, y0=y0, width=3.0
+    )
     crg = load_crg(path)
     p = params(n_width)
     z = fixed_axle_height(LOAD, p)
     st = Model(p, crg).stepper()
-    fz = np.array([st.step_pose(x0 + d * math.cos(psi), y0 + d * math.sin(psi), z, psi, 0.0, k * 1e-3).fz
-                   for k, d in enumerate(D)])
+    fz = np.array(
+        [
+            st.step_pose(x0 + d * math.cos(psi), y0 + d * math.sin(psi), z, psi, 0.0, k * 1e-3).fz
+            for k, d in enumerate(D)
+        ]
+    )
     err = np.abs(fz - fz_2d).max()
     assert err < 0.1, f"CRG at {heading_deg} deg: fz departs from the 2D profile's by {err:.3f} N"
 
@@ -58,7 +64,8 @@ def test_banking_on_handmade_banked_follows_the_c_api_heights():
     heights on a 5 mm grid; effective height within 2 mm of their mean."""
     crg = load_crg(ROOT / "data" / "opencrg" / "crg-txt" / "handmade_banked.crg")
     p = load_params(ROOT / "config" / "tire_a.yaml").with_values(
-        **{"cam.n_width": 10, "tire.width": 0.195, "softening.enabled": False})
+        **{"cam.n_width": 10, "tire.width": 0.195, "softening.enabled": False}
+    )
     width = p.tire.width
     defl = 3500.0 / p.tire.vertical_stiffness
     st = Model(p, crg).stepper()
@@ -88,13 +95,14 @@ def test_driving_the_belgian_block_repeatedly_gives_finite_outputs() -> None:
     road = load_crg(BELGIAN, border_mode_u="repeat")
     p = params(10)
     z = fixed_axle_height(LOAD, p)
-    u = np.arange(737.0, 743.0, 0.002)                # 6 m: across the repeat seam at 740 m
+    u = np.arange(737.0, 743.0, 0.002)  # 6 m: across the repeat seam at 740 m
     for v in (0.8, -0.8):
         x, y = road.uv_to_xy(u, np.full_like(u, v))
         _, _, head = road.reference_line(u)
         st = Model(p, road).stepper()
-        ticks = [st.step_pose(float(a), float(b), z, float(h), 0.0, k * 1e-3)
-                 for k, (a, b, h) in enumerate(zip(x, y, head))]
+        ticks = [
+            st.step_pose(float(a), float(b), z, float(h), 0.0, k * 1e-3) for k, (a, b, h) in enumerate(zip(x, y, head))
+        ]
         fz = np.array([t.fz for t in ticks])
         assert np.isfinite(fz).all() and np.isfinite([t.plane.banking for t in ticks]).all()
-        assert np.ptp(fz) > 100.0                        # a rough road, really felt (lift-offs too)
+        assert np.ptp(fz) > 100.0  # a rough road, really felt (lift-offs too)

@@ -1,5 +1,6 @@
 """model/geometry.py: the geometric extensions (attenuation, load-dependent cam, tread smoothing),
 their hooks in Model and Stepper, and SimResult's per-term contributions."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -43,7 +44,7 @@ def test_geometry_keys_round_trip_through_the_yaml(tmp_path) -> None:  # type: i
 
 
 def test_attenuation_lowers_the_cleat_force_and_leaves_the_flat_road_alone() -> None:
-    (r0, z), (r1, _) = run(tyre()), run(tyre(**{"geometry.env_c1": 0.8}))
+    (r0, _), (r1, _) = run(tyre()), run(tyre(**{"geometry.env_c1": 0.8}))
     flat = np.abs(X) > 0.25
     assert np.max(np.abs(r1.fz[flat] - r0.fz[flat])) < 1e-9
     assert r1.fz.max() < r0.fz.max() - 50.0
@@ -53,8 +54,10 @@ def test_attenuation_lowers_the_cleat_force_and_leaves_the_flat_road_alone() -> 
 
 def test_attenuation_leaves_a_plane_grade_alone() -> None:
     grade = RoadProfile(np.array([-1.0, 1.0]), np.array([-0.05, 0.05]))
-    (r0, _), (r1, _) = run(tyre(), road=grade), run(tyre(**{"geometry.env_c1": 0.5, "geometry.env_c2": 0.5}),
-                                                     road=grade)
+    (r0, _), (r1, _) = (
+        run(tyre(), road=grade),
+        run(tyre(**{"geometry.env_c1": 0.5, "geometry.env_c2": 0.5}), road=grade),
+    )
     inner = np.abs(X) < 0.2
     # only the cam's own micrometre offset on the grade is attenuated (vs ~100 N on a 10 mm cleat)
     np.testing.assert_allclose(r1.fz[inner], r0.fz[inner], rtol=5e-3, atol=0)
@@ -83,7 +86,7 @@ def test_load_dependent_cam_follows_the_power_law_and_is_neutral_at_the_nominal_
     g = GeometryParams(cam_load_a=0.5, cam_load_c=-0.2)
     assert loaded_cam(0.4, 0.25, 1.5, g, 3500.0, 3500.0) == (0.4, 0.25, 1.5)
     a, b, c = loaded_cam(0.4, 0.25, 1.5, g, 7000.0, 3500.0)
-    assert a == pytest.approx(0.4 * 2 ** 0.5) and b == 0.25 and c == pytest.approx(1.5 * 2 ** -0.2)
+    assert a == pytest.approx(0.4 * 2**0.5) and b == 0.25 and c == pytest.approx(1.5 * 2**-0.2)
     p = tyre(**{"geometry.cam_load_a": 0.5})
     lo, _ = run(p, 2500.0)
     hi, _ = run(p, 6000.0)
@@ -94,11 +97,21 @@ def test_load_dependent_cam_follows_the_power_law_and_is_neutral_at_the_nominal_
     assert np.count_nonzero(lo.fz - lo.fz[0] > 20) < np.count_nonzero(base_lo.fz - base_lo.fz[0] > 20)
 
 
-@pytest.mark.parametrize("over", [{"geometry.env_c1": 0.85, "geometry.env_c2": 0.7},
-                                  {"geometry.cam_load_a": 0.4, "geometry.cam_load_c": 0.3},
-                                  {"geometry.tread_length": 0.02},
-                                  {"geometry.env_c1": 0.9, "softening.enabled": True, "softening.b": 0.2,
-                                   "hysteresis.enabled": True, "hysteresis.residual_deflection": 1e-4}])
+@pytest.mark.parametrize(
+    "over",
+    [
+        {"geometry.env_c1": 0.85, "geometry.env_c2": 0.7},
+        {"geometry.cam_load_a": 0.4, "geometry.cam_load_c": 0.3},
+        {"geometry.tread_length": 0.02},
+        {
+            "geometry.env_c1": 0.9,
+            "softening.enabled": True,
+            "softening.b": 0.2,
+            "hysteresis.enabled": True,
+            "hysteresis.residual_deflection": 1e-4,
+        },
+    ],
+)
 def test_stepper_matches_batch_with_each_geometric_extension(over: dict[str, object]) -> None:
     p = tyre(**over)
     z = np.full(X.size, axle_height(p, 5000.0, "force"))
@@ -110,8 +123,16 @@ def test_stepper_matches_batch_with_each_geometric_extension(over: dict[str, obj
 
 
 def test_contributions_add_up_to_the_force_and_equal_on_minus_off_for_one_term() -> None:
-    p = tyre(**{"softening.enabled": True, "softening.b": 0.2, "hysteresis.enabled": True,
-                "hysteresis.residual_deflection": 2e-4, "damping.enabled": True, "damping.alpha": 0.05})
+    p = tyre(
+        **{
+            "softening.enabled": True,
+            "softening.b": 0.2,
+            "hysteresis.enabled": True,
+            "hysteresis.residual_deflection": 2e-4,
+            "damping.enabled": True,
+            "damping.alpha": 0.05,
+        }
+    )
     r, z = run(p)
     assert list(r.contributions) == ["symmetric", "softening", "hysteresis", "damping"]
     total = sum(r.contributions.values())

@@ -3,6 +3,7 @@ commit 7714bb1, the commit the 3D road (issue 10) and the redesign (issue 12) st
 every plane and state field within 1e-9 N / 1e-12 m and identical cycle counts, batch and per
 tick, over the thesis cases and the replayed sample bags (test/golden/make_golden_2d.py wrote
 the file at that commit)."""
+
 from __future__ import annotations
 
 import sys
@@ -19,8 +20,8 @@ from tire_enveloping.model import Model, load_params, trapezoidal_cleat  # noqa:
 from tire_enveloping.replay import replay_run  # noqa: E402
 
 GOLDEN = np.load(G.OUT)
-FORCE_TOL = 1e-9       # [N]
-LENGTH_TOL = 1e-12     # [m] (and rad, 1/m for slope and curvature)
+FORCE_TOL = 1e-9  # [N]
+LENGTH_TOL = 1e-12  # [m] (and rad, 1/m for slope and curvature)
 
 
 def _check(key: str, name: str, value: np.ndarray) -> None:

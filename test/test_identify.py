@@ -8,6 +8,7 @@ identified by a 10 mm cleat (only the cam's apex region touches it, whose depth 
 b_e/(c_e a_e^c_e) |s|^c_e), nor is s(2)/s(1) at 5000 N (the middle deflection swing is
 small); the tolerances below are 5x what was measured.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,25 +26,26 @@ ROAD = trapezoidal_cleat()
 
 def identifiable(p):
     c, s = p.cam, p.softening
-    return {"apex_depth": c.b_e / (c.c_e * c.a_e ** c.c_e), "c_e": c.c_e, "p_ls": c.p_ls,
-            "last_ratio": s.s(3) / s.s(1)}
+    return {"apex_depth": c.b_e / (c.c_e * c.a_e**c.c_e), "c_e": c.c_e, "p_ls": c.p_ls, "last_ratio": s.s(3) / s.s(1)}
 
 
 @pytest.fixture(scope="module")
 def truth_and_runs():
     truth = thesis_params("a", 5000, **{"softening.form": "nested"})
-    runs = [generate_run(truth, ROAD, RunSpec(load, seed=7 + i), f"a_{load}") for i, load in
-            enumerate((3500, 5000, 6000))]
+    runs = [
+        generate_run(truth, ROAD, RunSpec(load, seed=7 + i), f"a_{load}") for i, load in enumerate((3500, 5000, 6000))
+    ]
     return truth, runs
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1800)      # the deadband candidates (0 and the YAML's 20 um) count different cycles: two fits
+@pytest.mark.timeout(1800)  # the deadband candidates (0 and the YAML's 20 um) count different cycles: two fits
 def test_fit_from_another_tyre_reaches_the_noise_level_and_recovers_the_identifiable_quantities(truth_and_runs):
     truth, runs = truth_and_runs
     b = load_params(CONFIG / "tire_b.yaml")
-    start = truth.with_values(**{k: v for k, v in b.to_flat().items() if k.startswith("cam.")},
-                              **{"softening.enabled": False})
+    start = truth.with_values(
+        **{k: v for k, v in b.to_flat().items() if k.startswith("cam.")}, **{"softening.enabled": False}
+    )
     res = fit_tyre(runs, start, FitOptions(popsize=10, maxiter=40, joint_maxiter=20, progress=False))
     for r in runs:
         noise_only = error_pct(Model(truth, ROAD).simulate(r.x, r.z, r.t).fz, r.fz)
@@ -83,21 +85,26 @@ def test_thesis_form_coordinates_map_back_to_the_same_stiffness_at_the_first_cyc
 
 def test_per_run_fit_gives_one_parameter_set_per_run(truth_and_runs):
     truth, runs = truth_and_runs
-    res = fit_per_run(runs[:2], truth, FitOptions(stages=("softening",), popsize=5, maxiter=3, polish=False,
-                                                  progress=False))
+    res = fit_per_run(
+        runs[:2], truth, FitOptions(stages=("softening",), popsize=5, maxiter=3, polish=False, progress=False)
+    )
     assert [r.runs for r in res] == [["a_3500"], ["a_5000"]]
 
 
 def test_error_is_eq_5_4():
     f_meas = np.array([100.0, 200.0, 300.0])
     assert error_pct(f_meas + np.array([1.0, -2.0, 2.0]), f_meas) == pytest.approx(
-        100 * np.sqrt(9.0 / (100 ** 2 + 200 ** 2 + 300 ** 2)))
+        100 * np.sqrt(9.0 / (100**2 + 200**2 + 300**2))
+    )
 
 
 def test_unknown_stage_is_named():
     with pytest.raises(ValueError, match="unknown stage"):
-        fit_tyre([Measurement("r", np.zeros(2), np.zeros(2), np.arange(2.0), np.ones(2), ROAD)],
-                 thesis_params("a", 3500), FitOptions(stages=("cams",)))
+        fit_tyre(
+            [Measurement("r", np.zeros(2), np.zeros(2), np.arange(2.0), np.ones(2), ROAD)],
+            thesis_params("a", 3500),
+            FitOptions(stages=("cams",)),
+        )
 
 
 @pytest.mark.parametrize("definition", ["axle", "force"])
@@ -109,7 +116,7 @@ def test_synthetic_run_states_its_load_definition(definition):
         assert f == pytest.approx(5000.0, rel=1e-12)
     else:
         assert z == pytest.approx(p.tire.unloaded_radius - 5000.0 / p.tire.vertical_stiffness)
-        assert f == pytest.approx(4896.0, abs=1.0)          # MODEL.md: 2.1 % below F_zi
+        assert f == pytest.approx(4896.0, abs=1.0)  # MODEL.md: 2.1 % below F_zi
 
 
 def test_offset_nuisance_keeps_a_flat_road_load_error_out_of_the_tyre(truth_and_runs):
@@ -117,6 +124,7 @@ def test_offset_nuisance_keeps_a_flat_road_load_error_out_of_the_tyre(truth_and_
     finds the truth's stiffness ratios and reports the 60 N; without it the error stays above
     the noise level."""
     from dataclasses import replace
+
     truth, runs = truth_and_runs
     shifted = [replace(runs[1], fz=runs[1].fz + 60.0)]
     opts = FitOptions(stages=("softening",), popsize=6, maxiter=10, progress=False, workers=1)
@@ -125,7 +133,7 @@ def test_offset_nuisance_keeps_a_flat_road_load_error_out_of_the_tyre(truth_and_
     off = with_offset.stages[0].offsets[runs[1].name]
     assert off == pytest.approx(60.0, abs=3.0)
     assert with_offset.error_pct[runs[1].name] < 0.5 * plain.error_pct[runs[1].name]
-    assert with_offset.error_pct[runs[1].name] < 0.2          # the noise level of this run is ~0.1 %
+    assert with_offset.error_pct[runs[1].name] < 0.2  # the noise level of this run is ~0.1 %
     got, want = identifiable(with_offset.params)["last_ratio"], identifiable(truth)["last_ratio"]
     assert got == pytest.approx(want, rel=0.01)
     assert "offset" in with_offset.report() and "offset" not in plain.report()

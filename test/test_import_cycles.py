@@ -1,4 +1,5 @@
 """scripts/check_import_cycles.py: what counts as an import cycle, and its exit code."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -15,7 +16,7 @@ def _load() -> ModuleType:
     spec = importlib.util.spec_from_file_location("check_import_cycles", SCRIPT)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod          # dataclasses look their module up by name
+    sys.modules[spec.name] = mod  # dataclasses look their module up by name
     spec.loader.exec_module(mod)
     return mod
 
@@ -47,47 +48,66 @@ def test_module_level_cycle_is_reported_with_its_lines_and_exit_1(tmp_path: Path
 
 
 def test_function_local_import_counts(tmp_path: Path) -> None:
-    pkg = _package(tmp_path, {"a.py": "from .b import g\n",
-                              "b.py": "def g():\n    from .a import x\n    return x\n"})
+    pkg = _package(tmp_path, {"a.py": "from .b import g\n", "b.py": "def g():\n    from .a import x\n    return x\n"})
     [cycle] = cic.find_cycles([pkg])
     assert set(cycle.modules) == {"pkg.a", "pkg.b"}
     assert [(e.src, e.dst, e.line) for e in cycle.edges] == [("pkg.a", "pkg.b", 1), ("pkg.b", "pkg.a", 2)]
 
 
 def test_imports_under_type_checking_do_not_count_but_its_else_branch_does(tmp_path: Path) -> None:
-    quiet = _package(tmp_path / "q", {
-        "a.py": "from .b import g\n",
-        "b.py": "import typing\nfrom typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import x\n"
-                "if typing.TYPE_CHECKING:\n    from . import a\n"})
+    quiet = _package(
+        tmp_path / "q",
+        {
+            "a.py": "from .b import g\n",
+            "b.py": "import typing\nfrom typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import x\n"
+            "if typing.TYPE_CHECKING:\n    from . import a\n",
+        },
+    )
     assert cic.find_cycles([quiet]) == []
     assert _run(quiet).returncode == 0
-    loud = _package(tmp_path / "l", {
-        "a.py": "from .b import g\n",
-        "b.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    pass\nelse:\n    from .a import x\n"})
+    loud = _package(
+        tmp_path / "l",
+        {
+            "a.py": "from .b import g\n",
+            "b.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    pass\nelse:\n    from .a import x\n",
+        },
+    )
     assert len(cic.find_cycles([loud])) == 1
 
 
 def test_from_package_import_name_is_an_edge_to_its_init(tmp_path: Path) -> None:
     # pkg/sub/__init__ imports m; m takes a name defined in sub's __init__: a real cycle
-    pkg = _package(tmp_path, {"sub/__init__.py": "from .m import f\nX = 1\n",
-                              "sub/m.py": "from . import X\ndef f():\n    return X\n"})
+    pkg = _package(
+        tmp_path,
+        {"sub/__init__.py": "from .m import f\nX = 1\n", "sub/m.py": "from . import X\ndef f():\n    return X\n"},
+    )
     [cycle] = cic.find_cycles([pkg])
     assert set(cycle.modules) == {"pkg.sub", "pkg.sub.m"}
     # ... while taking a sibling module from the package is an edge to that module only
-    ok = _package(tmp_path / "ok", {"sub/__init__.py": "from .m import f\n",
-                                    "sub/m.py": "from . import n\n", "sub/n.py": "import pkg.sub.m\n"})
+    ok = _package(
+        tmp_path / "ok",
+        {"sub/__init__.py": "from .m import f\n", "sub/m.py": "from . import n\n", "sub/n.py": "import pkg.sub.m\n"},
+    )
     [cycle] = cic.find_cycles([ok])
     assert set(cycle.modules) == {"pkg.sub.m", "pkg.sub.n"}
 
 
 def test_longer_cycle_reports_every_module_of_the_group(tmp_path: Path) -> None:
-    pkg = _package(tmp_path, {"a.py": "from . import b\n", "b.py": "from . import c\n",
-                              "c.py": "from .b import y\nfrom . import d\n", "d.py": "import pkg.a\n"})
+    pkg = _package(
+        tmp_path,
+        {
+            "a.py": "from . import b\n",
+            "b.py": "from . import c\n",
+            "c.py": "from .b import y\nfrom . import d\n",
+            "d.py": "import pkg.a\n",
+        },
+    )
     [cycle] = cic.find_cycles([pkg])
     assert set(cycle.modules) == {"pkg.a", "pkg.b", "pkg.c", "pkg.d"}
-    assert [(e.src, e.dst) for e in cycle.edges] == [("pkg.b", "pkg.c"), ("pkg.c", "pkg.b")]   # the shortest
-    assert cic.format_cycle(cycle, tmp_path) == ("pkg.b -> pkg.c (pkg/b.py:1) -> pkg.b (pkg/c.py:1); "
-                                                 "in the same group: pkg.a, pkg.d")
+    assert [(e.src, e.dst) for e in cycle.edges] == [("pkg.b", "pkg.c"), ("pkg.c", "pkg.b")]  # the shortest
+    assert cic.format_cycle(cycle, tmp_path) == (
+        "pkg.b -> pkg.c (pkg/b.py:1) -> pkg.b (pkg/c.py:1); in the same group: pkg.a, pkg.d"
+    )
 
 
 def test_imports_of_modules_outside_the_scanned_directory_are_ignored(tmp_path: Path) -> None:

@@ -37,22 +37,43 @@ OUTPUT_QOS = QoSProfile(
 CONTRACT_FIELDS = {
     RoadProfile: {'header': 'std_msgs/Header', 'x': 'sequence<double>', 'z': 'sequence<double>'},
     EffectiveRoadPlane: {
-        'header': 'std_msgs/Header', 'x': 'double', 'height': 'double', 'slope': 'double',
-        'curvature': 'double', 'deflection': 'double', 'contact_half_length': 'double',
-        'tandem_base': 'double', 'front_cam_z': 'double', 'rear_cam_z': 'double',
+        'header': 'std_msgs/Header',
+        'x': 'double',
+        'height': 'double',
+        'slope': 'double',
+        'curvature': 'double',
+        'deflection': 'double',
+        'contact_half_length': 'double',
+        'tandem_base': 'double',
+        'front_cam_z': 'double',
+        'rear_cam_z': 'double',
         # "3D roads, the full pose and the contact force": appended, the old fields unchanged
-        'y': 'double', 'heading': 'double', 'inclination': 'double', 'banking': 'double',
-        'normal_x': 'double', 'normal_y': 'double', 'normal_z': 'double',
+        'y': 'double',
+        'heading': 'double',
+        'inclination': 'double',
+        'banking': 'double',
+        'normal_x': 'double',
+        'normal_y': 'double',
+        'normal_z': 'double',
         'row_heights': 'sequence<double>',
     },
     RoadSurface: {
-        'header': 'std_msgs/Header', 'origin_x': 'double', 'origin_y': 'double',
-        'resolution_x': 'double', 'resolution_y': 'double', 'size_x': 'uint32', 'size_y': 'uint32',
+        'header': 'std_msgs/Header',
+        'origin_x': 'double',
+        'origin_y': 'double',
+        'resolution_x': 'double',
+        'resolution_y': 'double',
+        'size_x': 'uint32',
+        'size_y': 'uint32',
         'z': 'sequence<double>',
     },
     EnvelopingState: {
-        'header': 'std_msgs/Header', 'fz': 'double', 'fz_symmetric': 'double',
-        'stiffness': 'double', 'cycle_count': 'double', 'stiffness_scale': 'double',
+        'header': 'std_msgs/Header',
+        'fz': 'double',
+        'fz_symmetric': 'double',
+        'stiffness': 'double',
+        'cycle_count': 'double',
+        'stiffness_scale': 'double',
     },
 }
 
@@ -72,24 +93,46 @@ def make_road_profile():
 def make_effective_road_plane():
     return EffectiveRoadPlane(
         header=_header(sec=3, nanosec=7),
-        x=0.1234, height=0.0051, slope=-0.0314, curvature=-2.5, deflection=0.0217,
-        contact_half_length=0.0842, tandem_base=0.0637, front_cam_z=0.2548, rear_cam_z=0.2550,
-        y=-0.75, heading=0.5236, inclination=-0.02, banking=0.031, normal_x=0.0307,
-        normal_y=-0.0274, normal_z=0.99915, row_heights=[0.0049, 0.0051, 0.0053],
+        x=0.1234,
+        height=0.0051,
+        slope=-0.0314,
+        curvature=-2.5,
+        deflection=0.0217,
+        contact_half_length=0.0842,
+        tandem_base=0.0637,
+        front_cam_z=0.2548,
+        rear_cam_z=0.2550,
+        y=-0.75,
+        heading=0.5236,
+        inclination=-0.02,
+        banking=0.031,
+        normal_x=0.0307,
+        normal_y=-0.0274,
+        normal_z=0.99915,
+        row_heights=[0.0049, 0.0051, 0.0053],
     )
 
 
 def make_road_surface():
     return RoadSurface(
-        header=_header(sec=5, nanosec=9), origin_x=-1.0, origin_y=-0.5, resolution_x=0.01,
-        resolution_y=0.02, size_x=3, size_y=2, z=[0.0, 0.001, 0.002, 0.003, 0.004, 0.005],
+        header=_header(sec=5, nanosec=9),
+        origin_x=-1.0,
+        origin_y=-0.5,
+        resolution_x=0.01,
+        resolution_y=0.02,
+        size_x=3,
+        size_y=2,
+        z=[0.0, 0.001, 0.002, 0.003, 0.004, 0.005],
     )
 
 
 def make_enveloping_state():
     return EnvelopingState(
         header=_header(sec=4, nanosec=8),
-        fz=4400.0, fz_symmetric=4350.5, stiffness=2.1e5, cycle_count=3.0,
+        fz=4400.0,
+        fz_symmetric=4350.5,
+        stiffness=2.1e5,
+        cycle_count=3.0,
         stiffness_scale=198120.0,
     )
 
@@ -100,25 +143,26 @@ def assert_same(got, sent):
     for name in sent.get_fields_and_field_types():
         a, b = getattr(got, name), getattr(sent, name)
         if name == 'header':
-            assert (a.stamp.sec, a.stamp.nanosec, a.frame_id) == \
-                (b.stamp.sec, b.stamp.nanosec, b.frame_id)
+            assert (a.stamp.sec, a.stamp.nanosec, a.frame_id) == (b.stamp.sec, b.stamp.nanosec, b.frame_id)
         elif isinstance(b, (float, int)):
             assert a == b, name
         else:
             assert list(a) == list(b), name
 
 
-
-
 # --- the types ----------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize('msg_type', list(CONTRACT_FIELDS), ids=lambda t: t.__name__)
 def test_fields_match_contract(msg_type):
     assert msg_type.get_fields_and_field_types() == CONTRACT_FIELDS[msg_type]
 
 
-@pytest.mark.parametrize('make', [make_road_profile, make_effective_road_plane,
-                                  make_enveloping_state, make_road_surface], ids=lambda f: f.__name__[5:])
+@pytest.mark.parametrize(
+    'make',
+    [make_road_profile, make_effective_road_plane, make_enveloping_state, make_road_surface],
+    ids=lambda f: f.__name__[5:],
+)
 def test_build_and_serialisation_round_trip(make):
     sent = make()
     data = serialize_message(sent)
@@ -141,6 +185,7 @@ def test_road_profile_field_types_are_checked():
 
 
 # --- over DDS -----------------------------------------------------------------------------
+
 
 @pytest.mark.dds
 def test_road_profile_reaches_late_transient_local_subscriber(ctx):

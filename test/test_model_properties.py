@@ -1,5 +1,6 @@
 """Property-based tests (hypothesis) of the model core: random roads, poses and parameter
 sets never crash it, never give NaN, and keep the invariants."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,22 +21,38 @@ def tyres(draw, softening: bool = True) -> ModelParams:
         "tire.unloaded_radius": r0,
         "tire.vertical_stiffness": draw(st.floats(1e5, 5e5)),
         "tire.nominal_load": draw(st.floats(2000, 9000)),
-        "tire.q_fz1": draw(st.floats(5, 20)), "tire.q_fz2": draw(st.floats(0, 30)),
-        "tire.q_ra1": draw(st.floats(0.3, 1.0)), "tire.q_ra2": draw(st.floats(0.0, 1.0)),
-        "cam.a_e": draw(st.floats(0.8, 2.0)) * r0, "cam.b_e": draw(st.floats(0.5, 1.2)) * r0,
-        "cam.c_e": draw(st.floats(1.2, 3.0)), "cam.p_ls": draw(st.floats(0.4, 1.1)),
+        "tire.q_fz1": draw(st.floats(5, 20)),
+        "tire.q_fz2": draw(st.floats(0, 30)),
+        "tire.q_ra1": draw(st.floats(0.3, 1.0)),
+        "tire.q_ra2": draw(st.floats(0.0, 1.0)),
+        "cam.a_e": draw(st.floats(0.8, 2.0)) * r0,
+        "cam.b_e": draw(st.floats(0.5, 1.2)) * r0,
+        "cam.c_e": draw(st.floats(1.2, 3.0)),
+        "cam.p_ls": draw(st.floats(0.4, 1.1)),
     }
     if softening:
         a = draw(st.floats(1.0, 6.0))
-        flat_.update({"softening.enabled": True, "softening.form": draw(st.sampled_from(["thesis", "nested"])),
-                      "softening.a": a, "softening.b": draw(st.floats(0.0, 0.9)) * a,
-                      "softening.c": draw(st.floats(0.1, 4.0)), "softening.d_kz": draw(st.floats(1e5, 4e5)),
-                      "softening.deadband": draw(st.sampled_from([0.0, 1e-5, 2e-5])),
-                      "softening.variant": draw(st.sampled_from(VARIANTS))})
+        flat_.update(
+            {
+                "softening.enabled": True,
+                "softening.form": draw(st.sampled_from(["thesis", "nested"])),
+                "softening.a": a,
+                "softening.b": draw(st.floats(0.0, 0.9)) * a,
+                "softening.c": draw(st.floats(0.1, 4.0)),
+                "softening.d_kz": draw(st.floats(1e5, 4e5)),
+                "softening.deadband": draw(st.sampled_from([0.0, 1e-5, 2e-5])),
+                "softening.variant": draw(st.sampled_from(VARIANTS)),
+            }
+        )
         if draw(st.booleans()):
-            flat_.update({"hysteresis.enabled": True, "hysteresis.variant": draw(st.sampled_from(["residual", "lead"])),
-                          "hysteresis.residual_deflection": draw(st.floats(0.0, 2e-3)),
-                          "hysteresis.lead": draw(st.floats(0.0, 0.01))})
+            flat_.update(
+                {
+                    "hysteresis.enabled": True,
+                    "hysteresis.variant": draw(st.sampled_from(["residual", "lead"])),
+                    "hysteresis.residual_deflection": draw(st.floats(0.0, 2e-3)),
+                    "hysteresis.lead": draw(st.floats(0.0, 0.01)),
+                }
+            )
         if draw(st.booleans()):
             flat_.update({"damping.enabled": True, "damping.alpha": draw(st.floats(0.0, 0.1))})
     return ModelParams.from_flat(flat_)
@@ -55,10 +72,19 @@ def roads(draw) -> RoadProfile:
 def test_random_roads_poses_and_tyres_never_crash_nor_give_nan(p, road, seed):
     rng = np.random.default_rng(seed)
     x = np.sort(rng.uniform(road.x_min - 1.0, road.x_max + 1.0, 60))
-    z = p.tire.unloaded_radius - rng.uniform(-0.01, 0.08, x.size)       # some poses lift off
+    z = p.tire.unloaded_radius - rng.uniform(-0.01, 0.08, x.size)  # some poses lift off
     r = Model(p, road).simulate(x, z, np.arange(x.size) * 0.01)
-    for arr in (r.fz, r.fz_symmetric, r.stiffness, r.cycle_count, r.plane.height, r.plane.slope,
-                r.plane.curvature, r.plane.deflection, r.plane.tandem_base):
+    for arr in (
+        r.fz,
+        r.fz_symmetric,
+        r.stiffness,
+        r.cycle_count,
+        r.plane.height,
+        r.plane.slope,
+        r.plane.curvature,
+        r.plane.deflection,
+        r.plane.tandem_base,
+    ):
         assert np.all(np.isfinite(arr))
     assert np.all(r.fz >= 0.0) and np.all(r.fz_symmetric >= 0.0)
     st_ = Model(p, road).stepper()
@@ -94,9 +120,16 @@ def test_symmetric_model_is_mirror_symmetric_for_a_mirrored_obstacle(p, road):
 def test_softening_force_is_continuous_across_every_cycle_start(seed, nested, deadband):
     rng = np.random.default_rng(seed)
     rho = 0.02 + np.cumsum(rng.normal(0, 2e-4, 400))
-    p = SofteningParams(enabled=True, form="nested" if nested else "thesis", a=5.0,
-                        b=float(rng.uniform(0, 4.5)), c=float(rng.uniform(0.1, 3)), d_kz=2e5, deadband=deadband)
-    f_in = 2e5 * rho + 3e6 * rho ** 2
+    p = SofteningParams(
+        enabled=True,
+        form="nested" if nested else "thesis",
+        a=5.0,
+        b=float(rng.uniform(0, 4.5)),
+        c=float(rng.uniform(0.1, 3)),
+        d_kz=2e5,
+        deadband=deadband,
+    )
+    f_in = 2e5 * rho + 3e6 * rho**2
     k_in = 2e5 + 6e6 * rho
     tr = Softening(p).apply(rho, np.zeros_like(rho), np.arange(rho.size, dtype=float), f_in, k_in)
     for i in cycle_starts(rho, deadband):
@@ -115,12 +148,25 @@ def test_near_tangent_fixed_point_at_a_pit_edge_converges_and_stays_mirror_symme
     has a near-tangent fixed point beside the lift-off one (a_c = 0), the secant iteration ran
     out of iterations on one side of the mirror and gave 132 N against 0. The bisection
     fallback (TandemSolver._bisect) makes the answer a function of the pose alone."""
-    p = ModelParams.from_flat({"tire.unloaded_radius": 0.203125, "tire.vertical_stiffness": 1e5,
-                               "tire.nominal_load": 2000.0, "tire.q_fz1": 5.0, "tire.q_fz2": 0.0,
-                               "tire.q_ra1": 0.875, "tire.q_ra2": 0.0, "cam.a_e": 0.203125,
-                               "cam.b_e": 0.2412109375, "cam.c_e": 2.0, "cam.p_ls": 0.75})
-    road = RoadProfile(np.array([-0.5, -0.375, -0.25, -0.125, 0.0, 0.125, 0.1640625, 0.232421875, 0.373046875]),
-                       np.array([0, 0, 0, 0, 0, 0, -0.015625, -0.02734375, 0.01953125]))
+    p = ModelParams.from_flat(
+        {
+            "tire.unloaded_radius": 0.203125,
+            "tire.vertical_stiffness": 1e5,
+            "tire.nominal_load": 2000.0,
+            "tire.q_fz1": 5.0,
+            "tire.q_fz2": 0.0,
+            "tire.q_ra1": 0.875,
+            "tire.q_ra2": 0.0,
+            "cam.a_e": 0.203125,
+            "cam.b_e": 0.2412109375,
+            "cam.c_e": 2.0,
+            "cam.p_ls": 0.75,
+        }
+    )
+    road = RoadProfile(
+        np.array([-0.5, -0.375, -0.25, -0.125, 0.0, 0.125, 0.1640625, 0.232421875, 0.373046875]),
+        np.array([0, 0, 0, 0, 0, 0, -0.015625, -0.02734375, 0.01953125]),
+    )
     x = np.linspace(-0.4, 0.4, 81)
     z = np.full_like(x, p.tire.unloaded_radius - 0.02)
     a = Model(p, road).simulate(x, z)

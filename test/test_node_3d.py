@@ -1,6 +1,7 @@
 """The node on 3D roads over real DDS (in-process, one rclpy Context): full wheel poses on a
 road_surface grid equal the model's batch run, bad quaternions and bad grids are rejected with
 their reason while the previous road stays, poses off the grid are processed and warned about."""
+
 from __future__ import annotations
 
 import math
@@ -28,10 +29,14 @@ pytestmark = pytest.mark.dds
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 RES = 0.005
-NX = NY = 241          # -0.6 .. 0.6 m
+NX = NY = 241  # -0.6 .. 0.6 m
 
 
 def cleat_grid(theta: float = 0.5) -> tuple[GridSurface, RoadSurface]:
@@ -39,8 +44,9 @@ def cleat_grid(theta: float = 0.5) -> tuple[GridSurface, RoadSurface]:
     xs = -0.6 + RES * np.arange(NX)
     X, Y = np.meshgrid(xs, xs)
     z = prof.height(X * math.cos(theta) + Y * math.sin(theta)).ravel()
-    msg = RoadSurface(origin_x=-0.6, origin_y=-0.6, resolution_x=RES, resolution_y=RES, size_x=NX, size_y=NY,
-                      z=z.tolist())
+    msg = RoadSurface(
+        origin_x=-0.6, origin_y=-0.6, resolution_x=RES, resolution_y=RES, size_x=NX, size_y=NY, z=z.tolist()
+    )
     msg.header.frame_id = "road"
     return GridSurface(-0.6, -0.6, RES, RES, NX, NY, z), msg
 
@@ -61,10 +67,12 @@ class Rig:
         self.pub_pose = c.create_publisher(PoseStamped, "wheel_center", 100)
         self.pub_surface = c.create_publisher(RoadSurface, "road_surface", LATCHED)
         self.out: dict[str, list] = {"plane": [], "state": [], "contact": [], "force": []}
-        for topic, typ, key in (("effective_road_plane", EffectiveRoadPlane, "plane"),
-                                ("enveloping_state", EnvelopingState, "state"),
-                                ("contact_force", WrenchStamped, "contact"),
-                                ("vertical_force", WrenchStamped, "force")):
+        for topic, typ, key in (
+            ("effective_road_plane", EffectiveRoadPlane, "plane"),
+            ("enveloping_state", EnvelopingState, "state"),
+            ("contact_force", WrenchStamped, "contact"),
+            ("vertical_force", WrenchStamped, "force"),
+        ):
             c.create_subscription(typ, topic, lambda m, k=key: self.out[k].append(m), 1000)
         self.diag: list = []
         c.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diag.append(m.status[0]), 100)
@@ -109,20 +117,39 @@ def test_full_poses_on_a_road_surface_equal_the_models_batch_run(rig):
     gam = 0.02 * np.cos(np.linspace(0, 3, n))
     x, y = d * np.cos(0.3), d * np.sin(0.3) + 0.01
     z = fixed_axle_height(3500, p) + 0.001 * np.sin(np.linspace(0, 4, n))
-    for k in range(n):                       # one at a time: the node's queue is 10 deep
+    for k in range(n):  # one at a time: the node's queue is 10 deep
         rig.pose(x[k], y[k], z[k], quaternion_from(float(psi[k]), float(gam[k]), 0.1 * k), k)
-        assert rig.spin(lambda: len(rig.out["contact"]) == k + 1 and len(rig.out["state"]) == k + 1
-                        and len(rig.out["plane"]) == k + 1)
+        assert rig.spin(
+            lambda: (
+                len(rig.out["contact"]) == k + 1 and len(rig.out["state"]) == k + 1 and len(rig.out["plane"]) == k + 1
+            )
+        )
     t = np.array([1 + k // 1000 + (k % 1000) * 1e-3 for k in range(n)])
     want = Model(p, grid).simulate_poses(x, y, z, psi, gam, t)
     planes = rig.out["plane"]
-    for f in ("height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base", "front_cam_z",
-              "rear_cam_z", "y", "heading", "inclination", "banking", "normal_x", "normal_y", "normal_z"):
-        np.testing.assert_allclose([getattr(m, f) for m in planes], getattr(want.plane, f), rtol=0, atol=1e-9,
-                                   err_msg=f)
+    for f in (
+        "height",
+        "slope",
+        "curvature",
+        "deflection",
+        "contact_half_length",
+        "tandem_base",
+        "front_cam_z",
+        "rear_cam_z",
+        "y",
+        "heading",
+        "inclination",
+        "banking",
+        "normal_x",
+        "normal_y",
+        "normal_z",
+    ):
+        np.testing.assert_allclose(
+            [getattr(m, f) for m in planes], getattr(want.plane, f), rtol=0, atol=1e-9, err_msg=f
+        )
     np.testing.assert_allclose(np.array([m.row_heights for m in planes]), want.plane.row_heights, atol=1e-12)
     np.testing.assert_allclose([m.fz for m in rig.out["state"]], want.fz, rtol=0, atol=1e-9)
-    assert np.abs(want.plane.banking).max() > 1e-3          # the oblique cleat banks the plane
+    assert np.abs(want.plane.banking).max() > 1e-3  # the oblique cleat banks the plane
     for m, pl, fz in zip(rig.out["contact"], planes, want.fz):
         h = np.array([math.cos(pl.heading), math.sin(pl.heading)])
         lv = np.array([-math.sin(pl.heading), math.cos(pl.heading)])
@@ -131,11 +158,14 @@ def test_full_poses_on_a_road_surface_equal_the_models_batch_run(rig):
         assert (m.wrench.force.x, m.wrench.force.y) == pytest.approx(tuple(f), abs=1e-9)
 
 
-@pytest.mark.parametrize("q, reason", [
-    ((0.0, 0.0, math.nan, 1.0), "non-finite orientation quaternion"),
-    ((0.0, 0.0, 0.0, 1.002), "not unit"),
-    ((math.sin(0.75), 0.0, 0.0, math.cos(0.75)), "spin axis nearly vertical"),   # 86 deg about x
-])
+@pytest.mark.parametrize(
+    "q, reason",
+    [
+        ((0.0, 0.0, math.nan, 1.0), "non-finite orientation quaternion"),
+        ((0.0, 0.0, 0.0, 1.002), "not unit"),
+        ((math.sin(0.75), 0.0, 0.0, math.cos(0.75)), "spin axis nearly vertical"),  # 86 deg about x
+    ],
+)
 def test_bad_quaternions_are_rejected_with_their_reason(rig, q, reason):
     _, msg = cleat_grid()
     rig.pub_surface.publish(msg)
@@ -144,18 +174,21 @@ def test_bad_quaternions_are_rejected_with_their_reason(rig, q, reason):
     rig.pose(-0.2, 0.0, z, q, 0)
     s = rig.status(lambda s: int(values_of(s)["rejected_poses"]) >= 1)
     assert reason in values_of(s)["last_pose_rejection"]
-    rig.pose(-0.2, 0.0, z, (0.0, 0.0, 0.0, 1.0005), 1)      # within 1e-3 of unit: normalised, processed
+    rig.pose(-0.2, 0.0, z, (0.0, 0.0, 0.0, 1.0005), 1)  # within 1e-3 of unit: normalised, processed
     assert rig.spin(lambda: len(rig.out["force"]) == 1)
     assert rig.node.health.processed == 1
 
 
-@pytest.mark.parametrize("field, value, reason", [
-    ("origin_x", math.nan, "origin_x must be finite"),
-    ("resolution_y", 0.0, "resolution_y must be > 0"),
-    ("size_x", 1, "size_x must be >= 2"),
-    ("size_y", NY + 1, "size_x * size_y"),
-    ("z", "nan", "non-finite z"),
-])
+@pytest.mark.parametrize(
+    "field, value, reason",
+    [
+        ("origin_x", math.nan, "origin_x must be finite"),
+        ("resolution_y", 0.0, "resolution_y must be > 0"),
+        ("size_x", 1, "size_x must be >= 2"),
+        ("size_y", NY + 1, "size_x * size_y"),
+        ("z", "nan", "non-finite z"),
+    ],
+)
 def test_bad_road_surfaces_are_rejected_and_the_previous_road_kept(rig, field, value, reason):
     _, good = cleat_grid()
     rig.pub_surface.publish(good)
@@ -180,6 +213,7 @@ def test_bad_road_surfaces_are_rejected_and_the_previous_road_kept(rig, field, v
 
 def test_a_grid_of_more_than_5e7_nodes_is_refused_before_its_heights_are_read():
     from tire_enveloping.model.surface import SurfaceError
+
     with pytest.raises(SurfaceError, match="more than the 50000000 allowed"):
         GridSurface(0.0, 0.0, 0.01, 0.01, 10_000, 5_001, np.zeros(3))
 

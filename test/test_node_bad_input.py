@@ -5,6 +5,7 @@ period. "No output" is checked without sleeping: DDS delivers each writer's mess
 order, so an output for a pose that should have produced none would arrive before the
 next good pose's outputs, and CrossingClient.wait_outputs fails on it.
 """
+
 import math
 import threading
 from pathlib import Path
@@ -50,14 +51,18 @@ def simulate(x, z, t, road=None, params=PARAMS):
 
 
 def counts(status):
-    return {k: int(v) for k, v in values_of(status).items()
-            if k in ("processed", "rejected_poses", "dropped_poses", "rejected_profiles", "accepted_profiles",
-                     "off_profile")}
+    return {
+        k: int(v)
+        for k, v in values_of(status).items()
+        if k
+        in ("processed", "rejected_poses", "dropped_poses", "rejected_profiles", "accepted_profiles", "off_profile")
+    }
 
 
 def wait_counts(c, what, **expected):
-    return c.wait_diagnostics(lambda s: all(counts(s)[k] == v for k, v in expected.items()),
-                              what=f"{what}: /diagnostics with {expected}")
+    return c.wait_diagnostics(
+        lambda s: all(counts(s)[k] == v for k, v in expected.items()), what=f"{what}: /diagnostics with {expected}"
+    )
 
 
 def test_non_finite_pose_gives_no_output_and_leaves_the_state_unchanged():
@@ -77,12 +82,16 @@ def test_non_finite_pose_gives_no_output_and_leaves_the_state_unchanged():
     assert "non-finite" in values_of(status)["last_pose_rejection"]
 
 
-@pytest.mark.parametrize("bad, reason", [
-    (([0.0, -0.1, 0.2], [0.0, 0.0, 0.0]), "strictly increasing"),
-    (([-1.0, 0.0, 1.0], [0.0, 0.0]), "x has 3 points but z has 2"),
-    (([0.0], [0.0]), "at least 2 points"),
-    (([-1.0, 0.0, 1.0], [0.0, math.nan, 0.0]), "non-finite"),
-], ids=["unsorted", "mismatched", "one_point", "nan"])
+@pytest.mark.parametrize(
+    "bad, reason",
+    [
+        (([0.0, -0.1, 0.2], [0.0, 0.0, 0.0]), "strictly increasing"),
+        (([-1.0, 0.0, 1.0], [0.0, 0.0]), "x has 3 points but z has 2"),
+        (([0.0], [0.0]), "at least 2 points"),
+        (([-1.0, 0.0, 1.0], [0.0, math.nan, 0.0]), "non-finite"),
+    ],
+    ids=["unsorted", "mismatched", "one_point", "nan"],
+)
 def test_bad_profile_is_rejected_and_the_previous_one_kept(bad, reason):
     road = trapezoidal_cleat()
     x, z, t = crossing(40)
@@ -96,9 +105,10 @@ def test_bad_profile_is_rejected_and_the_previous_one_kept(bad, reason):
 
 
 def test_pose_beyond_the_profile_is_processed_flat_with_a_warn_diagnostic():
-    road = RoadProfile(np.array([-0.3, -0.025, -0.015, 0.015, 0.025, 0.3]),
-                       np.array([0.0, 0.0, 0.01, 0.01, 0.0, 0.002]))
-    x = np.array([0.1, 0.2, 0.35, 0.5])            # the last two are beyond x_max = 0.3
+    road = RoadProfile(
+        np.array([-0.3, -0.025, -0.015, 0.015, 0.025, 0.3]), np.array([0.0, 0.0, 0.01, 0.01, 0.0, 0.002])
+    )
+    x = np.array([0.1, 0.2, 0.35, 0.5])  # the last two are beyond x_max = 0.3
     z = np.full(x.size, Z)
     t = np.arange(x.size) * 0.5
     with client() as c:
@@ -108,7 +118,7 @@ def test_pose_beyond_the_profile_is_processed_flat_with_a_warn_diagnostic():
         status = wait_counts(c, "two poses off the profile", off_profile=2)
     sim = simulate(x, z, t, road)
     np.testing.assert_allclose(res.fz, sim.fz, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res.height[2:], 0.002, rtol=0, atol=1e-12)   # flat at the end height
+    np.testing.assert_allclose(res.height[2:], 0.002, rtol=0, atol=1e-12)  # flat at the end height
     assert status.level == DiagnosticStatus.WARN
     assert "beyond the road profile" in status.message
 
@@ -117,18 +127,18 @@ def test_stamp_going_backwards_is_rejected_and_equal_stamps_are_processed():
     with ready_client() as c:
         a = c.send(-0.10, Z, 1.0).state.fz
         b = c.send(-0.05, Z, 2.0).state.fz
-        c.publish_pose(0.0, Z, convert.sec_to_stamp(1.5))           # earlier: rejected
-        d = c.send(0.0, Z, 2.0).state.fz                            # equal: processed
+        c.publish_pose(0.0, Z, convert.sec_to_stamp(1.5))  # earlier: rejected
+        d = c.send(0.0, Z, 2.0).state.fz  # equal: processed
         e = c.send(0.05, Z, 2.5).state.fz
         status = wait_counts(c, "one rejected pose", rejected_poses=1)
         assert "stamp went backwards" in values_of(status)["last_pose_rejection"]
         assert status.level == DiagnosticStatus.ERROR
-        c.reset()                                                    # forgets the last stamp
+        c.reset()  # forgets the last stamp
         f = c.send(-0.10, Z, 0.5).state.fz
     x = np.array([-0.10, -0.05, 0.0, 0.05])
     sim = simulate(x, np.full(4, Z), np.array([1.0, 2.0, 2.0, 2.5]))
     np.testing.assert_allclose([a, b, d, e], sim.fz, rtol=0, atol=1e-9)
-    assert f == pytest.approx(a, abs=1e-9)                           # virgin state again
+    assert f == pytest.approx(a, abs=1e-9)  # virgin state again
 
 
 def test_poses_before_any_profile_are_dropped_with_a_warn_diagnostic():
@@ -154,7 +164,7 @@ def test_reset_restores_the_virgin_state_and_without_it_the_softening_remembers(
         first = c.cross(x, z, t)
         c.reset()
         second = c.cross(x, z, t)
-        remembered = c.cross(x, z, t + 10.0)                        # no reset in between
+        remembered = c.cross(x, z, t + 10.0)  # no reset in between
     for f in ("fz", "stiffness", "cycle_count", "stiffness_scale"):
         np.testing.assert_array_equal(getattr(second, f), getattr(first, f))
     assert not np.array_equal(remembered.fz, first.fz)
@@ -175,10 +185,11 @@ def test_poses_overwritten_in_the_full_input_queue_are_counted_as_dropped():
             release.wait(10.0)
             stepper.step_pose = real_step
             return real_step(*a)
+
         stepper.step_pose = stalled_step
         before = counts(c.wait_diagnostics(lambda s: True, since_now=True))
         n = 60
-        c.publish_pose(-0.2, Z, convert.sec_to_stamp(1.0))           # this one stalls the node
+        c.publish_pose(-0.2, Z, convert.sec_to_stamp(1.0))  # this one stalls the node
         c.spin_until(entered.is_set, 5.0, "the node to take the first pose")
         for i in range(1, n):
             c.publish_pose(-0.2 + 0.001 * i, Z, convert.sec_to_stamp(1.0 + 0.001 * i))
@@ -186,9 +197,13 @@ def test_poses_overwritten_in_the_full_input_queue_are_counted_as_dropped():
         # node's reader happens inside publish(), so the burst is already in its queue.
         release.set()
         after = c.wait_diagnostics(
-            lambda s: counts(s)["processed"] + counts(s)["dropped_poses"] - before["processed"]
-            - before["dropped_poses"] == n, timeout=10.0, what="processed + dropped == sent")
+            lambda s: (
+                counts(s)["processed"] + counts(s)["dropped_poses"] - before["processed"] - before["dropped_poses"] == n
+            ),
+            timeout=10.0,
+            what="processed + dropped == sent",
+        )
         processed = counts(after)["processed"] - before["processed"]
         outputs = c.drain()["vertical_force"]
-    assert 1 + 10 <= processed < n, processed    # the stalled pose plus at least a full queue
+    assert 1 + 10 <= processed < n, processed  # the stalled pose plus at least a full queue
     assert len(outputs) == processed

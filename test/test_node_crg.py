@@ -1,6 +1,7 @@
 """The node on OpenCRG roads (road.crg_file): bad files refused at start with one line and exit
 status 2, or rejected at a parameter change with the previous road kept; a pose where the
 border mode gives no height is rejected with that reason."""
+
 from __future__ import annotations
 
 import subprocess
@@ -37,12 +38,15 @@ def absurd_crg(tmp_path: Path) -> Path:
     return write_crg(tmp_path / "absurd.crg", z, du=0.1, v=[-1.0, 0.0, 1.0])
 
 
-@pytest.mark.parametrize("make, needle", [
-    (lambda tmp: tmp / "missing.crg", "no such file"),
-    (lambda tmp: TXT / "testOptionBorderMode.crg", "which does not exist"),
-    (lambda tmp: (tmp / "junk.crg").write_text("not a road\n") and tmp / "junk.crg", "not a readable OpenCRG file"),
-    (absurd_crg, "exceeds 1000 m"),
-])
+@pytest.mark.parametrize(
+    "make, needle",
+    [
+        (lambda tmp: tmp / "missing.crg", "no such file"),
+        (lambda tmp: TXT / "testOptionBorderMode.crg", "which does not exist"),
+        (lambda tmp: (tmp / "junk.crg").write_text("not a road\n") and tmp / "junk.crg", "not a readable OpenCRG file"),
+        (absurd_crg, "exceeds 1000 m"),
+    ],
+)
 def test_a_bad_crg_file_stops_the_node_at_start_with_one_line(tmp_path, make, needle):
     path = make(tmp_path)
     r = run_node(f"road.crg_file:={path}")
@@ -75,10 +79,10 @@ def test_where_the_border_mode_gives_no_height_the_pose_is_rejected_with_that_re
     rig = Rig(ctx, f"road.crg_file:={TXT / 'handmade_straight.crg'}", "road.crg_border_mode_u:=none")
     try:
         z = fixed_axle_height(3500, rig.node.params)
-        rig.pose(-50.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)          # far before the road's start
+        rig.pose(-50.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)  # far before the road's start
         s = rig.status(lambda s: int(values_of(s)["rejected_poses"]) >= 1)
         assert "no height" in values_of(s)["last_pose_rejection"]
-        rig.pose(5.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 1)            # on the road: processed
+        rig.pose(5.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 1)  # on the road: processed
         assert rig.spin(lambda: len(rig.out["force"]) == 1)
     finally:
         rig.close()

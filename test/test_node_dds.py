@@ -4,6 +4,7 @@ The node runs in this process (its own executor thread) on a random domain; the 
 publishes the profile (transient local) and the poses in lockstep, matching each pose's
 three outputs by stamp (tire_enveloping.testing.crossing).
 """
+
 import signal
 from pathlib import Path
 
@@ -40,8 +41,12 @@ def test_cleat_crossing_outputs_equal_model_simulate_with_pose_headers():
         c.publish_profile(road)
         c.sync(float(x[0]), float(z[0]), 0.0)
         res = c.cross(x, z, t, frame_id=frame)
-        assert c.drain() == {"vertical_force": [], "contact_force": [], "enveloping_state": [],
-                             "effective_road_plane": []}
+        assert c.drain() == {
+            "vertical_force": [],
+            "contact_force": [],
+            "enveloping_state": [],
+            "effective_road_plane": [],
+        }
 
     sim = Model(params, road).simulate(x, z, node_times(t))
     assert len(res) == N_POSES
@@ -79,9 +84,9 @@ def test_contact_force_is_fz_along_the_plane_normal_one_per_pose():
         c.publish_profile(road)
         c.sync(float(x[0]), float(z[0]), 0.0)
         res = c.cross(x, z, t)
-        assert c.drain()["contact_force"] == []          # exactly one per pose (cross matched them)
+        assert c.drain()["contact_force"] == []  # exactly one per pose (cross matched them)
     f = res.contact
-    np.testing.assert_array_equal(f[:, 2], res.wrench[:, 2])        # force.z == vertical_force fz
+    np.testing.assert_array_equal(f[:, 2], res.wrench[:, 2])  # force.z == vertical_force fz
     np.testing.assert_array_equal(f[:, 3:], 0.0)
     np.testing.assert_array_equal(f[:, 1], 0.0)
     np.testing.assert_array_equal(f[:, 0], -res.fz * np.tan(res.plane["slope"]))
@@ -122,6 +127,6 @@ def test_run_crossing_with_the_node_as_a_subprocess():
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_node_process_exits_cleanly_on_ctrl_c_and_sigterm(sig):
     with CrossingClient(TIRE_A, mode="subprocess", domain_id=random_domain_id()) as c:
-        c.proc.send_signal(sig)            # the client saw the node up: it is spinning
+        c.proc.send_signal(sig)  # the client saw the node up: it is spinning
         assert c.proc.wait(timeout=10) == 0
         assert "Traceback" not in c.stderr()

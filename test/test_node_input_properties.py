@@ -9,6 +9,7 @@ are published to an in-process node; afterwards a sentinel pose on a known profi
 be answered (the node is alive and responsive) and no output the node published may contain a
 NaN (nor an infinity, for inputs within +-1e3 m). Few examples (the model-core properties are test_model_properties.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -44,7 +45,7 @@ def valid_profiles(draw):
 
 arbitrary_profiles = st.tuples(st.lists(coord, max_size=12), st.lists(coord, max_size=12))
 profiles = st.one_of(valid_profiles(), arbitrary_profiles)
-stamps = st.tuples(st.integers(-(2 ** 31), 2 ** 31 - 1), st.integers(0, 2 ** 32 - 1))
+stamps = st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(0, 2**32 - 1))
 poses = st.lists(st.tuples(coord, st.one_of(st.floats(0.2, 0.35), coord), stamps), max_size=25)
 
 
@@ -66,8 +67,9 @@ def _values(msg) -> tuple[float, ...]:
 _sentinel = [0]
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                  HealthCheck.too_slow])
+@settings(
+    max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
+)
 @given(profile=profiles, pose_list=poses, with_reset=st.booleans())
 def test_random_inputs_never_crash_nor_emit_nan(client, profile, pose_list, with_reset):
     got = _run(client, profile, pose_list, with_reset)
@@ -76,12 +78,18 @@ def test_random_inputs_never_crash_nor_emit_nan(client, profile, pose_list, with
         assert not bad, f"{topic}: NaN in output {bad[0]}"
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                  HealthCheck.too_slow])
-@given(profile=profiles, pose_list=st.lists(st.tuples(st.one_of(finite, st.just(math.nan)),
-                                                      st.one_of(st.floats(0.2, 0.35), finite,
-                                                                st.just(math.inf)), stamps),
-                                            max_size=25))
+@settings(
+    max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
+)
+@given(
+    profile=profiles,
+    pose_list=st.lists(
+        st.tuples(
+            st.one_of(finite, st.just(math.nan)), st.one_of(st.floats(0.2, 0.35), finite, st.just(math.inf)), stamps
+        ),
+        max_size=25,
+    ),
+)
 def test_plausible_inputs_give_finite_outputs(client, profile, pose_list):
     got = _run(client, profile, pose_list, True)
     for topic, msgs in got.items():
@@ -94,7 +102,7 @@ def test_absurd_finite_pose_is_rejected_and_never_gives_an_infinite_output(clien
     got = _run(client, ([0.0, 0.5], [0.0, 0.0]), [(0.0, -1e300, (1, 0))], True)
     for topic, msgs in got.items():
         assert all(all(math.isfinite(v) for v in _values(m)) for m in msgs), topic
-        assert [m.header.frame_id for m in msgs][:-1] == [], topic     # only the sentinel answered
+        assert [m.header.frame_id for m in msgs][:-1] == [], topic  # only the sentinel answered
     assert client.node.health.rejected_poses == rejected + 1
 
 
@@ -114,7 +122,7 @@ def _run(client, profile, pose_list, with_reset) -> dict[str, list]:
         m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
         m.pose.position.x, m.pose.position.z = float(x), float(z)
         c.pub_pose.publish(m)
-        time.sleep(0.001)            # within the queue bound: every pose is looked at
+        time.sleep(0.001)  # within the queue bound: every pose is looked at
     # Sentinel: a known profile and a fresh stamp order; its answers must come, after every
     # output of the random poses (each writer delivers in order).
     c.publish_profile(trapezoidal_cleat())
@@ -129,6 +137,7 @@ def _run(client, profile, pose_list, with_reset) -> dict[str, list]:
             while q:
                 got[t].append(q.popleft()[1])
         return all(any(m.header.frame_id == frame for m in v) for v in got.values())
+
     c.spin_until(done, 20.0, "the sentinel pose's answers (is the node still alive?)")
     c._check_alive()
     assert c.node.health.processed >= 1

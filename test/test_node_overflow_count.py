@@ -4,6 +4,7 @@ The node counts arrivals with a second, deep reader on ``wheel_center`` that no 
 sees (drained by direct takes from ``_on_pose`` and the diagnostics timer): once the node
 is idle again, processed + dropped (+ rejected) on /diagnostics equals the poses sent.
 """
+
 import time
 from pathlib import Path
 
@@ -40,8 +41,13 @@ def test_a_flood_faster_than_the_node_answers_is_counted_exactly(executor):
     """The node in its own process (as deployed); 3000 poses sent as fast as this process can:
     a few hundred are processed, the rest overwritten in the depth-10 queue and counted."""
     n = 3000
-    with CrossingClient(TIRE_A, mode="subprocess", domain_id=random_domain_id(), executor=executor,
-                        extra_params={"node.diagnostics_period": 0.2}) as c:
+    with CrossingClient(
+        TIRE_A,
+        mode="subprocess",
+        domain_id=random_domain_id(),
+        executor=executor,
+        extra_params={"node.diagnostics_period": 0.2},
+    ) as c:
         c.publish_profile(trapezoidal_cleat())
         c.sync(-0.2, Z)
         # Both of the node's readers (the queue and the arrival counter) are matched.
@@ -49,8 +55,9 @@ def test_a_flood_faster_than_the_node_answers_is_counted_exactly(executor):
         before = counts(c.wait_diagnostics(lambda s: True, since_now=True))
         for i in range(n):
             c.publish_pose(-0.2 + 0.4 * i / n, Z, convert.sec_to_stamp(10.0 + 0.001 * i))
-        after = c.wait_diagnostics(lambda s: handled(s, before) >= n, timeout=30.0,
-                                   what=f"the node to account for {n} poses")
+        after = c.wait_diagnostics(
+            lambda s: handled(s, before) >= n, timeout=30.0, what=f"the node to account for {n} poses"
+        )
         # Two more reports while idle: the count is final, never above what was sent.
         c.wait_diagnostics(lambda s: True, since_now=True)
         final = c.wait_diagnostics(lambda s: True, since_now=True)
@@ -92,7 +99,7 @@ def test_the_arrival_counter_is_in_the_graph_remapped_but_no_executor_sees_it(ct
         node.destroy_node()
         assert node._counter is None
         assert _wait(lambda: _subs_of_node(probe, "/rig/wc") == []), _subs_of_node(probe, "/rig/wc")
-        node.destroy_node()          # twice is harmless
+        node.destroy_node()  # twice is harmless
     finally:
         probe.destroy_node()
 
@@ -102,15 +109,14 @@ def test_the_counter_is_drained_by_each_pose_and_by_the_diagnostics_report(ctx):
     node = EnvelopingNode(context=ctx, cli_args=_ros_args("-p", "node.diagnostics_period:=3600.0"))
     probe = Node("pose_probe", context=ctx)
     try:
-        pub = probe.create_publisher(
-            type(convert.pose_msg(0.0, 0.0, convert.sec_to_stamp(0.0))), "wheel_center", 10)
-        for i in range(25):          # no executor: nothing is handled, the queue keeps 10
+        pub = probe.create_publisher(type(convert.pose_msg(0.0, 0.0, convert.sec_to_stamp(0.0))), "wheel_center", 10)
+        for i in range(25):  # no executor: nothing is handled, the queue keeps 10
             pub.publish(convert.pose_msg(0.0, Z, convert.sec_to_stamp(1.0 + i)))
         assert node._arrived == 0
-        node.publish_diagnostics()   # the report takes the 25 arrivals; none handled yet
+        node.publish_diagnostics()  # the report takes the 25 arrivals; none handled yet
         assert node._arrived == 25
-        assert node.health.dropped_poses == 25 - 10   # only the excess over a queue is certain
-        node._on_pose(b"")           # a pose callback drains too (this one is undecodable)
+        assert node.health.dropped_poses == 25 - 10  # only the excess over a queue is certain
+        node._on_pose(b"")  # a pose callback drains too (this one is undecodable)
         pub.publish(convert.pose_msg(0.0, Z, convert.sec_to_stamp(99.0)))
         node._on_pose(b"")
         assert node._arrived == 26 and node._handled == 2

@@ -1,4 +1,5 @@
 """identify/optimize.py: the one DE + least-squares driver of fit and diagnose."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,8 +22,9 @@ def cost(v: np.ndarray) -> float:
 
 
 def test_global_then_local_finds_the_minimum_within_the_bounds() -> None:
-    out = global_then_local(cost, residuals, np.array([-1.5, 1.5]), LO, HI, Budget(de_maxiter=20, de_popsize=8,
-                                                                                  ls_nfev=50), seed=1)
+    out = global_then_local(
+        cost, residuals, np.array([-1.5, 1.5]), LO, HI, Budget(de_maxiter=20, de_popsize=8, ls_nfev=50), seed=1
+    )
     np.testing.assert_allclose(out.x, TARGET, atol=1e-6)
     assert out.de_ran and out.ls_ran and out.de_nfev > 0 and out.ls_nfev > 0
 
@@ -32,8 +34,7 @@ def test_never_worse_than_the_start_and_budgets_switch_stages_off() -> None:
     f0 = cost(x0)
     out = global_then_local(cost, residuals, x0, LO, HI, Budget(de_maxiter=0, ls_nfev=0), seed=0, fun0=f0)
     assert not out.de_ran and not out.ls_ran and np.array_equal(out.x, x0) and out.fun == f0
-    out = global_then_local(cost, residuals, x0, LO, HI, Budget(de_maxiter=3, de_popsize=5, ls_nfev=0), seed=0,
-                            fun0=f0)
+    out = global_then_local(cost, residuals, x0, LO, HI, Budget(de_maxiter=3, de_popsize=5, ls_nfev=0), seed=0, fun0=f0)
     assert out.fun <= f0
 
 

@@ -1,4 +1,5 @@
 """Tyre parameter YAML: the ROS 2 parameter file the node reads and `fit` writes."""
+
 from __future__ import annotations
 
 import os
@@ -58,9 +59,10 @@ def test_save_then_load_gives_equal_parameters(tmp_path):
 
 def test_nested_keys_equal_dotted_keys(tmp_path):
     dotted = load_params(write(tmp_path, CONTRACT_EXAMPLE))
-    nested = CONTRACT_EXAMPLE.replace("    softening.enabled: true\n    softening.a: 5.2885\n    softening.b: 4.3459\n"
-                                      "    softening.c: 2.7453\n", "    softening:\n      enabled: true\n      a: 5.2885\n"
-                                      "      b: 4.3459\n      c: 2.7453\n")
+    nested = CONTRACT_EXAMPLE.replace(
+        "    softening.enabled: true\n    softening.a: 5.2885\n    softening.b: 4.3459\n    softening.c: 2.7453\n",
+        "    softening:\n      enabled: true\n      a: 5.2885\n      b: 4.3459\n      c: 2.7453\n",
+    )
     assert "softening:\n" in nested
     assert load_params(write(tmp_path, nested, "n.yaml")) == dotted
 
@@ -132,6 +134,7 @@ def test_failed_save_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch)
 
     def boom(*a, **k):
         raise OSError("disk full")
+
     monkeypatch.setattr(os, "fsync", boom)
     with pytest.raises(OSError):
         save_params(p, out)
@@ -156,12 +159,22 @@ def test_written_yaml_carries_units_as_comments():
 
 
 def test_per_load_thesis_sets_match_table_5_2():
-    table = {("a", 3500): (0.4320, 0.2497, 1.5183, 0.7560, 5.2885, 4.3459, 2.7453, 1.9812e5),
-             ("b", 8040): (0.4375, 0.2676, 1.5611, 0.7257, 5.0409, 4.1582, 2.3514, 2.8912e5)}
+    table = {
+        ("a", 3500): (0.4320, 0.2497, 1.5183, 0.7560, 5.2885, 4.3459, 2.7453, 1.9812e5),
+        ("b", 8040): (0.4375, 0.2676, 1.5611, 0.7257, 5.0409, 4.1582, 2.3514, 2.8912e5),
+    }
     for (tyre, load), row in table.items():
         p = load_params(CONFIG / "thesis" / f"tire_{tyre}_{load}.yaml")
-        got = (p.cam.a_e, p.cam.b_e, p.cam.c_e, p.cam.p_ls, p.softening.a, p.softening.b, p.softening.c,
-               p.softening.d_kz)
+        got = (
+            p.cam.a_e,
+            p.cam.b_e,
+            p.cam.c_e,
+            p.cam.p_ls,
+            p.softening.a,
+            p.softening.b,
+            p.softening.c,
+            p.softening.d_kz,
+        )
         assert np.allclose(got, row, rtol=0, atol=1e-12)
 
 

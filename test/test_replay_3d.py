@@ -1,5 +1,6 @@
 """Replay of 3D bags (full poses; the road from the bag's road_profile or from --road FILE.crg)
 equals the node to 1e-9 N, and the CLI writes the 3D outputs."""
+
 from __future__ import annotations
 
 import math
@@ -45,8 +46,9 @@ def bag_of(tmp_path: Path, x, y, z, q, t) -> Path:
 @pytest.mark.dds
 @pytest.mark.slow
 def test_replay_of_a_3d_bag_with_an_opencrg_road_equals_the_node(ctx, tmp_path):  # noqa: F811
-    crg_path = write_profile_crg(tmp_path / "cleat.crg", trapezoidal_cleat(), du=0.005, heading=math.radians(30),
-                                 x0=1.0, y0=-0.5, width=3.0)
+    crg_path = write_profile_crg(
+        tmp_path / "cleat.crg", trapezoidal_cleat(), du=0.005, heading=math.radians(30), x0=1.0, y0=-0.5, width=3.0
+    )
     x, y, z, q, t = poses(math.radians(30))
     bag = bag_of(tmp_path, x, y, z, q, t)
     params = load_params(ROOT / "config" / "tire_a.yaml").with_values(**{"cam.n_width": 10, "tire.width": 0.2})
@@ -64,28 +66,45 @@ def test_replay_of_a_3d_bag_with_an_opencrg_road_equals_the_node(ctx, tmp_path):
 
 
 def test_replay_cli_runs_a_3d_bag_on_its_profile_and_writes_the_3d_outputs(tmp_path):
-    x, y, z, q, t = poses(0.4, 0.0, 0.0)             # over the profile's cleat at x = 0
+    x, y, z, q, t = poses(0.4, 0.0, 0.0)  # over the profile's cleat at x = 0
     bag = bag_of(tmp_path, x, y, z, q, t)
     out = tmp_path / "out.mcap"
     exe = str(Path(sys.executable).with_name("tire-enveloping"))
-    r = subprocess.run([exe, "replay", str(bag), "--params", str(ROOT / "config" / "tire_a.yaml"), "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [exe, "replay", str(bag), "--params", str(ROOT / "config" / "tire_a.yaml"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     b = open_bag(out)
     cols = b.columns("/effective_road_plane", ["heading", "inclination", "y"])
     np.testing.assert_allclose(cols["y"], y, atol=1e-12)
     assert np.abs(cols["heading"] - 0.4).max() < 0.06 and np.abs(cols["inclination"]).max() > 0.02
     cf = b.columns("/contact_force", ["wrench.force.x", "wrench.force.y", "wrench.force.z"])
-    assert np.abs(cf["wrench.force.y"]).max() > 1.0       # heading 0.4 rad: part of the force along y
+    assert np.abs(cf["wrench.force.y"]).max() > 1.0  # heading 0.4 rad: part of the force along y
 
 
 def test_replay_with_a_missing_crg_exits_2_naming_it(tmp_path):
     x, y, z, q, t = poses(0.0)
     bag = bag_of(tmp_path, x, y, z, q, t)
     exe = str(Path(sys.executable).with_name("tire-enveloping"))
-    r = subprocess.run([exe, "replay", str(bag), "--params", str(ROOT / "config" / "tire_a.yaml"),
-                        "--out", str(tmp_path / "o.mcap"), "--road", str(tmp_path / "nope.crg")],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            exe,
+            "replay",
+            str(bag),
+            "--params",
+            str(ROOT / "config" / "tire_a.yaml"),
+            "--out",
+            str(tmp_path / "o.mcap"),
+            "--road",
+            str(tmp_path / "nope.crg"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "nope.crg" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o.mcap").exists()
 
@@ -98,12 +117,30 @@ def test_a_bag_with_road_surface_messages_replays_on_the_grid_and_keeps_it_in_th
     from tire_enveloping.model import Model
 
     grid, msg = cleat_grid(0.4)
-    good = SurfaceSample(0, msg.origin_x, msg.origin_y, msg.resolution_x, msg.resolution_y, msg.size_x,
-                         msg.size_y, np.asarray(msg.z, float))
+    good = SurfaceSample(
+        0,
+        msg.origin_x,
+        msg.origin_y,
+        msg.resolution_x,
+        msg.resolution_y,
+        msg.size_x,
+        msg.size_y,
+        np.asarray(msg.z, float),
+    )
     bad = good._replace(stamp_ns=2_050_000_000, resolution_x=-1.0)
     x, y, z, q, t = poses(0.4, 0.0, 0.0)
-    run = Run(name="grid", x=x, z=z, t=t, fz=None, profile=(np.zeros(0), np.zeros(0)), y=y, orientation=q,
-              profiles=[], surfaces=[good, bad])
+    run = Run(
+        name="grid",
+        x=x,
+        z=z,
+        t=t,
+        fz=None,
+        profile=(np.zeros(0), np.zeros(0)),
+        y=y,
+        orientation=q,
+        profiles=[],
+        surfaces=[good, bad],
+    )
     bag = write_run(tmp_path / "grid.mcap", run)
     back = read_run(bag, require_force=False)
     assert len(back.surfaces) == 2 and back.profiles == []
@@ -114,6 +151,7 @@ def test_a_bag_with_road_surface_messages_replays_on_the_grid_and_keeps_it_in_th
     want = Model(params, grid).simulate_poses(x, y, z, psi, gam, t)
     np.testing.assert_allclose(rep.sim.fz, want.fz, rtol=0, atol=1e-9)
     from tire_enveloping.replay import write_replay
+
     out = tmp_path / "out.mcap"
     write_replay(out, back, rep)
     assert len(read_run(out, require_force=False).surfaces) == 2

@@ -1,5 +1,6 @@
 """Replay gives the node's output for the same input (issue 3): the same bag's poses through
 the node over real DDS and through `tire-enveloping replay`."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -18,10 +19,11 @@ pytestmark = pytest.mark.dds
 def test_replay_output_equals_the_node_output_over_dds(tmp_path):
     bag = ROOT / "bags" / "tire_a_5000N_0.01mps.mcap"
     run = read_run(bag)
-    sel = slice(300, 1300, 4)                       # 250 poses across the cleat
+    sel = slice(300, 1300, 4)  # 250 poses across the cleat
     x, z, t = run.x[sel], run.z[sel], run.t[sel]
     sub = tmp_path / "sub.mcap"
     from tire_enveloping.io import write_run
+
     write_run(sub, {"x": x, "z": z, "t": t, "fz": run.fz[sel], "profile": run.profile})
     out = tmp_path / "replayed.mcap"
     assert main(["replay", str(sub), "--params", str(CONFIG / "tire_a.yaml"), "--out", str(out)]) == 0

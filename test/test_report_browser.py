@@ -4,6 +4,7 @@ named with ``<`` and ``&`` is shown literally (not parsed as markup), and the pa
 
 scripts/bootstrap.sh installs chromium and chromium-driver when they are missing (as root).
 """
+
 from __future__ import annotations
 
 import io
@@ -17,10 +18,18 @@ import pytest
 from tire_enveloping.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
-ODD = "tire_a_6000N_0.05mps<i>x&y"          # a user's file name with markup characters
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                  "--window-size=1280,2000")
+ODD = "tire_a_6000N_0.05mps<i>x&y"  # a user's file name with markup characters
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=1280,2000",
+)
 
 
 def _browser_or_fail() -> tuple[str, str]:
@@ -39,8 +48,17 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
         name = f"{ODD}.mcap" if b.stem == "tire_a_6000N_0.05mps" else b.name
         shutil.copy(b, bags / name)
     out = tmp_path_factory.mktemp("out") / "diagnosis.html"
-    rc = main(["diagnose", *map(str, sorted(bags.glob("*.mcap"))), "--params", str(ROOT / "config/tire_a.yaml"),
-               "--html", str(out), "--quick"])
+    rc = main(
+        [
+            "diagnose",
+            *map(str, sorted(bags.glob("*.mcap"))),
+            "--params",
+            str(ROOT / "config/tire_a.yaml"),
+            "--html",
+            str(out),
+            "--quick",
+        ]
+    )
     assert rc == 0
     return out
 
@@ -74,7 +92,8 @@ def test_report_in_a_real_browser_has_no_console_error_and_every_plot_decodes(re
     decoded = browser.execute_async_script(
         "const done = arguments[arguments.length - 1];"
         "Promise.allSettled(Array.from(document.images).map(i => i.decode()))"
-        ".then(rs => done(rs.map((r, k) => r.status === 'fulfilled' && document.images[k].naturalWidth > 0)));")
+        ".then(rs => done(rs.map((r, k) => r.status === 'fulfilled' && document.images[k].naturalWidth > 0)));"
+    )
     assert decoded == [True] * n_img, f"images that do not decode: {[k for k, ok in enumerate(decoded) if not ok]}"
 
 
@@ -85,7 +104,7 @@ def test_report_shows_a_run_named_with_markup_characters_literally(report: Path,
     assert ODD in text, "the run name with '<' and '&' is not shown literally"
     # had the name been pasted raw, '<i>' would have become an element
     assert browser.execute_script("return document.getElementsByTagName('i').length") == 0
-    assert text.count(ODD) >= 3      # the run list, the signature table, the folds table
+    assert text.count(ODD) >= 3  # the run list, the signature table, the folds table
 
 
 @pytest.mark.slow

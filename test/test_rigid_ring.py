@@ -7,6 +7,7 @@ Measured (Tire A, 3500 N, rig at the fixed-axle height of eq. 2.6, trapezoidal c
   quasi-static one by 133 / 316 / 648 N at 10 / 20 / 40 km/h and the ring keeps oscillating
   after the cleat (95 / 253 / 726 um peak to peak beyond the effective plane's end).
 """
+
 from __future__ import annotations
 
 import math
@@ -18,8 +19,17 @@ import scipy.linalg
 
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.ros.domain import random_domain_id
-from tire_enveloping.sim.ring import (IZA, IZB, IZS, Contact, PeerConfig, RigidRingDynamics, expm,
-                                      load_ring_yaml, params_from_flat)
+from tire_enveloping.sim.ring import (
+    IZA,
+    IZB,
+    IZS,
+    Contact,
+    PeerConfig,
+    RigidRingDynamics,
+    expm,
+    load_ring_yaml,
+    params_from_flat,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 TIRE_A = ROOT / "config" / "tire_a.yaml"
@@ -112,11 +122,13 @@ def test_peer_parameters_are_the_model_s_paramgroup_specs():
     ring, cfg = load_ring_yaml(RING_A)
     assert params_from_flat(ring_to_flat(ring, cfg)) == (ring, cfg)
     assert params_from_flat({"gravity": 9.0})[0].gravity == 9.0
-    for flat, match in (({"ring.c_bz": -1.0}, r"'ring.c_bz' = -1.0 is outside its range"),
-                        ({"ring.longitudinal": 1}, "'ring.longitudinal' must be true or false"),
-                        ({"ring.mass": 0.0}, "'ring.mass' must be > 0"),
-                        ({"sim.speed_kmh": 0.0}, "'sim.speed_kmh' must be > 0"),
-                        ({"sim.axle": "car"}, "'sim.axle' must be one of rig, quarter_car")):
+    for flat, match in (
+        ({"ring.c_bz": -1.0}, r"'ring.c_bz' = -1.0 is outside its range"),
+        ({"ring.longitudinal": 1}, "'ring.longitudinal' must be true or false"),
+        ({"ring.mass": 0.0}, "'ring.mass' must be > 0"),
+        ({"sim.speed_kmh": 0.0}, "'sim.speed_kmh' must be > 0"),
+        ({"sim.axle": "car"}, "'sim.axle' must be one of rig, quarter_car"),
+    ):
         with pytest.raises(ParameterError, match=match):
             params_from_flat(flat, "f.yaml")
     assert params_from_flat({"tire.nominal_load": 1.0, "use_sim_time": False}) == params_from_flat({})
@@ -128,9 +140,12 @@ def test_peer_parameters_are_the_model_s_paramgroup_specs():
 def test_the_ring_dynamics_import_no_ros():
     import subprocess
     import sys
-    code = ("import sys; import tire_enveloping.sim.ring as r; r.load_ring_yaml(sys.argv[1]); "
-            "bad = [m for m in sys.modules if m.startswith(('rclpy', 'tire_enveloping.ros'))]; "
-            "assert not bad, bad")
+
+    code = (
+        "import sys; import tire_enveloping.sim.ring as r; r.load_ring_yaml(sys.argv[1]); "
+        "bad = [m for m in sys.modules if m.startswith(('rclpy', 'tire_enveloping.ros'))]; "
+        "assert not bad, bad"
+    )
     subprocess.run([sys.executable, "-c", code, str(RING_A)], check=True, timeout=60, cwd=ROOT)
 
 
@@ -159,7 +174,7 @@ def test_ring_yamls_follow_their_cited_belt_modes():
     c, k = _belt(ring_b.ring_mass, f, z1 + u * (z2 - z1))
     assert ring_b.c_bz == ring_b.c_bx == pytest.approx(c, rel=1e-3)
     assert ring_b.k_bz == ring_b.k_bx == pytest.approx(k, rel=2e-3)
-    assert 0 < u < 1 and f2 < f < f1            # an interpolation, not an extrapolation
+    assert 0 < u < 1 and f2 < f < f1  # an interpolation, not an extrapolation
 
 
 # --- closed loop over DDS -----------------------------------------------------------------------
@@ -176,31 +191,31 @@ def axle_height():
 @pytest.fixture(scope="module")
 def quasi_static(loop_dir, axle_height):
     from tire_enveloping.sim.closed_loop import run_closed_loop
-    return run_closed_loop(loop_dir, TIRE_A, RING_A, 0.036, axle_height=axle_height, quiet=True,
-                           bag_name="qs.mcap")
+
+    return run_closed_loop(loop_dir, TIRE_A, RING_A, 0.036, axle_height=axle_height, quiet=True, bag_name="qs.mcap")
 
 
 @pytest.mark.dds
 def test_quasi_static_stiff_sidewall_reproduces_fixed_axle(loop_dir, axle_height):
     from tire_enveloping.sim.closed_loop import run_closed_loop
+
     ring, _ = load_ring_yaml(RING_A)
-    r = run_closed_loop(loop_dir, TIRE_A, RING_A, 0.036, ring=ring.stiff(), axle_height=axle_height,
-                        quiet=True, bag_name="stiff.mcap")
+    r = run_closed_loop(
+        loop_dir, TIRE_A, RING_A, 0.036, ring=ring.stiff(), axle_height=axle_height, quiet=True, bag_name="stiff.mcap"
+    )
     assert r.lost_count == 0 and not r.gaps and np.isfinite(r.fz).all()
-    assert np.abs(np.diff(r.x_rim)).max() <= 1e-3 + 1e-12      # resolves the cleat
-    core = Model(load_params(TIRE_A), trapezoidal_cleat()).simulate(
-        r.x_ring, np.full_like(r.x_ring, axle_height), r.t)
+    assert np.abs(np.diff(r.x_rim)).max() <= 1e-3 + 1e-12  # resolves the cleat
+    core = Model(load_params(TIRE_A), trapezoidal_cleat()).simulate(r.x_ring, np.full_like(r.x_ring, axle_height), r.t)
     err = np.abs(r.fz - core.fz).max()
     assert err < 2.0, f"closed loop vs node fixed-axle: max |dFz| = {err:.3f} N"
-    assert core.fz.max() - core.fz[0] > 1000.0                  # the cleat is really there
+    assert core.fz.max() - core.fz[0] > 1000.0  # the cleat is really there
 
 
 @pytest.mark.dds
 def test_tyre_sidewall_is_in_series_quasi_statically(quasi_static, axle_height):
     """Quasi-static, the tyre's sidewall in series with the node's law: a softer tyre."""
     r = quasi_static
-    core = Model(load_params(TIRE_A), trapezoidal_cleat()).simulate(
-        r.x_ring, np.full_like(r.x_ring, axle_height), r.t)
+    core = Model(load_params(TIRE_A), trapezoidal_cleat()).simulate(r.x_ring, np.full_like(r.x_ring, axle_height), r.t)
     # The ring rides up on the sidewall by F/c_bz: less deflection, less force at the same axle
     # height (measured: 335 N less on the flat, 372 N less at the peak).
     assert r.fz[0] < core.fz[0] - 200.0 and r.fz.max() < core.fz.max() - 200.0
@@ -218,9 +233,11 @@ def test_tyre_sidewall_is_in_series_quasi_statically(quasi_static, axle_height):
 @pytest.mark.parametrize("speed, min_axle_dev, min_ring_osc", [(10.0, 80.0, 40e-6), (40.0, 400.0, 400e-6)])
 def test_dynamics_show_at_speed(loop_dir, quasi_static, axle_height, speed, min_axle_dev, min_ring_osc):
     from tire_enveloping.sim.closed_loop import run_closed_loop
+
     qs = quasi_static
-    r = run_closed_loop(loop_dir, TIRE_A, RING_A, speed, axle_height=axle_height, quiet=True,
-                        bag_name=f"dyn_{speed:g}.mcap")
+    r = run_closed_loop(
+        loop_dir, TIRE_A, RING_A, speed, axle_height=axle_height, quiet=True, bag_name=f"dyn_{speed:g}.mcap"
+    )
     assert r.lost_count == 0 and not r.gaps and np.isfinite(r.fz).all()
     assert np.abs(np.diff(r.x_rim)).max() <= 1e-3 + 1e-12
     f_qs = np.interp(r.x_rim, qs.x_rim, qs.axle_fz)
@@ -238,10 +255,27 @@ def test_dynamics_show_at_speed(loop_dir, quasi_static, axle_height, speed, min_
 @pytest.mark.dds
 def test_lockstep_is_deterministic(loop_dir, axle_height):
     from tire_enveloping.sim.closed_loop import run_closed_loop
-    a = run_closed_loop(loop_dir, TIRE_A, RING_A, 30.0, axle_height=axle_height, quiet=True,
-                        bag_name="det_a.mcap", final_diagnostics=False)
-    b = run_closed_loop(loop_dir, TIRE_A, RING_A, 30.0, axle_height=axle_height, quiet=True,
-                        bag_name="det_b.mcap", final_diagnostics=False)
+
+    a = run_closed_loop(
+        loop_dir,
+        TIRE_A,
+        RING_A,
+        30.0,
+        axle_height=axle_height,
+        quiet=True,
+        bag_name="det_a.mcap",
+        final_diagnostics=False,
+    )
+    b = run_closed_loop(
+        loop_dir,
+        TIRE_A,
+        RING_A,
+        30.0,
+        axle_height=axle_height,
+        quiet=True,
+        bag_name="det_b.mcap",
+        final_diagnostics=False,
+    )
     np.testing.assert_array_equal(a.fz, b.fz)
     np.testing.assert_array_equal(a.z_ring, b.z_ring)
     assert a.rate_hz > 100
@@ -251,14 +285,22 @@ def test_lockstep_is_deterministic(loop_dir, axle_height):
 def test_quarter_car_and_bag(loop_dir):
     from tire_enveloping.io import open_bag
     from tire_enveloping.sim.closed_loop import run_closed_loop
+
     r = run_closed_loop(loop_dir, TIRE_A, RING_A, 20.0, axle="quarter_car", quiet=True, bag_name="qc.mcap")
-    assert r.fz[0] == pytest.approx(LOAD, rel=1e-4)               # static equilibrium found
-    assert np.ptp(r.z_rim) > 1e-4 and np.ptp(r.z_sprung) > 1e-6     # rim and body move
+    assert r.fz[0] == pytest.approx(LOAD, rel=1e-4)  # static equilibrium found
+    assert np.ptp(r.z_rim) > 1e-4 and np.ptp(r.z_sprung) > 1e-6  # rim and body move
     bag = open_bag(r.bag, strict=True)
     n = len(r.t)
     counts = {name: info.count for name, info in bag.topics.items()}
-    for topic in ("/wheel_center", "/effective_road_plane", "/enveloping_state", "/vertical_force",
-                  "/contact_force", "/rim_center", "/axle_force"):
+    for topic in (
+        "/wheel_center",
+        "/effective_road_plane",
+        "/enveloping_state",
+        "/vertical_force",
+        "/contact_force",
+        "/rim_center",
+        "/axle_force",
+    ):
         assert counts[topic] == n, (topic, counts[topic], n)
     assert counts["/road_profile"] == 1 and counts.get("/diagnostics", 0) >= 1
 
@@ -268,8 +310,18 @@ def test_free_running_short(loop_dir):
     """Free running, paced on the wall clock at 250 Hz (the 1 kHz soak and the pace figures are
     benchmarks/bench_soak.py's): every step answered, nothing lost, late answers counted."""
     from tire_enveloping.sim.closed_loop import run_closed_loop
-    r = run_closed_loop(loop_dir, TIRE_A, RING_A, 3.6, mode="free_running", duration=0.6, rate_hz=250.0,
-                        quiet=True, bag_name="free.mcap")
+
+    r = run_closed_loop(
+        loop_dir,
+        TIRE_A,
+        RING_A,
+        3.6,
+        mode="free_running",
+        duration=0.6,
+        rate_hz=250.0,
+        quiet=True,
+        bag_name="free.mcap",
+    )
     n = len(r.t)
     assert n == 601
     assert r.lost_count == 0
@@ -286,13 +338,13 @@ def test_cdr_parse_matches_rclpy():
     from tire_enveloping.io.names import PLANE_SCALAR_FIELDS
     from tire_enveloping.sim.peer import parse_after_header
     from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
+
     for frame in ("", "r", "road", "a_longer_frame_id"):
         for rows in ([], [0.01], [0.01, -0.02, 0.03]):
             p = EffectiveRoadPlane()
             p.header.frame_id = frame
             p.header.stamp.sec, p.header.stamp.nanosec = 3, 7
-            vals = [1.5, -2.25, 0.1, -3.0, 0.02, 0.05, 0.07, 0.28, 0.29,
-                    0.5, 0.25, -0.125, 0.0625, -0.1, 0.01, 0.99]
+            vals = [1.5, -2.25, 0.1, -3.0, 0.02, 0.05, 0.07, 0.28, 0.29, 0.5, 0.25, -0.125, 0.0625, -0.1, 0.01, 0.99]
             for f, v in zip(PLANE_SCALAR_FIELDS, vals):
                 setattr(p, f, v)
             p.row_heights = rows
@@ -307,8 +359,17 @@ def test_cdr_parse_matches_rclpy():
 @pytest.mark.dds
 def test_tire_b_quarter_car(loop_dir):
     from tire_enveloping.sim.closed_loop import run_closed_loop
-    r = run_closed_loop(loop_dir, ROOT / "config" / "tire_b.yaml", RING_B, 30.0, axle="quarter_car",
-                        quiet=True, bag_name="tire_b_qc.mcap", final_diagnostics=False)
+
+    r = run_closed_loop(
+        loop_dir,
+        ROOT / "config" / "tire_b.yaml",
+        RING_B,
+        30.0,
+        axle="quarter_car",
+        quiet=True,
+        bag_name="tire_b_qc.mcap",
+        final_diagnostics=False,
+    )
     assert r.fz[0] == pytest.approx(6700.0, rel=1e-4) and r.lost_count == 0
     assert r.fz.max() > 6700.0 + 500.0 and np.isfinite(r.axle_fz).all()
 
@@ -317,6 +378,7 @@ def test_peer_console_script_prints_help_without_waiting_for_a_node():
     import subprocess
     import sys
     from pathlib import Path
+
     exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
     r = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--params-file" in r.stdout
@@ -335,8 +397,11 @@ def test_peer_reads_its_parameters_through_rclpy_and_declares_them(tmp_path):
     from tire_enveloping.sim.peer import RigidRingPeer
 
     ctx = rclpy.Context()
-    rclpy.init(args=["x", "--ros-args", "--params-file", str(RING_A), "-p", "sim.speed_kmh:=7.5",
-                     "-p", "ring.mass:=8"], context=ctx, domain_id=random_domain_id())
+    rclpy.init(
+        args=["x", "--ros-args", "--params-file", str(RING_A), "-p", "sim.speed_kmh:=7.5", "-p", "ring.mass:=8"],
+        context=ctx,
+        domain_id=random_domain_id(),
+    )
     peer = RigidRingPeer(context=ctx, logger=lambda s: None)
     try:
         ring, cfg = load_ring_yaml(RING_A)
@@ -352,9 +417,14 @@ def test_peer_reads_its_parameters_through_rclpy_and_declares_them(tmp_path):
         peer.close()
         rclpy.try_shutdown(context=ctx)
     exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
-    r = subprocess.run([str(exe), "--ros-args", "--params-file", str(RING_A), "-p", "suspension.damping:=-3.0"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [str(exe), "--ros-args", "--params-file", str(RING_A), "-p", "suspension.damping:=-3.0"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.strip().splitlines() == [
         "tire_enveloping_rigid_ring: error: parameters: 'suspension.damping' = -3.0 is outside its range "
-        "[0.0, None] N s/m"]
+        "[0.0, None] N s/m"
+    ]

@@ -9,6 +9,7 @@ finite outputs, lockstep is bit-identical run to run and across deployments, its
 with ``--road`` to the node's force, and the ring's force follows the road; bad inputs give one
 line naming the key, before anything starts or is written.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,7 +38,7 @@ ROWS = ["-p", "cam.n_width:=10", "-p", "tire.width:=0.2"]
 # --- geometry and parameters (no DDS) -----------------------------------------------------------
 def test_heading_path_is_synths_straight_line_and_x_path_is_todays():
     psi = math.radians(30.0)
-    x, y, hd = straight_path(psi, 1.0, 1e-3)           # centred on the origin, s = -0.5 .. 0.5
+    x, y, hd = straight_path(psi, 1.0, 1e-3)  # centred on the origin, s = -0.5 .. 0.5
     path = HeadingPath(psi)
     s = -0.5 + 1e-3 * np.arange(x.size)
     got = np.array([path.point(float(v))[:2] for v in s])
@@ -56,8 +57,17 @@ def test_heading_path_is_synths_straight_line_and_x_path_is_todays():
 
 def test_crg_path_is_synths_reference_line_path():
     from tire_enveloping.io.crg import load_crg
-    cfg = PeerConfig(path="crg", axle="quarter_car", road_file=str(BELGIAN), lateral=0.8, u_start=731.0,
-                     x_start=0.0, speed_kmh=30.0, duration=0.01)
+
+    cfg = PeerConfig(
+        path="crg",
+        axle="quarter_car",
+        road_file=str(BELGIAN),
+        lateral=0.8,
+        u_start=731.0,
+        x_start=0.0,
+        speed_kmh=30.0,
+        duration=0.01,
+    )
     with load_crg(BELGIAN, border_mode_u="repeat") as crg:
         path = make_path(cfg, crg)
         assert isinstance(path, CrgPath)
@@ -65,7 +75,7 @@ def test_crg_path_is_synths_reference_line_path():
         x, y, hd = reference_line_path(crg, 0.8, 731.0, 731.0 + (cfg.steps - 1) * ds, ds)
         assert x.size == cfg.steps
         s_rim = 0.0
-        for k in range(cfg.steps):          # the rim's own accumulated s finds the planned points
+        for k in range(cfg.steps):  # the rim's own accumulated s finds the planned points
             assert path.point(s_rim) == (x[k], y[k], hd[k])
             s_rim += ds
         # off the planned points: computed exactly, one point of reference_line_path
@@ -77,19 +87,26 @@ def test_crg_path_is_synths_reference_line_path():
 
 def test_the_border_modes_are_the_nodes():
     from tire_enveloping.ros.roads import BORDER_MODES
+
     assert CRG_BORDER_MODES == BORDER_MODES
 
 
-@pytest.mark.parametrize("flat, match", [
-    ({"sim.path": "circle"}, r"^f.yaml: 'sim.path' must be one of x, heading, crg, got 'circle'$"),
-    ({"sim.path": "crg", "sim.axle": "quarter_car"}, r"^f.yaml: 'sim.road_file' is required by sim.path crg"),
-    ({"sim.road_file": "no/such/road.crg"}, r"^f.yaml: 'sim.road_file' 'no/such/road.crg' does not exist$"),
-    ({"sim.path": "crg", "sim.road_file": str(BELGIAN)}, r"^f.yaml: 'sim.axle' rig cannot drive sim.path crg"),
-    ({"sim.crg_border_mode_u": "wrap"}, r"'sim.crg_border_mode_u' must be one of '', none, ex_zero, ex_keep, "
-                                        r"repeat, reflect, got 'wrap'$"),
-    ({"sim.heading_deg": 400.0}, r"'sim.heading_deg' = 400.0 is outside its range"),
-    ({"sim.lateral": "left"}, r"'sim.lateral' must be a number"),
-])
+@pytest.mark.parametrize(
+    "flat, match",
+    [
+        ({"sim.path": "circle"}, r"^f.yaml: 'sim.path' must be one of x, heading, crg, got 'circle'$"),
+        ({"sim.path": "crg", "sim.axle": "quarter_car"}, r"^f.yaml: 'sim.road_file' is required by sim.path crg"),
+        ({"sim.road_file": "no/such/road.crg"}, r"^f.yaml: 'sim.road_file' 'no/such/road.crg' does not exist$"),
+        ({"sim.path": "crg", "sim.road_file": str(BELGIAN)}, r"^f.yaml: 'sim.axle' rig cannot drive sim.path crg"),
+        (
+            {"sim.crg_border_mode_u": "wrap"},
+            r"'sim.crg_border_mode_u' must be one of '', none, ex_zero, ex_keep, "
+            r"repeat, reflect, got 'wrap'$",
+        ),
+        ({"sim.heading_deg": 400.0}, r"'sim.heading_deg' = 400.0 is outside its range"),
+        ({"sim.lateral": "left"}, r"'sim.lateral' must be a number"),
+    ],
+)
 def test_bad_path_parameters_are_one_line_naming_the_key(flat, match):
     with pytest.raises(ParameterError, match=match) as e:
         params_from_flat(flat, "f.yaml")
@@ -100,19 +117,32 @@ def test_a_road_file_that_does_not_load_is_named_before_anything_starts(tmp_path
     """testOptionBorderMode.crg references a file that does not exist: refused by the closed loop
     before the node, the peer or the bag."""
     from tire_enveloping.sim.closed_loop import run_closed_loop
+
     bad = ROOT / "data" / "opencrg" / "crg-txt" / "testOptionBorderMode.crg"
     with pytest.raises(ParameterError, match=r"^'sim.road_file': .*testOptionBorderMode.crg.*references") as e:
-        run_closed_loop(tmp_path, TIRE_A, RING_A, 30.0, axle="quarter_car", path="crg", road_file=str(bad),
-                        quiet=True, bag_name="bad.mcap")
+        run_closed_loop(
+            tmp_path,
+            TIRE_A,
+            RING_A,
+            30.0,
+            axle="quarter_car",
+            path="crg",
+            road_file=str(bad),
+            quiet=True,
+            bag_name="bad.mcap",
+        )
     assert "\n" not in str(e.value) and not (tmp_path / "bad.mcap").exists()
 
 
-@pytest.mark.parametrize("args, key", [(["-p", "sim.path:=circle"], "'sim.path'"),
-                                       (["-p", "sim.road_file:=/no/such.crg"], "'sim.road_file'")])
+@pytest.mark.parametrize(
+    "args, key",
+    [(["-p", "sim.path:=circle"], "'sim.path'"), (["-p", "sim.road_file:=/no/such.crg"], "'sim.road_file'")],
+)
 def test_the_console_script_refuses_a_bad_path_in_one_line(args, key):
     exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
-    r = subprocess.run([str(exe), "--ros-args", "--params-file", str(RING_A), *args],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [str(exe), "--ros-args", "--params-file", str(RING_A), *args], capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 2 and r.stdout == ""
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("tire_enveloping_rigid_ring: error: ") and key in lines[0]
@@ -122,22 +152,39 @@ def test_the_console_script_documents_the_paths():
     exe = Path(sys.executable).with_name("tire_enveloping_rigid_ring")
     r = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
-    for key in ("sim.path", "sim.heading_deg", "sim.road_file", "sim.lateral", "sim.u_start",
-                "sim.crg_border_mode_u", "road.crg_file"):
+    for key in (
+        "sim.path",
+        "sim.heading_deg",
+        "sim.road_file",
+        "sim.lateral",
+        "sim.u_start",
+        "sim.crg_border_mode_u",
+        "road.crg_file",
+    ):
         assert key in r.stdout, key
 
 
 # --- closed loop over DDS ------------------------------------------------------------------------
 def _loop(tmp_path, name: str, **kw):
     from tire_enveloping.sim.closed_loop import run_closed_loop
-    return run_closed_loop(tmp_path, TIRE_A, RING_A, kw.pop("speed", 30.0), bag_name=f"{name}.mcap", quiet=True,
-                           final_diagnostics=False, **kw)
+
+    return run_closed_loop(
+        tmp_path,
+        TIRE_A,
+        RING_A,
+        kw.pop("speed", 30.0),
+        bag_name=f"{name}.mcap",
+        quiet=True,
+        final_diagnostics=False,
+        **kw,
+    )
 
 
 @pytest.mark.dds
 @pytest.mark.slow
 def test_a_heading_0_drive_is_the_x_drive_bit_for_bit(tmp_path):
     from tire_enveloping.io import open_bag
+
     h = fixed_axle_height(LOAD, load_params(TIRE_A))
     x = _loop(tmp_path, "x", axle_height=h, composed=True)
     hd = _loop(tmp_path, "h0", axle_height=h, composed=True, path="heading", heading_deg=0.0)
@@ -160,9 +207,9 @@ def test_a_drive_at_30_deg_across_the_cleat_equals_the_x_drive_over_the_cleat_tu
     from tire_enveloping.io import open_bag
     from tire_enveloping.io.crg_write import write_profile_crg
     from tire_enveloping.model import trapezoidal_cleat
+
     psi = math.radians(30.0)
-    turned = write_profile_crg(tmp_path / "cleat_turned.crg", trapezoidal_cleat(), du=0.005, heading=-psi,
-                               width=3.0)
+    turned = write_profile_crg(tmp_path / "cleat_turned.crg", trapezoidal_cleat(), du=0.005, heading=-psi, width=3.0)
     h = fixed_axle_height(LOAD, load_params(TIRE_A))
     kw = dict(axle_height=h, composed=True, node_args=ROWS, speed=20.0)
     path = _loop(tmp_path, "path30", path="heading", heading_deg=30.0, **kw)
@@ -172,7 +219,7 @@ def test_a_drive_at_30_deg_across_the_cleat_equals_the_x_drive_over_the_cleat_tu
     err = np.abs(path.fz - road.fz).max()
     assert err < 0.1, f"heading 30 deg vs the turned road: max |dFz| = {err:.4f} N"
     np.testing.assert_allclose(path.banking, road.banking, rtol=0, atol=1e-6)
-    assert np.abs(path.banking).max() > 1e-3            # the rows meet the cleat one after another
+    assert np.abs(path.banking).max() > 1e-3  # the rows meet the cleat one after another
     # and it is not the square crossing: the oblique cleat is met longer and lower
     assert np.abs(path.fz - straight.fz).max() > 100.0
     # the poses go along the heading, published whole
@@ -183,11 +230,20 @@ def test_a_drive_at_30_deg_across_the_cleat_equals_the_x_drive_over_the_cleat_tu
     q = bag.columns("/wheel_center", ["pose.orientation.z", "pose.orientation.w"])
     np.testing.assert_allclose(2 * np.arctan2(q["pose.orientation.z"], q["pose.orientation.w"]), psi, atol=1e-12)
     assert bag.topics["/road_profile"].count == 1
-    assert "/road_profile" not in open_bag(road.bag, strict=True).topics      # the node ran the file
+    assert "/road_profile" not in open_bag(road.bag, strict=True).topics  # the node ran the file
 
 
-BB = dict(axle="quarter_car", path="crg", road_file=str(BELGIAN), crg_border_mode_u="repeat", lateral=0.8,
-          u_start=731.0, x_start=0.0, duration=0.25, node_args=["-p", "cam.n_width:=10", "-p", "tire.width:=0.195"])
+BB = dict(
+    axle="quarter_car",
+    path="crg",
+    road_file=str(BELGIAN),
+    crg_border_mode_u="repeat",
+    lateral=0.8,
+    u_start=731.0,
+    x_start=0.0,
+    duration=0.25,
+    node_args=["-p", "cam.n_width:=10", "-p", "tire.width:=0.195"],
+)
 
 
 @pytest.fixture(scope="module")
@@ -201,26 +257,49 @@ def belgian(tmp_path_factory):
 @pytest.mark.slow
 def test_a_quarter_car_along_the_belgian_block_runs_with_finite_outputs(belgian):
     from tire_enveloping.io import open_bag
+
     r = belgian
     n = len(r.t)
     assert n == 2084 and r.lost_count == 0 and not r.gaps
-    for f in ("fz", "stiffness", "height", "slope", "banking", "deflection", "x_pose", "y_pose", "heading",
-              "z_ring", "z_rim", "z_sprung", "axle_fx", "axle_fz"):
+    for f in (
+        "fz",
+        "stiffness",
+        "height",
+        "slope",
+        "banking",
+        "deflection",
+        "x_pose",
+        "y_pose",
+        "heading",
+        "z_ring",
+        "z_rim",
+        "z_sprung",
+        "axle_fx",
+        "axle_fz",
+    ):
         assert np.isfinite(getattr(r, f)).all(), f
-    assert r.fz[0] == pytest.approx(LOAD, rel=1e-4)            # static equilibrium at the start, on the road
+    assert r.fz[0] == pytest.approx(LOAD, rel=1e-4)  # static equilibrium at the start, on the road
     # the path: the reference line's points at v = +0.8 m, the ring displaced along the heading
     from tire_enveloping.io.crg import load_crg
+
     with load_crg(BELGIAN, border_mode_u="repeat") as crg:
         x, y, hd = reference_line_path(crg, 0.8, 731.0, 731.0 + r.x_rim[-1] + 1e-9, r.x_rim[1] - r.x_rim[0])
     np.testing.assert_allclose(r.x_pose, x + r.u_ring * np.cos(hd), rtol=0, atol=1e-9)
     np.testing.assert_allclose(r.y_pose, y + r.u_ring * np.sin(hd), rtol=0, atol=1e-9)
     np.testing.assert_array_equal(r.heading, hd)
-    assert np.ptp(r.heading) > 0.01                            # its reference line curves
+    assert np.ptp(r.heading) > 0.01  # its reference line curves
     # the road moves the car: rim and body move, the ring's height follows the road's
     assert np.ptp(r.z_rim) > 0.01 and np.ptp(r.z_sprung) > 1e-3 and np.abs(r.banking).max() > 0.01
     bag = open_bag(r.bag, strict=True)
-    for topic in ("/wheel_center", "/effective_road_plane", "/enveloping_state", "/vertical_force",
-                  "/contact_force", "/rim_center", "/axle_force"):
+    for topic in (
+        "/wheel_center",
+        "/effective_road_plane",
+        "/enveloping_state",
+        "/vertical_force",
+        "/contact_force",
+        "/rim_center",
+        "/axle_force",
+    ):
         assert bag.topics[topic].count == n, topic
     assert "/road_profile" not in bag.topics and "/road_surface" not in bag.topics
     c = bag.columns("/contact_force", ["wrench.force.x", "wrench.force.y", "wrench.force.z"])
@@ -238,6 +317,7 @@ def test_the_belgian_block_bag_replays_to_the_nodes_force_with_the_road_file(bel
     from tire_enveloping.io import read_run
     from tire_enveloping.io.crg import load_crg
     from tire_enveloping.replay import replay_run
+
     run = read_run(belgian.bag, topic_choice={"measured_force": "/vertical_force"}, require_road=False)
     assert run.orientation is not None and len(run.x) == len(belgian.t)
     params = load_params(TIRE_A).with_values(**{"cam.n_width": 10, "tire.width": 0.195})
@@ -256,7 +336,8 @@ def test_the_ring_force_on_the_belgian_block_follows_the_road(belgian):
 
     def smooth(v: np.ndarray, n: int) -> np.ndarray:
         return np.convolve(v, np.ones(n) / n, mode="same")
-    inside = slice(400, -400)                                  # clear of the smoothing's ends
+
+    inside = slice(400, -400)  # clear of the smoothing's ends
     changes = (r.height - smooth(r.height, 401))[inside]
     corr = np.corrcoef(r.fz[inside], changes)[0, 1]
     assert corr > 0.5, f"ring force vs the road's height changes: corr {corr:.2f}"
@@ -278,10 +359,23 @@ def test_the_peer_refuses_a_node_on_another_road(tmp_path):
     """sim.road_file set, but the node runs none (started without road.crg_file): one line
     naming the key and saying how to start the node."""
     from tire_enveloping.sim.closed_loop import run_closed_loop
-    with pytest.raises(ParameterError, match=r"^'sim.road_file': the node 'tire_enveloping' runs road.crg_file "
-                                             r"'' .* start the node with -p road.crg_file:=/") as e:
-        run_closed_loop(tmp_path, TIRE_A, RING_A, 30.0, quiet=True, composed=True, node_args=["-p", "road.crg_file:=''"],
-                        bag_name="other.mcap", **{k: v for k, v in BB.items() if k != "node_args"})
+
+    with pytest.raises(
+        ParameterError,
+        match=r"^'sim.road_file': the node 'tire_enveloping' runs road.crg_file "
+        r"'' .* start the node with -p road.crg_file:=/",
+    ) as e:
+        run_closed_loop(
+            tmp_path,
+            TIRE_A,
+            RING_A,
+            30.0,
+            quiet=True,
+            composed=True,
+            node_args=["-p", "road.crg_file:=''"],
+            bag_name="other.mcap",
+            **{k: v for k, v in BB.items() if k != "node_args"},
+        )
     assert "\n" not in str(e.value)
 
 
@@ -290,9 +384,19 @@ def test_free_running_on_a_path_publishes_whole_poses(tmp_path):
     """Free running (composed, 250 Hz) at 30 deg: every pose on the line with the heading's
     quaternion, every one answered, the ring and rim recorded along the path."""
     from tire_enveloping.io import open_bag
+
     psi = math.radians(30.0)
-    r = _loop(tmp_path, "free", speed=3.6, mode="free_running", duration=0.1, rate_hz=250.0, composed=True,
-              path="heading", heading_deg=30.0)
+    r = _loop(
+        tmp_path,
+        "free",
+        speed=3.6,
+        mode="free_running",
+        duration=0.1,
+        rate_hz=250.0,
+        composed=True,
+        path="heading",
+        heading_deg=30.0,
+    )
     n = len(r.t)
     assert n == 101 and r.lost_count == 0 and np.isfinite(r.fz).all()
     np.testing.assert_allclose(r.y_pose, r.x_ring * math.sin(psi), rtol=0, atol=1e-12)
@@ -302,5 +406,6 @@ def test_free_running_on_a_path_publishes_whole_poses(tmp_path):
         p = bag.columns(topic, cols)
         np.testing.assert_allclose(p["pose.position.x"], s * math.cos(psi), rtol=0, atol=1e-12)
         np.testing.assert_allclose(p["pose.position.y"], s * math.sin(psi), rtol=0, atol=1e-12)
-        np.testing.assert_allclose(2 * np.arctan2(p["pose.orientation.z"], p["pose.orientation.w"]), psi,
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            2 * np.arctan2(p["pose.orientation.z"], p["pose.orientation.w"]), psi, rtol=0, atol=1e-12
+        )

@@ -1,4 +1,5 @@
 """Road profiles: validation messages and the obstacle generators."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -7,15 +8,18 @@ import pytest
 from tire_enveloping.model import ProfileError, RoadProfile, rectangular_cleat, step, trapezoidal_cleat
 
 
-@pytest.mark.parametrize("x,z,msg", [
-    ([0.0, 1.0, 0.5], [0, 0, 0], r"strictly increasing, but x\[2\]=0.5 <= x\[1\]=1.0"),
-    ([0.0, 1.0, 1.0], [0, 0, 0], "strictly increasing"),
-    ([0.0, 1.0], [0.0], "x has 2 points but z has 1"),
-    ([0.0], [0.0], "at least 2 points, got 1"),
-    ([], [], "at least 2 points, got 0"),
-    ([0.0, np.nan, 2.0], [0, 0, 0], "non-finite value at index 1"),
-    ([0.0, 1.0], [0.0, np.inf], "non-finite value at index 1"),
-])
+@pytest.mark.parametrize(
+    "x,z,msg",
+    [
+        ([0.0, 1.0, 0.5], [0, 0, 0], r"strictly increasing, but x\[2\]=0.5 <= x\[1\]=1.0"),
+        ([0.0, 1.0, 1.0], [0, 0, 0], "strictly increasing"),
+        ([0.0, 1.0], [0.0], "x has 2 points but z has 1"),
+        ([0.0], [0.0], "at least 2 points, got 1"),
+        ([], [], "at least 2 points, got 0"),
+        ([0.0, np.nan, 2.0], [0, 0, 0], "non-finite value at index 1"),
+        ([0.0, 1.0], [0.0, np.inf], "non-finite value at index 1"),
+    ],
+)
 def test_bad_profile_is_rejected_with_a_reason(x, z, msg):
     with pytest.raises(ProfileError, match=msg):
         RoadProfile(np.array(x, dtype=float), np.array(z, dtype=float))

@@ -1,5 +1,6 @@
 """The strain variants of softening (model/effects/softening_strain.py): Ogden-Roxburgh's
 pseudo-elastic law on each tread point's own compression, memory per point or shared."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,8 +16,17 @@ from helpers import CONFIG  # noqa: F401  (the repository's config folder)
 
 def _params(variant: str, ratio: float = 0.05, c: float = 2.0, **extra) -> ModelParams:
     p = load_params(CONFIG / "tire_a.yaml")
-    return p.with_values(**{"softening.enabled": True, "softening.form": "nested", "softening.variant": variant,
-                            "softening.a": 1.0, "softening.b": ratio, "softening.c": c, **extra})
+    return p.with_values(
+        **{
+            "softening.enabled": True,
+            "softening.form": "nested",
+            "softening.variant": variant,
+            "softening.a": 1.0,
+            "softening.b": ratio,
+            "softening.c": c,
+            **extra,
+        }
+    )
 
 
 def _run(params: ModelParams, road=None, load: float = 5000.0, n: int = 1601, span: float = 0.4):
@@ -46,7 +56,7 @@ def test_no_change_before_the_cleat_is_under_the_centre_of_rolling_variant_and_b
     diff = r.fz - r.fz_symmetric
     # before the tyre circle reaches the cleat nothing changes, for either memory
     assert np.all(diff[x < -0.2] == 0.0)
-    assert np.min(diff) < -5.0            # a real effect over the cleat
+    assert np.min(diff) < -5.0  # a real effect over the cleat
 
 
 def test_rolling_memory_returns_to_the_baseline_after_the_cleat_global_memory_stays_low():
@@ -55,8 +65,8 @@ def test_rolling_memory_returns_to_the_baseline_after_the_cleat_global_memory_st
     after = x > 0.3
     d_roll = (r_roll.fz - r_roll.fz_symmetric)[after]
     d_glob = (r_glob.fz - r_glob.fz_symmetric)[after]
-    assert np.max(np.abs(d_roll)) < 1e-9      # the cleat's points have left the contact
-    assert np.all(d_glob < -5.0)              # the whole tread is below its largest strain: negative residual
+    assert np.max(np.abs(d_roll)) < 1e-9  # the cleat's points have left the contact
+    assert np.all(d_glob < -5.0)  # the whole tread is below its largest strain: negative residual
 
 
 def test_rolling_softening_lowers_the_force_behind_the_centre_not_ahead_of_it():
@@ -75,7 +85,7 @@ def test_stepper_matches_batch(variant, tau):
     road = trapezoidal_cleat(height=0.012, base_length=0.045, x_start=-1.0, x_end=1.0)
     n = 600
     x = np.linspace(-0.3, 0.3, n)
-    z = fixed_axle_height(5000.0, p) + 0.002 * np.sin(np.linspace(0, 9, n))   # a moving axle
+    z = fixed_axle_height(5000.0, p) + 0.002 * np.sin(np.linspace(0, 9, n))  # a moving axle
     t = x / 0.05
     batch = Model(p, road).simulate(x, z, t)
     st = Model(p, road).stepper()
@@ -94,7 +104,7 @@ def test_batch_of_a_run_longer_than_a_revolution_uses_the_stepper_and_agrees():
     p = _params("strain_rolling", ratio=0.08)
     road = trapezoidal_cleat(height=0.010, base_length=0.050, x_start=-3.0, x_end=3.0)
     n = 1200
-    x = np.linspace(-2.4, 0.3, n)          # 2.7 m: more than 2 pi R0
+    x = np.linspace(-2.4, 0.3, n)  # 2.7 m: more than 2 pi R0
     z = np.full(n, fixed_axle_height(5000.0, p))
     batch = Model(p, road).simulate(x, z, x / 0.1)
     st = Model(p, road).stepper()
@@ -107,18 +117,19 @@ def test_point_compression_is_the_circle_interference_with_the_real_road():
     p = _params("strain_rolling")
     road = trapezoidal_cleat(height=0.010, base_length=0.050, x_start=-1.0, x_end=1.0)
     geo = _Geometry(p.tire, road)
-    z = p.tire.unloaded_radius - 0.02                  # 20 mm flat deflection
-    j, u = geo.points(0.0, z)                          # cleat under the centre
-    assert u.max() == pytest.approx(0.030, abs=1e-6)   # 20 mm + the 10 mm cleat top
-    j, u = geo.points(-0.5, z)                         # flat road
+    z = p.tire.unloaded_radius - 0.02  # 20 mm flat deflection
+    j, u = geo.points(0.0, z)  # cleat under the centre
+    assert u.max() == pytest.approx(0.030, abs=1e-6)  # 20 mm + the 10 mm cleat top
+    j, u = geo.points(-0.5, z)  # flat road
     assert u.max() == pytest.approx(0.020, abs=1e-6)
-    half = np.sqrt(p.tire.unloaded_radius ** 2 - z ** 2)
+    half = np.sqrt(p.tire.unloaded_radius**2 - z**2)
     assert (j.max() - j.min()) * geo.ds == pytest.approx(2 * half, abs=3 * geo.ds)
 
 
 def test_strain_variants_need_the_road():
     from tire_enveloping.model.effects import Softening
     from tire_enveloping.model.paramspec import ParameterError
+
     p = _params("strain_rolling")
     with pytest.raises(ParameterError, match="road profile"):
         Softening(p.softening, tire=p.tire)
@@ -148,8 +159,8 @@ def test_a_lifted_wheel_recovers_too(variant):
     t = np.concatenate([np.linspace(0, 6, 600), np.linspace(6.1, 26, 50), np.linspace(26.1, 45, 200)])
     r = Model(p, road).simulate(x, z, t)
     d = r.fz - r.fz_symmetric
-    assert np.min(d[:600]) < -5.0                                    # softened over the cleat
+    assert np.min(d[:600]) < -5.0  # softened over the cleat
     if variant == "strain_global":
-        assert d[599] < -5.0                                         # and still soft before the lift
+        assert d[599] < -5.0  # and still soft before the lift
     # back on the flat after 20 s = 10 tau in the air: recovered like exp(-10) (1e-3 leaves margin)
     assert abs(d[650]) < 1e-3 * max(1.0, abs(np.min(d[:600])))

@@ -1,4 +1,5 @@
 """The node's one-tick path (Stepper) and the batch path (Model.simulate) give the same numbers."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,7 +25,7 @@ def test_stepper_equals_batch_sample_for_sample(name):
     p = thesis_params("a", 5000, **CONFIGS[name])
     x = crossing(dx=2e-4)
     rng = np.random.default_rng(1)
-    z = fixed_axle_height(5000, p) + rng.normal(0, 2e-6, x.size)       # a rig's axle noise
+    z = fixed_axle_height(5000, p) + rng.normal(0, 2e-6, x.size)  # a rig's axle noise
     t = x / 0.02
     m = Model(p, trapezoidal_cleat())
     batch = m.simulate(x, z, t)
@@ -49,7 +50,7 @@ def test_stepper_reset_restores_the_virgin_tyre():
     st.reset()
     third = [st.step(float(v), z, 200 + i * 0.01).fz for i, v in enumerate(x)]
     assert first == third
-    assert max(abs(a - b) for a, b in zip(first, second)) > 10.0      # memory without reset
+    assert max(abs(a - b) for a, b in zip(first, second)) > 10.0  # memory without reset
 
 
 def test_new_road_keeps_the_softening_memory():
@@ -68,6 +69,7 @@ def test_a_new_stepper_has_its_per_tick_tables_built_before_the_first_tick(algor
     """Built when the stepper is made or the road replaced, not inside the first tick (on a
     60 m road that tick took ~10 ms: a stall in a 1 kHz loop)."""
     from tire_enveloping.model.road import RoadProfile
+
     p = thesis_params("a", 5000, **{"enveloping.algorithm": algorithm})
     z = fixed_axle_height(5000, p)
     m = Model(p, trapezoidal_cleat())
@@ -81,8 +83,8 @@ def test_a_new_stepper_has_its_per_tick_tables_built_before_the_first_tick(algor
     if algorithm == "fast":
         assert m.cam._lists is not None
     st.reset()
-    tick = st.step(0.0, z, 0.0)            # the ticks run on the new road, as the batch does
+    tick = st.step(0.0, z, 0.0)  # the ticks run on the new road, as the batch does
     batch = Model(p, long_flat).simulate([0.0], [z], [0.0])
     assert tick.fz == pytest.approx(batch.fz[0], abs=1e-9)
     assert tick.plane.height == batch.plane.height[0] == 0.0
-    assert on_cleat.fz > tick.fz + 500.0 and tick.fz > 1000.0     # the cleat was under the tyre before
+    assert on_cleat.fz > tick.fz + 500.0 and tick.fz > 1000.0  # the cleat was under the tyre before

@@ -1,6 +1,7 @@
 """`synth` drives 3D paths (straight at a heading over the cleat, or along an OpenCRG road's
 reference line at a lateral offset); without noise, replaying the bags with the same tyre
 gives back their force, pose by pose."""
+
 from __future__ import annotations
 
 import subprocess
@@ -22,8 +23,28 @@ BELGIAN = ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg"
 
 
 def synth(out: Path, *extra: str) -> None:
-    r = subprocess.run([EXE, "synth", "--params", str(TYRE), "--out", str(out), "--loads", "3500", "--noise", "0",
-                        "--n-width", "10", "--width", "0.2", *extra], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            EXE,
+            "synth",
+            "--params",
+            str(TYRE),
+            "--out",
+            str(out),
+            "--loads",
+            "3500",
+            "--noise",
+            "0",
+            "--n-width",
+            "10",
+            "--width",
+            "0.2",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
 
 
@@ -35,13 +56,14 @@ def test_a_drive_at_a_heading_over_the_cleat_replays_to_its_own_force(tmp_path):
     params = load_params(TYRE).with_values(**{"cam.n_width": 10, "tire.width": 0.2})
     rep = replay_run(params, run)
     np.testing.assert_allclose(rep.sim.fz, run.fz, rtol=0, atol=1e-9)
-    assert np.ptp(run.fz) > 300.0 and np.abs(rep.sim.plane.banking).max() > 1e-3     # the oblique cleat
+    assert np.ptp(run.fz) > 300.0 and np.abs(rep.sim.plane.banking).max() > 1e-3  # the oblique cleat
 
 
 @pytest.mark.slow
 def test_a_drive_along_the_belgian_block_replays_with_the_road_file(tmp_path):
-    synth(tmp_path / "c", "--road", str(BELGIAN), "--lateral", "-0.8", "--u", "731,732", "--dx", "0.005",
-          "--speeds", "8")
+    synth(
+        tmp_path / "c", "--road", str(BELGIAN), "--lateral", "-0.8", "--u", "731,732", "--dx", "0.005", "--speeds", "8"
+    )
     bag = tmp_path / "c" / "run_3500N_8mps.mcap"
     run = read_run(bag, require_road=False)
     assert run.profiles == [] and run.surfaces == []
@@ -49,10 +71,14 @@ def test_a_drive_along_the_belgian_block_replays_with_the_road_file(tmp_path):
     rep = replay_run(params, run, road=load_crg(BELGIAN))
     np.testing.assert_allclose(rep.sim.fz, run.fz, rtol=0, atol=1e-9)
     with pytest.raises(Exception, match="road_profile"):
-        read_run(bag)                 # without --road a road must be in the bag
+        read_run(bag)  # without --road a road must be in the bag
 
 
 def test_heading_and_road_together_are_refused(tmp_path):
-    r = subprocess.run([EXE, "synth", "--params", str(TYRE), "--out", str(tmp_path / "x"), "--heading", "10",
-                        "--road", str(BELGIAN)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [EXE, "synth", "--params", str(TYRE), "--out", str(tmp_path / "x"), "--heading", "10", "--road", str(BELGIAN)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "give one" in r.stderr and not (tmp_path / "x").exists()

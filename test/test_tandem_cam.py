@@ -1,12 +1,22 @@
 """Tandem cam effective road: exact basic curve, reference (App. E.2) agreement, invariants."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tire_enveloping.model import (BasicCurve, CamShape, Model, RoadProfile, flat,
-                                   fixed_axle_height, load_params, rectangular_cleat, step,
-                                   trapezoidal_cleat)
+from tire_enveloping.model import (
+    BasicCurve,
+    CamShape,
+    Model,
+    RoadProfile,
+    flat,
+    fixed_axle_height,
+    load_params,
+    rectangular_cleat,
+    step,
+    trapezoidal_cleat,
+)
 
 from helpers import CONFIG, crossing
 
@@ -30,13 +40,13 @@ def test_basic_curve_is_the_exact_max_over_the_cam_contour():
     road = RoadProfile(np.concatenate(([-1.0], xs, [1.0])), np.concatenate(([0.0], rng.uniform(0, 0.02, 12), [0.0])))
     shape = CamShape(0.43, 0.25, 1.5)
     curve = BasicCurve(road, shape, 1e-4)
-    dense = np.linspace(-shape.a, shape.a, 200_001)      # 4.3 um contour grid
+    dense = np.linspace(-shape.a, shape.a, 200_001)  # 4.3 um contour grid
     for X in curve.grid[::250]:
         # the dense grid plus the offsets of every road vertex, where the cam may rest exactly
         s = np.concatenate((dense, np.clip(road.x - X, -shape.a, shape.a)))
         brute = np.max(road.height(X + s) + shape.height(s))
-        assert curve.z(X) >= brute - 1e-12               # the closed form is the supremum
-        assert curve.z(X) - brute < 1e-9                 # and the brute force reaches it
+        assert curve.z(X) >= brute - 1e-12  # the closed form is the supremum
+        assert curve.z(X) - brute < 1e-9  # and the brute force reaches it
 
 
 def test_basic_curve_slope_is_the_derivative_of_its_height():
@@ -49,9 +59,17 @@ def test_basic_curve_slope_is_the_derivative_of_its_height():
     assert np.max(np.abs(fd - d1)) < 1e-3
 
 
-TABLE_5_1 = [(6000, 0.050, 0.005), (6000, 0.050, 0.015), (6000, 0.020, 0.010), (6000, 0.040, 0.010),
-             (4000, 0.025, 0.010), (2000, 0.050, 0.005), (2000, 0.050, 0.015), (2000, 0.010, 0.010),
-             (2000, 0.040, 0.010)]
+TABLE_5_1 = [
+    (6000, 0.050, 0.005),
+    (6000, 0.050, 0.015),
+    (6000, 0.020, 0.010),
+    (6000, 0.040, 0.010),
+    (4000, 0.025, 0.010),
+    (2000, 0.050, 0.005),
+    (2000, 0.050, 0.015),
+    (2000, 0.010, 0.010),
+    (2000, 0.040, 0.010),
+]
 
 
 @pytest.mark.slow
@@ -90,7 +108,7 @@ def test_effective_road_over_a_cleat_is_a_crest_with_negative_curvature_on_top()
     r = Model(TIRE_A, trapezoidal_cleat()).simulate(x, np.full_like(x, fixed_axle_height(3500, TIRE_A)))
     i0 = np.argmin(np.abs(x))
     assert r.plane.curvature[i0] < 0.0
-    assert r.plane.curvature.max() > 0.0          # concave up where the road starts to rise
+    assert r.plane.curvature.max() > 0.0  # concave up where the road starts to rise
 
 
 def test_pose_beyond_the_profile_sees_flat_road_at_the_end_height():
@@ -117,18 +135,19 @@ def test_loop_solution_satisfies_the_contact_length_equation():
     p = TIRE_A
     r = Model(p, trapezoidal_cleat()).simulate(x, np.full_like(x, fixed_axle_height(5000, p)))
     rho, ac = r.plane.deflection, r.plane.contact_half_length
-    expected = p.tire.q_ra2 * rho + p.tire.q_ra1 * np.sqrt(rho * p.tire.unloaded_radius)   # eq. 5.1
+    expected = p.tire.q_ra2 * rho + p.tire.q_ra1 * np.sqrt(rho * p.tire.unloaded_radius)  # eq. 5.1
     assert np.max(np.abs(ac - expected)) <= 2 * p.enveloping.loop_tolerance
-    assert np.allclose(r.plane.tandem_base, 2 * ac * p.cam.p_ls)                           # eq. 5.2
+    assert np.allclose(r.plane.tandem_base, 2 * ac * p.cam.p_ls)  # eq. 5.2
 
 
 def test_thesis_lowpass_loop_approaches_the_fixed_point_at_high_cutoff():
     x = crossing(-0.3, 0.3, 1e-4)
-    t = x / 0.01                                   # 10 mm/s
+    t = x / 0.01  # 10 mm/s
     z = np.full_like(x, fixed_axle_height(3500, TIRE_A))
     fp = Model(TIRE_A, trapezoidal_cleat()).simulate(x, z, t)
-    lp = Model(TIRE_A.with_values(**{"enveloping.loop": "lowpass", "enveloping.lowpass_cutoff": 1e4}),
-               trapezoidal_cleat()).simulate(x, z, t)
+    lp = Model(
+        TIRE_A.with_values(**{"enveloping.loop": "lowpass", "enveloping.lowpass_cutoff": 1e4}), trapezoidal_cleat()
+    ).simulate(x, z, t)
     assert np.max(np.abs(lp.fz - fp.fz)) < 5.0
 
 
@@ -146,9 +165,9 @@ def test_a_curve_tabulated_on_a_range_gives_the_same_forces_and_widens_when_need
     z = np.full_like(x, fixed_axle_height(5000, TIRE_A))
     full = Model(TIRE_A, trapezoidal_cleat()).simulate(x, z)
     ranged = Model(TIRE_A, trapezoidal_cleat(), x_range=(-0.3, 0.3))
-    assert ranged.cam.x_hi - ranged.cam.x_lo <= 1.0 + 1e-9          # the road spans 2.86 m of cam positions
-    assert np.max(np.abs(ranged.simulate(x, z).fz - full.fz)) < 0.05   # other grid nodes, same curve
+    assert ranged.cam.x_hi - ranged.cam.x_lo <= 1.0 + 1e-9  # the road spans 2.86 m of cam positions
+    assert np.max(np.abs(ranged.simulate(x, z).fz - full.fz)) < 0.05  # other grid nodes, same curve
     x2 = crossing(-0.9, 0.9, 1e-3)
-    far = ranged.simulate(x2, np.full_like(x2, z[0]))          # beyond the declared range
+    far = ranged.simulate(x2, np.full_like(x2, z[0]))  # beyond the declared range
     assert ranged.cam.x_hi - ranged.cam.x_lo > 2.0
     assert np.array_equal(far.fz, Model(TIRE_A, trapezoidal_cleat()).simulate(x2, np.full_like(x2, z[0])).fz)

@@ -7,6 +7,7 @@ first, so the reset rule applies) and 1,2,3 at 5000 and 6000 N; Table 5.3's last
 stiffness is checked only where it is consistent (5000 and 6000 N). The signature values are
 those of an independent implementation of E.1/E.2 (issue 2), to 2 N.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,16 +20,17 @@ from helpers import crossing, thesis_params
 
 LOADS = (3500, 5000, 6000)
 CYCLES_AT_PEAKS = {3500: (1, 2, 2), 5000: (1, 2, 3), 6000: (1, 2, 3)}
-FIRST_PEAK_K = {3500: 1.93e5, 5000: 1.95e5, 6000: 1.98e5}        # Table 5.3
-LAST_PEAK_K = {5000: 1.68e5, 6000: 1.79e5}                         # Table 5.3 (consistent part)
-PEAK_ASYMMETRY = {3500: 1.3, 5000: 45.0, 6000: 63.5}               # [N]
-RESIDUAL_FORCE = {3500: 69.4, 5000: 91.4, 6000: 34.8}              # [N], after minus before
+FIRST_PEAK_K = {3500: 1.93e5, 5000: 1.95e5, 6000: 1.98e5}  # Table 5.3
+LAST_PEAK_K = {5000: 1.68e5, 6000: 1.79e5}  # Table 5.3 (consistent part)
+PEAK_ASYMMETRY = {3500: 1.3, 5000: 45.0, 6000: 63.5}  # [N]
+RESIDUAL_FORCE = {3500: 69.4, 5000: 91.4, 6000: 34.8}  # [N], after minus before
 SYMMETRIC_MIDDLE_ABOVE_TROUGHS = {3500: 193.0, 5000: 46.0, 6000: 7.0}  # [N], E.2 grid 0.1 mm
 
 
 def run(load: int, algorithm: str = "fast", dx: float = 1e-4):
-    p = thesis_params("a", load, **{"softening.deadband": 0.0, "enveloping.algorithm": algorithm,
-                                    "enveloping.loop": "fixed_point"})
+    p = thesis_params(
+        "a", load, **{"softening.deadband": 0.0, "enveloping.algorithm": algorithm, "enveloping.loop": "fixed_point"}
+    )
     x = crossing(dx=dx)
     z = fixed_axle_height(load, p)
     return p, Model(p, trapezoidal_cleat()).simulate(x, np.full_like(x, z))

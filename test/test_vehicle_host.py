@@ -1,6 +1,7 @@
 """The vehicle host: several wheel nodes in one process under their namespaces, one shared road
 (one road_surface subscription, one object for every wheel), bad host parameters refused with
 one line naming the key."""
+
 from __future__ import annotations
 
 import subprocess
@@ -57,8 +58,9 @@ def test_wheels_share_one_road_and_answer_under_their_namespaces(ctx, tmp_path):
         got: dict[str, list[float]] = {w: [] for w in WHEELS}
         pubs = {}
         for w in WHEELS:
-            client.create_subscription(WrenchStamped, f"/{w}/contact_force",
-                                       lambda m, w=w: got[w].append(m.wrench.force.z), 100)
+            client.create_subscription(
+                WrenchStamped, f"/{w}/contact_force", lambda m, w=w: got[w].append(m.wrench.force.z), 100
+            )
             pubs[w] = client.create_publisher(PoseStamped, f"/{w}/wheel_center", 100)
         p = load_params(ROOT / "config" / "tire_a.yaml")
         z = fixed_axle_height(3500, p)
@@ -78,19 +80,22 @@ def test_wheels_share_one_road_and_answer_under_their_namespaces(ctx, tmp_path):
             pw = host.wheels[WHEELS.index(w)].params
             want = Model(pw, grid).simulate_poses(xs, 0.0, z, 0.0, 0.0, t).fz
             np.testing.assert_allclose(got[w], want, rtol=0, atol=1e-9, err_msg=w)
-        assert not np.allclose(got["front_left"], got["rear_left"])       # 1 row vs 10 rows
+        assert not np.allclose(got["front_left"], got["rear_left"])  # 1 row vs 10 rows
     finally:
         client.destroy_node()
         host.destroy_node()
 
 
-@pytest.mark.parametrize("extra, needle", [
-    ({"vehicle.front_left.tyre": "x.yaml"}, "unknown parameter 'vehicle.front_left.tyre'"),
-    ({"vehicle.middle.params_file": "x.yaml"}, "unknown parameter 'vehicle.middle.params_file'"),
-    ({"vehicle.front_left.params_file": "/no/such/tyre.yaml"}, "no such parameter file"),
-    ({"wheels": "[a]"}, "unknown parameter 'wheels'"),
-    ({"road.crg_file": "/no/such/road.crg"}, "road.crg_file"),
-])
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        ({"vehicle.front_left.tyre": "x.yaml"}, "unknown parameter 'vehicle.front_left.tyre'"),
+        ({"vehicle.middle.params_file": "x.yaml"}, "unknown parameter 'vehicle.middle.params_file'"),
+        ({"vehicle.front_left.params_file": "/no/such/tyre.yaml"}, "no such parameter file"),
+        ({"wheels": "[a]"}, "unknown parameter 'wheels'"),
+        ({"road.crg_file": "/no/such/road.crg"}, "road.crg_file"),
+    ],
+)
 def test_bad_host_parameters_stop_it_naming_the_key(ctx, tmp_path, extra, needle):  # noqa: F811
     with pytest.raises(StartupError, match=needle.replace(".", r"\.").replace("(", r"\(")):
         VehicleHost(context=ctx, cli_args=["--ros-args", "--params-file", str(vehicle_yaml(tmp_path, **extra))])
@@ -98,7 +103,11 @@ def test_bad_host_parameters_stop_it_naming_the_key(ctx, tmp_path, extra, needle
 
 def test_the_console_script_exits_2_with_one_line(tmp_path):
     bad = vehicle_yaml(tmp_path, **{"vehicle.front_left.n_width": "99"})
-    r = subprocess.run([str(Path(sys.executable).with_name("tire_enveloping_vehicle")), "--ros-args",
-                        "--params-file", str(bad)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [str(Path(sys.executable).with_name("tire_enveloping_vehicle")), "--ros-args", "--params-file", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "cam.n_width" in r.stderr

@@ -15,6 +15,7 @@
 4. The diagnosis of the bundled sample bags (bags/), when that module is present, into
    OUT/diagnosis.html and OUT/diagnosis.json.
 """
+
 from __future__ import annotations
 
 import sys
@@ -35,7 +36,7 @@ def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -
     road = trapezoidal_cleat()
     x = np.arange(-0.30, 0.30 + 1e-12, 5e-4)
     z = np.full_like(x, fixed_axle_height(load, params))
-    t = 1.0 + (x - x[0]) / 0.01                     # 10 mm/s: a flat-plank rig
+    t = 1.0 + (x - x[0]) / 0.01  # 10 mm/s: a flat-plank rig
     out.mkdir(parents=True, exist_ok=True)
 
     print(f"demo: node with {params_path}, {x.size} poses over the cleat at {load:.0f} N (fixed axle)")
@@ -44,8 +45,10 @@ def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -
     wall = time.perf_counter() - t0
     core = Model(params, road).simulate(x, z, res.t)
     err = float(np.max(np.abs(res.fz - core.fz)))
-    print(f"demo: {len(res)} poses in {wall:.1f} s over DDS, pose -> vertical_force latency median "
-          f"{np.median(res.latency_force) * 1e6:.0f} us, p99 {np.percentile(res.latency_force, 99) * 1e6:.0f} us")
+    print(
+        f"demo: {len(res)} poses in {wall:.1f} s over DDS, pose -> vertical_force latency median "
+        f"{np.median(res.latency_force) * 1e6:.0f} us, p99 {np.percentile(res.latency_force, 99) * 1e6:.0f} us"
+    )
     print(f"demo: node vs model core: max |dFz| = {err:.2e} N")
     if not err < 1e-6:
         print("demo: error: the node's force differs from the model core", file=sys.stderr)
@@ -61,6 +64,7 @@ def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -
     if rc:
         return rc
     from .demo_vehicle import run_vehicle_demo
+
     rc = run_vehicle_demo(out)
     if rc:
         return rc
@@ -69,11 +73,14 @@ def run_demo(out: Path, params_path: Path | None = None, load: float = 3500.0) -
 
 def _closed_loop(out: Path, tire_yaml: Path) -> int:
     from .sim.closed_loop import run_closed_loop
+
     ring_yaml = ROOT / "config" / "rigid_ring_tire_a.yaml"
     print("demo: closed loop: node + rigid-ring peer, Tire A on the rig at 20 km/h, lockstep")
     res = run_closed_loop(out / "closed_loop", tire_yaml, ring_yaml, 20.0, mode="lockstep", quiet=True)
-    print(f"demo: closed loop: {res.t.size} steps of {1e3 * (res.t[1] - res.t[0]):.3f} ms simulated, "
-          f"{res.rate_hz:.0f} steps/s reached, late {res.late_count}, lost {res.lost_count}")
+    print(
+        f"demo: closed loop: {res.t.size} steps of {1e3 * (res.t[1] - res.t[0]):.3f} ms simulated, "
+        f"{res.rate_hz:.0f} steps/s reached, late {res.late_count}, lost {res.lost_count}"
+    )
     print(f"demo: recorded {res.bag}")
     png = out / "closed_loop.png"
     _plot_loop(png, res)
@@ -83,8 +90,10 @@ def _closed_loop(out: Path, tire_yaml: Path) -> int:
 
 def _plot_loop(path: Path, res) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     xm = (res.x_rim - res.x_rim[0]) * 1e3
     ax[0].plot(xm, res.fz, label="contact force (node, on the ring)")
@@ -105,36 +114,57 @@ def _plot_loop(path: Path, res) -> None:
 
 def _diagnose(out: Path) -> int:
     from .cli.main import SUBCOMMANDS, main as cli
+
     if "diagnose" not in SUBCOMMANDS:
         return 0
     bags = sorted(str(p) for p in (ROOT / "bags").glob("*.mcap"))
     print(f"demo: diagnosis of the {len(bags)} sample bags in bags/ (quick mode)")
-    args = ["diagnose", *bags, "--params", str(ROOT / "config" / "tire_a.yaml"), "--json",
-            str(out / "diagnosis.json"), "--html", str(out / "diagnosis.html"), "--quick", "--overwrite"]
+    args = [
+        "diagnose",
+        *bags,
+        "--params",
+        str(ROOT / "config" / "tire_a.yaml"),
+        "--json",
+        str(out / "diagnosis.json"),
+        "--html",
+        str(out / "diagnosis.html"),
+        "--quick",
+        "--overwrite",
+    ]
     return cli(args)
 
 
 def _record(path: Path, road, x: np.ndarray, z: np.ndarray, res) -> None:
     from . import io as B
     from .io.names import PLANE_SCALAR_FIELDS
+
     plane = {f: res.plane[f] for f in PLANE_SCALAR_FIELDS}
     plane["row_heights"] = np.stack(list(res.plane["row_heights"]))
     if path.exists():
         path.unlink()
     with B.BagWriter(path, "mcap") as w:
         w.write_msg(B.ROAD_PROFILE, B.profile_message(B.ProfileSample(int(res.stamp_ns[0]), road.x, road.z)))
-        w.write_series(res.stamp_ns, {
-            B.WHEEL_CENTER: (B.POSE_STAMPED, {"pose.position.x": x, "pose.position.z": z, "pose.orientation.w": 1.0}),
-            B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, plane),
-            B.VERTICAL_FORCE: (B.WRENCH_STAMPED, {"wrench.force.z": res.wrench[:, 2]}),
-            B.CONTACT_FORCE: (B.WRENCH_STAMPED, {f"wrench.force.{a}": res.contact[:, i]
-                                                 for i, a in enumerate("xyz")}),
-            B.ENVELOPING_STATE: (B.ENVELOPING_STATE_TYPE, dict(res.state)),
-        })
+        w.write_series(
+            res.stamp_ns,
+            {
+                B.WHEEL_CENTER: (
+                    B.POSE_STAMPED,
+                    {"pose.position.x": x, "pose.position.z": z, "pose.orientation.w": 1.0},
+                ),
+                B.EFFECTIVE_ROAD_PLANE: (B.EFFECTIVE_ROAD_PLANE_TYPE, plane),
+                B.VERTICAL_FORCE: (B.WRENCH_STAMPED, {"wrench.force.z": res.wrench[:, 2]}),
+                B.CONTACT_FORCE: (
+                    B.WRENCH_STAMPED,
+                    {f"wrench.force.{a}": res.contact[:, i] for i, a in enumerate("xyz")},
+                ),
+                B.ENVELOPING_STATE: (B.ENVELOPING_STATE_TYPE, dict(res.state)),
+            },
+        )
 
 
 def _plot(path: Path, road, x: np.ndarray, res, core, load: float, name: str) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

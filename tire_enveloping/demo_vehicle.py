@@ -8,6 +8,7 @@ contact_force and effective_road_plane awaited), checks every answer against the
 on the same road, records the drive to OUT/vehicle_belgian_block.mcap and plots effective
 height, banking and contact force against distance to OUT/vehicle_belgian_block.png.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,9 +23,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE_YAML = ROOT / "config" / "vehicle_example.yaml"
 WHEEL = "front_left"
-SPEED = 30.0 / 3.6         # [m/s]
-RATE = 1000.0              # [Hz]
-V_OFFSET = 0.8             # [m] left of the reference line
+SPEED = 30.0 / 3.6  # [m/s]
+RATE = 1000.0  # [Hz]
+V_OFFSET = 0.8  # [m] left of the reference line
 
 
 def _exe(name: str) -> str:
@@ -49,6 +50,7 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
     specs, own = wheel_specs(flat, VEHICLE_YAML.parent)
     spec = next(s for s in specs if s.name == WHEEL)
     from .model.params import ModelParams
+
     params = ModelParams.from_flat(spec.overrides, str(spec.params_file))
     crg_path = (VEHICLE_YAML.parent / own["road.crg_file"]).resolve()
     crg = load_crg(crg_path, border_mode_u=own["road.crg_border_mode_u"] or None)
@@ -60,12 +62,19 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
     z = crg.height(x, y) + params.tire.unloaded_radius - 3500.0 / params.tire.vertical_stiffness
     t = 1.0 + np.arange(n) / RATE
 
-    domain = 1 + int.from_bytes(os.urandom(2), "little") % 200     # keeps parallel runs apart
+    domain = 1 + int.from_bytes(os.urandom(2), "little") % 200  # keeps parallel runs apart
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
-    print(f"demo: {_exe('tire_enveloping_vehicle')} with {VEHICLE_YAML.relative_to(ROOT)}: "
-          f"{WHEEL} on {crg_path.name}, {n} poses at 30 km/h, v = +{V_OFFSET} m")
-    proc = subprocess.Popen([_exe("tire_enveloping_vehicle"), "--ros-args", "--params-file", str(VEHICLE_YAML)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    print(
+        f"demo: {_exe('tire_enveloping_vehicle')} with {VEHICLE_YAML.relative_to(ROOT)}: "
+        f"{WHEEL} on {crg_path.name}, {n} poses at 30 km/h, v = +{V_OFFSET} m"
+    )
+    proc = subprocess.Popen(
+        [_exe("tire_enveloping_vehicle"), "--ros-args", "--params-file", str(VEHICLE_YAML)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("vehicle_demo", context=ctx)
@@ -74,8 +83,9 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
     got: dict[str, list] = {"contact": [], "plane": []}
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     node.create_subscription(WrenchStamped, f"/{WHEEL}/contact_force", lambda m: got["contact"].append(m), qos)
-    node.create_subscription(EffectiveRoadPlane, f"/{WHEEL}/effective_road_plane",
-                             lambda m: got["plane"].append(m), qos)
+    node.create_subscription(
+        EffectiveRoadPlane, f"/{WHEEL}/effective_road_plane", lambda m: got["plane"].append(m), qos
+    )
     pub = node.create_publisher(PoseStamped, f"/{WHEEL}/wheel_center", qos)
 
     def spin_until(cond, secs: float) -> bool:
@@ -134,28 +144,44 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
 def _record(path: Path, t, x, y, z, hd, got) -> None:
     from .io import bags as B
     from .io.names import PLANE_SCALAR_FIELDS
+
     stamps = B.seconds_to_ns(t)
     planes = got["plane"]
     plane_cols = {f: np.array([getattr(m, f) for m in planes]) for f in PLANE_SCALAR_FIELDS}
     plane_cols["row_heights"] = np.array([list(m.row_heights) for m in planes])
     with B.BagWriter(path, "auto", overwrite=True) as w:
-        w.write_series(stamps, {
-            f"/{WHEEL}/wheel_center": (B.POSE_STAMPED, {"pose.position.x": x, "pose.position.y": y,
-                                                        "pose.position.z": z,
-                                                        "pose.orientation.z": np.sin(0.5 * hd),
-                                                        "pose.orientation.w": np.cos(0.5 * hd)}),
-            f"/{WHEEL}/contact_force": (B.WRENCH_STAMPED, {
-                "wrench.force.x": np.array([m.wrench.force.x for m in got["contact"]]),
-                "wrench.force.y": np.array([m.wrench.force.y for m in got["contact"]]),
-                "wrench.force.z": np.array([m.wrench.force.z for m in got["contact"]])}),
-            f"/{WHEEL}/effective_road_plane": (B.EFFECTIVE_ROAD_PLANE_TYPE, plane_cols),
-        })
+        w.write_series(
+            stamps,
+            {
+                f"/{WHEEL}/wheel_center": (
+                    B.POSE_STAMPED,
+                    {
+                        "pose.position.x": x,
+                        "pose.position.y": y,
+                        "pose.position.z": z,
+                        "pose.orientation.z": np.sin(0.5 * hd),
+                        "pose.orientation.w": np.cos(0.5 * hd),
+                    },
+                ),
+                f"/{WHEEL}/contact_force": (
+                    B.WRENCH_STAMPED,
+                    {
+                        "wrench.force.x": np.array([m.wrench.force.x for m in got["contact"]]),
+                        "wrench.force.y": np.array([m.wrench.force.y for m in got["contact"]]),
+                        "wrench.force.z": np.array([m.wrench.force.z for m in got["contact"]]),
+                    },
+                ),
+                f"/{WHEEL}/effective_road_plane": (B.EFFECTIVE_ROAD_PLANE_TYPE, plane_cols),
+            },
+        )
 
 
 def _plot(path: Path, dist, got) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     pl = got["plane"]
     cf = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for m in got["contact"]])
     fig, ax = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)

@@ -1,4 +1,5 @@
 """Progress on stderr for long work (fits, diagnosis): a bar on a terminal, silence elsewhere."""
+
 from __future__ import annotations
 
 import sys

@@ -6,6 +6,7 @@ road profile are dropped. Processed poses go through the batch path (``Model.sim
 equal to the node's per-tick ``Stepper``); a bag whose profile changes mid-run is stepped
 tick by tick so the softening memory carries over the change as in the node.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -24,8 +25,8 @@ from .model.tandem import PlaneArrays
 
 @dataclass
 class ReplayOutput:
-    processed_mask: np.ndarray          # per input pose: True when it produced outputs
-    sim: SimResult                      # over the processed poses only
+    processed_mask: np.ndarray  # per input pose: True when it produced outputs
+    sim: SimResult  # over the processed poses only
     rejected: int = 0
     dropped: int = 0
     warnings: list[str] = field(default_factory=list)
@@ -85,16 +86,22 @@ def replay_run(params: ModelParams, run: Any, *, road: RoadProfile | Surface | N
         starts = [np.iinfo(np.int64).min]
     else:
         # road_profile and road_surface messages in stamp order: the last one received wins
-        sources = sorted([(p.stamp_ns, 0, p) for p in run.profiles] +
-                         [(sf.stamp_ns, 1, sf) for sf in getattr(run, "surfaces", [])], key=lambda e: (e[0], e[1]))
+        sources = sorted(
+            [(p.stamp_ns, 0, p) for p in run.profiles] + [(sf.stamp_ns, 1, sf) for sf in getattr(run, "surfaces", [])],
+            key=lambda e: (e[0], e[1]),
+        )
         roads, starts = [], []
         for stamp, kind, msg in sources:
             try:
-                roads.append(RoadProfile(msg.x, msg.z) if kind == 0 else
-                             GridSurface(msg.origin_x, msg.origin_y, msg.resolution_x, msg.resolution_y,
-                                         msg.size_x, msg.size_y, msg.z))
+                roads.append(
+                    RoadProfile(msg.x, msg.z)
+                    if kind == 0
+                    else GridSurface(
+                        msg.origin_x, msg.origin_y, msg.resolution_x, msg.resolution_y, msg.size_x, msg.size_y, msg.z
+                    )
+                )
                 starts.append(stamp)
-            except ValueError as e:       # the node rejects such a road and keeps the previous one
+            except ValueError as e:  # the node rejects such a road and keeps the previous one
                 what = "road profile" if kind == 0 else "road surface"
                 warnings.append(f"{what} stamped {stamp} ns rejected: {e}")
         if not roads:
@@ -104,8 +111,10 @@ def replay_run(params: ModelParams, run: Any, *, road: RoadProfile | Surface | N
     ok &= ~early
     rejected = int((~valid).sum())
     if rejected:
-        warnings.append(f"{rejected} poses rejected (non-finite or absurd values, a bad quaternion, or a stamp "
-                        "going backwards)" + (f"; first quaternion rejection: {q_why[0]}" if q_why else ""))
+        warnings.append(
+            f"{rejected} poses rejected (non-finite or absurd values, a bad quaternion, or a stamp "
+            "going backwards)" + (f"; first quaternion rejection: {q_why[0]}" if q_why else "")
+        )
     if dropped:
         warnings.append(f"{dropped} poses before the first road_profile dropped")
     x, yy, z, t, st = run.x[ok], y[ok], run.z[ok], run.t[ok], stamps[ok]
@@ -125,16 +134,29 @@ def _stepped(model: Model, roads: list, starts: list[int], x, y, z, psi, gam, t,
     stepper = model.stepper()
     ticks = []
     k = 0
-    for xi, yi, zi, hi, gi, ti, si in zip(x.tolist(), y.tolist(), z.tolist(), psi.tolist(), gam.tolist(),
-                                          t.tolist(), st.tolist()):
+    for xi, yi, zi, hi, gi, ti, si in zip(
+        x.tolist(), y.tolist(), z.tolist(), psi.tolist(), gam.tolist(), t.tolist(), st.tolist()
+    ):
         while k + 1 < len(starts) and starts[k + 1] <= si:
             k += 1
             stepper.set_road(roads[k])
         ticks.append(stepper.step(xi, zi, ti) if rig else stepper.step_pose(xi, yi, zi, hi, gi, ti))
-    return SimResult(np.asarray(t), PlaneArrays.from_planes([tk.plane for tk in ticks]),
-                     *(np.array([getattr(tk, f) for tk in ticks]) for f in
-                       ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale", "off_profile",
-                        "out_of_domain")))
+    return SimResult(
+        np.asarray(t),
+        PlaneArrays.from_planes([tk.plane for tk in ticks]),
+        *(
+            np.array([getattr(tk, f) for tk in ticks])
+            for f in (
+                "fz",
+                "fz_symmetric",
+                "stiffness",
+                "cycle_count",
+                "stiffness_scale",
+                "off_profile",
+                "out_of_domain",
+            )
+        ),
+    )
 
 
 def plane_columns(plane: Any, y: np.ndarray) -> dict[str, np.ndarray]:
@@ -157,8 +179,11 @@ def plane_columns(plane: Any, y: np.ndarray) -> dict[str, np.ndarray]:
         cols["normal_y"] = (-tb * np.sin(psi) - tp * np.cos(psi)) / norm
         cols["normal_z"] = 1.0 / norm
     rows = getattr(plane, "row_heights", None)
-    cols["row_heights"] = (np.asarray(cols["height"], dtype=float)[:, None] if rows is None
-                           else np.asarray(rows, dtype=float).reshape(n, -1))
+    cols["row_heights"] = (
+        np.asarray(cols["height"], dtype=float)[:, None]
+        if rows is None
+        else np.asarray(rows, dtype=float).reshape(n, -1)
+    )
     return cols
 
 
@@ -167,14 +192,14 @@ def contact_force_columns(fz: np.ndarray, plane_cols: dict[str, np.ndarray]) -> 
     force.z is fz exactly."""
     tb, tp, psi = np.tan(plane_cols["slope"]), np.tan(plane_cols["banking"]), plane_cols["heading"]
     c, s = np.cos(psi), np.sin(psi)
-    return {"wrench.force.x": fz * (-tb * c + tp * s), "wrench.force.y": fz * (-tb * s - tp * c),
-            "wrench.force.z": fz}
+    return {"wrench.force.x": fz * (-tb * c + tp * s), "wrench.force.y": fz * (-tb * s - tp * c), "wrench.force.z": fz}
 
 
 def write_replay(path: Path, run: Any, out: ReplayOutput, overwrite: bool = False) -> None:
     """Inputs plus effective_road_plane, vertical_force, contact_force and enveloping_state,
     stamped like the poses."""
     from . import io as B
+
     s = out.sim
     mask = out.processed_mask
     y = np.zeros(len(run.x)) if getattr(run, "y", None) is None else np.asarray(run.y, dtype=float)
@@ -198,5 +223,4 @@ def write_replay(path: Path, run: Any, out: ReplayOutput, overwrite: bool = Fals
             w.write_series(run.stamp_ns, {**inputs, **outputs}, frame_id=frames)
         else:
             w.write_series(run.stamp_ns, inputs, frame_id=frames)
-            w.write_series(run.stamp_ns[mask], outputs,
-                           frame_id=frames if isinstance(frames, str) else frames[mask])
+            w.write_series(run.stamp_ns[mask], outputs, frame_id=frames if isinstance(frames, str) else frames[mask])

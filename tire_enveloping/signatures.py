@@ -6,6 +6,7 @@
 
 The symmetric model gives 0 for all three on a symmetric obstacle.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -16,8 +17,8 @@ from scipy.signal import find_peaks
 
 @dataclass(frozen=True)
 class Signatures:
-    peaks: np.ndarray          # sample indices of the force peaks, in order
-    troughs: np.ndarray        # sample indices of the troughs between consecutive peaks
+    peaks: np.ndarray  # sample indices of the force peaks, in order
+    troughs: np.ndarray  # sample indices of the troughs between consecutive peaks
     peak_asymmetry: float | None
     residual_force: float
     trough_asymmetry: float | None
@@ -29,8 +30,7 @@ def crossing_signatures(fz: np.ndarray, prominence: float = 1.0, edge_share: flo
     n_edge = max(1, int(round(edge_share * f.size)))
     residual = float(np.mean(f[-n_edge:]) - np.mean(f[:n_edge]))
     peaks, _ = find_peaks(f, prominence=prominence)
-    troughs = np.array([p0 + int(np.argmin(f[p0:p1 + 1])) for p0, p1 in zip(peaks[:-1], peaks[1:])],
-                       dtype=np.int64)
+    troughs = np.array([p0 + int(np.argmin(f[p0 : p1 + 1])) for p0, p1 in zip(peaks[:-1], peaks[1:])], dtype=np.int64)
     pa = float(f[peaks[0]] - f[peaks[-1]]) if peaks.size >= 2 else None
     ta = float(f[troughs[0]] - f[troughs[1]]) if troughs.size >= 2 else None
     return Signatures(peaks, troughs, pa, residual, ta)

@@ -7,6 +7,7 @@ crime. Load definitions (MODEL.md: they differ by up to 3.6 %):
 * ``axle``: the thesis' z = R0 - F_zi / C_z0 (eq. 2.6); the flat-road force is then not F_zi;
 * ``force``: z such that the symmetric flat-road force (2.7) equals F_zi.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,8 +42,9 @@ def axle_height(params: ModelParams, load: float, definition: str) -> float:
     raise ValueError(f"unknown load definition '{definition}' (one of {', '.join(LOAD_DEFINITIONS)})")
 
 
-def generate_run(params: ModelParams, road: RoadProfile, spec: RunSpec, name: str,
-                 algorithm: str = "reference") -> Measurement:
+def generate_run(
+    params: ModelParams, road: RoadProfile, spec: RunSpec, name: str, algorithm: str = "reference"
+) -> Measurement:
     """One run: x from x_start to x_end every dx [m] at speed [m/s], force + N(0, noise) [N]."""
     n = int(round((spec.x_end - spec.x_start) / spec.dx)) + 1
     x = spec.x_start + spec.dx * np.arange(n)
@@ -67,32 +69,43 @@ class PathRun:
     fz: np.ndarray
 
 
-def straight_path(heading: float, length: float, ds: float, *, x0: float = 0.0,
-                  y0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def straight_path(
+    heading: float, length: float, ds: float, *, x0: float = 0.0, y0: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, y, heading) of a straight drive at ``heading`` [rad] centred on (x0, y0), every ds [m]."""
     n = int(round(length / ds)) + 1
     d = -0.5 * length + ds * np.arange(n)
     return x0 + d * np.cos(heading), y0 + d * np.sin(heading), np.full(n, heading)
 
 
-def reference_line_path(crg: object, lateral: float, u_start: float, u_end: float,
-                        ds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def reference_line_path(
+    crg: object, lateral: float, u_start: float, u_end: float, ds: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, y, heading) along an OpenCRG road's reference line at lateral offset ``lateral`` [m]
     (v, + to the left), u from u_start to u_end every ds [m] (beyond the data the reference line
     continues straight and the u border mode gives the heights)."""
     u = np.arange(u_start, u_end + 0.5 * ds, ds)
-    x, y, hd = crg.reference_line(u)      # type: ignore[attr-defined]
+    x, y, hd = crg.reference_line(u)  # type: ignore[attr-defined]
     return x - lateral * np.sin(hd), y + lateral * np.cos(hd), np.asarray(hd, dtype=float)
 
 
-def generate_path_run(params: ModelParams, road: object, path: tuple[np.ndarray, np.ndarray, np.ndarray],
-                      *, name: str, load: float, speed: float, noise: float, seed: int,
-                      load_definition: str = "force") -> PathRun:
+def generate_path_run(
+    params: ModelParams,
+    road: object,
+    path: tuple[np.ndarray, np.ndarray, np.ndarray],
+    *,
+    name: str,
+    load: float,
+    speed: float,
+    noise: float,
+    seed: int,
+    load_definition: str = "force",
+) -> PathRun:
     """A drive along ``path`` over a 3D road: the wheel centre held at the static height for
     ``load`` [N] above the road under it (a rig arm following the road), the force of the 3D
     model (every enabled effect) plus N(0, noise) [N]."""
     x, y, hd = path
-    model = Model(params, road)                          # type: ignore[arg-type]
+    model = Model(params, road)  # type: ignore[arg-type]
     zr = np.asarray(model.surface.height(x, y), dtype=float)
     if not np.isfinite(zr).all():
         raise ValueError(f"{name}: the road gives no height at {int((~np.isfinite(zr)).sum())} path points")

@@ -15,6 +15,7 @@ Mapping (MF-Swift 6.2 names -> YAML keys):
 
 Lengths in [UNITS] LENGTH = 'meter' or 'mm', forces FORCE = 'newton' or 'kN'.
 """
+
 from __future__ import annotations
 
 import math
@@ -86,13 +87,19 @@ def tir_to_params(path: str | Path, template: ModelParams | None = None) -> Mode
             raise TirError(f"{path}: cannot derive Q_FZ1: (C_z0 R0 / F_z0)^2 - 4 Q_FZ2 = {arg:.4g} <= 0")
         q1 = math.sqrt(arg)
     flat: dict[str, object] = {} if template is None else template.to_flat()
-    flat.update({
-        "tire.unloaded_radius": r0, "tire.nominal_load": f0, "tire.vertical_stiffness": cz,
-        "tire.q_fz1": q1, "tire.q_fz2": q2,
-        "tire.q_ra1": get("CONTACT_PATCH", "Q_RA1"), "tire.q_ra2": get("CONTACT_PATCH", "Q_RA2"),
-        "cam.p_ls": get("CONTACT_PATCH", "ELLIPS_SHIFT"),
-        "cam.a_e": get("CONTACT_PATCH", "ELLIPS_LENGTH") * r0,
-        "cam.b_e": get("CONTACT_PATCH", "ELLIPS_HEIGHT") * r0,
-        "cam.c_e": get("CONTACT_PATCH", "ELLIPS_ORDER"),
-    })
+    flat.update(
+        {
+            "tire.unloaded_radius": r0,
+            "tire.nominal_load": f0,
+            "tire.vertical_stiffness": cz,
+            "tire.q_fz1": q1,
+            "tire.q_fz2": q2,
+            "tire.q_ra1": get("CONTACT_PATCH", "Q_RA1"),
+            "tire.q_ra2": get("CONTACT_PATCH", "Q_RA2"),
+            "cam.p_ls": get("CONTACT_PATCH", "ELLIPS_SHIFT"),
+            "cam.a_e": get("CONTACT_PATCH", "ELLIPS_LENGTH") * r0,
+            "cam.b_e": get("CONTACT_PATCH", "ELLIPS_HEIGHT") * r0,
+            "cam.c_e": get("CONTACT_PATCH", "ELLIPS_ORDER"),
+        }
+    )
     return ModelParams.from_flat(flat, source=str(path))

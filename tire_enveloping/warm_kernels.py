@@ -5,6 +5,7 @@ first node's start-up or the first test that touches them.
 
     python -m tire_enveloping.warm_kernels
 """
+
 from __future__ import annotations
 
 import math
@@ -39,7 +40,7 @@ def warm() -> float:
     if crg_path.exists():
         try:
             from .io.crg import load_crg
-        except ImportError:      # pragma: no cover - the OpenCRG package missing
+        except ImportError:  # pragma: no cover - the OpenCRG package missing
             pass
         else:
             crg = load_crg(crg_path)

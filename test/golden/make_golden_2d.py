@@ -11,6 +11,7 @@ axle height, with every effect variant the model has, batch (``Model.simulate``)
 (``Stepper``); both enveloping algorithms on a short stretch; every sample bag in ``bags/``
 replayed with ``config/tire_a.yaml``.
 """
+
 from __future__ import annotations
 
 import sys
@@ -26,8 +27,17 @@ from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezo
 from tire_enveloping.replay import replay_run  # noqa: E402
 
 OUT = Path(__file__).with_name("golden_2d.npz")
-PLANE = ("x", "height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base",
-         "front_cam_z", "rear_cam_z")
+PLANE = (
+    "x",
+    "height",
+    "slope",
+    "curvature",
+    "deflection",
+    "contact_half_length",
+    "tandem_base",
+    "front_cam_z",
+    "rear_cam_z",
+)
 STATE = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
 
 # (name, tyre YAML, load, dotted overrides, per-tick too)
@@ -40,10 +50,11 @@ VARIANTS: list[tuple[str, dict[str, object]]] = [
     ("max_strain", {"softening.variant": "max_strain", "softening.form": "nested"}),
     ("strain_rolling", {"softening.variant": "strain_rolling", "softening.form": "nested"}),
     ("strain_global", {"softening.variant": "strain_global", "softening.form": "nested"}),
-    ("hysteresis", {"softening.enabled": False, "hysteresis.enabled": True,
-                    "hysteresis.residual_deflection": 2e-4}),
-    ("lead", {"softening.enabled": False, "hysteresis.enabled": True, "hysteresis.variant": "lead",
-              "hysteresis.lead": 2e-3}),
+    ("hysteresis", {"softening.enabled": False, "hysteresis.enabled": True, "hysteresis.residual_deflection": 2e-4}),
+    (
+        "lead",
+        {"softening.enabled": False, "hysteresis.enabled": True, "hysteresis.variant": "lead", "hysteresis.lead": 2e-3},
+    ),
     ("damping", {"softening.enabled": False, "damping.enabled": True, "damping.alpha": 0.5}),
     ("penetration", {"enveloping.deflection": "penetration"}),
     ("lowpass", {"enveloping.loop": "lowpass", "enveloping.lowpass_cutoff": 300.0}),
@@ -62,10 +73,17 @@ def cases():
                 p = base.with_values(**over) if over else base
                 z = np.full_like(x, fixed_axle_height(load, p))
                 t = (x - x[0]) / 0.05
-                yield f"{tyre}{load}_{name}", p, x, z, t, name in ("thesis", "strain_rolling", "hysteresis",
-                                                                    "lead", "damping", "lowpass")
+                yield (
+                    f"{tyre}{load}_{name}",
+                    p,
+                    x,
+                    z,
+                    t,
+                    name in ("thesis", "strain_rolling", "hysteresis", "lead", "damping", "lowpass"),
+                )
     p = load_params(ROOT / "config" / "thesis" / "tire_a_5000.yaml").with_values(
-        **{"enveloping.algorithm": "reference"})
+        **{"enveloping.algorithm": "reference"}
+    )
     xr = -0.06 + 5e-4 * np.arange(241)
     yield "a5000_reference", p, xr, np.full_like(xr, fixed_axle_height(5000, p)), xr / 0.05, True
 

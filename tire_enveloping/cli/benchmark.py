@@ -20,6 +20,7 @@ the samples (smoke tests only: the benchmark's cases are -0.4..0.4 m every 0.5 m
 --no-diagnose writes the cases and the key only. --check exits 1 when a target of issue 4
 is not met.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,8 +35,13 @@ from pathlib import Path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="directory to create")
     p.add_argument("--cases", type=int, default=10, help="number of cases (the first N of the set)")
-    p.add_argument("--set", dest="case_set", choices=("tuning", "holdout"), default="tuning",
-                   help="frozen case set (holdout: only once the diagnosis is frozen)")
+    p.add_argument(
+        "--set",
+        dest="case_set",
+        choices=("tuning", "holdout"),
+        default="tuning",
+        help="frozen case set (holdout: only once the diagnosis is frozen)",
+    )
     p.add_argument("--quick", action="store_true", help="the diagnosis' quick mode")
     p.add_argument("--jobs", type=int, default=2, help="processes generating cases")
     p.add_argument("--workers", type=int, default=2, help="processes of each diagnosis")
@@ -52,8 +58,9 @@ def _say(msg: str) -> None:
         print(msg, file=sys.stderr)
 
 
-def diagnose_case(folder: Path, quick: bool, workers: int, *, geometry: bool = True,
-                  deadband: str | float = "auto") -> dict:
+def diagnose_case(
+    folder: Path, quick: bool, workers: int, *, geometry: bool = True, deadband: str | float = "auto"
+) -> dict:
     """The diagnosis of one case from its bags and start.yaml alone (the contract's JSON)."""
     from ..diagnose import DiagnoseOptions, diagnose_runs
     from ..model import load_params
@@ -62,8 +69,9 @@ def diagnose_case(folder: Path, quick: bool, workers: int, *, geometry: bool = T
 
     runs = read_measurements(case_bags(folder), "benchmark")
     start = load_params(folder / "start.yaml")
-    result = diagnose_runs(runs, start, DiagnoseOptions(quick=quick, workers=workers, progress=False,
-                                                        geometry=geometry, deadband=deadband))
+    result = diagnose_runs(
+        runs, start, DiagnoseOptions(quick=quick, workers=workers, progress=False, geometry=geometry, deadband=deadband)
+    )
     rep = result.to_json()
     rep["effect_estimate_n"] = effect_estimate(result, runs)
     return rep
@@ -72,7 +80,6 @@ def diagnose_case(folder: Path, quick: bool, workers: int, *, geometry: bool = T
 def effect_estimate(result, runs) -> dict[str, list[float]]:  # type: ignore[no-untyped-def]
     """E_hat per run: the extended model the diagnosis writes (--out-params) minus its fitted
     baseline, both as fitted, each minus its least-squares line in time [N] (issue 13.3)."""
-    import numpy as np
 
     from ..model import Model
 
@@ -83,8 +90,10 @@ def effect_estimate(result, runs) -> dict[str, list[float]]:  # type: ignore[no-
             out[m.name] = [0.0] * int(m.x.size)
             continue
         xr = (float(m.x.min()), float(m.x.max()))
-        d = Model(ext, m.road, x_range=xr).simulate(m.x, m.z, m.t).fz - \
-            Model(base, m.road, x_range=xr).simulate(m.x, m.z, m.t).fz
+        d = (
+            Model(ext, m.road, x_range=xr).simulate(m.x, m.z, m.t).fz
+            - Model(base, m.road, x_range=xr).simulate(m.x, m.z, m.t).fz
+        )
         out[m.name] = [round(float(v), 3) for v in detrend(d, m.t)]
     return out
 
@@ -110,14 +119,19 @@ def run(args: argparse.Namespace) -> int:
     if args.cases < 1:
         raise CliError("--cases must be at least 1")
     if args.case_set == "holdout":
-        print("tire-enveloping benchmark: note: holdout set; do not tune the diagnosis on its result",
-              file=sys.stderr)
+        print("tire-enveloping benchmark: note: holdout set; do not tune the diagnosis on its result", file=sys.stderr)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
     try:
         t0 = time.monotonic()
-        key = write_set(tmp, args.case_set, args.cases, GenOptions(span=args.span, dx=args.dx), jobs=args.jobs,
-                        progress=lambda c: _say(f"generated {c} ({time.monotonic() - t0:.0f} s)"))
+        key = write_set(
+            tmp,
+            args.case_set,
+            args.cases,
+            GenOptions(span=args.span, dx=args.dx),
+            jobs=args.jobs,
+            progress=lambda c: _say(f"generated {c} ({time.monotonic() - t0:.0f} s)"),
+        )
         print(f"{args.cases} {args.case_set} cases generated in {time.monotonic() - t0:.0f} s")
         if not args.no_diagnose:
             (tmp / "reports").mkdir()
@@ -125,9 +139,13 @@ def run(args: argparse.Namespace) -> int:
             for case in key["cases"]:
                 t1 = time.monotonic()
                 try:
-                    rep = diagnose_case(tmp / case, args.quick, args.workers,
-                                        geometry=not getattr(args, "no_geometry", False),
-                                        deadband=deadband_arg(getattr(args, "deadband", "auto")))
+                    rep = diagnose_case(
+                        tmp / case,
+                        args.quick,
+                        args.workers,
+                        geometry=not getattr(args, "no_geometry", False),
+                        deadband=deadband_arg(getattr(args, "deadband", "auto")),
+                    )
                 except Exception as e:  # noqa: BLE001 - a failed case is scored as wrong, not fatal
                     rep = {"error": f"{type(e).__name__}: {' '.join(str(e).split())}"}
                 reports[case] = rep

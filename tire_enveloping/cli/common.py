@@ -1,4 +1,5 @@
 """Helpers shared by the subcommands: reading runs, output paths, warnings."""
+
 from __future__ import annotations
 
 import sys
@@ -15,6 +16,7 @@ def warn(cmd: str, msg: str) -> None:
 def read_measurements(paths: list[Path], cmd: str, strict: bool = False) -> list[Measurement]:
     """Every bag as a Measurement (x, z, t, fz, road); errors name the file and topic."""
     from ..io import BagError, read_run
+
     out = []
     names: set[str] = set()
     for p in paths:

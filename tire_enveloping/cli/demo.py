@@ -7,6 +7,7 @@ the trapezoidal cleat of thesis Fig. 2.5 and a fixed-axle crossing at 3500 N, co
 node's effective_road_plane, vertical_force and enveloping_state for every pose, checks
 them against the model core, and plots force and effective road into OUT/demo_crossing.png.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,4 +22,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..demo import run_demo
+
     return run_demo(args.out, args.params, args.load)

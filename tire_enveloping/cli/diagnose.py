@@ -13,6 +13,7 @@ How far: held-out error (eq. 5.4) before and after, per effect and per phase. --
 writes the tyre YAML with the found effects on and fitted. --quick: a first look in well
 under a minute. Outputs are written only when everything succeeded.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,10 +29,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out-params", type=Path, help="tyre YAML with the found effects switched on and fitted")
     p.add_argument("--quick", action="store_true", help="a first look: smaller searches, every second sample")
     p.add_argument("--effects", help="comma-separated candidate effects (default: every registered effect)")
-    p.add_argument("--deadband", default="auto",
-                   help="softening.deadband: auto (chosen by the data, printed), keep (the YAML's) or a value in m")
-    p.add_argument("--no-geometry", action="store_true",
-                   help="skip the geometric candidates for the symmetric remainder")
+    p.add_argument(
+        "--deadband",
+        default="auto",
+        help="softening.deadband: auto (chosen by the data, printed), keep (the YAML's) or a value in m",
+    )
+    p.add_argument(
+        "--no-geometry", action="store_true", help="skip the geometric candidates for the symmetric remainder"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2, help="processes (1: serial)")
     p.add_argument("--strict", action="store_true", help="a truncated bag is an error")
@@ -53,9 +58,14 @@ def run(args: argparse.Namespace) -> int:
     start = load_params(args.params)
     runs = read_measurements(args.bags, "diagnose", strict=args.strict)
     effects = None if not args.effects else tuple(e.strip() for e in args.effects.split(",") if e.strip())
-    opts = DiagnoseOptions(quick=args.quick, seed=args.seed, workers=args.workers, effects=effects,
-                           deadband=deadband_arg(getattr(args, "deadband", "auto")),
-                           geometry=not getattr(args, "no_geometry", False))
+    opts = DiagnoseOptions(
+        quick=args.quick,
+        seed=args.seed,
+        workers=args.workers,
+        effects=effects,
+        deadband=deadband_arg(getattr(args, "deadband", "auto")),
+        geometry=not getattr(args, "no_geometry", False),
+    )
     res = diagnose_runs(runs, start, opts)
     texts: list[tuple[Path, str]] = []
     if args.json:
@@ -65,10 +75,12 @@ def run(args: argparse.Namespace) -> int:
     if args.out_params:
         js = res.to_json()["diagnosis"]
         found = ", ".join(t.label for t in res.chosen.terms) or "none"
-        header = (f"Extended by tire-enveloping diagnose from {args.params.name} and: "
-                  f"{', '.join(r.name for r in res.runs)}\n"
-                  f"effects found: {found}; held-out eq. 5.4 error {js['heldout_error_before_pct']:.3f} % -> "
-                  f"{js['heldout_error_after_pct']:.3f} % ({res.plan.scoring})")
+        header = (
+            f"Extended by tire-enveloping diagnose from {args.params.name} and: "
+            f"{', '.join(r.name for r in res.runs)}\n"
+            f"effects found: {found}; held-out eq. 5.4 error {js['heldout_error_before_pct']:.3f} % -> "
+            f"{js['heldout_error_after_pct']:.3f} % ({res.plan.scoring})"
+        )
         texts.append((args.out_params, dump_params(res.extended_params, header)))
     written: list[Path] = []
     try:

@@ -9,6 +9,7 @@ them together. Each stage is a seeded differential evolution over the bounds, po
 bounded least squares. `--per-run` fits each run alone and writes one YAML per run
 (OUT with the run name appended). The error is eq. 5.4 per run, before and after each stage.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,19 +22,32 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, required=True, help="start tyre YAML (tire.* are kept)")
     p.add_argument("--out", type=Path, required=True, help="fitted tyre YAML to write")
     p.add_argument("--json", type=Path, help="machine-readable summary")
-    p.add_argument("--stages", default="cam,softening,joint",
-                   help="comma-separated stages: cam, softening, joint, or a geometric extension with the cam "
-                        "(attenuation, load_cam, tread_smoothing: what diagnose names under diagnosis.geometry)")
-    p.add_argument("--form", choices=("nested", "thesis"), default="nested",
-                   help="softening force law to fit (default nested: equal to the baseline at zero strength)")
+    p.add_argument(
+        "--stages",
+        default="cam,softening,joint",
+        help="comma-separated stages: cam, softening, joint, or a geometric extension with the cam "
+        "(attenuation, load_cam, tread_smoothing: what diagnose names under diagnosis.geometry)",
+    )
+    p.add_argument(
+        "--form",
+        choices=("nested", "thesis"),
+        default="nested",
+        help="softening force law to fit (default nested: equal to the baseline at zero strength)",
+    )
     p.add_argument("--per-run", action="store_true", help="one parameter set per run (the thesis' per-load sets)")
-    p.add_argument("--offset", action="store_true",
-                   help="a per-run force offset nuisance: the flat-road load the start YAML's static law "
-                        "misses (load definition, load-cell zero) is not fitted into the tyre; reported per run")
-    p.add_argument("--deadband", default="auto",
-                   help="softening.deadband: auto (chosen by the data: 8x the deflection noise of the poses, 0 "
-                        "when noiseless; printed, with a warning when it removes a valley present in the data), "
-                        "keep (the start YAML's) or a value in m")
+    p.add_argument(
+        "--offset",
+        action="store_true",
+        help="a per-run force offset nuisance: the flat-road load the start YAML's static law "
+        "misses (load definition, load-cell zero) is not fitted into the tyre; reported per run",
+    )
+    p.add_argument(
+        "--deadband",
+        default="auto",
+        help="softening.deadband: auto (chosen by the data: 8x the deflection noise of the poses, 0 "
+        "when noiseless; printed, with a warning when it removes a valley present in the data), "
+        "keep (the start YAML's) or a value in m",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--maxiter", type=int, default=60, help="generations of differential evolution per stage")
     p.add_argument("--workers", type=int, default=2, help="processes per generation (1: serial)")
@@ -49,9 +63,15 @@ def run(args: argparse.Namespace) -> int:
 
     start = load_params(args.params)
     runs = read_measurements(args.bags, "fit", strict=args.strict)
-    opts = FitOptions(stages=tuple(s.strip() for s in args.stages.split(",") if s.strip()), seed=args.seed,
-                      maxiter=args.maxiter, workers=args.workers, softening_form=args.form,
-                      offset=args.offset, deadband=deadband_arg(args.deadband))
+    opts = FitOptions(
+        stages=tuple(s.strip() for s in args.stages.split(",") if s.strip()),
+        seed=args.seed,
+        maxiter=args.maxiter,
+        workers=args.workers,
+        softening_form=args.form,
+        offset=args.offset,
+        deadband=deadband_arg(args.deadband),
+    )
     if args.per_run:
         results = fit_per_run(runs, start, opts)
         outs = [args.out.with_name(f"{args.out.stem}_{r.runs[0]}{args.out.suffix or '.yaml'}") for r in results]
@@ -62,11 +82,16 @@ def run(args: argparse.Namespace) -> int:
         refuse_existing(o, args.overwrite)
     for res, out in zip(results, outs):
         print(res.report())
-        save_params(res.params, out, header=f"Fitted by tire-enveloping fit to: {', '.join(res.runs)}\n"
-                    + "\n".join(f"eq. 5.4 error {k}: {v:.3f} %" for k, v in res.error_pct.items()))
+        save_params(
+            res.params,
+            out,
+            header=f"Fitted by tire-enveloping fit to: {', '.join(res.runs)}\n"
+            + "\n".join(f"eq. 5.4 error {k}: {v:.3f} %" for k, v in res.error_pct.items()),
+        )
         print(f"wrote {out}")
     if args.json:
-        atomic_write_text(args.json, json.dumps({"fits": [r.to_dict() for r in results],
-                                                 "outputs": [str(o) for o in outs]}, indent=2))
+        atomic_write_text(
+            args.json, json.dumps({"fits": [r.to_dict() for r in results], "outputs": [str(o) for o in outs]}, indent=2)
+        )
         print(f"wrote {args.json}")
     return 0

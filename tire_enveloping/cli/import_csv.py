@@ -7,6 +7,7 @@ vertical force), optional t [s]; without t, t = (x - x0) / --speed. PROFILE.csv:
 x [m], z [m], x strictly increasing. Other columns are ignored. Rows must be finite and in
 increasing t; the message names the file, the column and the row.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,8 +38,7 @@ def read_columns(path: Path, required: tuple[str, ...], optional: tuple[str, ...
     header = [h.strip().lower() for h in rows[0]]
     missing = [c for c in required if c not in header]
     if missing:
-        raise ValueError(f"{path}: missing column {', '.join(repr(c) for c in missing)} "
-                         f"(header: {', '.join(header)})")
+        raise ValueError(f"{path}: missing column {', '.join(repr(c) for c in missing)} (header: {', '.join(header)})")
     if len(rows) < 2:
         raise ValueError(f"{path}: no data rows")
     out: dict[str, np.ndarray] = {}
@@ -49,8 +49,9 @@ def read_columns(path: Path, required: tuple[str, ...], optional: tuple[str, ...
             try:
                 vals[i - 2] = float(row[j])
             except (IndexError, ValueError):
-                raise ValueError(f"{path}: column '{name}' row {i}: not a number "
-                                 f"({row[j] if j < len(row) else 'missing'!r})") from None
+                raise ValueError(
+                    f"{path}: column '{name}' row {i}: not a number ({row[j] if j < len(row) else 'missing'!r})"
+                ) from None
             if not np.isfinite(vals[i - 2]):
                 raise ValueError(f"{path}: column '{name}' row {i}: non-finite value {row[j]!r}")
         out[name] = vals
@@ -78,9 +79,13 @@ def run(args: argparse.Namespace) -> int:
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         col = "t" if "t" in m else "x (t from --speed)"
-        raise ValueError(f"{args.csv}: column {col} must increase, but row {bad[0] + 3} does not "
-                         f"({bad.size} such rows)")
-    write_run(args.out, {"x": m["x"], "z": m["z"], "t": t - t[0] if t[0] < 0 else t, "fz": m["fz"],
-                         "profile": (road.x, road.z)}, overwrite=args.overwrite)
+        raise ValueError(
+            f"{args.csv}: column {col} must increase, but row {bad[0] + 3} does not ({bad.size} such rows)"
+        )
+    write_run(
+        args.out,
+        {"x": m["x"], "z": m["z"], "t": t - t[0] if t[0] < 0 else t, "fz": m["fz"], "profile": (road.x, road.z)},
+        overwrite=args.overwrite,
+    )
     print(f"wrote {args.out}: {m['x'].size} samples, profile of {road.x.size} points")
     return 0

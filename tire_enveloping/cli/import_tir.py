@@ -6,6 +6,7 @@ The mapping is documented in tire_enveloping/tir.py (ELLIPS_LENGTH and ELLIPS_HE
 relative to R0; Q_FZ1 is derived from C_z0 when the file has none). Softening stays off
 (a .tir file has no such parameters); fit it with `tire-enveloping fit`.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,6 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..model import save_params
     from ..tir import tir_to_params
+
     params = tir_to_params(args.tir)
     save_params(params, args.out, header=f"Imported from {args.tir.name} by tire-enveloping import-tir.")
     print(f"wrote {args.out}")

@@ -4,6 +4,7 @@ Every subcommand exits 0 on success and non-zero with a one-line reason on stder
 otherwise, leaving no partial output behind (outputs are written to a temporary sibling
 and renamed). Progress bars go to stderr, and only when it is a terminal.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, mod in SUBCOMMANDS.items():
         m = importlib.import_module(f"tire_enveloping.cli.{mod}")
-        p = sub.add_parser(name, help=m.__doc__.splitlines()[0], description=m.__doc__,
-                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        p = sub.add_parser(
+            name,
+            help=m.__doc__.splitlines()[0],
+            description=m.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         m.add_arguments(p)
         p.set_defaults(_run=m.run)
     return ap
@@ -44,9 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from ..model.paramspec import ParameterError
     from ..model.road import ProfileError
+
     known: tuple[type[BaseException], ...] = (CliError, ParameterError, ProfileError, ValueError, OSError)
     try:
         from ..io import BagError  # noqa: F401  (part of the known errors when present)
+
         known += (BagError,)
     except ImportError:
         pass

@@ -27,6 +27,7 @@ Belgian block driven again and again (30 km/h, 0.8 m left of its reference line)
 (the peer checks at start that the node's road.crg_file is that file, with the same border
 modes). python -m tire_enveloping.sim.closed_loop starts both and records the bag.
 """
+
 from __future__ import annotations
 
 import sys
@@ -48,7 +49,7 @@ def _help() -> str:
 def main(argv: list[str] | None = None) -> int:
     """Console script; returns the exit status (see the module doc)."""
     args = list(sys.argv if argv is None else argv)
-    own = args[1:args.index("--ros-args")] if "--ros-args" in args else args[1:]
+    own = args[1 : args.index("--ros-args")] if "--ros-args" in args else args[1:]
     if "-h" in own or "--help" in own:
         print(_help())
         return 0
@@ -77,12 +78,14 @@ def main(argv: list[str] | None = None) -> int:
             peer.recorder = BagWriter(cfg.bag, "mcap", streaming=True, overwrite=True)
         try:
             peer.run()
-        except ParameterError as e:             # the node runs another road than sim.road_file
+        except ParameterError as e:  # the node runs another road than sim.road_file
             print(f"{PROG}: error: {e}", file=sys.stderr)
             return 2
         st = peer.stats
-        print(f"{PROG}: {st.steps} steps, {st.rate_hz:.0f} steps/s, late {st.late}, lost {st.lost}, "
-              f"gaps {len(st.gaps)}" + (f", bag {cfg.bag}" if cfg.bag else ""))
+        print(
+            f"{PROG}: {st.steps} steps, {st.rate_hz:.0f} steps/s, late {st.late}, lost {st.lost}, "
+            f"gaps {len(st.gaps)}" + (f", bag {cfg.bag}" if cfg.bag else "")
+        )
         return 0
     except NodeTimeout as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)

@@ -27,6 +27,7 @@ The wheel centre follows the road at the static height for each load; the bags c
 hysteresis or damping, some without softening; DIR/<tyre>/start.yaml (the true tire.* group,
 the base's cam, effects off) and its runs, and DIR/fleet.json, the answer key.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,8 +42,11 @@ def _floats(s: str) -> list[float]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--params", type=Path, help="tyre YAML of the simulated tyre (--fleet: the base tyre; "
-                   "default Tire A and Tire B)")
+    p.add_argument(
+        "--params",
+        type=Path,
+        help="tyre YAML of the simulated tyre (--fleet: the base tyre; default Tire A and Tire B)",
+    )
     p.add_argument("--out", type=Path, required=True, help="directory to create")
     p.add_argument("--loads", type=_floats, default=[3500.0, 5000.0, 6000.0], help="N, comma-separated")
     p.add_argument("--speeds", type=_floats, help="m/s, comma-separated (default 0.01; --fleet: 0.01,1)")
@@ -56,18 +60,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--prefix", default="run")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--heading", type=float, default=None, metavar="DEG",
-                   help="a 3D drive straight across the cleat at this heading [deg]")
-    p.add_argument("--road", type=Path, default=None, metavar="FILE.crg",
-                   help="a 3D drive along an OpenCRG road's reference line")
+    p.add_argument(
+        "--heading",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="a 3D drive straight across the cleat at this heading [deg]",
+    )
+    p.add_argument(
+        "--road", type=Path, default=None, metavar="FILE.crg", help="a 3D drive along an OpenCRG road's reference line"
+    )
     p.add_argument("--lateral", type=float, default=0.0, help="--road: lateral offset v [m] from the reference line")
     p.add_argument("--u", type=_floats, default=None, metavar="START,END", help="--road: u range [m]")
     p.add_argument("--crg-border-mode-u", default="", help="--road: OpenCRG border mode along u ('' = the file's)")
     p.add_argument("--n-width", type=int, default=None, help="3D drives: cam.n_width (default: the tyre file's)")
     p.add_argument("--width", type=float, default=None, help="3D drives: tire.width [m]")
     p.add_argument("--fleet", type=int, metavar="N", help="write a catalogue of N synthetic tyres (see above)")
-    p.add_argument("--loads-per-tyre", type=int, default=3,
-                   help="--fleet: loads per tyre, spread over 0.8-1.36 x its nominal load (1: 1.14 x)")
+    p.add_argument(
+        "--loads-per-tyre",
+        type=int,
+        default=3,
+        help="--fleet: loads per tyre, spread over 0.8-1.36 x its nominal load (1: 1.14 x)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -91,20 +105,44 @@ def run(args: argparse.Namespace) -> int:
         for speed in args.speeds or [0.01]:
             for load in args.loads:
                 name = f"{args.prefix}_{load:.0f}N_{speed:g}mps"
-                spec = RunSpec(load, speed, -args.span, args.span, args.dx, args.noise, args.load_definition,
-                               args.seed + k)
+                spec = RunSpec(
+                    load, speed, -args.span, args.span, args.dx, args.noise, args.load_definition, args.seed + k
+                )
                 m = generate_run(params, road, spec, name)
                 fname = name + (".mcap" if args.layout == "mcap" else "")
-                write_run(tmp / fname, {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
-                          layout=args.layout, compression=args.compression)
-                index.append({"bag": fname, "load_n": load, "speed_mps": speed, "axle_height_m": float(m.z[0]),
-                              "load_definition": args.load_definition, "noise_n": args.noise, "seed": args.seed + k})
-                print(f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, "
-                      f"axle height {m.z[0]:.6f} m, {m.x.size} samples")
+                write_run(
+                    tmp / fname,
+                    {"x": m.x, "z": m.z, "t": m.t, "fz": m.fz, "profile": (road.x, road.z)},
+                    layout=args.layout,
+                    compression=args.compression,
+                )
+                index.append(
+                    {
+                        "bag": fname,
+                        "load_n": load,
+                        "speed_mps": speed,
+                        "axle_height_m": float(m.z[0]),
+                        "load_definition": args.load_definition,
+                        "noise_n": args.noise,
+                        "seed": args.seed + k,
+                    }
+                )
+                print(
+                    f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, "
+                    f"axle height {m.z[0]:.6f} m, {m.x.size} samples"
+                )
                 k += 1
-        (tmp / "runs.yaml").write_text(yaml.safe_dump({"params": str(args.params), "effects": effects,
-                                                       "cleat": {"height_m": h, "base_m": base, "bevel_deg": bevel},
-                                                       "runs": index}, sort_keys=False))
+        (tmp / "runs.yaml").write_text(
+            yaml.safe_dump(
+                {
+                    "params": str(args.params),
+                    "effects": effects,
+                    "cleat": {"height_m": h, "base_m": base, "bevel_deg": bevel},
+                    "runs": index,
+                },
+                sort_keys=False,
+            )
+        )
         tmp.rename(args.out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -135,19 +173,26 @@ def _fleet(args: argparse.Namespace) -> int:
     from ..batch.fleet import FleetOptions, write_fleet
 
     if args.effects != "softening" or args.loads != [3500.0, 5000.0, 6000.0] or args.layout != "mcap":
-        raise ValueError("--fleet draws each tyre's effects and loads itself (--effects, --loads and --layout "
-                         "do not apply; see --loads-per-tyre)")
+        raise ValueError(
+            "--fleet draws each tyre's effects and loads itself (--effects, --loads and --layout "
+            "do not apply; see --loads-per-tyre)"
+        )
     cleat = tuple(_floats(args.cleat))
     if len(cleat) != 3:
         raise ValueError("--cleat is height [m], base [m], bevel [deg]")
-    opts = FleetOptions(loads_per_tyre=args.loads_per_tyre, speeds=tuple(args.speeds or (0.01, 1.0)), dx=args.dx,
-                        span=args.span, noise=args.noise, load_definition=args.load_definition,
-                        cleat=cleat, compression=args.compression)  # type: ignore[arg-type]
-    key = write_fleet(args.out, args.fleet, seed=args.seed, options=opts,
-                      bases=[args.params] if args.params else None)
+    opts = FleetOptions(
+        loads_per_tyre=args.loads_per_tyre,
+        speeds=tuple(args.speeds or (0.01, 1.0)),
+        dx=args.dx,
+        span=args.span,
+        noise=args.noise,
+        load_definition=args.load_definition,
+        cleat=cleat,
+        compression=args.compression,
+    )  # type: ignore[arg-type]
+    key = write_fleet(args.out, args.fleet, seed=args.seed, options=opts, bases=[args.params] if args.params else None)
     for t in key["tyres"]:
-        print(f"{t['name']}: around {t['base']}, effects {'+'.join(t['effects']) or 'none'}, "
-              f"{len(t['runs'])} runs")
+        print(f"{t['name']}: around {t['base']}, effects {'+'.join(t['effects']) or 'none'}, {len(t['runs'])} runs")
     print(f"wrote {args.out} ({len(key['tyres'])} tyres; answer key {args.out / 'fleet.json'})")
     return 0
 
@@ -175,8 +220,9 @@ def _paths(args: argparse.Namespace) -> int:
     profile = None
     if args.road is not None:
         from ..io.crg import load_crg
+
         road = load_crg(args.road, border_mode_u=args.crg_border_mode_u or None)
-        u0, u1 = (args.u if args.u else road.u_range)
+        u0, u1 = args.u if args.u else road.u_range
         path = reference_line_path(road, args.lateral, u0, u1, args.dx)
         what = {"road": str(args.road), "lateral_m": args.lateral, "u_m": [u0, u1]}
     else:
@@ -192,22 +238,59 @@ def _paths(args: argparse.Namespace) -> int:
         for speed in args.speeds or [0.01]:
             for load in args.loads:
                 name = f"{args.prefix}_{load:.0f}N_{speed:g}mps"
-                r = generate_path_run(params, road, path, name=name, load=load, speed=speed, noise=args.noise,
-                                      seed=args.seed + k, load_definition=args.load_definition)
+                r = generate_path_run(
+                    params,
+                    road,
+                    path,
+                    name=name,
+                    load=load,
+                    speed=speed,
+                    noise=args.noise,
+                    seed=args.seed + k,
+                    load_definition=args.load_definition,
+                )
                 q = np.array([quaternion_from(float(h)) for h in r.heading])
                 prof = (profile.x, profile.z) if profile is not None else (np.zeros(0), np.zeros(0))
-                run = Run(name=name, x=r.x, z=r.z, t=r.t, fz=r.fz, profile=prof, y=r.y, orientation=q,
-                          profiles=[] if profile is None else [])
+                run = Run(
+                    name=name,
+                    x=r.x,
+                    z=r.z,
+                    t=r.t,
+                    fz=r.fz,
+                    profile=prof,
+                    y=r.y,
+                    orientation=q,
+                    profiles=[] if profile is None else [],
+                )
                 fname = name + (".mcap" if args.layout == "mcap" else "")
                 write_run(tmp / fname, run, layout=args.layout, compression=args.compression)
-                index.append({"bag": fname, "load_n": load, "speed_mps": speed, "noise_n": args.noise,
-                              "seed": args.seed + k, "samples": int(r.x.size)})
-                print(f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, {r.x.size} poses, "
-                      f"fz {r.fz.min():.0f}..{r.fz.max():.0f} N")
+                index.append(
+                    {
+                        "bag": fname,
+                        "load_n": load,
+                        "speed_mps": speed,
+                        "noise_n": args.noise,
+                        "seed": args.seed + k,
+                        "samples": int(r.x.size),
+                    }
+                )
+                print(
+                    f"{fname}: load {load:.0f} N ({args.load_definition}), {speed:g} m/s, {r.x.size} poses, "
+                    f"fz {r.fz.min():.0f}..{r.fz.max():.0f} N"
+                )
                 k += 1
-        (tmp / "runs.yaml").write_text(yaml.safe_dump({"params": str(args.params), "effects": effects,
-                                                       "n_width": params.cam.n_width, "path": what,
-                                                       "runs": index}, sort_keys=False))
+        (tmp / "runs.yaml").write_text(
+            yaml.safe_dump(
+                {
+                    "params": str(args.params),
+                    "effects": effects,
+                    "n_width": params.cam.n_width,
+                    "path": what,
+                    "runs": index,
+                },
+                sort_keys=False,
+            )
+        )
         tmp.rename(args.out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

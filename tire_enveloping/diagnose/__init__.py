@@ -6,6 +6,7 @@ explains it, and how much of the gap it closes on held-out runs (`tire-envelopin
 tyre with the found effects switched on and fitted). See engine.py for the steps.
 Never imports ``tire_enveloping.truth``.
 """
+
 from .engine import Diagnosis, diagnose_runs
 from .result import DiagnoseOptions, DiagnosisResult
 from .inputs import DiagnoseError

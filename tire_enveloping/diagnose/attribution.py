@@ -39,6 +39,7 @@ one speed group only, a significant rate-dependent and a significant rate-indepe
 (told by simulating each candidate at two speeds) are always reported ambiguous: only the
 speed tells damping from hysteresis, the shape of the asymmetry at one speed is not trusted.
 """
+
 from __future__ import annotations
 
 import math
@@ -62,25 +63,31 @@ AMB_REL = 0.10
 class RunInfo:
     mirror: Mirror
     noise: Noise
-    labels: np.ndarray          # phase name per sample
-    fz2: float                  # sum of the measured force squared [N^2]
-    nuisance: Any = None        # baseline.Nuisance of the run (None: residuals taken as they are)
+    labels: np.ndarray  # phase name per sample
+    fz2: float  # sum of the measured force squared [N^2]
+    nuisance: Any = None  # baseline.Nuisance of the run (None: residuals taken as they are)
 
 
 @dataclass
 class Test:
-    gain: float                 # sum of gain_j [N^2]
+    gain: float  # sum of gain_j [N^2]
     sd: float
     z: float
-    rel: float                  # share of the reference's asymmetric residual beyond noise
-    improved: int               # held-out runs with gain_j > 0
+    rel: float  # share of the reference's asymmetric residual beyond noise
+    improved: int  # held-out runs with gain_j > 0
     runs: int
     penalty: float
     per_run: dict[int, float] = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {"gain_n2": self.gain, "sd_n2": self.sd, "z": self.z, "explained_share": self.rel,
-                "improved_runs": self.improved, "runs": self.runs}
+        return {
+            "gain_n2": self.gain,
+            "sd_n2": self.sd,
+            "z": self.z,
+            "explained_share": self.rel,
+            "improved_runs": self.improved,
+            "runs": self.runs,
+        }
 
 
 def sym(info: RunInfo, r: np.ndarray) -> np.ndarray:
@@ -88,8 +95,9 @@ def sym(info: RunInfo, r: np.ndarray) -> np.ndarray:
     return info.mirror.split(r)[0]
 
 
-def block_gains(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray],
-                part: str = "anti") -> list[float]:
+def block_gains(
+    infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray], part: str = "anti"
+) -> list[float]:
     """The held-out gain |P(r_ref)|^2 - |P(r_cand)|^2 per held-out run and phase, P the
     antisymmetric (``anti``) or symmetric (``sym``) part: the blocks of the bootstrap (stats.py)."""
     split = asym if part == "anti" else sym
@@ -103,8 +111,9 @@ def block_gains(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dic
     return out
 
 
-def gain_shares(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray]
-                ) -> tuple[float, float, float]:
+def gain_shares(
+    infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray]
+) -> tuple[float, float, float]:
     """(total, antisymmetric, symmetric) held-out gain [N^2] of cand over ref (whole residual;
     the two parts on the mirror window)."""
     tot = a = s = 0.0
@@ -119,8 +128,9 @@ def gain_shares(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dic
     return tot, a, s
 
 
-def compare_sym(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray],
-                k_added: int) -> Test:
+def compare_sym(
+    infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray], k_added: int
+) -> Test:
     """``compare`` on the mirror-symmetric part (the geometry's territory): the same z, share and
     price, with the noise's symmetric energy (half the window's) in place of the antisymmetric."""
     gain, var, excess, improved = 0.0, 0.0, 0.0, 0
@@ -134,10 +144,10 @@ def compare_sym(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dic
         per_run[j] = gj
         gain += gj
         d = info.nuisance.project_transposed(sg) if info.nuisance is not None else sg
-        var += 4.0 * info.noise.sigma_eff ** 2 * float(d @ d)
+        var += 4.0 * info.noise.sigma_eff**2 * float(d @ d)
         excess += float(sr @ sr) - noise_asym_energy(info)
         improved += gj > 0
-        s2.append(info.noise.sigma_eff ** 2)
+        s2.append(info.noise.sigma_eff**2)
     sd = math.sqrt(var)
     z = gain / sd if sd > 0 else 0.0
     rel = gain / max(excess, gain, 1e-30) if gain > 0 else 0.0
@@ -153,12 +163,11 @@ def asym(info: RunInfo, r: np.ndarray) -> np.ndarray:
 def noise_asym_energy(info: RunInfo) -> float:
     """Expected energy of the noise in ``asym``."""
     if not info.mirror.valid:
-        return info.noise.sigma ** 2 * info.mirror.n
-    return info.noise.sigma ** 2 * 0.5 * int(info.mirror.inside.sum())
+        return info.noise.sigma**2 * info.mirror.n
+    return info.noise.sigma**2 * 0.5 * int(info.mirror.inside.sum())
 
 
-def compare(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray],
-            k_added: int) -> Test:
+def compare(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[int, np.ndarray], k_added: int) -> Test:
     """Held-out test of ``cand`` against ``ref`` (run index -> held-out residual)."""
     gain, var, excess, improved = 0.0, 0.0, 0.0, 0
     per_run: dict[int, float] = {}
@@ -173,10 +182,10 @@ def compare(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[in
         # the noise in the held-out residual went through the nuisance removal: the direction
         # A(g) sees it as (I - N)^T A(g)
         d = info.nuisance.project_transposed(ag) if info.nuisance is not None else ag
-        var += 4.0 * info.noise.sigma_eff ** 2 * float(d @ d)
+        var += 4.0 * info.noise.sigma_eff**2 * float(d @ d)
         excess += float(ar @ ar) - noise_asym_energy(info)
         improved += gj > 0
-        s2.append(info.noise.sigma_eff ** 2)
+        s2.append(info.noise.sigma_eff**2)
     sd = math.sqrt(var)
     z = gain / sd if sd > 0 else 0.0
     rel = gain / max(excess, gain, 1e-30) if gain > 0 else 0.0
@@ -188,7 +197,7 @@ def compare(infos: dict[int, RunInfo], ref: dict[int, np.ndarray], cand: dict[in
 class Verdict:
     significant: bool
     reasons: list[str]
-    score: float                # ranking: gain on the scoring and speed folds [N^2]
+    score: float  # ranking: gain on the scoring and speed folds [N^2]
 
 
 def judge(test: Test, speed: Test | None, in_sample: bool) -> Verdict:
@@ -212,10 +221,17 @@ def judge(test: Test, speed: Test | None, in_sample: bool) -> Verdict:
 def combine(tests: list[Test]) -> Test:
     """One test from several fold kinds (gains and variances add)."""
     gain = sum(t.gain for t in tests)
-    sd = math.sqrt(sum(t.sd ** 2 for t in tests))
+    sd = math.sqrt(sum(t.sd**2 for t in tests))
     rel = min((t.rel for t in tests), default=0.0)
-    return Test(gain, sd, gain / sd if sd > 0 else 0.0, rel, sum(t.improved for t in tests),
-                sum(t.runs for t in tests), max((t.penalty for t in tests), default=0.0))
+    return Test(
+        gain,
+        sd,
+        gain / sd if sd > 0 else 0.0,
+        rel,
+        sum(t.improved for t in tests),
+        sum(t.runs for t in tests),
+        max((t.penalty for t in tests), default=0.0),
+    )
 
 
 def indistinguishable(best_vs_other: Test, best_gain: float) -> bool:

@@ -17,6 +17,7 @@ every model compared, so it favours none of them.
 The baseline's parameters are the cam's (a_e, b_e, c_e, p_LS, bounds as ``fit``'s cam
 stage); every effect is off.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,7 +26,7 @@ from ..identify.stages import cam_coordinates
 from ..model import ModelParams
 from .fitting import Coord, Space
 
-N_NUISANCE = 2          # offset and trend per run
+N_NUISANCE = 2  # offset and trend per run
 
 
 class Nuisance:
@@ -42,8 +43,9 @@ class Nuisance:
       a residual force does not.
     * The fitted curve is applied to every sample of the run."""
 
-    def __init__(self, t: np.ndarray, x: np.ndarray | None = None, centre: float | None = None,
-                 mask: np.ndarray | None = None) -> None:
+    def __init__(
+        self, t: np.ndarray, x: np.ndarray | None = None, centre: float | None = None, mask: np.ndarray | None = None
+    ) -> None:
         t = np.asarray(t, dtype=float)
         n = t.size
         mask = np.ones(n, dtype=bool) if mask is None or not np.any(mask) else np.asarray(mask, dtype=bool)
@@ -56,7 +58,7 @@ class Nuisance:
         self.mask = mask
         self.all = bool(mask.all())
         self.design = np.column_stack([np.ones(n), self.tau])
-        self.pinv = np.linalg.pinv(self.design[mask])        # 2 x n_window
+        self.pinv = np.linalg.pinv(self.design[mask])  # 2 x n_window
 
     def coefficients(self, r: np.ndarray) -> tuple[float, float]:
         """(offset [N], trend [N per unit tau]) of r."""

@@ -22,6 +22,7 @@ and fits some coordinates:
 Each candidate's zero-strength vector (ratio 0, other coordinates at their lower bound) is
 the baseline itself or within LOG_FLOOR of it, a member of every global search's population.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -38,8 +39,8 @@ from ..model.effects import REGISTRY
 from .fitting import Coord, Space
 
 SETTINGS = frozenset({"deadband", "max_speed", "recovery_time", "enabled", "play"})
-LOG_SPAN = 1e3                    # search by decades when hi/lo (lo > 0) reaches this
-LOG_FLOOR = 1e-5                  # lower end of a decade search from 0, relative to hi
+LOG_SPAN = 1e3  # search by decades when hi/lo (lo > 0) reaches this
+LOG_FLOOR = 1e-5  # lower end of a decade search from 0, relative to hi
 DEFAULT_VARIANT = "default"
 
 
@@ -47,11 +48,11 @@ DEFAULT_VARIANT = "default"
 class Candidate:
     """One effect (and variant) as a model term: switches and fitted coordinates."""
 
-    name: str                                  # base name ('softening')
-    variant: str                               # e.g. 'global', 'lead'; 'default' (no variants)
-    settings: tuple[tuple[str, Any], ...]      # dotted keys set when the term is on
+    name: str  # base name ('softening')
+    variant: str  # e.g. 'global', 'lead'; 'default' (no variants)
+    settings: tuple[tuple[str, Any], ...]  # dotted keys set when the term is on
     coords: tuple[Coord, ...]
-    zero: tuple[float, ...]                    # coordinate vector of zero strength (internal units)
+    zero: tuple[float, ...]  # coordinate vector of zero strength (internal units)
 
     @property
     def label(self) -> str:
@@ -139,7 +140,7 @@ def candidate_list(start: ModelParams, only: Sequence[str] | None = None) -> lis
         offered = getattr(group_cls, "DIAGNOSE_VARIANTS", None)
         if variants and offered:
             variants = tuple(v for v in variants if v in offered)
-        for v in (variants or (DEFAULT_VARIANT,)):
+        for v in variants or (DEFAULT_VARIANT,):
             st = tuple(settings) + (((f"{name}.variant", v),) if variants else ())
             c_v, z_v = coords, zero
             if name != "softening" and getattr(group_cls, "FIT_BY_VARIANT", None):

@@ -26,6 +26,7 @@
 
 Every candidate's bootstrap p-value is taken where it is judged (``judge_all``, ``fit_geometry``).
 """
+
 from __future__ import annotations
 
 import time
@@ -53,7 +54,7 @@ from .stats import block_bootstrap_p
 
 __all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
-SYM_WEIGHT = 0.1      # attribution fits: the symmetric residual counts 0.1 (its square 1 %)
+SYM_WEIGHT = 0.1  # attribution fits: the symmetric residual counts 0.1 (its square 1 %)
 
 Verdicts = dict[str, tuple[att.Test, att.Test | None, att.Verdict]]
 AttrSpec = tuple[tuple[Candidate, ...], np.ndarray, tuple[int, ...]]
@@ -72,8 +73,16 @@ class GlobalTask:
 
 
 def _global_task(task: GlobalTask) -> tuple[np.ndarray, float, int]:
-    return fit(task.token, task.space, task.idx, task.u0, task.budget, task.seed, de_free=task.de_free,
-               sym_weight=task.sym_weight)
+    return fit(
+        task.token,
+        task.space,
+        task.idx,
+        task.u0,
+        task.budget,
+        task.seed,
+        de_free=task.de_free,
+        sym_weight=task.sym_weight,
+    )
 
 
 @dataclass(frozen=True)
@@ -89,8 +98,7 @@ class FoldTask:
 
 
 def _fold_task(task: FoldTask) -> tuple[np.ndarray, float, dict[int, np.ndarray], int]:
-    u, eps, nfev = fit(task.token, task.space, task.train, task.u0, task.budget, task.seed,
-                       sym_weight=task.sym_weight)
+    u, eps, nfev = fit(task.token, task.space, task.train, task.u0, task.budget, task.seed, sym_weight=task.sym_weight)
     pr = problem(task.token)
     p = task.space.params(u)
     return u, eps, {j: pr.residual(j, p) for j in task.heldout}, nfev
@@ -136,7 +144,7 @@ class Diagnosis:
         self.runs = runs = [_decimate(m, opts.step) for m in runs]
         self.deadband = None
         if opts.deadband == "auto":
-            self.deadband = choose_deadband(runs, self.start)      # decided here or in decide_deadband
+            self.deadband = choose_deadband(runs, self.start)  # decided here or in decide_deadband
             self.start = self.start.with_values(**{"softening.deadband": self.deadband.value})
         elif opts.deadband != "keep":
             self.start = self.start.with_values(**{"softening.deadband": float(opts.deadband)})
@@ -144,27 +152,33 @@ class Diagnosis:
         vmax = self.start.softening.max_speed
         fast = [m.name for m in runs if abs(m.speed_mps) > vmax]
         if fast:
-            warnings.append(f"run(s) {', '.join(fast)} faster than softening.max_speed ({vmax:g} m/s): outside the "
-                            "quasi-static domain of the effect models")
+            warnings.append(
+                f"run(s) {', '.join(fast)} faster than softening.max_speed ({vmax:g} m/s): outside the "
+                "quasi-static domain of the effect models"
+            )
         self.geoms = geoms = [obstacle_geometry(m.road) for m in runs]
         self.symmetric = symmetric = all(g is not None and g.symmetric for g in geoms)
         if not symmetric:
-            warnings.append("an obstacle is not mirror-symmetric: the symmetric/antisymmetric split is off, "
-                            "effects are judged on the whole residual")
+            warnings.append(
+                "an obstacle is not mirror-symmetric: the symmetric/antisymmetric split is off, "
+                "effects are judged on the whole residual"
+            )
         self.mirrors = [Mirror(m.x, g.centre if (g is not None and symmetric) else None) for m, g in zip(runs, geoms)]
         self.plan = plan_folds(runs)
         if self.plan.scoring == "in_sample":
             warnings.append(self.plan.note)
         self.cands = self.screen_candidates()
         self.one_speed = len(self.plan.speed_groups) < 2
-        nuisance = [Nuisance(m.t, m.x, g.centre if (g is not None and symmetric) else None,
-                             mir.inside if mir.valid else None) for m, g, mir in zip(runs, geoms, self.mirrors)]
+        nuisance = [
+            Nuisance(m.t, m.x, g.centre if (g is not None and symmetric) else None, mir.inside if mir.valid else None)
+            for m, g, mir in zip(runs, geoms, self.mirrors)
+        ]
         self.prob = Problem(runs, nuisance, base_space.base, self.mirrors)
         self.everyone = tuple(range(len(runs)))
         self.in_sample = self.plan.scoring == "in_sample"
         self.folds: list[Fold] = self.plan.scoring_folds + self.plan.speed_folds
         self.w_sym = SYM_WEIGHT if symmetric else None
-        self.pvalues: dict[str, float] = {}       # every candidate and variant tried -> bootstrap p
+        self.pvalues: dict[str, float] = {}  # every candidate and variant tried -> bootstrap p
         self.verdicts: Verdicts = {}
 
     def screen_candidates(self) -> list[Candidate]:
@@ -175,8 +189,10 @@ class Diagnosis:
         if self.options.effects is not None:
             unknown = sorted(set(self.options.effects) - {c.name for c in cands})
             if unknown:
-                raise DiagnoseError(f"unknown effect(s) {', '.join(unknown)} (known: "
-                                    f"{', '.join(sorted({c.name for c in candidate_list(base)}))})")
+                raise DiagnoseError(
+                    f"unknown effect(s) {', '.join(unknown)} (known: "
+                    f"{', '.join(sorted({c.name for c in candidate_list(base)}))})"
+                )
         usable = []
         self.rate_dependent: dict[str, bool] = {}
         for c in cands:
@@ -185,7 +201,7 @@ class Diagnosis:
                 m = self.runs[0]
                 mod = Model(sp.validated(0.5 * (sp.lo + sp.hi)), m.road, x_range=(float(m.x.min()), float(m.x.max())))
                 f1 = mod.simulate(m.x, m.z, m.t).fz
-                f2 = mod.simulate(m.x, m.z, 2.0 * m.t).fz      # the same path at half the speed
+                f2 = mod.simulate(m.x, m.z, 2.0 * m.t).fz  # the same path at half the speed
                 self.rate_dependent[c.name] = bool(np.max(np.abs(f1 - f2)) > 1e-6 * np.max(np.abs(f1)))
                 usable.append(c)
             except Exception as e:  # noqa: BLE001 - any failure of an effect's code
@@ -198,8 +214,10 @@ class Diagnosis:
         self.token = register(self.prob)
         n_tasks = 5 + 2 * self.options.max_effects
         try:
-            with Pool(self.options.workers) as self.pool, \
-                    Progress(n_tasks, "diagnose", enabled=self.options.progress) as self.bar:
+            with (
+                Pool(self.options.workers) as self.pool,
+                Progress(n_tasks, "diagnose", enabled=self.options.progress) as self.bar,
+            ):
                 self.fit_baseline()
                 self.phases()
                 self.decide_deadband()
@@ -221,14 +239,16 @@ class Diagnosis:
             unregister(self.token)
         return self.finish()
 
-    def run_folds(self, fits: list[ModelFit], space_of: Callable[[ModelFit, Fold], Space],
-                  weight: float | None, budget: Budget) -> None:
+    def run_folds(
+        self, fits: list[ModelFit], space_of: Callable[[ModelFit, Fold], Space], weight: float | None, budget: Budget
+    ) -> None:
         """Refit each model in every fold (from its all-runs vector) and keep its held-out residuals."""
         tasks, owners = [], []
         for fm in fits:
             for f in self.folds:
-                tasks.append(FoldTask(self.token, space_of(fm, f), f.train, f.heldout,
-                                      fm.u, budget, self.options.seed, weight))
+                tasks.append(
+                    FoldTask(self.token, space_of(fm, f), f.train, f.heldout, fm.u, budget, self.options.seed, weight)
+                )
                 owners.append((fm, f))
         outs = self.pool.map(_fold_task, tasks) if tasks else []
         for (fm, f), (u, eps, res, n) in zip(owners, outs):
@@ -246,8 +266,16 @@ class Diagnosis:
         """The symmetric model on all runs (global, then local), then in every fold."""
         bs = self.base_space
         u0 = bs.read(bs.base)
-        u_b, eps_b, nfev_b = fit(self.token, bs, self.everyone, u0, self.budgets["baseline"], self.options.seed,
-                                 de_free=tuple(range(len(bs))), mapper=self.pool.mapper())
+        u_b, eps_b, nfev_b = fit(
+            self.token,
+            bs,
+            self.everyone,
+            u0,
+            self.budgets["baseline"],
+            self.options.seed,
+            de_free=tuple(range(len(bs))),
+            mapper=self.pool.mapper(),
+        )
         self.u_b = u_b
         self.baseline = ModelFit((), bs, u_b, eps_b, nfev_b)
         self.timing["baseline"] = time.monotonic() - self.t0
@@ -271,13 +299,27 @@ class Diagnosis:
             res = nu.project(m.fz - sim.fz)
             off, slope = nu.coefficients(m.fz - sim.fz)
             g = self.geoms[i]
-            self.data.append(RunData(m.name, m.load_n, m.speed_mps, m.x, m.t, m.fz, segs,
-                                     segment_labels(segs, m.x.size), estimate_noise(res, segs), self.mirrors[i],
-                                     baseline_fit=m.fz - res,
-                                     drift=(off, slope * float(nu.tau[-1] - nu.tau[0])),
-                                     centre=g.centre if g is not None else None))
-        self.infos = {i: att.RunInfo(d.mirror, d.noise, d.labels, float(d.fz @ d.fz), self.prob.nuisance[i])
-                      for i, d in enumerate(self.data)}
+            self.data.append(
+                RunData(
+                    m.name,
+                    m.load_n,
+                    m.speed_mps,
+                    m.x,
+                    m.t,
+                    m.fz,
+                    segs,
+                    segment_labels(segs, m.x.size),
+                    estimate_noise(res, segs),
+                    self.mirrors[i],
+                    baseline_fit=m.fz - res,
+                    drift=(off, slope * float(nu.tau[-1] - nu.tau[0])),
+                    centre=g.centre if g is not None else None,
+                )
+            )
+        self.infos = {
+            i: att.RunInfo(d.mirror, d.noise, d.labels, float(d.fz @ d.fz), self.prob.nuisance[i])
+            for i, d in enumerate(self.data)
+        }
 
     def decide_deadband(self) -> None:
         """Where the deadband candidates count different cycles (identify/deadband.py), the
@@ -292,17 +334,30 @@ class Diagnosis:
                 ch.choose(max(ch.candidates))
             else:
                 c = glob[0]
-                spaces = {v: Space(self.base_space.base.with_values(**{"softening.deadband": v}),
-                                   self.base_space.coords) for v in ch.candidates}
-                tasks = [GlobalTask(self.token, _attr_space(sp, self.u_b, (c,)), self.everyone, np.array(c.zero),
-                                    self.budgets["candidate"], self.options.seed, tuple(range(c.n_params)),
-                                    self.w_sym) for sp in spaces.values()]
+                spaces = {
+                    v: Space(self.base_space.base.with_values(**{"softening.deadband": v}), self.base_space.coords)
+                    for v in ch.candidates
+                }
+                tasks = [
+                    GlobalTask(
+                        self.token,
+                        _attr_space(sp, self.u_b, (c,)),
+                        self.everyone,
+                        np.array(c.zero),
+                        self.budgets["candidate"],
+                        self.options.seed,
+                        tuple(range(c.n_params)),
+                        self.w_sym,
+                    )
+                    for sp in spaces.values()
+                ]
                 outs = self.pool.map(_global_task, tasks)
                 errors = {v: float(o[1]) for v, o in zip(spaces, outs)}
                 ch.choose(min(errors, key=lambda v: errors[v]), errors)
             self.start = self.start.with_values(**{"softening.deadband": ch.value})
-            self.base_space = Space(self.base_space.base.with_values(**{"softening.deadband": ch.value}),
-                                    self.base_space.coords)
+            self.base_space = Space(
+                self.base_space.base.with_values(**{"softening.deadband": ch.value}), self.base_space.coords
+            )
         self.warnings.extend(ch.warnings)
 
     # -- 3b. geometric candidates for the symmetric remainder --------------------------------
@@ -318,11 +373,12 @@ class Diagnosis:
         for c in geometry_candidates():
             sp, u = model_space(self.base_space, self.u_b, (c,))
             specs.append(((c,), sp, u, tuple(range(len(self.base_space), len(u)))))
-        tasks = [GlobalTask(self.token, sp, self.everyone, u, self.budgets["geometry"], self.options.seed, free)
-                 for _, sp, u, free in specs]
+        tasks = [
+            GlobalTask(self.token, sp, self.everyone, u, self.budgets["geometry"], self.options.seed, free)
+            for _, sp, u, free in specs
+        ]
         outs = self.pool.map(_global_task, tasks)
-        fits = [ModelFit(terms, sp, u, eps, n, kind="geometry")
-                for (terms, sp, _, _), (u, eps, n) in zip(specs, outs)]
+        fits = [ModelFit(terms, sp, u, eps, n, kind="geometry") for (terms, sp, _, _), (u, eps, n) in zip(specs, outs)]
         self.run_folds(fits, lambda fm, f: fm.space, None, self.budgets["fold"])
         for fm in fits:
             k = fm.terms[0].n_params
@@ -332,10 +388,13 @@ class Diagnosis:
             v.reasons = [r.replace("asymmetric", "symmetric") for r in v.reasons]
             self.geo_verdicts[fm.label] = (test, speed, v)
             self.pvalues["geometry/" + fm.label] = block_bootstrap_p(
-                att.block_gains(self.infos, self.baseline.scoring, fm.scoring, "sym"), seed=self.options.seed)
+                att.block_gains(self.infos, self.baseline.scoring, fm.scoring, "sym"), seed=self.options.seed
+            )
         self.geo_fits = fits
-        sig = sorted((fm for fm in fits if self.geo_verdicts[fm.label][2].significant),
-                     key=lambda fm: -self.geo_verdicts[fm.label][2].score)
+        sig = sorted(
+            (fm for fm in fits if self.geo_verdicts[fm.label][2].significant),
+            key=lambda fm: -self.geo_verdicts[fm.label][2].score,
+        )
         self.geo_best = sig[0] if sig else None
         self.bar.update(1, "geometric candidates")
 
@@ -351,10 +410,11 @@ class Diagnosis:
         n_g = len(g.u)
         u[:n_g] = g.u
         k = sum(t.n_params for t in ch.terms)
-        u[n_g:] = ch.u[len(ch.u) - k:]
+        u[n_g:] = ch.u[len(ch.u) - k :]
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["geometry"].ls_nfev)
-        (u1, eps, n), = self.pool.map(_global_task, [GlobalTask(self.token, sp, self.everyone, u, budget,
-                                                                 self.options.seed, ())])
+        ((u1, eps, n),) = self.pool.map(
+            _global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, ())]
+        )
         fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
         self.run_folds([fm], lambda fm, f: fm.space, None, self.budgets["fold"])
         self.beyond = fm
@@ -362,14 +422,27 @@ class Diagnosis:
     # -- 4. attribution and forward selection -----------------------------------------------
     def attribute(self, specs: list[AttrSpec]) -> list[ModelFit]:
         """Effects alone on the baseline's geometry (asymmetric part first), then in every fold."""
-        tasks = [GlobalTask(self.token, _attr_space(self.base_space, self.u_b, terms), self.everyone, u,
-                            self.budgets["candidate"], self.options.seed, free, self.w_sym)
-                 for terms, u, free in specs]
+        tasks = [
+            GlobalTask(
+                self.token,
+                _attr_space(self.base_space, self.u_b, terms),
+                self.everyone,
+                u,
+                self.budgets["candidate"],
+                self.options.seed,
+                free,
+                self.w_sym,
+            )
+            for terms, u, free in specs
+        ]
         outs = self.pool.map(_global_task, tasks)
-        fits = [ModelFit(terms, task.space, u, eps, n)
-                for (terms, _, _), task, (u, eps, n) in zip(specs, tasks, outs)]
-        self.run_folds(fits, lambda fm, f: _attr_space(self.base_space, self.baseline.fold_u[f.label], fm.terms),
-                       self.w_sym, self.budgets["fold"])
+        fits = [ModelFit(terms, task.space, u, eps, n) for (terms, _, _), task, (u, eps, n) in zip(specs, tasks, outs)]
+        self.run_folds(
+            fits,
+            lambda fm, f: _attr_space(self.base_space, self.baseline.fold_u[f.label], fm.terms),
+            self.w_sym,
+            self.budgets["fold"],
+        )
         self.bar.update(1, "attribution fits")
         return fits
 
@@ -379,8 +452,9 @@ class Diagnosis:
             test = att.compare(self.infos, ref.scoring, fm.scoring, k)
             speed = att.compare(self.infos, ref.speed, fm.speed, k) if self.plan.speed_folds else None
             self.verdicts[fm.label] = (test, speed, att.judge(test, speed, self.in_sample))
-            self.pvalues[fm.label] = block_bootstrap_p(att.block_gains(self.infos, ref.scoring, fm.scoring, "anti"),
-                                                       seed=self.options.seed)
+            self.pvalues[fm.label] = block_bootstrap_p(
+                att.block_gains(self.infos, ref.scoring, fm.scoring, "anti"), seed=self.options.seed
+            )
 
     def versus(self, a: ModelFit, b: ModelFit) -> att.Test:
         """b's advantage over a (scoring and speed folds together)."""
@@ -393,7 +467,8 @@ class Diagnosis:
         """Forward selection: the best significant effect, then every remaining one refit on
         top of it, until none is significant (or ``max_effects``); variant notes, ambiguous pairs."""
         self.attr_singles = attr_singles = self.attribute(
-            [((c,), np.array(c.zero), tuple(range(c.n_params))) for c in self.cands])
+            [((c,), np.array(c.zero), tuple(range(c.n_params))) for c in self.cands]
+        )
         self.judge_all(self.baseline, attr_singles)
         verdicts = self.verdicts
         chosen_attr = self.baseline
@@ -409,16 +484,27 @@ class Diagnosis:
                 if nm not in best_by_name or verdicts[fm.label][2].score > verdicts[best_by_name[nm].label][2].score:
                     best_by_name[nm] = fm
             self.note_variants(pool_fits, best_by_name)
-            sig = sorted((fm for fm in best_by_name.values() if verdicts[fm.label][2].significant),
-                         key=lambda fm: -verdicts[fm.label][2].score)
-            self.steps.append({
-                "reference": chosen_attr.label,
-                "tried": [{"model": fm.label, "z": verdicts[fm.label][0].z,
-                           "speed_z": verdicts[fm.label][1].z if verdicts[fm.label][1] is not None else None,
-                           "explained_share": verdicts[fm.label][0].rel,
-                           "significant": verdicts[fm.label][2].significant,
-                           "reasons": verdicts[fm.label][2].reasons} for fm in pool_fits],
-                "chosen": sig[0].terms[-1].name if sig else None})
+            sig = sorted(
+                (fm for fm in best_by_name.values() if verdicts[fm.label][2].significant),
+                key=lambda fm: -verdicts[fm.label][2].score,
+            )
+            self.steps.append(
+                {
+                    "reference": chosen_attr.label,
+                    "tried": [
+                        {
+                            "model": fm.label,
+                            "z": verdicts[fm.label][0].z,
+                            "speed_z": verdicts[fm.label][1].z if verdicts[fm.label][1] is not None else None,
+                            "explained_share": verdicts[fm.label][0].rel,
+                            "significant": verdicts[fm.label][2].significant,
+                            "reasons": verdicts[fm.label][2].reasons,
+                        }
+                        for fm in pool_fits
+                    ],
+                    "chosen": sig[0].terms[-1].name if sig else None,
+                }
+            )
             if not sig:
                 break
             best = sig[0]
@@ -445,15 +531,18 @@ class Diagnosis:
             for o in (o for o in pool_fits if o.terms[-1].name == nm and o is not fm):
                 t = self.versus(o, fm)
                 hard = att.indistinguishable(t, self.verdicts[fm.label][2].score)
-                self.notes.append(f"{nm}: variant {fm.terms[-1].variant} preferred over {o.terms[-1].variant} "
-                                  f"(z {t.z:.1f})" + (", but the data hardly tell them apart" if hard else ""))
+                self.notes.append(
+                    f"{nm}: variant {fm.terms[-1].variant} preferred over {o.terms[-1].variant} "
+                    f"(z {t.z:.1f})" + (", but the data hardly tell them apart" if hard else "")
+                )
 
     def note_ambiguous(self, best: ModelFit, others: list[ModelFit]) -> None:
         for other in others:
             # one speed only: a rate-dependent and a rate-independent term are told apart
             # by the shape of their asymmetry alone, which the issue does not trust
-            rate_pair = self.one_speed and (self.rate_dependent.get(best.terms[-1].name)
-                                            != self.rate_dependent.get(other.terms[-1].name))
+            rate_pair = self.one_speed and (
+                self.rate_dependent.get(best.terms[-1].name) != self.rate_dependent.get(other.terms[-1].name)
+            )
             if rate_pair or att.indistinguishable(self.versus(other, best), self.verdicts[best.label][2].score):
                 pair = [best.terms[-1].name, other.terms[-1].name]
                 if pair not in self.ambiguous:
@@ -465,7 +554,7 @@ class Diagnosis:
         specs = []
         for a in attr:
             sp, u = model_space(self.base_space, self.u_b, a.terms)
-            u[len(self.base_space):] = a.u
+            u[len(self.base_space) :] = a.u
             specs.append((a.terms, sp, u))
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
         tasks = [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, ()) for _, sp, u in specs]
@@ -502,9 +591,11 @@ class Diagnosis:
         p_c = self.chosen.space.params(self.chosen.u)
         for i, (m, d) in enumerate(zip(self.runs, self.data)):
             d.extended_fit = m.fz - self.prob.residual(i, p_c)
-            d.signatures = {"measured": signatures(m.fz, m.t, d.segments, d.noise.sigma_eff),
-                            "baseline": signatures(d.baseline_fit, m.t, d.segments),
-                            "extended": signatures(d.extended_fit, m.t, d.segments)}
+            d.signatures = {
+                "measured": signatures(m.fz, m.t, d.segments, d.noise.sigma_eff),
+                "baseline": signatures(d.baseline_fit, m.t, d.segments),
+                "extended": signatures(d.extended_fit, m.t, d.segments),
+            }
 
     def contributions(self, fm: ModelFit) -> dict[str, list[np.ndarray]]:
         """Each effect's own force per run [N] in the fitted model ``fm`` (SimResult.contributions)."""
@@ -521,32 +612,50 @@ class Diagnosis:
 
     def effect_contributions(self) -> None:
         """contribution_rms_n per candidate (its reported fit) and of the chosen model's effects."""
+
         def rms_table(parts: list[np.ndarray]) -> dict[str, dict[str, float]]:
             tab = {}
             for d, c in zip(self.data, parts):
-                tab[d.name] = {str(s): float(np.sqrt(np.mean(c[d.labels == s] ** 2)))
-                               for s in dict.fromkeys(d.labels.tolist())}
+                tab[d.name] = {
+                    str(s): float(np.sqrt(np.mean(c[d.labels == s] ** 2))) for s in dict.fromkeys(d.labels.tolist())
+                }
             return tab
+
         self.contribution_rms: dict[str, dict[str, dict[str, float]]] = {}
         self.contribution_run_rms: dict[str, dict[str, float]] = {}
         for fm in self.singles:
             parts = self.contributions(fm).get(fm.terms[0].name)
             self.contribution_rms[fm.label] = rms_table(parts) if parts else {}
-            self.contribution_run_rms[fm.label] = ({d.name: float(np.sqrt(np.mean(c ** 2)))
-                                                    for d, c in zip(self.data, parts)} if parts else {})
+            self.contribution_run_rms[fm.label] = (
+                {d.name: float(np.sqrt(np.mean(c**2))) for d, c in zip(self.data, parts)} if parts else {}
+            )
         self.chosen_rms: dict[str, float] = {}
         self.chosen_parts: dict[str, list[np.ndarray]] = {}
         if self.chosen.terms:
             self.chosen_parts = self.contributions(self.chosen)
             for n, parts in self.chosen_parts.items():
                 allc = np.concatenate(parts)
-                self.chosen_rms[n] = float(np.sqrt(np.mean(allc ** 2)))
+                self.chosen_rms[n] = float(np.sqrt(np.mean(allc**2)))
 
     def finish(self) -> DiagnosisResult:
         self.timing["total"] = time.monotonic() - self.t0
-        result = DiagnosisResult(self.data, self.excluded, self.plan, self.baseline, self.singles, self.verdicts,
-                                 self.steps, self.chosen, self.ambiguous, self.notes, self.warnings, self.timing,
-                                 self.options, self.start, self.symmetric)
+        result = DiagnosisResult(
+            self.data,
+            self.excluded,
+            self.plan,
+            self.baseline,
+            self.singles,
+            self.verdicts,
+            self.steps,
+            self.chosen,
+            self.ambiguous,
+            self.notes,
+            self.warnings,
+            self.timing,
+            self.options,
+            self.start,
+            self.symmetric,
+        )
         result.attribution = self.tried
         result.rate_dependent = self.rate_dependent
         result.geometry_fits, result.geometry_verdicts = self.geo_fits, self.geo_verdicts
@@ -563,7 +672,8 @@ class Diagnosis:
         return result
 
 
-def diagnose_runs(runs: list[Measurement], start: ModelParams, options: DiagnoseOptions = DiagnoseOptions()
-                  ) -> DiagnosisResult:
+def diagnose_runs(
+    runs: list[Measurement], start: ModelParams, options: DiagnoseOptions = DiagnoseOptions()
+) -> DiagnosisResult:
     """Diagnose which effects the runs show beyond the symmetric baseline (see module doc)."""
     return Diagnosis(runs, start, options).run()

@@ -12,6 +12,7 @@ The runs live in a process-wide registry (:func:`register`), so a cost or a task
 sent to a worker process carries only its indices and vectors; workers are forked after
 the registry is filled and keep their own per-run cam curves and plane caches.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -29,8 +30,8 @@ from ..identify.objective import Measurement, RunModel
 from ..identify.optimize import Budget, global_then_local
 from ..model import ModelParams
 
-DERIVED = {"ratio": ("b", "a")}       # PREFIX.ratio -> PREFIX.b = ratio * PREFIX.a
-BAD_RESIDUAL = 1.0                      # relative residual of a sample the model cannot compute
+DERIVED = {"ratio": ("b", "a")}  # PREFIX.ratio -> PREFIX.b = ratio * PREFIX.a
+BAD_RESIDUAL = 1.0  # relative residual of a sample the model cannot compute
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class Coord:
         return (math.log10(self.lo), math.log10(self.hi)) if self.log else (self.lo, self.hi)
 
     def external(self, u: float) -> float:
-        return 10.0 ** u if self.log else u
+        return 10.0**u if self.log else u
 
     def internal(self, v: float) -> float:
         lo, hi = self.bounds
@@ -136,6 +137,7 @@ def fast_params(base: ModelParams, values: dict[str, Any]) -> ModelParams:
 
 # ----------------------------------------------------------------------------- runs registry
 
+
 @dataclass
 class Problem:
     """The runs of a diagnosis, their nuisance projectors and per-run models (cached)."""
@@ -143,7 +145,7 @@ class Problem:
     runs: list[Measurement]
     nuisance: list[Any]
     start: ModelParams
-    mirrors: list[Any] | None = None          # segments.Mirror per run (None: no split)
+    mirrors: list[Any] | None = None  # segments.Mirror per run (None: no split)
     models: dict[int, RunModel] = dataclasses.field(default_factory=dict)
 
     def run_model(self, i: int) -> RunModel:
@@ -192,14 +194,22 @@ def problem(token: int) -> Problem:
 
 # ----------------------------------------------------------------------------- costs
 
+
 class Cost:
     """Pooled nuisance-projected residual of a coordinate vector over some runs; its norm x 100
     is eq. 5.4 [%] (with the nuisance). Only ``free`` coordinates vary, the rest are ``u0``.
     With ``sym_weight`` w the residual's mirror-symmetric part counts w times (the
     attribution fits: an effect is fitted to the asymmetric part, which is its own)."""
 
-    def __init__(self, token: int, space: Space, idx: Sequence[int], u0: np.ndarray | None = None,
-                 free: Sequence[int] | None = None, sym_weight: float | None = None) -> None:
+    def __init__(
+        self,
+        token: int,
+        space: Space,
+        idx: Sequence[int],
+        u0: np.ndarray | None = None,
+        free: Sequence[int] | None = None,
+        sym_weight: float | None = None,
+    ) -> None:
         self.token, self.space, self.idx = token, space, tuple(idx)
         self.sym_weight = sym_weight
         self.u0 = np.zeros(len(space)) if u0 is None else np.asarray(u0, dtype=float).copy()
@@ -222,9 +232,18 @@ class Cost:
         return float(np.sqrt(r @ r) * 100.0)
 
 
-def fit(token: int, space: Space, idx: Sequence[int], u0: np.ndarray, budget: Budget, seed: int,
-        de_free: Sequence[int] | None = None, ls_free: Sequence[int] | None = None,
-        mapper: Callable | None = None, sym_weight: float | None = None) -> tuple[np.ndarray, float, int]:
+def fit(
+    token: int,
+    space: Space,
+    idx: Sequence[int],
+    u0: np.ndarray,
+    budget: Budget,
+    seed: int,
+    de_free: Sequence[int] | None = None,
+    ls_free: Sequence[int] | None = None,
+    mapper: Callable | None = None,
+    sym_weight: float | None = None,
+) -> tuple[np.ndarray, float, int]:
     """A global search over ``de_free`` (others held at u0; skipped when empty or with no
     generations), then bounded least squares over ``ls_free`` (default all), both by the
     project's one driver (identify/optimize.py). Returns the vector, its eq. 5.4 error [%] and
@@ -237,23 +256,40 @@ def fit(token: int, space: Space, idx: Sequence[int], u0: np.ndarray, budget: Bu
     if de_free is not None and len(de_free) and budget.de_maxiter > 0:
         free = np.asarray(de_free, dtype=int)
         cost = Cost(token, space, idx, u, free, sym_weight)
-        out = global_then_local(cost, cost.residuals, u[free], space.lo[free], space.hi[free],
-                                dataclasses.replace(budget, ls_nfev=0), seed=seed, fun0=best_cost,
-                                workers=mapper if mapper is not None else 1)
+        out = global_then_local(
+            cost,
+            cost.residuals,
+            u[free],
+            space.lo[free],
+            space.hi[free],
+            dataclasses.replace(budget, ls_nfev=0),
+            seed=seed,
+            fun0=best_cost,
+            workers=mapper if mapper is not None else 1,
+        )
         nfev += out.de_nfev
         u, best_cost = cost.full(out.x), out.fun
     if budget.ls_nfev > 0:
         free = np.arange(len(space)) if ls_free is None else np.asarray(ls_free, dtype=int)
         if free.size:
             cost = Cost(token, space, idx, u, free, sym_weight)
-            out = global_then_local(cost, cost.residuals, u[free], space.lo[free], space.hi[free],
-                                    dataclasses.replace(budget, de_maxiter=0), seed=seed, fun0=best_cost)
+            out = global_then_local(
+                cost,
+                cost.residuals,
+                u[free],
+                space.lo[free],
+                space.hi[free],
+                dataclasses.replace(budget, de_maxiter=0),
+                seed=seed,
+                fun0=best_cost,
+            )
             nfev += out.ls_nfev + out.ls_njev * (free.size + 1)
             u, best_cost = cost.full(out.x), out.fun
     return u, float(best_cost), nfev
 
 
 # ----------------------------------------------------------------------------- parallel tasks
+
 
 class Pool:
     """A fork-based process pool (``workers`` > 1) or serial execution; forks lazily, after

@@ -13,6 +13,7 @@ neighbours closer than 2 % chained into one group).
   group but several runs (repeats) one ``run`` fold per run does;
 * a single run: nothing to hold out, scoring is ``in_sample`` (flagged in the report).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ GROUP_TOLERANCE = 0.02
 
 @dataclass(frozen=True)
 class Fold:
-    kind: str                     # 'load', 'speed' or 'run'
+    kind: str  # 'load', 'speed' or 'run'
     label: str
     heldout: tuple[int, ...]
     train: tuple[int, ...]
@@ -34,8 +35,8 @@ class Fold:
 
 @dataclass(frozen=True)
 class FoldPlan:
-    scoring: str                  # 'heldout' or 'in_sample'
-    scoring_kind: str | None      # kind of the folds whose held-out runs are pooled
+    scoring: str  # 'heldout' or 'in_sample'
+    scoring_kind: str | None  # kind of the folds whose held-out runs are pooled
     folds: tuple[Fold, ...]
     load_groups: tuple[tuple[int, ...], ...]
     speed_groups: tuple[tuple[int, ...], ...]
@@ -90,11 +91,24 @@ def plan_folds(runs: list[Measurement]) -> FoldPlan:
     if len(lg) >= 2:
         return FoldPlan("heldout", "load", tuple(folds), tuple(lg), tuple(sg))
     if len(sg) >= 2:
-        return FoldPlan("heldout", "speed", tuple(folds), tuple(lg), tuple(sg),
-                        "one load group only: the speed folds score")
+        return FoldPlan(
+            "heldout", "speed", tuple(folds), tuple(lg), tuple(sg), "one load group only: the speed folds score"
+        )
     if n >= 2:
         folds = [fold("run", f"run {runs[i].name}", (i,)) for i in everyone]
-        return FoldPlan("heldout", "run", tuple(folds), tuple(lg), tuple(sg),
-                        "one load and one speed group: each run is held out in turn (repeats)")
-    return FoldPlan("in_sample", None, (), tuple(lg), tuple(sg),
-                    "a single run: nothing to hold out, scored in sample (gains are optimistic)")
+        return FoldPlan(
+            "heldout",
+            "run",
+            tuple(folds),
+            tuple(lg),
+            tuple(sg),
+            "one load and one speed group: each run is held out in turn (repeats)",
+        )
+    return FoldPlan(
+        "in_sample",
+        None,
+        (),
+        tuple(lg),
+        tuple(sg),
+        "a single run: nothing to hold out, scored in sample (gains are optimistic)",
+    )

@@ -13,6 +13,7 @@ and judged like an effect but on the **symmetric** part of the held-out residual
   powers of the load), neutral 0;
 * ``tread_smoothing``: ``geometry.tread_length`` by decades from 0.1 mm (neutral: about none).
 """
+
 from __future__ import annotations
 
 from ..model.geometry import GeometryParams

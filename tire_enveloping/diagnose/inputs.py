@@ -13,6 +13,7 @@
   5 % apart mean runs of different tyres (or a tyre file that is not theirs): an error naming
   the runs.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,7 +27,7 @@ from ..model.force import symmetric_force
 from .segments import segment_run
 
 MIN_SAMPLES = 50
-MIXED_TOLERANCE = 0.15          # relative spread of q that one tyre may show
+MIXED_TOLERANCE = 0.15  # relative spread of q that one tyre may show
 
 
 class DiagnoseError(ValueError):
@@ -67,8 +68,7 @@ def unique_names(runs: list[Measurement]) -> list[Measurement]:
     return out
 
 
-def screen(runs: list[Measurement], params: ModelParams) -> tuple[list[Measurement], list[Excluded],
-                                                                  dict[str, float]]:
+def screen(runs: list[Measurement], params: ModelParams) -> tuple[list[Measurement], list[Excluded], dict[str, float]]:
     """Runs that cross an obstacle, the ones left out (and why), and each kept run's flat-road
     deflection [m] under the start tyre."""
     if not runs:
@@ -81,8 +81,9 @@ def screen(runs: list[Measurement], params: ModelParams) -> tuple[list[Measureme
         n5 = max(1, int(round(0.05 * m.x.size)))
         r0 = float(np.mean(res.plane.deflection[:n5]))
         if not segment_run(m.x, res.plane.deflection):
-            excluded.append(Excluded(m.name, "no obstacle under the run (the deflection never leaves its "
-                                             "flat-road level)"))
+            excluded.append(
+                Excluded(m.name, "no obstacle under the run (the deflection never leaves its flat-road level)")
+            )
             continue
         kept.append(m)
         rho0[m.name] = r0
@@ -99,7 +100,8 @@ def check_one_tyre(runs: list[Measurement], rho0: dict[str, float], params: Mode
             raise DiagnoseError(
                 f"run {m.name}: {loads[m.name]:.0f} N on the flat road at a deflection of "
                 f"{1e3 * rho0[m.name]:.2f} mm of the tyre in the parameter file: not this tyre's run "
-                f"(R0 {params.tire.unloaded_radius:g} m, axle height {float(m.z[0]):.4f} m)")
+                f"(R0 {params.tire.unloaded_radius:g} m, axle height {float(m.z[0]):.4f} m)"
+            )
     if len(runs) < 2:
         return
     q = {}
@@ -114,7 +116,8 @@ def check_one_tyre(runs: list[Measurement], rho0: dict[str, float], params: Mode
         raise DiagnoseError(
             f"runs of different tyres mixed: run {worst} ({loads[worst]:.0f} N at {1e3 * rho0[worst]:.2f} mm "
             f"deflection) is {100 * off[worst]:+.0f} % off the load/deflection relation of the other runs "
-            f"(e.g. {ref}: {loads[ref]:.0f} N at {1e3 * rho0[ref]:.2f} mm); diagnose each tyre's runs separately")
+            f"(e.g. {ref}: {loads[ref]:.0f} N at {1e3 * rho0[ref]:.2f} mm); diagnose each tyre's runs separately"
+        )
     names = sorted(rho0, key=rho0.get)
     for a, b in zip(names[:-1], names[1:]):
         ra, rb = rho0[a], rho0[b]
@@ -123,4 +126,5 @@ def check_one_tyre(runs: list[Measurement], rho0: dict[str, float], params: Mode
             if abs(fa - fb) > 0.05 * max(abs(fa), abs(fb)):
                 raise DiagnoseError(
                     f"runs of different tyres mixed: runs {a} and {b} have the same flat-road deflection "
-                    f"({1e3 * ra:.2f} mm) but loads {fa:.0f} N and {fb:.0f} N; diagnose each tyre's runs separately")
+                    f"({1e3 * ra:.2f} mm) but loads {fa:.0f} N and {fb:.0f} N; diagnose each tyre's runs separately"
+                )

@@ -3,6 +3,7 @@ no external files): measured vs baseline vs extended model per run, the baseline
 residual coloured by phase, the signatures with their uncertainty, the effect ranking and
 the phase errors before and after. Matplotlib's Agg canvas is used directly (no pyplot, no
 global backend switch)."""
+
 from __future__ import annotations
 
 import base64
@@ -15,8 +16,15 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from .result import DiagnosisResult
 
-COLOURS = {"before": "#8c8c8c", "peak_1": "#d62728", "trough_1": "#1f77b4", "peak_2": "#ff7f0e",
-           "trough_2": "#17becf", "peak_3": "#9467bd", "after": "#555555"}
+COLOURS = {
+    "before": "#8c8c8c",
+    "peak_1": "#d62728",
+    "trough_1": "#1f77b4",
+    "peak_2": "#ff7f0e",
+    "trough_2": "#17becf",
+    "peak_3": "#9467bd",
+    "after": "#555555",
+}
 EXTRA = ["#2ca02c", "#e377c2", "#bcbd22", "#7f7f7f"]
 
 CSS = """
@@ -39,6 +47,7 @@ def _colour(name: str, k: int) -> str:
 
 def _png(fig: Any) -> str:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
@@ -72,6 +81,7 @@ def _grid(n: int) -> tuple[int, int]:
 
 def plot_forces(res: "DiagnosisResult") -> str:
     from matplotlib.figure import Figure
+
     rows, cols = _grid(len(res.runs))
     fig = Figure(figsize=(5.2 * cols, 3.3 * rows))
     for k, r in enumerate(res.runs):
@@ -95,6 +105,7 @@ def plot_forces(res: "DiagnosisResult") -> str:
 
 def plot_residuals(res: "DiagnosisResult") -> str:
     from matplotlib.figure import Figure
+
     rows, cols = _grid(len(res.runs))
     fig = Figure(figsize=(5.2 * cols, 3.0 * rows))
     names = res.segment_names()
@@ -107,11 +118,9 @@ def plot_residuals(res: "DiagnosisResult") -> str:
         for n_i, name in enumerate(names):
             m = r.labels == name
             if m.any():
-                ax.plot(1e3 * r.x[m], base[m], ".", ms=2.2, color=_colour(name, n_i),
-                        label=name if k == 0 else None)
+                ax.plot(1e3 * r.x[m], base[m], ".", ms=2.2, color=_colour(name, n_i), label=name if k == 0 else None)
         if ext is not None and res.chosen.terms:
-            ax.plot(1e3 * r.x, ext, "-", lw=0.7, color="black", alpha=0.7,
-                    label="extended model" if k == 0 else None)
+            ax.plot(1e3 * r.x, ext, "-", lw=0.7, color="black", alpha=0.7, label="extended model" if k == 0 else None)
         ax.axhline(0.0, color="#444", lw=0.5)
         ax.set_title(f"{r.name}: residual (held-out), measured - model", fontsize=9, parse_math=False)
         ax.set_xlabel("x [mm]", fontsize=8)
@@ -126,6 +135,7 @@ def plot_residuals(res: "DiagnosisResult") -> str:
 def plot_contributions(res: "DiagnosisResult") -> str:
     """Each found effect's own force in the extended model (SimResult.contributions), per run."""
     from matplotlib.figure import Figure
+
     rows, cols = _grid(len(res.runs))
     fig = Figure(figsize=(5.2 * cols, 2.8 * rows))
     names = res.effect_order()
@@ -134,8 +144,14 @@ def plot_contributions(res: "DiagnosisResult") -> str:
         for n_i, name in enumerate(names):
             parts = res.chosen_parts.get(name)
             if parts is not None and k < len(parts):
-                ax.plot(1e3 * r.x, parts[k], "-", lw=1.0, color=EXTRA[n_i % len(EXTRA)],
-                        label=f"{name}: {res.chosen_rms.get(name, 0.0):.1f} N rms" if k == 0 else None)
+                ax.plot(
+                    1e3 * r.x,
+                    parts[k],
+                    "-",
+                    lw=1.0,
+                    color=EXTRA[n_i % len(EXTRA)],
+                    label=f"{name}: {res.chosen_rms.get(name, 0.0):.1f} N rms" if k == 0 else None,
+                )
         ax.axhline(0.0, color="#444", lw=0.5)
         ax.set_title(f"{r.name}: each effect's own force (term on minus off)", fontsize=9, parse_math=False)
         ax.set_xlabel("x [mm]", fontsize=8)
@@ -149,18 +165,38 @@ def plot_contributions(res: "DiagnosisResult") -> str:
 
 def plot_signatures(res: "DiagnosisResult") -> str:
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(13, 3.4))
-    keys = (("peak_asymmetry", "peak asymmetry [N]"), ("residual_force", "residual force [N]"),
-            ("trough_asymmetry", "trough asymmetry [N]"))
+    keys = (
+        ("peak_asymmetry", "peak asymmetry [N]"),
+        ("residual_force", "residual force [N]"),
+        ("trough_asymmetry", "trough asymmetry [N]"),
+    )
     idx = np.arange(len(res.runs))
     w = 0.27
     for k, (attr, title) in enumerate(keys):
         ax = fig.add_subplot(1, 3, k + 1)
+
         def vals(which: str) -> np.ndarray:
-            return np.array([np.nan if getattr(r.signatures[which], attr).value is None
-                             else getattr(r.signatures[which], attr).value for r in res.runs], dtype=float)
-        std = np.array([np.nan if getattr(r.signatures["measured"], attr).std is None
-                        else getattr(r.signatures["measured"], attr).std for r in res.runs], dtype=float)
+            return np.array(
+                [
+                    np.nan
+                    if getattr(r.signatures[which], attr).value is None
+                    else getattr(r.signatures[which], attr).value
+                    for r in res.runs
+                ],
+                dtype=float,
+            )
+
+        std = np.array(
+            [
+                np.nan
+                if getattr(r.signatures["measured"], attr).std is None
+                else getattr(r.signatures["measured"], attr).std
+                for r in res.runs
+            ],
+            dtype=float,
+        )
         ax.bar(idx - w, vals("measured"), w, yerr=2 * std, color="#999999", capsize=2, label="measured (±2σ)")
         ax.bar(idx, vals("baseline"), w, color="#1f77b4", label="baseline")
         ax.bar(idx + w, vals("extended"), w, color="#d62728", label="extended")
@@ -177,6 +213,7 @@ def plot_signatures(res: "DiagnosisResult") -> str:
 
 def plot_ranking(res: "DiagnosisResult") -> str:
     from matplotlib.figure import Figure
+
     fits = sorted(res.singles, key=lambda f: -res.verdicts[f.label][2].score)
     labels = ["baseline"] + [f.label for f in fits]
     errs = [res.error_pct(res.baseline)] + [res.error_pct(f) for f in fits]
@@ -198,6 +235,7 @@ def plot_ranking(res: "DiagnosisResult") -> str:
 
 def plot_segments(res: "DiagnosisResult") -> str:
     from matplotlib.figure import Figure
+
     segs = res.to_json()["diagnosis"]["segments"]
     fig = Figure(figsize=(8, 3))
     ax = fig.add_subplot(1, 1, 1)
@@ -233,31 +271,45 @@ def _table(head: list[str], rows: list[list[Any]], left: int = 1) -> str:
     th = "".join(f'<th class="{"l" if i < left else ""}">{html.escape(h)}</th>' for i, h in enumerate(head))
     body = []
     for r in rows:
-        body.append("<tr>" + "".join(f'<td class="{"l" if i < left else ""}">{_cell(v)}</td>'
-                                     for i, v in enumerate(r)) + "</tr>")
+        body.append(
+            "<tr>"
+            + "".join(f'<td class="{"l" if i < left else ""}">{_cell(v)}</td>' for i, v in enumerate(r))
+            + "</tr>"
+        )
     return f"<table><tr>{th}</tr>{''.join(body)}</table>"
 
 
 def render(res: "DiagnosisResult", title: str = "Enveloping diagnosis") -> str:
     js = res.to_json()
     d = js["diagnosis"]
-    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>"]
+    parts = [
+        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+        f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>"
+    ]
     runs = ", ".join(html.escape(r.name) for r in res.runs)
-    parts.append(f"<p class='small'>{len(res.runs)} run(s): {runs}. Scoring: <b>{html.escape(js['scoring'])}</b>"
-                 f" ({html.escape(str(js['scoring_folds']))} folds)"
-                 + (f"; {html.escape(js['note'])}" if js["note"] else "") + ".</p>")
+    parts.append(
+        f"<p class='small'>{len(res.runs)} run(s): {runs}. Scoring: <b>{html.escape(js['scoring'])}</b>"
+        f" ({html.escape(str(js['scoring_folds']))} folds)"
+        + (f"; {html.escape(js['note'])}" if js["note"] else "")
+        + ".</p>"
+    )
     if d["effects"]:
         txt = ", ".join(f"{html.escape(t.label)}" for t in res.chosen.terms)
-        parts.append(f"<div class='verdict'>Diagnosis: <b>{txt}</b> &mdash; held-out error "
-                     f"{d['heldout_error_before_pct']:.3f} % &rarr; {d['heldout_error_after_pct']:.3f} % "
-                     f"(shrink {d['shrink_pct']:.1f} %)</div>")
+        parts.append(
+            f"<div class='verdict'>Diagnosis: <b>{txt}</b> &mdash; held-out error "
+            f"{d['heldout_error_before_pct']:.3f} % &rarr; {d['heldout_error_after_pct']:.3f} % "
+            f"(shrink {d['shrink_pct']:.1f} %)</div>"
+        )
     else:
-        parts.append(f"<div class='verdict none'>Diagnosis: <b>no effect</b> &mdash; no candidate's held-out gain on "
-                     f"the asymmetric residual is significant; held-out error {d['heldout_error_before_pct']:.3f} %</div>")
+        parts.append(
+            f"<div class='verdict none'>Diagnosis: <b>no effect</b> &mdash; no candidate's held-out gain on "
+            f"the asymmetric residual is significant; held-out error {d['heldout_error_before_pct']:.3f} %</div>"
+        )
     for a, b in d["ambiguous"]:
-        parts.append(f"<p class='warn'>Ambiguous: {html.escape(a)} / {html.escape(b)} &mdash; the data cannot tell "
-                     "them apart (a second speed would).</p>")
+        parts.append(
+            f"<p class='warn'>Ambiguous: {html.escape(a)} / {html.escape(b)} &mdash; the data cannot tell "
+            "them apart (a second speed would).</p>"
+        )
     for n in d["variant_notes"]:
         parts.append(f"<p class='small'>{html.escape(n)}</p>")
     for w in js["warnings"]:
@@ -266,63 +318,158 @@ def render(res: "DiagnosisResult", title: str = "Enveloping diagnosis") -> str:
         parts.append(f"<p class='warn'>Left out {html.escape(e['run'])}: {html.escape(e['reason'])}</p>")
     rem = d["remainder"]
     if rem["symmetric_share"] is not None:
-        parts.append(f"<p>Remainder after the extended model: {100 * rem['symmetric_share']:.0f} % of it is "
-                     f"mirror-symmetric about the obstacle ({rem['symmetric_error_pct']:.3f} %): the enveloping "
-                     f"geometry's misfit, no effect's. Antisymmetric remainder {rem['antisymmetric_error_pct']:.3f} % "
-                     f"(noise alone {rem['antisymmetric_noise_error_pct']:.3f} %).</p>")
+        parts.append(
+            f"<p>Remainder after the extended model: {100 * rem['symmetric_share']:.0f} % of it is "
+            f"mirror-symmetric about the obstacle ({rem['symmetric_error_pct']:.3f} %): the enveloping "
+            f"geometry's misfit, no effect's. Antisymmetric remainder {rem['antisymmetric_error_pct']:.3f} % "
+            f"(noise alone {rem['antisymmetric_noise_error_pct']:.3f} %).</p>"
+        )
     parts.append("<h2>Measured, baseline and extended model</h2>" + plot_forces(res))
     if res.chosen.terms and res.chosen_parts:
         parts.append("<h2>How much: each found effect's own force</h2>" + plot_contributions(res))
     parts.append("<h2>Where: the baseline's held-out residual by phase</h2>" + plot_residuals(res))
-    seg_rows = [[s["name"], s["x_start"] * 1e3, s["x_end"] * 1e3, s["rms_residual_n"], 100 * s["share_of_error"],
-                 100 * s["symmetric_share"], s["error_pct"]] for s in js["baseline"]["segments"]]
-    parts.append(_table(["phase", "x start [mm]", "x end [mm]", "rms residual [N]", "share of error [%]",
-                         "mirror-symmetric [%]", "error [%]"], seg_rows))
-    parts.append("<p class='small'>Phases from the baseline's own deflection cycles (median x over the runs). "
-                 "White noise alone is half symmetric, half antisymmetric.</p>")
+    seg_rows = [
+        [
+            s["name"],
+            s["x_start"] * 1e3,
+            s["x_end"] * 1e3,
+            s["rms_residual_n"],
+            100 * s["share_of_error"],
+            100 * s["symmetric_share"],
+            s["error_pct"],
+        ]
+        for s in js["baseline"]["segments"]
+    ]
+    parts.append(
+        _table(
+            [
+                "phase",
+                "x start [mm]",
+                "x end [mm]",
+                "rms residual [N]",
+                "share of error [%]",
+                "mirror-symmetric [%]",
+                "error [%]",
+            ],
+            seg_rows,
+        )
+    )
+    parts.append(
+        "<p class='small'>Phases from the baseline's own deflection cycles (median x over the runs). "
+        "White noise alone is half symmetric, half antisymmetric.</p>"
+    )
     parts.append("<h2>Signatures (thesis ch. 2.2)</h2>" + plot_signatures(res))
     sig_rows = []
     for r in js["baseline"]["runs"]:
         row: list[Any] = [r["run"]]
         for key in ("peak_asymmetry_n", "residual_force_n", "trough_asymmetry_n"):
             s = r["signatures"][key]
-            row.append(DASH if s["measured"] is None else Markup(f"{s['measured']:.1f} &plusmn; {s['measured_std']:.1f}"))
+            row.append(
+                DASH if s["measured"] is None else Markup(f"{s['measured']:.1f} &plusmn; {s['measured_std']:.1f}")
+            )
             row.append(s["baseline"])
             row.append(s["extended"])
         sig_rows.append(row)
-    parts.append(_table(["run", "peak asym. measured", "baseline", "extended", "residual measured", "baseline",
-                         "extended", "trough asym. measured", "baseline", "extended"], sig_rows))
+    parts.append(
+        _table(
+            [
+                "run",
+                "peak asym. measured",
+                "baseline",
+                "extended",
+                "residual measured",
+                "baseline",
+                "extended",
+                "trough asym. measured",
+                "baseline",
+                "extended",
+            ],
+            sig_rows,
+        )
+    )
     parts.append("<h2>Which effect: candidates ranked</h2>" + plot_ranking(res))
     eff_rows = []
     for e in sorted(js["effects"], key=lambda e: -e["score_n2"]):
-        eff_rows.append([f"{e['name']} / {e['variant']}", e["heldout_error_pct"], e["shrink_pct"], e["test"]["z"],
-                         None if e["speed_test"] is None else e["speed_test"]["z"],
-                         100 * e["test"]["explained_share"], e["p_value"], 100 * e["antisymmetric_share"],
-                         "yes" if e["significant"] else "no",
-                         "; ".join(e["reasons"]) or DASH])
-    parts.append(_table(["candidate", "held-out error [%]", "shrink [%]", "z (asym.)", "z (speed)",
-                         "explains [%]", "p (bootstrap)", "antisym. share of gain [%]", "significant", "why not"],
-                        eff_rows))
-    parts.append("<p class='small'>z: held-out gain on the antisymmetric residual over what noise could give "
-                 "(attribution fits: effects on the baseline's geometry, the symmetric residual weighted 1 %); "
-                 "held-out error and shrink: cam and effect refit together on the whole residual.</p>")
+        eff_rows.append(
+            [
+                f"{e['name']} / {e['variant']}",
+                e["heldout_error_pct"],
+                e["shrink_pct"],
+                e["test"]["z"],
+                None if e["speed_test"] is None else e["speed_test"]["z"],
+                100 * e["test"]["explained_share"],
+                e["p_value"],
+                100 * e["antisymmetric_share"],
+                "yes" if e["significant"] else "no",
+                "; ".join(e["reasons"]) or DASH,
+            ]
+        )
+    parts.append(
+        _table(
+            [
+                "candidate",
+                "held-out error [%]",
+                "shrink [%]",
+                "z (asym.)",
+                "z (speed)",
+                "explains [%]",
+                "p (bootstrap)",
+                "antisym. share of gain [%]",
+                "significant",
+                "why not",
+            ],
+            eff_rows,
+        )
+    )
+    parts.append(
+        "<p class='small'>z: held-out gain on the antisymmetric residual over what noise could give "
+        "(attribution fits: effects on the baseline's geometry, the symmetric residual weighted 1 %); "
+        "held-out error and shrink: cam and effect refit together on the whole residual.</p>"
+    )
     if js["geometry"]:
-        geo_rows = [[g["name"], ", ".join(f"{k} = {v:.4g}" for k, v in g["params"].items()), g["heldout_error_pct"],
-                     g["shrink_pct"], g["test"]["z"], g["p_value"], "yes" if g["significant"] else "no",
-                     "; ".join(g["reasons"]) or DASH] for g in js["geometry"]]
-        parts.append("<h2>The symmetric remainder: geometric candidates</h2>"
-                     + _table(["extension", "fitted", "held-out error [%]", "shrink [%]", "z (sym.)", "p",
-                               "significant", "why not"], geo_rows)
-                     + f"<p class='small'>Effects' shrink beyond the best geometry: "
-                       f"{d['shrink_beyond_geometry_pct']:.1f} %.</p>")
+        geo_rows = [
+            [
+                g["name"],
+                ", ".join(f"{k} = {v:.4g}" for k, v in g["params"].items()),
+                g["heldout_error_pct"],
+                g["shrink_pct"],
+                g["test"]["z"],
+                g["p_value"],
+                "yes" if g["significant"] else "no",
+                "; ".join(g["reasons"]) or DASH,
+            ]
+            for g in js["geometry"]
+        ]
+        parts.append(
+            "<h2>The symmetric remainder: geometric candidates</h2>"
+            + _table(
+                ["extension", "fitted", "held-out error [%]", "shrink [%]", "z (sym.)", "p", "significant", "why not"],
+                geo_rows,
+            )
+            + f"<p class='small'>Effects' shrink beyond the best geometry: "
+            f"{d['shrink_beyond_geometry_pct']:.1f} %.</p>"
+        )
     if js["at_bounds"]:
-        parts.append("<p class='warn'>Fitted parameters at a bound: " + html.escape("; ".join(
-            f"{b['param']} = {b['value']:.4g} at its {b['bound']} bound ({b['model']})" for b in js["at_bounds"]))
-            + ".</p>")
+        parts.append(
+            "<p class='warn'>Fitted parameters at a bound: "
+            + html.escape(
+                "; ".join(
+                    f"{b['param']} = {b['value']:.4g} at its {b['bound']} bound ({b['model']})" for b in js["at_bounds"]
+                )
+            )
+            + ".</p>"
+        )
     parts.append("<h2>How far: held-out error per phase</h2>" + plot_segments(res))
-    parts.append("<h2>Folds</h2>" + _table(["fold", "kind", "held out", "trained on"],
-                                          [[f["label"], f["kind"], ", ".join(f["heldout"]), ", ".join(f["train"])]
-                                           for f in js["folds"]], left=4))
-    parts.append(f"<p class='small'>Time {js['timing_s'].get('total', 0.0):.1f} s; seed {js['options']['seed']}"
-                 f"{'; quick mode' if js['options']['quick'] else ''}.</p></body></html>")
+    parts.append(
+        "<h2>Folds</h2>"
+        + _table(
+            ["fold", "kind", "held out", "trained on"],
+            [[f["label"], f["kind"], ", ".join(f["heldout"]), ", ".join(f["train"])] for f in js["folds"]],
+            left=4,
+        )
+    )
+    parts.append(
+        f"<p class='small'>Time {js['timing_s'].get('total', 0.0):.1f} s; seed {js['options']['seed']}"
+        f"{'; quick mode' if js['options']['quick'] else ''}.</p></body></html>"
+    )
     return "\n".join(parts)

@@ -1,6 +1,7 @@
 """The result of a diagnosis (engine.py makes it): the fitted models, the runs with their
 phases and signatures, the verdicts; ``to_json`` (CONTRACT.md "Diagnosis report"),
 ``summary`` (the terminal's text) and ``extended_params``."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -26,29 +27,32 @@ class DiagnoseOptions:
 
     quick: bool = False
     seed: int = 0
-    workers: int = 2                      # processes (1: everything in this process)
-    effects: tuple[str, ...] | None = None   # candidate base names (None: every registered effect)
+    workers: int = 2  # processes (1: everything in this process)
+    effects: tuple[str, ...] | None = None  # candidate base names (None: every registered effect)
     max_effects: int = 3
-    progress: bool | None = None          # None: only when stderr is a terminal
-    decimate: int | None = None           # keep every n-th sample (None: 2 when quick, else 1)
-    geometry: bool = True                 # try the geometric candidates (diagnose/geometric.py)
-    deadband: str | float = "auto"        # softening.deadband: 'auto' (identify/deadband.py), 'keep', a value [m]
+    progress: bool | None = None  # None: only when stderr is a terminal
+    decimate: int | None = None  # keep every n-th sample (None: 2 when quick, else 1)
+    geometry: bool = True  # try the geometric candidates (diagnose/geometric.py)
+    deadband: str | float = "auto"  # softening.deadband: 'auto' (identify/deadband.py), 'keep', a value [m]
 
     def budgets(self) -> dict[str, Budget]:
         if self.quick:
-            return {"baseline": Budget(de_maxiter=8, de_popsize=6, ls_nfev=15),
-                    "candidate": Budget(de_maxiter=10, de_popsize=8, ls_nfev=8),
-                    "geometry": Budget(de_maxiter=6, de_popsize=6, ls_nfev=8),
-                    "fold": Budget(de_maxiter=0, ls_nfev=5)}
-        return {"baseline": Budget(de_maxiter=25, de_popsize=8, ls_nfev=40),
-                "candidate": Budget(de_maxiter=25, de_popsize=10, ls_nfev=25),
-                "geometry": Budget(de_maxiter=15, de_popsize=8, ls_nfev=20),
-                "fold": Budget(de_maxiter=0, ls_nfev=12)}
+            return {
+                "baseline": Budget(de_maxiter=8, de_popsize=6, ls_nfev=15),
+                "candidate": Budget(de_maxiter=10, de_popsize=8, ls_nfev=8),
+                "geometry": Budget(de_maxiter=6, de_popsize=6, ls_nfev=8),
+                "fold": Budget(de_maxiter=0, ls_nfev=5),
+            }
+        return {
+            "baseline": Budget(de_maxiter=25, de_popsize=8, ls_nfev=40),
+            "candidate": Budget(de_maxiter=25, de_popsize=10, ls_nfev=25),
+            "geometry": Budget(de_maxiter=15, de_popsize=8, ls_nfev=20),
+            "fold": Budget(de_maxiter=0, ls_nfev=12),
+        }
 
     @property
     def step(self) -> int:
         return self.decimate if self.decimate is not None else (2 if self.quick else 1)
-
 
 
 @dataclass
@@ -60,12 +64,12 @@ class ModelFit:
     u: np.ndarray
     in_sample_pct: float
     nfev: int
-    scoring: dict[int, np.ndarray] = field(default_factory=dict)   # held-out residual per run
-    speed: dict[int, np.ndarray] = field(default_factory=dict)     # speed folds' held-out residual
+    scoring: dict[int, np.ndarray] = field(default_factory=dict)  # held-out residual per run
+    speed: dict[int, np.ndarray] = field(default_factory=dict)  # speed folds' held-out residual
     folds: list[dict[str, Any]] = field(default_factory=list)
-    fold_u: dict[str, np.ndarray] = field(default_factory=dict)    # fold label -> refitted vector
-    kind: str = "attribution"    # 'attribution' (effects alone, cam at the baseline's, asymmetric part
-                                 # first) or 'joint' (cam and effects on the whole residual)
+    fold_u: dict[str, np.ndarray] = field(default_factory=dict)  # fold label -> refitted vector
+    kind: str = "attribution"  # 'attribution' (effects alone, cam at the baseline's, asymmetric part
+    # first) or 'joint' (cam and effects on the whole residual)
 
     @property
     def label(self) -> str:
@@ -92,12 +96,11 @@ class RunData:
     labels: np.ndarray
     noise: Noise
     mirror: Mirror
-    baseline_fit: np.ndarray = field(default=None, repr=False)   # model + its nuisance (all runs)
+    baseline_fit: np.ndarray = field(default=None, repr=False)  # model + its nuisance (all runs)
     extended_fit: np.ndarray = field(default=None, repr=False)
     signatures: dict[str, RunSignatures] = field(default_factory=dict)
-    drift: tuple[float, float] = (0.0, 0.0)      # baseline nuisance: offset [N], change over the run [N]
-    centre: float | None = None                  # obstacle centre [m]
-
+    drift: tuple[float, float] = (0.0, 0.0)  # baseline nuisance: offset [N], change over the run [N]
+    centre: float | None = None  # obstacle centre [m]
 
 
 @dataclass
@@ -117,18 +120,18 @@ class DiagnosisResult:
     options: DiagnoseOptions
     start: ModelParams
     symmetric_obstacles: bool
-    attribution: dict[str, ModelFit] = field(default_factory=dict)   # label -> attribution fit
-    rate_dependent: dict[str, bool] = field(default_factory=dict)    # effect -> its force depends on speed
-    geometry_fits: list[ModelFit] = field(default_factory=list)      # geometric candidates (with the cam)
+    attribution: dict[str, ModelFit] = field(default_factory=dict)  # label -> attribution fit
+    rate_dependent: dict[str, bool] = field(default_factory=dict)  # effect -> its force depends on speed
+    geometry_fits: list[ModelFit] = field(default_factory=list)  # geometric candidates (with the cam)
     geometry_verdicts: dict[str, tuple[att.Test, att.Test | None, att.Verdict]] = field(default_factory=dict)
     geometry_best: ModelFit | None = None
-    beyond: ModelFit | None = None                                   # chosen effects on top of geometry_best
-    pvalues: dict[str, float] = field(default_factory=dict)          # every candidate tried -> bootstrap p
+    beyond: ModelFit | None = None  # chosen effects on top of geometry_best
+    pvalues: dict[str, float] = field(default_factory=dict)  # every candidate tried -> bootstrap p
     contribution_rms: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
-    chosen_rms: dict[str, float] = field(default_factory=dict)       # chosen effect -> pooled RMS of its term [N]
-    deadband: Any = None                                             # identify.deadband.DeadbandChoice or None
-    chosen_parts: dict[str, list[np.ndarray]] = field(default_factory=dict)   # effect -> its force per run [N]
-    contribution_run_rms: dict[str, dict[str, float]] = field(default_factory=dict)   # label -> run -> RMS [N]
+    chosen_rms: dict[str, float] = field(default_factory=dict)  # chosen effect -> pooled RMS of its term [N]
+    deadband: Any = None  # identify.deadband.DeadbandChoice or None
+    chosen_parts: dict[str, list[np.ndarray]] = field(default_factory=dict)  # effect -> its force per run [N]
+    contribution_run_rms: dict[str, dict[str, float]] = field(default_factory=dict)  # label -> run -> RMS [N]
 
     # -- derived numbers ----------------------------------------------------------------
     @property
@@ -173,12 +176,18 @@ class DiagnosisResult:
             n = sum(int((self.runs[j].labels == name).sum()) for j in fitm.scoring)
             xs = [s.x_start for r in self.runs for s in r.segments if s.name == name]
             xe = [s.x_end for r in self.runs for s in r.segments if s.name == name]
-            rows.append({"name": name, "x_start": float(np.median(xs)), "x_end": float(np.median(xe)),
-                         "rms_residual_n": float(np.sqrt(sse / n)) if n else 0.0,
-                         "share_of_error": sse / total if total > 0 else 0.0,
-                         "symmetric_share": ss / (ss + aa) if self.symmetric_obstacles and ss + aa > 0 else 0.0,
-                         "error_pct": float(np.sqrt(sse / f2) * 100.0) if f2 > 0 else 0.0,
-                         "samples": n})
+            rows.append(
+                {
+                    "name": name,
+                    "x_start": float(np.median(xs)),
+                    "x_end": float(np.median(xe)),
+                    "rms_residual_n": float(np.sqrt(sse / n)) if n else 0.0,
+                    "share_of_error": sse / total if total > 0 else 0.0,
+                    "symmetric_share": ss / (ss + aa) if self.symmetric_obstacles and ss + aa > 0 else 0.0,
+                    "error_pct": float(np.sqrt(sse / f2) * 100.0) if f2 > 0 else 0.0,
+                    "samples": n,
+                }
+            )
         return rows
 
     def shrink(self, fitm: ModelFit) -> float:
@@ -195,70 +204,121 @@ class DiagnosisResult:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        sig_keys = (("peak_asymmetry_n", "peak_asymmetry"), ("residual_force_n", "residual_force"),
-                    ("trough_asymmetry_n", "trough_asymmetry"))
+        sig_keys = (
+            ("peak_asymmetry_n", "peak_asymmetry"),
+            ("residual_force_n", "residual_force"),
+            ("trough_asymmetry_n", "trough_asymmetry"),
+        )
         runs_json = []
         for r in self.runs:
             sigs = {}
             for key, attr in sig_keys:
                 m = getattr(r.signatures["measured"], attr)
-                sigs[key] = {"measured": m.value, "measured_std": m.std,
-                             "baseline": getattr(r.signatures["baseline"], attr).value,
-                             "extended": getattr(r.signatures["extended"], attr).value}
-            runs_json.append({"run": r.name, "load_n": r.load_n, "speed_mps": r.speed_mps, "samples": int(r.x.size),
-                              "noise_n": r.noise.sigma, "noise_inflation": r.noise.inflation,
-                              "drift_offset_n": r.drift[0], "drift_change_n": r.drift[1],
-                              "obstacle_centre_m": r.centre,
-                              "signatures": sigs,
-                              "segments": [{"name": s.name, "x_start": s.x_start, "x_end": s.x_end}
-                                           for s in r.segments]})
+                sigs[key] = {
+                    "measured": m.value,
+                    "measured_std": m.std,
+                    "baseline": getattr(r.signatures["baseline"], attr).value,
+                    "extended": getattr(r.signatures["extended"], attr).value,
+                }
+            runs_json.append(
+                {
+                    "run": r.name,
+                    "load_n": r.load_n,
+                    "speed_mps": r.speed_mps,
+                    "samples": int(r.x.size),
+                    "noise_n": r.noise.sigma,
+                    "noise_inflation": r.noise.inflation,
+                    "drift_offset_n": r.drift[0],
+                    "drift_change_n": r.drift[1],
+                    "obstacle_centre_m": r.centre,
+                    "signatures": sigs,
+                    "segments": [{"name": s.name, "x_start": s.x_start, "x_end": s.x_end} for s in r.segments],
+                }
+            )
         before = self.error_pct(self.baseline)
         after = self.error_pct(self.chosen)
         effects = []
         for fm in self.singles:
             term = fm.terms[0]
             test, speed, verdict = self.verdicts[fm.label]
-            effects.append({"name": term.name, "variant": term.variant, "heldout_error_pct": self.error_pct(fm),
-                            "fit": fm.kind,
-                            "shrink_pct": self.shrink(fm), "params": self._effect_params(fm, term),
-                            "in_sample_error_pct": fm.in_sample_pct, "n_params": term.n_params,
-                            "attribution_params": (self._effect_params(self.attribution[fm.label], term)
-                                                   if fm.label in self.attribution else {}),
-                            "significant": verdict.significant, "reasons": verdict.reasons,
-                            "score_n2": verdict.score, "test": test.to_json(),
-                            "speed_test": speed.to_json() if speed is not None else None,
-                            "segments": [{"name": row["name"], "heldout_error_pct": row["error_pct"],
-                                          "rms_residual_n": row["rms_residual_n"]}
-                                         for row in self.segment_rows(fm)],
-                            **self._attribution_keys(fm)})
+            effects.append(
+                {
+                    "name": term.name,
+                    "variant": term.variant,
+                    "heldout_error_pct": self.error_pct(fm),
+                    "fit": fm.kind,
+                    "shrink_pct": self.shrink(fm),
+                    "params": self._effect_params(fm, term),
+                    "in_sample_error_pct": fm.in_sample_pct,
+                    "n_params": term.n_params,
+                    "attribution_params": (
+                        self._effect_params(self.attribution[fm.label], term) if fm.label in self.attribution else {}
+                    ),
+                    "significant": verdict.significant,
+                    "reasons": verdict.reasons,
+                    "score_n2": verdict.score,
+                    "test": test.to_json(),
+                    "speed_test": speed.to_json() if speed is not None else None,
+                    "segments": [
+                        {
+                            "name": row["name"],
+                            "heldout_error_pct": row["error_pct"],
+                            "rms_residual_n": row["rms_residual_n"],
+                        }
+                        for row in self.segment_rows(fm)
+                    ],
+                    **self._attribution_keys(fm),
+                }
+            )
         _, f2, ss, aa, uu = self._pooled(self.chosen)
-        noise_a = sum(att.noise_asym_energy(att.RunInfo(self.runs[j].mirror, self.runs[j].noise, self.runs[j].labels,
-                                                        0.0)) for j in self.chosen.scoring)
+        noise_a = sum(
+            att.noise_asym_energy(att.RunInfo(self.runs[j].mirror, self.runs[j].noise, self.runs[j].labels, 0.0))
+            for j in self.chosen.scoring
+        )
         seg_before = {row["name"]: row for row in self.segment_rows(self.baseline)}
         seg_after = {row["name"]: row for row in self.segment_rows(self.chosen)}
         diag_segments = []
         for name in self.segment_names():
             b, a = seg_before[name]["error_pct"], seg_after[name]["error_pct"]
-            diag_segments.append({"name": name, "heldout_error_before_pct": b, "heldout_error_after_pct": a,
-                                  "shrink_pct": 100.0 * (b - a) / b if b > 0 else 0.0})
+            diag_segments.append(
+                {
+                    "name": name,
+                    "heldout_error_before_pct": b,
+                    "heldout_error_after_pct": a,
+                    "shrink_pct": 100.0 * (b - a) / b if b > 0 else 0.0,
+                }
+            )
         return {
             "scoring": self.plan.scoring,
             "scoring_folds": self.plan.scoring_kind,
-            "folds": [{"heldout": [self.runs[i].name for i in f.heldout], "train": [self.runs[i].name for i in f.train],
-                       "kind": f.kind, "label": f.label} for f in self.plan.folds],
+            "folds": [
+                {
+                    "heldout": [self.runs[i].name for i in f.heldout],
+                    "train": [self.runs[i].name for i in f.train],
+                    "kind": f.kind,
+                    "label": f.label,
+                }
+                for f in self.plan.folds
+            ],
             "note": self.plan.note,
             "excluded_runs": [{"run": e.run, "reason": e.reason} for e in self.excluded],
             "warnings": list(self.warnings),
-            "baseline": {"error_pct": before, "in_sample_error_pct": self.baseline.in_sample_pct,
-                         "params": {k: v for k, v in self.baseline.params.to_flat().items() if k.startswith("cam.")},
-                         "nuisance": "per run: offset + linear trend in time, fitted by linear least squares",
-                         "segments": [{k: v for k, v in row.items()} for row in self.segment_rows(self.baseline)],
-                         "runs": runs_json},
+            "baseline": {
+                "error_pct": before,
+                "in_sample_error_pct": self.baseline.in_sample_pct,
+                "params": {k: v for k, v in self.baseline.params.to_flat().items() if k.startswith("cam.")},
+                "nuisance": "per run: offset + linear trend in time, fitted by linear least squares",
+                "segments": [{k: v for k, v in row.items()} for row in self.segment_rows(self.baseline)],
+                "runs": runs_json,
+            },
             "effects": effects,
             "geometry": self._geometry_json(),
             "at_bounds": self.at_bounds(),
-            "deadband": (self.deadband.to_json() if self.deadband is not None
-                         else {"value_m": self.start.softening.deadband, "rule": "as given"}),
+            "deadband": (
+                self.deadband.to_json()
+                if self.deadband is not None
+                else {"value_m": self.start.softening.deadband, "rule": "as given"}
+            ),
             "diagnosis": {
                 "effects": self.effect_order(),
                 "selection_order": self.chosen.names,
@@ -275,26 +335,36 @@ class DiagnosisResult:
                     "error_pct": after,
                     "symmetric_share": ss / (ss + aa) if self.symmetric_obstacles and ss + aa > 0 else None,
                     "symmetric_error_pct": float(np.sqrt(ss / f2) * 100.0) if self.symmetric_obstacles and f2 else None,
-                    "antisymmetric_error_pct": (float(np.sqrt(aa / f2) * 100.0)
-                                                if self.symmetric_obstacles and f2 else None),
-                    "antisymmetric_noise_error_pct": (float(np.sqrt(noise_a / f2) * 100.0)
-                                                      if self.symmetric_obstacles and f2 else None),
+                    "antisymmetric_error_pct": (
+                        float(np.sqrt(aa / f2) * 100.0) if self.symmetric_obstacles and f2 else None
+                    ),
+                    "antisymmetric_noise_error_pct": (
+                        float(np.sqrt(noise_a / f2) * 100.0) if self.symmetric_obstacles and f2 else None
+                    ),
                     "unpaired_error_pct": float(np.sqrt(uu / f2) * 100.0) if f2 else None,
                     "meaning": "on the part of the runs mirror-symmetric about the obstacle: the symmetric "
-                               "remainder is the enveloping geometry's misfit (no effect of a tyre with memory "
-                               "or rate is mirror-symmetric), the antisymmetric remainder beyond its noise part "
-                               "is what the effects leave unexplained; unpaired: samples without a mirror "
-                               "image"},
+                    "remainder is the enveloping geometry's misfit (no effect of a tyre with memory "
+                    "or rate is mirror-symmetric), the antisymmetric remainder beyond its noise part "
+                    "is what the effects leave unexplained; unpaired: samples without a mirror "
+                    "image",
+                },
                 "steps": self.steps,
                 "rate_dependent": self.rate_dependent,
                 **self._diagnosis_keys(before, after),
             },
             "timing_s": self.timing,
-            "options": {"quick": self.options.quick, "seed": self.options.seed, "decimate": self.options.step,
-                        "workers": self.options.workers,
-                        "significance": {"z_min": att.Z_MIN_IN_SAMPLE if self.in_sample else att.Z_MIN,
-                                         "z_speed": att.Z_SPEED, "explained_share_min": att.REL_MIN,
-                                         "z_ambiguous": att.Z_AMB}},
+            "options": {
+                "quick": self.options.quick,
+                "seed": self.options.seed,
+                "decimate": self.options.step,
+                "workers": self.options.workers,
+                "significance": {
+                    "z_min": att.Z_MIN_IN_SAMPLE if self.in_sample else att.Z_MIN,
+                    "z_speed": att.Z_SPEED,
+                    "explained_share_min": att.REL_MIN,
+                    "z_ambiguous": att.Z_AMB,
+                },
+            },
         }
 
     # -- geometry and attribution keys (CONTRACT.md) ------------------------------------------
@@ -308,8 +378,7 @@ class DiagnosisResult:
     @staticmethod
     def _physical(fm: ModelFit) -> dict[str, float]:
         """The physical parameters of a fit: the cam (the static tyre data are not fitted)."""
-        return {k: float(v) for k, v in fm.params.to_flat().items()
-                if k.startswith("cam.") and isinstance(v, float)}
+        return {k: float(v) for k, v in fm.params.to_flat().items() if k.startswith("cam.") and isinstance(v, float)}
 
     def _bounds_of(self, fm: ModelFit, model: str) -> list[dict[str, Any]]:
         sp = fm.space
@@ -331,24 +400,35 @@ class DiagnosisResult:
     def _attribution_keys(self, fm: ModelFit) -> dict[str, Any]:
         tot, anti, _ = att.gain_shares(self._infos(), self.baseline.scoring, fm.scoring)
         share = min(max(anti / tot, 0.0), 1.0) if tot > 0 else 0.0
-        return {"contribution_rms_n": self.contribution_rms.get(fm.label, {}),
-                "contribution_rms_run_n": self.contribution_run_rms.get(fm.label, {}),
-                "antisymmetric_share": share,
-                "p_value": self.pvalues.get(fm.label),
-                "param_shift": stats.param_shift(self._physical(self.baseline), self._physical(fm))}
+        return {
+            "contribution_rms_n": self.contribution_rms.get(fm.label, {}),
+            "contribution_rms_run_n": self.contribution_run_rms.get(fm.label, {}),
+            "antisymmetric_share": share,
+            "p_value": self.pvalues.get(fm.label),
+            "param_shift": stats.param_shift(self._physical(self.baseline), self._physical(fm)),
+        }
 
     def _geometry_json(self) -> list[dict[str, Any]]:
         out = []
         for fm in self.geometry_fits:
             test, speed, v = self.geometry_verdicts[fm.label]
             vals = fm.space.values(fm.u)
-            out.append({"name": fm.label, "params": {k: float(x) for k, x in vals.items() if k.startswith("geometry.")},
-                        "heldout_error_pct": self.error_pct(fm), "shrink_pct": self.shrink(fm),
-                        "symmetric_error_pct": self._part_pct(fm, "sym"),
-                        "p_value": self.pvalues.get("geometry/" + fm.label),
-                        "significant": v.significant, "reasons": v.reasons, "score_n2": v.score,
-                        "test": test.to_json(), "speed_test": speed.to_json() if speed is not None else None,
-                        "cam": self._physical(fm)})
+            out.append(
+                {
+                    "name": fm.label,
+                    "params": {k: float(x) for k, x in vals.items() if k.startswith("geometry.")},
+                    "heldout_error_pct": self.error_pct(fm),
+                    "shrink_pct": self.shrink(fm),
+                    "symmetric_error_pct": self._part_pct(fm, "sym"),
+                    "p_value": self.pvalues.get("geometry/" + fm.label),
+                    "significant": v.significant,
+                    "reasons": v.reasons,
+                    "score_n2": v.score,
+                    "test": test.to_json(),
+                    "speed_test": speed.to_json() if speed is not None else None,
+                    "cam": self._physical(fm),
+                }
+            )
         return out
 
     def _part_pct(self, fm: ModelFit, part: str) -> float | None:
@@ -368,6 +448,7 @@ class DiagnosisResult:
 
     def _diagnosis_keys(self, before: float, after: float) -> dict[str, Any]:
         from .stats import FDR_Q, LB_LAGS, N_BOOT, benjamini_hochberg, ljung_box
+
         fdr = benjamini_hochberg(self.pvalues, FDR_Q)
         white = {}
         for j, r in self.chosen.scoring.items():
@@ -379,39 +460,53 @@ class DiagnosisResult:
             "geometry_heldout_error_pct": self.error_pct(geo) if geo is not None else None,
             "geometry_and_effects_heldout_error_pct": self.error_pct(self.beyond) if self.beyond is not None else None,
             "contribution_rms_n": dict(self.chosen_rms),
-            "p_values": {"method": f"run-block bootstrap of the held-out gain per run and phase, {N_BOOT} "
-                                   "resamples, one-sided (effects: antisymmetric part; geometry: symmetric part)",
-                         "values": dict(self.pvalues), "fdr": fdr,
-                         "fdr_note": "reported beside the verdicts, which stay those of the z rules"},
-            "whiteness": {"test": "Ljung-Box (statsmodels acorr_ljungbox) of the final held-out residual per run",
-                          "lags_samples": list(LB_LAGS), "runs": white},
+            "p_values": {
+                "method": f"run-block bootstrap of the held-out gain per run and phase, {N_BOOT} "
+                "resamples, one-sided (effects: antisymmetric part; geometry: symmetric part)",
+                "values": dict(self.pvalues),
+                "fdr": fdr,
+                "fdr_note": "reported beside the verdicts, which stay those of the z rules",
+            },
+            "whiteness": {
+                "test": "Ljung-Box (statsmodels acorr_ljungbox) of the final held-out residual per run",
+                "lags_samples": list(LB_LAGS),
+                "runs": white,
+            },
             "param_shift": stats.param_shift(self._physical(self.baseline), self._physical(self.chosen)),
         }
 
     def summary(self) -> str:
         before, after = self.error_pct(self.baseline), self.error_pct(self.chosen)
         kind = "held-out" if not self.in_sample else "IN-SAMPLE (single run, nothing to hold out)"
-        lines = [f"diagnosis of {len(self.runs)} run(s), {kind} scoring over "
-                 f"{len(self.plan.scoring_folds) or 1} fold(s) ({self.plan.scoring_kind or 'none'})"
-                 + (f", {len(self.plan.speed_folds)} speed fold(s)" if self.plan.speed_folds else "")]
+        lines = [
+            f"diagnosis of {len(self.runs)} run(s), {kind} scoring over "
+            f"{len(self.plan.scoring_folds) or 1} fold(s) ({self.plan.scoring_kind or 'none'})"
+            + (f", {len(self.plan.speed_folds)} speed fold(s)" if self.plan.speed_folds else "")
+        ]
         for e in self.excluded:
             lines.append(f"  left out {e.run}: {e.reason}")
         if self.deadband is not None:
             lines.append("  " + self.deadband.describe())
         for w in self.warnings:
             lines.append(f"  warning: {w}")
-        lines.append(f"  baseline (symmetric, drift nuisance): eps {before:.3f} % {kind.split(' ')[0]}, "
-                     f"{self.baseline.in_sample_pct:.3f} % in sample")
+        lines.append(
+            f"  baseline (symmetric, drift nuisance): eps {before:.3f} % {kind.split(' ')[0]}, "
+            f"{self.baseline.in_sample_pct:.3f} % in sample"
+        )
         lines.append("  candidates (held-out eps, shrink, z of the antisymmetric gain):")
         for fm in sorted(self.singles, key=lambda f: -self.verdicts[f.label][2].score):
             test, speed, v = self.verdicts[fm.label]
             mark = "*" if v.significant else " "
             sp = f", speed z {speed.z:6.1f}" if speed is not None else ""
-            lines.append(f"   {mark} {fm.label:<20} {self.error_pct(fm):7.3f} %  {self.shrink(fm):+6.1f} %  "
-                         f"z {test.z:7.1f}{sp}" + ("" if v.significant else f"  ({'; '.join(v.reasons)})"))
+            lines.append(
+                f"   {mark} {fm.label:<20} {self.error_pct(fm):7.3f} %  {self.shrink(fm):+6.1f} %  "
+                f"z {test.z:7.1f}{sp}" + ("" if v.significant else f"  ({'; '.join(v.reasons)})")
+            )
         if self.chosen.terms:
-            lines.append(f"  diagnosis: {', '.join(t.label for t in self.chosen.terms)}  "
-                         f"(eps {before:.3f} % -> {after:.3f} %, shrink {100 * (before - after) / before:.1f} %)")
+            lines.append(
+                f"  diagnosis: {', '.join(t.label for t in self.chosen.terms)}  "
+                f"(eps {before:.3f} % -> {after:.3f} %, shrink {100 * (before - after) / before:.1f} %)"
+            )
         else:
             lines.append("  diagnosis: none (no effect's held-out gain is significant against the noise)")
         for a, b in self.ambiguous:
@@ -420,24 +515,36 @@ class DiagnosisResult:
             lines.append(f"  {n}")
         js = self.to_json()["diagnosis"]["remainder"]
         if js["symmetric_share"] is not None:
-            lines.append(f"  remainder: {100 * js['symmetric_share']:.0f} % mirror-symmetric (the enveloping "
-                         f"geometry's), antisymmetric {js['antisymmetric_error_pct']:.3f} % "
-                         f"(noise alone {js['antisymmetric_noise_error_pct']:.3f} %)")
-        lines.append("  phases (held-out eps before -> after):  " + "  ".join(
-            f"{s['name']} {s['heldout_error_before_pct']:.2f}->{s['heldout_error_after_pct']:.2f}"
-            for s in self.to_json()["diagnosis"]["segments"]))
+            lines.append(
+                f"  remainder: {100 * js['symmetric_share']:.0f} % mirror-symmetric (the enveloping "
+                f"geometry's), antisymmetric {js['antisymmetric_error_pct']:.3f} % "
+                f"(noise alone {js['antisymmetric_noise_error_pct']:.3f} %)"
+            )
+        lines.append(
+            "  phases (held-out eps before -> after):  "
+            + "  ".join(
+                f"{s['name']} {s['heldout_error_before_pct']:.2f}->{s['heldout_error_after_pct']:.2f}"
+                for s in self.to_json()["diagnosis"]["segments"]
+            )
+        )
         for fm in self.geometry_fits:
             test, _, v = self.geometry_verdicts[fm.label]
             vals = ", ".join(f"{k} = {x:.4g}" for k, x in fm.space.values(fm.u).items() if k.startswith("geometry."))
-            lines.append(f"  geometry {'*' if v.significant else ' '} {fm.label:<16} {self.error_pct(fm):7.3f} %  "
-                         f"{self.shrink(fm):+6.1f} %  z(sym) {test.z:7.1f}  ({vals})")
+            lines.append(
+                f"  geometry {'*' if v.significant else ' '} {fm.label:<16} {self.error_pct(fm):7.3f} %  "
+                f"{self.shrink(fm):+6.1f} %  z(sym) {test.z:7.1f}  ({vals})"
+            )
         if self.geometry_best is not None:
-            lines.append(f"  the symmetric remainder shrinks with geometry/{self.geometry_best.label}; the effects' "
-                         f"shrink beyond it {self.shrink_beyond_geometry():.1f} %")
+            lines.append(
+                f"  the symmetric remainder shrinks with geometry/{self.geometry_best.label}; the effects' "
+                f"shrink beyond it {self.shrink_beyond_geometry():.1f} %"
+            )
         base_b = self._bounds_of(self.baseline, "baseline")
         if base_b:
-            lines.append("  the cam family cannot represent this tyre: " + ", ".join(
-                f"{b['param']} at its {b['bound']} bound {b['value']:.4g}" for b in base_b))
+            lines.append(
+                "  the cam family cannot represent this tyre: "
+                + ", ".join(f"{b['param']} at its {b['bound']} bound {b['value']:.4g}" for b in base_b)
+            )
         for b in self.at_bounds():
             if b["model"] != "baseline":
                 lines.append(f"  at a bound ({b['model']}): {b['param']} = {b['value']:.4g} ({b['bound']})")

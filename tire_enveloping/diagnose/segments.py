@@ -19,6 +19,7 @@ all in the attribution, which can only test what has a mirror image. A symmetric
 symmetric obstacle gives a symmetric force, so its structural misfit lands in S, while the
 effects of a tyre with memory (softening, hysteresis, damping) are what make A.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,17 +28,17 @@ import numpy as np
 
 from ..model import RoadProfile
 
-FLAT_TOLERANCE = 1e-3     # share of the deflection swing that still counts as flat
+FLAT_TOLERANCE = 1e-3  # share of the deflection swing that still counts as flat
 EXTREMUM_DEADBAND = 0.005  # share of the swing a deflection extremum must stand out by
-MIN_SWING = 2e-6          # [m] a smaller deflection swing is no obstacle
+MIN_SWING = 2e-6  # [m] a smaller deflection swing is no obstacle
 SEGMENT_ORDER = ("before", "peak_1", "trough_1", "peak_2", "trough_2", "peak_3", "after")
 
 
 @dataclass(frozen=True)
 class Segment:
     name: str
-    i0: int            # first sample
-    i1: int            # one past the last sample
+    i0: int  # first sample
+    i1: int  # one past the last sample
     x_start: float
     x_end: float
 
@@ -84,11 +85,11 @@ def segment_run(x: np.ndarray, rho: np.ndarray) -> list[Segment]:
     out1 = np.flatnonzero(np.abs(dev1) > tol)
     if out0.size == 0 or out1.size == 0:
         return []
-    start, end = int(out0[0]), int(out1[-1]) + 1          # contact phases are [start, end)
+    start, end = int(out0[0]), int(out1[-1]) + 1  # contact phases are [start, end)
     if end <= start + 2:
         return []
     seg = dev0[start:end]
-    sign = 1.0 if seg.max() >= -seg.min() else -1.0       # a bump deflects more, a dip less
+    sign = 1.0 if seg.max() >= -seg.min() else -1.0  # a bump deflects more, a dip less
     y = sign * seg
     ext = _extrema(y, EXTREMUM_DEADBAND * swing)
     if not ext:
@@ -96,7 +97,7 @@ def segment_run(x: np.ndarray, rho: np.ndarray) -> list[Segment]:
     cuts = [start]
     for (k0, i0), (_, i1) in zip(ext[:-1], ext[1:]):
         mid = 0.5 * (y[i0] + y[i1])
-        part = y[i0:i1 + 1]
+        part = y[i0 : i1 + 1]
         hit = np.flatnonzero(part <= mid) if k0 == "P" else np.flatnonzero(part >= mid)
         cuts.append(start + i0 + (int(hit[0]) if hit.size else (i1 - i0) // 2))
     cuts.append(end)
@@ -125,7 +126,7 @@ def segment_labels(segs: list[Segment], n: int) -> np.ndarray:
     """Per-sample phase name ('' where none)."""
     lab = np.full(n, "", dtype=object)
     for s in segs:
-        lab[s.i0:s.i1] = s.name
+        lab[s.i0 : s.i1] = s.name
     return lab
 
 
@@ -140,13 +141,14 @@ def order_key(name: str) -> tuple[int, int]:
 
 # ----------------------------------------------------------------------------- mirror split
 
+
 @dataclass(frozen=True)
 class ObstacleGeometry:
-    centre: float          # x_c [m]
-    x_start: float         # non-flat part of the profile [m]
+    centre: float  # x_c [m]
+    x_start: float  # non-flat part of the profile [m]
     x_end: float
-    height: float          # largest deviation from the flat level [m]
-    symmetric: bool        # the profile is mirror-symmetric about x_c
+    height: float  # largest deviation from the flat level [m]
+    symmetric: bool  # the profile is mirror-symmetric about x_c
 
 
 def obstacle_geometry(road: RoadProfile) -> ObstacleGeometry | None:

@@ -23,6 +23,7 @@ Signatures: one operator applied alike to the measured force and to each model's
 
 Uncertainties are the linear propagation of the noise (sigma, inflated) through these fits.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -36,10 +37,10 @@ MAD = 1.4826
 
 @dataclass(frozen=True)
 class Noise:
-    sigma: float          # [N] white-noise level
-    inflation: float      # variance factor for smooth projections (>= 1)
-    sigma_hf: float       # from differences
-    sigma_flat: float     # scatter on the flat road (nan when there is none)
+    sigma: float  # [N] white-noise level
+    inflation: float  # variance factor for smooth projections (>= 1)
+    sigma_hf: float  # from differences
+    sigma_flat: float  # scatter on the flat road (nan when there is none)
 
     @property
     def sigma_eff(self) -> float:
@@ -68,7 +69,7 @@ def _acf_sum(r: np.ndarray, max_lag: int = 60) -> float:
     return s
 
 
-FLAT_KEEP = 0.6          # outer share of the flat-road phases used for the noise check
+FLAT_KEEP = 0.6  # outer share of the flat-road phases used for the noise check
 
 
 def outer_flat(r: np.ndarray, segs: list[Segment], keep: float = FLAT_KEEP) -> list[np.ndarray]:
@@ -79,9 +80,9 @@ def outer_flat(r: np.ndarray, segs: list[Segment], keep: float = FLAT_KEEP) -> l
         n = s.i1 - s.i0
         k = int(round(keep * n))
         if s.name == "before" and k >= 20:
-            out.append(r[s.i0:s.i0 + k])
+            out.append(r[s.i0 : s.i0 + k])
         elif s.name == "after" and k >= 20:
-            out.append(r[s.i1 - k:s.i1])
+            out.append(r[s.i1 - k : s.i1])
     return out
 
 
@@ -92,7 +93,7 @@ def estimate_noise(residual: np.ndarray, segs: list[Segment]) -> Noise:
     flats = [_detrended(f) for f in outer_flat(r, segs)]
     if flats:
         cat = np.concatenate(flats)
-        sigma_flat = float(np.sqrt(np.mean(cat ** 2)))
+        sigma_flat = float(np.sqrt(np.mean(cat**2)))
         acf = sum(_acf_sum(f) * f.size for f in flats) / sum(f.size for f in flats)
         inflation = max(1.0, 1.0 + 2.0 * acf)
     else:
@@ -103,6 +104,7 @@ def estimate_noise(residual: np.ndarray, segs: list[Segment]) -> Noise:
 
 
 # ----------------------------------------------------------------------------- signatures
+
 
 @dataclass(frozen=True)
 class Value:
@@ -124,8 +126,9 @@ def _tau(t: np.ndarray) -> np.ndarray:
     return (t - mid) / half if half > 0 else np.zeros_like(t)
 
 
-def _flat_fit(f: np.ndarray, tau: np.ndarray, segs: dict[str, Segment], sigma: float
-              ) -> tuple[float, float | None, float | None]:
+def _flat_fit(
+    f: np.ndarray, tau: np.ndarray, segs: dict[str, Segment], sigma: float
+) -> tuple[float, float | None, float | None]:
     """(slope per unit tau, residual force, its std) from the flat phases."""
     b, a = segs.get("before"), segs.get("after")
     nb = b.i1 - b.i0 if b else 0
@@ -137,7 +140,7 @@ def _flat_fit(f: np.ndarray, tau: np.ndarray, segs: dict[str, Segment], sigma: f
         X[nb:, 1] = 1.0
         X[:, 2] = tau[idx]
         c, *_ = np.linalg.lstsq(X, f[idx], rcond=None)
-        cov = np.linalg.pinv(X.T @ X) * sigma ** 2
+        cov = np.linalg.pinv(X.T @ X) * sigma**2
         w = np.array([-1.0, 1.0, 0.0])
         return float(c[2]), float(c[1] - c[0]), float(np.sqrt(max(w @ cov @ w, 0.0)))
     one = b if nb >= 3 else (a if na >= 3 else None)
@@ -151,7 +154,7 @@ def _flat_fit(f: np.ndarray, tau: np.ndarray, segs: dict[str, Segment], sigma: f
 def _extremum(f: np.ndarray, seg: Segment, sigma: float, peak: bool) -> tuple[float, float]:
     n = seg.i1 - seg.i0
     h = int(np.clip(round(0.1 * n), 3, 25))
-    part = f[seg.i0:seg.i1]
+    part = f[seg.i0 : seg.i1]
     k = min(h, max(1, n // 4))
     sm = np.convolve(part, np.ones(2 * k + 1) / (2 * k + 1), mode="same") if n > 2 * k + 1 else part
     i = seg.i0 + int(np.argmax(sm) if peak else np.argmin(sm))
@@ -165,7 +168,7 @@ def _extremum(f: np.ndarray, seg: Segment, sigma: float, peak: bool) -> tuple[fl
         s0 = float(np.clip(-c[1] / (2.0 * c[2]), s[0], s[-1]))
     x0 = np.array([1.0, s0, s0 * s0])
     val = float(x0 @ c)
-    var = float(x0 @ np.linalg.pinv(X.T @ X) @ x0) * sigma ** 2
+    var = float(x0 @ np.linalg.pinv(X.T @ X) @ x0) * sigma**2
     return val, float(np.sqrt(max(var, 0.0)))
 
 

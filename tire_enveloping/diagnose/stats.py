@@ -13,6 +13,7 @@
   parameters** when an effect is added (:func:`param_shift`: an unmodelled effect biases
   them, Brynjarsdottir and O'Hagan 2014).
 """
+
 from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
@@ -22,7 +23,7 @@ import numpy as np
 N_BOOT = 2000
 FDR_Q = 0.05
 LB_LAGS = (10, 20)
-BOUND_TOL = 1e-3          # a coordinate within this share of its span from a bound is "at" it
+BOUND_TOL = 1e-3  # a coordinate within this share of its span from a bound is "at" it
 
 
 def block_bootstrap_p(blocks: Sequence[float], *, n_boot: int = N_BOOT, seed: int = 0) -> float:
@@ -69,18 +70,24 @@ def ljung_box(residual: np.ndarray, lags: Sequence[int] = LB_LAGS) -> dict[str, 
     return {"lags": use, "q": q, "p": p, "white": bool(min(p.values()) >= 0.05)}
 
 
-def at_bounds(names: Sequence[str], u: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-              values: Mapping[str, float], log: Sequence[bool]) -> list[dict[str, Any]]:
+def at_bounds(
+    names: Sequence[str],
+    u: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    values: Mapping[str, float],
+    log: Sequence[bool],
+) -> list[dict[str, Any]]:
     """Coordinates within BOUND_TOL of their span from a bound, named by their YAML key."""
     out = []
-    for n, ui, l, h, lg in zip(names, np.asarray(u, dtype=float), lo, hi, log):
-        span = h - l
+    for n, ui, lo_i, h, lg in zip(names, np.asarray(u, dtype=float), lo, hi, log):
+        span = h - lo_i
         if not span > 0:
             continue
-        side = "lower" if ui - l <= BOUND_TOL * span else ("upper" if h - ui <= BOUND_TOL * span else None)
+        side = "lower" if ui - lo_i <= BOUND_TOL * span else ("upper" if h - ui <= BOUND_TOL * span else None)
         if side is None:
             continue
-        bound = 10.0 ** (l if side == "lower" else h) if lg else (l if side == "lower" else h)
+        bound = 10.0 ** (lo_i if side == "lower" else h) if lg else (lo_i if side == "lower" else h)
         out.append({"param": n, "bound": side, "value": float(values.get(n, bound)), "bound_value": float(bound)})
     return out
 
@@ -90,6 +97,10 @@ def param_shift(before: Mapping[str, float], after: Mapping[str, float]) -> dict
     out = {}
     for k, b in before.items():
         a = after.get(k, b)
-        out[k] = {"baseline": float(b), "extended": float(a), "shift": float(a - b),
-                  "shift_pct": float(100.0 * (a - b) / b) if b else None}
+        out[k] = {
+            "baseline": float(b),
+            "extended": float(a),
+            "shift": float(a - b),
+            "shift_pct": float(100.0 * (a - b) / b) if b else None,
+        }
     return out

@@ -23,6 +23,7 @@ A valley of the smoothed deflection (moving average over SMOOTH samples, counted
 floor scaled to the averaged noise) that the chosen deadband no longer counts is reported: it
 is present in the data and removed by the choice.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,20 +37,20 @@ from ..model.effects.softening import cycle_starts
 from .objective import Measurement
 
 DEADBAND_SIGMAS = 8.0
-NOISE_FLOOR = 1e-7        # [m] below this the poses count as noiseless
-QUANTUM = 1e-7            # [m] the floor is rounded up to this
-SMOOTH = 9                # samples of the moving average that finds the valleys present in the data
+NOISE_FLOOR = 1e-7  # [m] below this the poses count as noiseless
+QUANTUM = 1e-7  # [m] the floor is rounded up to this
+SMOOTH = 9  # samples of the moving average that finds the valleys present in the data
 
 
 @dataclass
 class DeadbandChoice:
-    value: float                                   # [m] the chosen deadband
-    floor: float                                   # [m] from the pose noise
-    sigma: dict[str, float]                        # per run: deflection noise [m]
+    value: float  # [m] the chosen deadband
+    floor: float  # [m] from the pose noise
+    sigma: dict[str, float]  # per run: deflection noise [m]
     candidates: list[float] = field(default_factory=list)
-    errors: dict[float, float] = field(default_factory=dict)   # candidate -> fit error [%] (when decided)
+    errors: dict[float, float] = field(default_factory=dict)  # candidate -> fit error [%] (when decided)
     how: str = ""
-    removed: dict[str, int] = field(default_factory=dict)      # per run: valleys the value removes
+    removed: dict[str, int] = field(default_factory=dict)  # per run: valleys the value removes
     warnings: list[str] = field(default_factory=list)
     _rhos: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
@@ -60,19 +61,30 @@ class DeadbandChoice:
 
     def describe(self) -> str:
         s = max(self.sigma.values(), default=0.0)
-        tried = "" if not self.errors else " (" + ", ".join(
-            f"{v * 1e6:.1f} um: eps {e:.3f} %" for v, e in sorted(self.errors.items())) + ")"
-        return (f"softening.deadband chosen from the data: {self.value * 1e6:.1f} um, {self.how}{tried}; "
-                f"pose noise floor {self.floor * 1e6:.1f} um (deflection noise up to {s * 1e6:.2f} um)")
+        tried = (
+            ""
+            if not self.errors
+            else " (" + ", ".join(f"{v * 1e6:.1f} um: eps {e:.3f} %" for v, e in sorted(self.errors.items())) + ")"
+        )
+        return (
+            f"softening.deadband chosen from the data: {self.value * 1e6:.1f} um, {self.how}{tried}; "
+            f"pose noise floor {self.floor * 1e6:.1f} um (deflection noise up to {s * 1e6:.2f} um)"
+        )
 
     def to_json(self) -> dict[str, object]:
-        return {"value_m": self.value, "floor_m": self.floor, "how": self.how,
-                "candidates_m": list(self.candidates),
-                "errors_pct": {f"{v:.3g}": e for v, e in sorted(self.errors.items())},
-                "rule": f"floor {DEADBAND_SIGMAS:g} x the deflection noise of the poses (1.4826 MAD of second "
-                        "differences / sqrt 6, 0 below 0.1 um); candidates the floor and the start YAML's value; "
-                        "the one with the lower fit error where they count different cycles",
-                "sigma_m": self.sigma, "valleys_removed": self.removed, "warnings": list(self.warnings)}
+        return {
+            "value_m": self.value,
+            "floor_m": self.floor,
+            "how": self.how,
+            "candidates_m": list(self.candidates),
+            "errors_pct": {f"{v:.3g}": e for v, e in sorted(self.errors.items())},
+            "rule": f"floor {DEADBAND_SIGMAS:g} x the deflection noise of the poses (1.4826 MAD of second "
+            "differences / sqrt 6, 0 below 0.1 um); candidates the floor and the start YAML's value; "
+            "the one with the lower fit error where they count different cycles",
+            "sigma_m": self.sigma,
+            "valleys_removed": self.removed,
+            "warnings": list(self.warnings),
+        }
 
     def choose(self, value: float, errors: dict[float, float] | None = None) -> None:
         """Settle on ``value`` (with the candidates' fit errors), and warn on valleys it removes."""
@@ -88,12 +100,14 @@ class DeadbandChoice:
         k = np.ones(SMOOTH) / SMOOTH
         for name, rho in self._rhos.items():
             smooth = np.convolve(rho, k, mode="valid")
-            present = cycle_starts(smooth, DEADBAND_SIGMAS * s / math.sqrt(SMOOTH)).size   # noise averaged down
+            present = cycle_starts(smooth, DEADBAND_SIGMAS * s / math.sqrt(SMOOTH)).size  # noise averaged down
             kept = cycle_starts(rho, value).size
             if present > kept:
                 self.removed[name] = present - kept
-                self.warnings.append(f"softening.deadband {value * 1e6:.1f} um removes {present - kept} valley(s) "
-                                     f"present in the data of run {name} (set --deadband to override)")
+                self.warnings.append(
+                    f"softening.deadband {value * 1e6:.1f} um removes {present - kept} valley(s) "
+                    f"present in the data of run {name} (set --deadband to override)"
+                )
 
 
 def deflection_noise(rho: np.ndarray) -> float:
@@ -118,8 +132,9 @@ def choose_deadband(runs: Sequence[Measurement], start: ModelParams) -> Deadband
     given = max(floor, float(start.softening.deadband))
     out = DeadbandChoice(given, floor, sig, _rhos=rhos)
     cands = sorted({floor, given})
-    if len(cands) > 1 and all(np.array_equal(cycle_starts(r, cands[0]), cycle_starts(r, cands[1]))
-                              for r in rhos.values()):
+    if len(cands) > 1 and all(
+        np.array_equal(cycle_starts(r, cands[0]), cycle_starts(r, cands[1])) for r in rhos.values()
+    ):
         out.how = "the start YAML's (the candidates count the same cycles)"
         out.choose(given)
     elif len(cands) == 1:

@@ -1,5 +1,6 @@
 """Identification (thesis ch. 5.2, with a global optimiser): stages of differential
 evolution (seeded, so reproducible) polished by a bounded least-squares fit."""
+
 from __future__ import annotations
 
 import time
@@ -20,13 +21,13 @@ from .stages import STAGES, Coordinate, read, writer
 class StageResult:
     name: str
     coordinates: dict[str, float]
-    error_before: dict[str, float]      # eq. 5.4 per run [%]
+    error_before: dict[str, float]  # eq. 5.4 per run [%]
     error_after: dict[str, float]
     pooled_before: float
     pooled_after: float
     nfev: int
     seconds: float
-    offsets: dict[str, float] = field(default_factory=dict)   # per-run offset nuisance [N] (--offset)
+    offsets: dict[str, float] = field(default_factory=dict)  # per-run offset nuisance [N] (--offset)
 
 
 @dataclass
@@ -36,7 +37,7 @@ class FitResult:
     params: ModelParams
     stages: list[StageResult] = field(default_factory=list)
     runs: list[str] = field(default_factory=list)
-    deadband: DeadbandChoice | None = None     # the data's choice (``deadband='auto'``)
+    deadband: DeadbandChoice | None = None  # the data's choice (``deadband='auto'``)
 
     @property
     def error_pct(self) -> dict[str, float]:
@@ -50,8 +51,10 @@ class FitResult:
         if any(s.offsets for s in self.stages):
             lines.append("  (errors with each run's offset nuisance; the tyre YAML does not carry the offsets)")
         for s in self.stages:
-            lines.append(f"  stage {s.name:<10} eps {s.pooled_before:6.3f} % -> {s.pooled_after:6.3f} %  "
-                         f"({s.nfev} simulations of all runs, {s.seconds:.1f} s)")
+            lines.append(
+                f"  stage {s.name:<10} eps {s.pooled_before:6.3f} % -> {s.pooled_after:6.3f} %  "
+                f"({s.nfev} simulations of all runs, {s.seconds:.1f} s)"
+            )
             for run in s.error_after:
                 off = f"   offset {s.offsets[run]:+8.1f} N" if run in s.offsets else ""
                 lines.append(f"    {run:<28} {s.error_before[run]:6.3f} % -> {s.error_after[run]:6.3f} %{off}")
@@ -59,14 +62,25 @@ class FitResult:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        return {"runs": self.runs,
-                "stages": [{"name": s.name, "coordinates": s.coordinates, "error_before_pct": s.error_before,
-                            "error_after_pct": s.error_after, "pooled_before_pct": s.pooled_before,
-                            "pooled_after_pct": s.pooled_after, "nfev": s.nfev, "seconds": s.seconds,
-                            "offsets_n": s.offsets}
-                           for s in self.stages],
-                "params": self.params.to_flat(),
-                "deadband": self.deadband.to_json() if self.deadband is not None else None}
+        return {
+            "runs": self.runs,
+            "stages": [
+                {
+                    "name": s.name,
+                    "coordinates": s.coordinates,
+                    "error_before_pct": s.error_before,
+                    "error_after_pct": s.error_after,
+                    "pooled_before_pct": s.pooled_before,
+                    "pooled_after_pct": s.pooled_after,
+                    "nfev": s.nfev,
+                    "seconds": s.seconds,
+                    "offsets_n": s.offsets,
+                }
+                for s in self.stages
+            ],
+            "params": self.params.to_flat(),
+            "deadband": self.deadband.to_json() if self.deadband is not None else None,
+        }
 
 
 @dataclass(frozen=True)
@@ -75,19 +89,20 @@ class FitOptions:
     seed: int = 0
     popsize: int = 12
     maxiter: int = 60
-    joint_maxiter: int = 25           # the joint stage starts from the staged result
-    workers: int = 2                  # processes evaluating a generation (1: in this process)
+    joint_maxiter: int = 25  # the joint stage starts from the staged result
+    workers: int = 2  # processes evaluating a generation (1: in this process)
     tol: float = 1e-3
     polish: bool = True
     softening_form: str = "nested"
-    progress: bool | None = None      # None: only when stderr is a terminal
-    offset: bool = False              # a per-run force offset nuisance (Objective's ``offset``)
-    deadband: str | float = "auto"    # softening.deadband: 'auto' (chosen by the data, deadband.py),
-                                      # 'keep' (the start YAML's) or a value [m]
+    progress: bool | None = None  # None: only when stderr is a terminal
+    offset: bool = False  # a per-run force offset nuisance (Objective's ``offset``)
+    deadband: str | float = "auto"  # softening.deadband: 'auto' (chosen by the data, deadband.py),
+    # 'keep' (the start YAML's) or a value [m]
 
 
-def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordinate], opts: FitOptions,
-              label: str) -> tuple[ModelParams, StageResult]:
+def fit_stage(
+    runs: list[Measurement], start: ModelParams, coords: list[Coordinate], opts: FitOptions, label: str
+) -> tuple[ModelParams, StageResult]:
     """One stage: DE over the coordinates' bounds from ``start``, then least squares."""
     t0 = time.monotonic()
     to_params = writer(start, coords)
@@ -97,23 +112,50 @@ def fit_stage(runs: list[Measurement], start: ModelParams, coords: list[Coordina
     lo = np.array([c.lo for c in coords], dtype=float)
     hi = np.array([c.hi for c in coords], dtype=float)
     maxiter = opts.maxiter if label != "joint" else opts.joint_maxiter
-    budget = Budget(de_maxiter=maxiter, de_popsize=opts.popsize, tol=opts.tol,
-                    ls_nfev=200 if opts.polish else 0, ls_xtol=1e-10, ls_ftol=1e-12, ls_gtol=1e-8)
+    budget = Budget(
+        de_maxiter=maxiter,
+        de_popsize=opts.popsize,
+        tol=opts.tol,
+        ls_nfev=200 if opts.polish else 0,
+        ls_xtol=1e-10,
+        ls_ftol=1e-12,
+        ls_gtol=1e-8,
+    )
     with Progress(maxiter, f"fit {label}", enabled=opts.progress) as bar:
+
         def cb(intermediate_result):
             bar.update(1, f"eps {intermediate_result.fun:.4f} %")
-        out = global_then_local(obj, obj.residuals, x0, lo, hi, budget, seed=opts.seed,
-                                workers=max(1, opts.workers), callback=cb,
-                                cost_of_ls=lambda ls: obj(ls.x))
+
+        out = global_then_local(
+            obj,
+            obj.residuals,
+            x0,
+            lo,
+            hi,
+            budget,
+            seed=opts.seed,
+            workers=max(1, opts.workers),
+            callback=cb,
+            cost_of_ls=lambda ls: obj(ls.x),
+        )
     nfev = out.de_nfev + out.ls_nfev * (len(coords) + 1)
     best = out.x
     params = to_params(best)
     after = obj.errors(best)
-    pooled_before = float(np.sqrt(sum(e * e * np.sum(r.m.fz ** 2) for e, r in zip(before.values(), obj.runs))
-                                  / obj.norm ** 2))
-    return params, StageResult(label, dict(zip((c.name for c in coords), map(float, best))), before, after,
-                               pooled_before, obj(best), nfev, time.monotonic() - t0,
-                               obj.offsets(best) if opts.offset else {})
+    pooled_before = float(
+        np.sqrt(sum(e * e * np.sum(r.m.fz**2) for e, r in zip(before.values(), obj.runs)) / obj.norm**2)
+    )
+    return params, StageResult(
+        label,
+        dict(zip((c.name for c in coords), map(float, best))),
+        before,
+        after,
+        pooled_before,
+        obj(best),
+        nfev,
+        time.monotonic() - t0,
+        obj.offsets(best) if opts.offset else {},
+    )
 
 
 def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = FitOptions()) -> FitResult:
@@ -139,13 +181,15 @@ def fit_tyre(runs: list[Measurement], start: ModelParams, opts: FitOptions = Fit
         if k < len(stages):
             # the deadband matters from here on: the remaining stages with each candidate, the
             # lower final error kept (the joint stage is where the cycle count shows)
-            tries = {v: _run_stages(runs, params.with_values(**{"softening.deadband": v}), stages[k:], opts)
-                     for v in choice.candidates}
+            tries = {
+                v: _run_stages(runs, params.with_values(**{"softening.deadband": v}), stages[k:], opts)
+                for v in choice.candidates
+            }
             best = min(tries, key=lambda v: tries[v][1][-1].pooled_after)
             choice.choose(best, {v: t[1][-1].pooled_after for v, t in tries.items()})
             params, done = tries[best]
             result.stages.extend(done)
-        else:                                           # no stage where the deadband matters
+        else:  # no stage where the deadband matters
             choice.how = "the start YAML's (no softening stage)"
             choice.choose(max(choice.candidates))
             params = params.with_values(**{"softening.deadband": choice.value})
@@ -161,8 +205,9 @@ def _symmetric(stage: str) -> bool:
     return stage == "cam" or stage in GeometryParams.CANDIDATES
 
 
-def _run_stages(runs: list[Measurement], params: ModelParams, stages: list[str], opts: FitOptions
-                ) -> tuple[ModelParams, list[StageResult]]:
+def _run_stages(
+    runs: list[Measurement], params: ModelParams, stages: list[str], opts: FitOptions
+) -> tuple[ModelParams, list[StageResult]]:
     out = []
     for stage in stages:
         symmetric = _symmetric(stage)
@@ -170,12 +215,18 @@ def _run_stages(runs: list[Measurement], params: ModelParams, stages: list[str],
             stage_start = params.with_values(**{"softening.enabled": False})
         else:
             stage_start = params.with_values(**{"softening.enabled": True})
-            if stage_start.softening.b == 0.0 or (stage_start.softening.form == "thesis"
-                                                   and stage_start.softening.d_kz <= 0.0):
+            if stage_start.softening.b == 0.0 or (
+                stage_start.softening.form == "thesis" and stage_start.softening.d_kz <= 0.0
+            ):
                 # softening never on before: start from a mild softening of the static stiffness
-                stage_start = stage_start.with_values(**{
-                    "softening.a": 1.0, "softening.b": 0.2, "softening.c": 1.0,
-                    "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0))})
+                stage_start = stage_start.with_values(
+                    **{
+                        "softening.a": 1.0,
+                        "softening.b": 0.2,
+                        "softening.c": 1.0,
+                        "softening.d_kz": stage_start.tire.vertical_stiffness / (1.0 - 0.2 * np.tanh(1.0)),
+                    }
+                )
         fitted, sr = fit_stage(runs, stage_start, STAGES[stage](stage_start), opts, stage)
         if symmetric:
             fitted = fitted.with_values(**{"softening.enabled": params.softening.enabled})

@@ -1,4 +1,5 @@
 """What a fit compares: measured runs, the model's force for them, eq. 5.4's error."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -36,7 +37,7 @@ class Measurement:
 
 def error_pct(f_model: np.ndarray, f_meas: np.ndarray) -> float:
     """Eq. 5.4: sqrt(sum (F_model - F_meas)^2 / sum F_meas^2) * 100 [%]."""
-    return float(np.sqrt(np.sum((f_model - f_meas) ** 2) / np.sum(f_meas ** 2)) * 100.0)
+    return float(np.sqrt(np.sum((f_model - f_meas) ** 2) / np.sum(f_meas**2)) * 100.0)
 
 
 @dataclass
@@ -57,8 +58,11 @@ class RunModel:
         unchanged (geometry's attenuation, a transform of the solved plane, is applied to the
         cached plane: an attenuation-only change costs no new solve)."""
         g = params.geometry
-        raw = params if not g.attenuates else dataclasses.replace(
-            params, geometry=dataclasses.replace(g, env_c1=1.0, env_c2=1.0))
+        raw = (
+            params
+            if not g.attenuates
+            else dataclasses.replace(params, geometry=dataclasses.replace(g, env_c1=1.0, env_c2=1.0))
+        )
         key = (raw.tire, raw.cam, raw.enveloping, raw.geometry)
         if self._plane is None or key != self._plane_key or params.enveloping.loop == "lowpass":
             self.model.set_params(raw)
@@ -83,7 +87,7 @@ class Objective:
         self.to_params = to_params
         self.offset = offset
         self.meas = np.concatenate([r.m.fz for r in self.runs])
-        self.norm = float(np.sqrt(np.sum(self.meas ** 2)))
+        self.norm = float(np.sqrt(np.sum(self.meas**2)))
         self.nfev = 0
 
     def __getstate__(self) -> dict:

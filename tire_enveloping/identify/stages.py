@@ -12,6 +12,7 @@ Stage ``joint``: all of them at once.
 Stages ``attenuation``, ``load_cam``, ``tread_smoothing``: the cam with one geometric extension
 (model/geometry.py), the one a diagnosis names under ``diagnosis.geometry``.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,7 +27,7 @@ from ..model.geometry import GeometryParams
 
 @dataclass(frozen=True)
 class Coordinate:
-    name: str          # 'cam.a_e', or a derived name ('softening.ratio', 'softening.k1')
+    name: str  # 'cam.a_e', or a derived name ('softening.ratio', 'softening.k1')
     lo: float
     hi: float
     unit: str = "-"
@@ -35,8 +36,12 @@ class Coordinate:
 def cam_coordinates(start: ModelParams) -> list[Coordinate]:
     """Bounds relative to R0, wide around the range seen in MF-Swift property files."""
     r0 = start.tire.unloaded_radius
-    return [Coordinate("cam.a_e", 0.8 * r0, 2.2 * r0, "m"), Coordinate("cam.b_e", 0.4 * r0, 1.4 * r0, "m"),
-            Coordinate("cam.c_e", 1.1, 4.0), Coordinate("cam.p_ls", 0.3, 1.2)]
+    return [
+        Coordinate("cam.a_e", 0.8 * r0, 2.2 * r0, "m"),
+        Coordinate("cam.b_e", 0.4 * r0, 1.4 * r0, "m"),
+        Coordinate("cam.c_e", 1.1, 4.0),
+        Coordinate("cam.p_ls", 0.3, 1.2),
+    ]
 
 
 def softening_coordinates(start: ModelParams) -> list[Coordinate]:
@@ -50,9 +55,11 @@ def softening_coordinates(start: ModelParams) -> list[Coordinate]:
 def geometry_coordinates(name: str) -> Callable[[ModelParams], list[Coordinate]]:
     """A geometric extension (model/geometry.py, ``GeometryParams.CANDIDATES``) with the cam:
     the stage a diagnosis' ``diagnosis.geometry`` names."""
+
     def coords(start: ModelParams) -> list[Coordinate]:
         fields = GeometryParams.CANDIDATES[name]
         return cam_coordinates(start) + [Coordinate(f"geometry.{f}", lo, hi) for f, (lo, hi) in fields.items()]
+
     return coords
 
 
@@ -67,8 +74,7 @@ STAGES: dict[str, Callable[[ModelParams], list[Coordinate]]] = {
 def read(params: ModelParams, coords: list[Coordinate]) -> np.ndarray:
     """The coordinate vector of a parameter set (clipped into the bounds)."""
     sp = params.softening
-    derived = {"softening.ratio": sp.b / sp.a if sp.a > 0 else 0.0,
-               "softening.k1": sp.s(1.0) * sp.d_kz}
+    derived = {"softening.ratio": sp.b / sp.a if sp.a > 0 else 0.0, "softening.k1": sp.s(1.0) * sp.d_kz}
     flat = params.to_flat()
     v = np.array([derived[c.name] if c.name in derived else flat[c.name] for c in coords], dtype=float)
     return np.clip(v, [c.lo for c in coords], [c.hi for c in coords])

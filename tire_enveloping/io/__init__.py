@@ -11,6 +11,7 @@ through the ``mcap`` package's record classes, payloads vectorised), :mod:`.writ
 :func:`write_run`, the pairing policy); :mod:`.crg` for OpenCRG roads (read) and
 :mod:`.crg_write` (test roads, written). Nothing here imports ROS.
 """
+
 from .columns import pack_cdr
 from .crg import CrgSurface, load_crg
 from .crg_write import write_banked_crg, write_crg, write_profile_crg
@@ -48,11 +49,43 @@ from .runs import (
 from .writer import BagWriter
 
 __all__ = [
-    'CONTACT_FORCE', 'EFFECTIVE_ROAD_PLANE', 'EFFECTIVE_ROAD_PLANE_TYPE', 'ENVELOPING_STATE',
-    'ENVELOPING_STATE_TYPE', 'MEASURED_FORCE', 'PAIRING_TOLERANCE_NS', 'POSE_STAMPED', 'ROAD_PROFILE',
-    'ROAD_PROFILE_TYPE', 'ROAD_SURFACE', 'ROAD_SURFACE_TYPE', 'VERTICAL_FORCE', 'WHEEL_CENTER',
-    'WRENCH_STAMPED', 'Bag', 'BagError', 'BagWarning', 'BagWriter', 'CrgError', 'CrgSurface',
-    'ProfileSample', 'Run', 'SurfaceSample', 'TopicInfo', 'load_crg', 'message_definitions', 'open_bag', 'pack_cdr',
-    'pose_columns', 'profile_message', 'read_run', 'seconds_to_ns', 'surface_message', 'typestore', 'write_banked_crg',
-    'write_crg', 'write_profile_crg', 'write_run',
+    'CONTACT_FORCE',
+    'EFFECTIVE_ROAD_PLANE',
+    'EFFECTIVE_ROAD_PLANE_TYPE',
+    'ENVELOPING_STATE',
+    'ENVELOPING_STATE_TYPE',
+    'MEASURED_FORCE',
+    'PAIRING_TOLERANCE_NS',
+    'POSE_STAMPED',
+    'ROAD_PROFILE',
+    'ROAD_PROFILE_TYPE',
+    'ROAD_SURFACE',
+    'ROAD_SURFACE_TYPE',
+    'VERTICAL_FORCE',
+    'WHEEL_CENTER',
+    'WRENCH_STAMPED',
+    'Bag',
+    'BagError',
+    'BagWarning',
+    'BagWriter',
+    'CrgError',
+    'CrgSurface',
+    'ProfileSample',
+    'Run',
+    'SurfaceSample',
+    'TopicInfo',
+    'load_crg',
+    'message_definitions',
+    'open_bag',
+    'pack_cdr',
+    'pose_columns',
+    'profile_message',
+    'read_run',
+    'seconds_to_ns',
+    'surface_message',
+    'typestore',
+    'write_banked_crg',
+    'write_crg',
+    'write_profile_crg',
+    'write_run',
 ]

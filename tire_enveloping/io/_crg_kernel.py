@@ -10,6 +10,7 @@ sections) and whether its long sections are numbered or positioned (two differen
 that range, and a positioned axis snaps points within 1e-8 m of its border. The packed road
 is then compared with ``uv_height`` on a probe set; a difference is logged.
 """
+
 from __future__ import annotations
 
 import logging
@@ -31,8 +32,8 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 Spec = tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]
 
-_DEFAULT_CLOSE, _DEFAULT_FAR = 0.3, 2.2     # crgContactPointSetDefaultOptions: the history radii [m]
-_PROBE_TOL = 1e-9                          # [m] the packed road vs uv_height at load
+_DEFAULT_CLOSE, _DEFAULT_FAR = 0.3, 2.2  # crgContactPointSetDefaultOptions: the history radii [m]
+_PROBE_TOL = 1e-9  # [m] the packed road vs uv_height at load
 _log = logging.getLogger(__name__)
 
 
@@ -99,8 +100,20 @@ def _geometry(px: FloatArray, py: FloatArray) -> tuple[dict[str, FloatArray], di
     ax, ay = px[i + 1] - px[i0], py[i + 1] - py[i0]
     bx, by = px[i3] - px[i], py[i3] - py[i]
     nodes = {'px': px, 'py': py, 'tx': tx, 'ty': ty, 'pt': px * tx + py * ty}
-    cells = {'ex': ex, 'ey': ey, 'ce': ex * py[:-1] - ey * px[:-1], 'cx': cx, 'cy': cy, 'clen': clen,
-             'ax': ax, 'ay': ay, 'da': ax * cx + ay * cy, 'bx': bx, 'by': by, 'db': bx * cx + by * cy}
+    cells = {
+        'ex': ex,
+        'ey': ey,
+        'ce': ex * py[:-1] - ey * px[:-1],
+        'cx': cx,
+        'cy': cy,
+        'clen': clen,
+        'ax': ax,
+        'ay': ay,
+        'da': ax * cx + ay * cy,
+        'bx': bx,
+        'by': by,
+        'db': bx * cx + by * cy,
+    }
     return nodes, cells
 
 
@@ -148,7 +161,7 @@ def _v_axis(road: CrgSurface, z: FloatArray) -> tuple[bool, float, float]:
             if abs(step) > 1e9:
                 return far
             far = c + step
-        lo, hi = c, far                          # lo inside, hi outside
+        lo, hi = c, far  # lo inside, hi outside
         while True:
             mid = 0.5 * (lo + hi)
             if mid == lo or mid == hi:
@@ -184,8 +197,10 @@ def pack(road: CrgSurface) -> Spec:
     positioned, vi_first, vi_last = _v_axis(road, z2)
     vi_inc = float(road._ds.increments()[1])
     oi, od = road._opts_int, road._opts_dbl
-    mode = {k: (K.UNSET if oi[o] is None else int(oi[o])) for k, o in
-            (('u', pycrg.CP_OPTION_BORDER_MODE_U), ('v', pycrg.CP_OPTION_BORDER_MODE_V))}
+    mode = {
+        k: (K.UNSET if oi[o] is None else int(oi[o]))
+        for k, o in (('u', pycrg.CP_OPTION_BORDER_MODE_U), ('v', pycrg.CP_OPTION_BORDER_MODE_V))
+    }
     sb, se = od[pycrg.CP_OPTION_SMOOTH_U_BEGIN], od[pycrg.CP_OPTION_SMOOTH_U_END]
     _ok, closed, uc_min, uc_max = road._ds.closed_track_data()
     fp = np.zeros(K.N_FP)
@@ -219,15 +234,17 @@ def pack(road: CrgSurface) -> Spec:
     for slot in (K.G_KEYS, K.G_STARTS, K.G_MEMBERS):
         gh[slot] += at_i
     gh[K.G_MXY] = at_f
-    head[K.I_G1:K.I_G1 + K.GRID_INTS] = gh
+    head[K.I_G1 : K.I_G1 + K.GRID_INTS] = gh
     ints.append(gi)
     floats.append(gf)
     ip = np.concatenate(ints).astype(np.int64)
     vb = np.ascontiguousarray(np.concatenate(floats), dtype=np.float64)
     node, cell = _geometry(px, py)
     node['ref_z'], node['bank'] = np.asarray(g.ref_z, float), np.asarray(g.bank, float)
-    va = np.ascontiguousarray(np.concatenate([*(node[k] for k in K.NODE_ARRAYS), *(cell[k] for k in K.CELL_ARRAYS),
-                                              road.v_nodes]), dtype=np.float64)
+    va = np.ascontiguousarray(
+        np.concatenate([*(node[k] for k in K.NODE_ARRAYS), *(cell[k] for k in K.CELL_ARRAYS), road.v_nodes]),
+        dtype=np.float64,
+    )
     for arr in (fp, ip, va, vb, z2):
         arr.flags.writeable = False
     spec: Spec = (KIND_CRG, fp, ip, va, vb, z2)
@@ -257,5 +274,10 @@ def _check(road: CrgSurface, spec: Spec) -> None:
     err = np.abs(ours - ref)[~np.isnan(ref) & ~np.isnan(ours)]
     worst = float(err.max()) if err.size else 0.0
     if not same_nan or worst > _PROBE_TOL:
-        _log.warning('%s: the compiled OpenCRG evaluation departs from the C API here (max |dz| %.3g m, NaN '
-                     'pattern %s); the 3D tick uses it', road.path, worst, 'equal' if same_nan else 'differs')
+        _log.warning(
+            '%s: the compiled OpenCRG evaluation departs from the C API here (max |dz| %.3g m, NaN '
+            'pattern %s); the 3D tick uses it',
+            road.path,
+            worst,
+            'equal' if same_nan else 'differs',
+        )

@@ -8,6 +8,7 @@ classes), :mod:`.writer` (:class:`BagWriter`, atomic or streaming), :mod:`.reade
 (:func:`open_bag`, :class:`Bag`), :mod:`.runs` (:class:`Run`, :func:`read_run`,
 :func:`write_run`).
 """
+
 from __future__ import annotations
 
 from . import *  # noqa: F403 - the package's public names

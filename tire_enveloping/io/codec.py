@@ -44,6 +44,7 @@ key builds its entry once (each cache is emptied past ``_CACHE_LIMIT`` keys, so 
 frame ids cannot grow memory). Values are not range-checked beyond ``struct``: sec must fit
 int32 and nanosec uint32 (``struct.error`` otherwise); floats may be NaN or inf.
 """
+
 from __future__ import annotations
 
 import struct
@@ -53,17 +54,34 @@ from typing import Any, Callable, NamedTuple
 import numpy as np
 
 __all__ = [
-    "ENCAPSULATION", "CodecError",
-    "encode_wrench_stamped", "encode_vertical_force", "encode_contact_force",
-    "encode_enveloping_state", "encode_effective_road_plane", "encode_pose_stamped",
-    "encode_road_surface", "encode_road_profile",
-    "decode_stamp", "decode_pose_stamped", "decode_wrench_stamped", "decode_enveloping_state",
-    "decode_effective_road_plane", "decode_road_surface", "decode_road_profile",
-    "RoadSurfaceData", "RoadProfileData",
-    "PRIMITIVES", "Layout", "layout", "layout_of_message", "template", "pack",
+    "ENCAPSULATION",
+    "CodecError",
+    "encode_wrench_stamped",
+    "encode_vertical_force",
+    "encode_contact_force",
+    "encode_enveloping_state",
+    "encode_effective_road_plane",
+    "encode_pose_stamped",
+    "encode_road_surface",
+    "encode_road_profile",
+    "decode_stamp",
+    "decode_pose_stamped",
+    "decode_wrench_stamped",
+    "decode_enveloping_state",
+    "decode_effective_road_plane",
+    "decode_road_surface",
+    "decode_road_profile",
+    "RoadSurfaceData",
+    "RoadProfileData",
+    "PRIMITIVES",
+    "Layout",
+    "layout",
+    "layout_of_message",
+    "template",
+    "pack",
 ]
 
-ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR_LE (XCDR1), options 0
+ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR_LE (XCDR1), options 0
 _CACHE_LIMIT = 256
 
 
@@ -84,8 +102,9 @@ def _header_blob(frame_id: str, align: int = 8) -> bytes:
     return struct.pack("<I", n) + raw + b"\x00" * (1 + pad)
 
 
-def _float_packer(n_floats: int) -> tuple[dict[str, tuple[Callable[..., bytes], bytes]],
-                                          Callable[[str], tuple[Callable[..., bytes], bytes]]]:
+def _float_packer(
+    n_floats: int,
+) -> tuple[dict[str, tuple[Callable[..., bytes], bytes]], Callable[[str], tuple[Callable[..., bytes], bytes]]]:
     """A frame_id cache and its builder, for a Header followed by ``n_floats`` float64."""
     cache: dict[str, tuple[Callable[..., bytes], bytes]] = {}
 
@@ -117,13 +136,20 @@ def _plane_build(frame_id: str, rows: int) -> tuple[Callable[..., bytes], bytes]
     return entry
 
 
-def encode_wrench_stamped(sec: int, nanosec: int, frame_id: str,
-                          force_x: float, force_y: float, force_z: float,
-                          torque_x: float, torque_y: float, torque_z: float) -> bytes:
+def encode_wrench_stamped(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    force_x: float,
+    force_y: float,
+    force_z: float,
+    torque_x: float,
+    torque_y: float,
+    torque_z: float,
+) -> bytes:
     """geometry_msgs/WrenchStamped (header, force x y z [N], torque x y z [N m])."""
     entry = _WRENCH.get(frame_id) or _wrench_build(frame_id)
-    return entry[0](ENCAPSULATION, sec, nanosec, entry[1],
-                    force_x, force_y, force_z, torque_x, torque_y, torque_z)
+    return entry[0](ENCAPSULATION, sec, nanosec, entry[1], force_x, force_y, force_z, torque_x, torque_y, torque_z)
 
 
 def encode_vertical_force(sec: int, nanosec: int, frame_id: str, fz: float) -> bytes:
@@ -132,39 +158,93 @@ def encode_vertical_force(sec: int, nanosec: int, frame_id: str, fz: float) -> b
     return entry[0](ENCAPSULATION, sec, nanosec, entry[1], 0.0, 0.0, fz, 0.0, 0.0, 0.0)
 
 
-def encode_contact_force(sec: int, nanosec: int, frame_id: str,
-                         force_x: float, force_y: float, force_z: float) -> bytes:
+def encode_contact_force(
+    sec: int, nanosec: int, frame_id: str, force_x: float, force_y: float, force_z: float
+) -> bytes:
     """The node's ``contact_force``: WrenchStamped with the force vector [N], torque 0."""
     entry = _WRENCH.get(frame_id) or _wrench_build(frame_id)
     return entry[0](ENCAPSULATION, sec, nanosec, entry[1], force_x, force_y, force_z, 0.0, 0.0, 0.0)
 
 
-def encode_enveloping_state(sec: int, nanosec: int, frame_id: str, fz: float, fz_symmetric: float,
-                            stiffness: float, cycle_count: float, stiffness_scale: float) -> bytes:
+def encode_enveloping_state(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    fz: float,
+    fz_symmetric: float,
+    stiffness: float,
+    cycle_count: float,
+    stiffness_scale: float,
+) -> bytes:
     """tire_enveloping_msgs/EnvelopingState (header + 5 float64, names.STATE_FIELDS order)."""
     entry = _STATE.get(frame_id) or _state_build(frame_id)
-    return entry[0](ENCAPSULATION, sec, nanosec, entry[1],
-                    fz, fz_symmetric, stiffness, cycle_count, stiffness_scale)
+    return entry[0](ENCAPSULATION, sec, nanosec, entry[1], fz, fz_symmetric, stiffness, cycle_count, stiffness_scale)
 
 
-def encode_effective_road_plane(sec: int, nanosec: int, frame_id: str, x: float, height: float,
-                                slope: float, curvature: float, deflection: float,
-                                contact_half_length: float, tandem_base: float,
-                                front_cam_z: float, rear_cam_z: float, y: float, heading: float,
-                                inclination: float, banking: float, normal_x: float,
-                                normal_y: float, normal_z: float,
-                                row_heights: Sequence[float]) -> bytes:
+def encode_effective_road_plane(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    x: float,
+    height: float,
+    slope: float,
+    curvature: float,
+    deflection: float,
+    contact_half_length: float,
+    tandem_base: float,
+    front_cam_z: float,
+    rear_cam_z: float,
+    y: float,
+    heading: float,
+    inclination: float,
+    banking: float,
+    normal_x: float,
+    normal_y: float,
+    normal_z: float,
+    row_heights: Sequence[float],
+) -> bytes:
     """tire_enveloping_msgs/EffectiveRoadPlane: header, the 16 scalars in names.PLANE_SCALAR_FIELDS
     order, then ``row_heights`` (any sequence of floats, right to left [m])."""
     rows = len(row_heights)
     entry = _PLANE.get((frame_id, rows)) or _plane_build(frame_id, rows)
-    return entry[0](ENCAPSULATION, sec, nanosec, entry[1], x, height, slope, curvature, deflection,
-                    contact_half_length, tandem_base, front_cam_z, rear_cam_z, y, heading,
-                    inclination, banking, normal_x, normal_y, normal_z, rows, *row_heights)
+    return entry[0](
+        ENCAPSULATION,
+        sec,
+        nanosec,
+        entry[1],
+        x,
+        height,
+        slope,
+        curvature,
+        deflection,
+        contact_half_length,
+        tandem_base,
+        front_cam_z,
+        rear_cam_z,
+        y,
+        heading,
+        inclination,
+        banking,
+        normal_x,
+        normal_y,
+        normal_z,
+        rows,
+        *row_heights,
+    )
 
 
-def encode_pose_stamped(sec: int, nanosec: int, frame_id: str, x: float, y: float, z: float,
-                        qx: float = 0.0, qy: float = 0.0, qz: float = 0.0, qw: float = 1.0) -> bytes:
+def encode_pose_stamped(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    x: float,
+    y: float,
+    z: float,
+    qx: float = 0.0,
+    qy: float = 0.0,
+    qz: float = 0.0,
+    qw: float = 1.0,
+) -> bytes:
     """geometry_msgs/PoseStamped (header, position x y z [m], orientation x y z w; the
     orientation defaults to the identity). The rigid-ring peer's ``wheel_center``."""
     entry = _POSE.get(frame_id) or _pose_build(frame_id)
@@ -181,9 +261,18 @@ def _f8_sequence(values: Any, pos: int) -> tuple[bytes, int]:
     return out, pos + pad8 + arr.nbytes
 
 
-def encode_road_surface(sec: int, nanosec: int, frame_id: str, origin_x: float, origin_y: float,
-                        resolution_x: float, resolution_y: float, size_x: int, size_y: int,
-                        z: Any) -> bytes:
+def encode_road_surface(
+    sec: int,
+    nanosec: int,
+    frame_id: str,
+    origin_x: float,
+    origin_y: float,
+    resolution_x: float,
+    resolution_y: float,
+    size_x: int,
+    size_y: int,
+    z: Any,
+) -> bytes:
     """tire_enveloping_msgs/RoadSurface (a height grid; ``z`` row-major, size_x * size_y values
     [m] expected but not checked here: bad grids must stay encodable for tests)."""
     blob = _header_blob(frame_id)
@@ -205,7 +294,7 @@ def encode_road_profile(sec: int, nanosec: int, frame_id: str, x: Any, z: Any) -
 # =============================================================================================
 # One message: decoders
 # =============================================================================================
-_HEAD = {1: struct.Struct("<iII"), 0: struct.Struct(">iII")}    # sec, nanosec, n  (body 0..12)
+_HEAD = {1: struct.Struct("<iII"), 0: struct.Struct(">iII")}  # sec, nanosec, n  (body 0..12)
 _U32 = {1: struct.Struct("<I"), 0: struct.Struct(">I")}
 _FLOATS = {(e, k): struct.Struct(("<" if e else ">") + f"{k}d") for e in (0, 1) for k in (4, 5, 6, 7, 16)}
 
@@ -215,8 +304,10 @@ def _header(data: bytes, what: str) -> tuple[int, int, int, str, int]:
     if len(data) < 16 or data[0] or data[1] > 1:
         if len(data) < 16:
             raise CodecError(f"{what}: truncated CDR ({len(data)} bytes)")
-        raise CodecError(f"{what}: unsupported CDR encapsulation {bytes(data[:4]).hex(' ')} "
-                         "(want 00 01 = XCDR1 little endian, or 00 00)")
+        raise CodecError(
+            f"{what}: unsupported CDR encapsulation {bytes(data[:4]).hex(' ')} "
+            "(want 00 01 = XCDR1 little endian, or 00 00)"
+        )
     le = data[1]
     sec, nanosec, n = _HEAD[le].unpack_from(data, 4)
     if n == 0:
@@ -224,7 +315,7 @@ def _header(data: bytes, what: str) -> tuple[int, int, int, str, int]:
     if 16 + n > len(data):
         raise CodecError(f"{what}: truncated CDR ({len(data)} bytes, frame_id of {n} bytes)")
     try:
-        frame_id = bytes(data[16:15 + n]).decode("utf-8")
+        frame_id = bytes(data[16 : 15 + n]).decode("utf-8")
     except UnicodeDecodeError as e:
         raise CodecError(f"{what}: frame_id is not UTF-8 ({e})") from None
     return le, sec, nanosec, frame_id, 12 + n
@@ -259,8 +350,7 @@ def decode_stamp(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def decode_pose_stamped(data: bytes) -> tuple[int, int, str, float, float, float,
-                                              float, float, float, float]:
+def decode_pose_stamped(data: bytes) -> tuple[int, int, str, float, float, float, float, float, float, float]:
     """geometry_msgs/PoseStamped bytes (as a ``raw=True`` subscription delivers them) ->
     ``(sec, nanosec, frame_id, x, y, z, qx, qy, qz, qw)``.
 
@@ -273,8 +363,7 @@ def decode_pose_stamped(data: bytes) -> tuple[int, int, str, float, float, float
     return (sec, nanosec, frame_id) + _floats(data, le, body, 7, "PoseStamped")
 
 
-def decode_wrench_stamped(data: bytes) -> tuple[int, int, str, float, float, float,
-                                                float, float, float]:
+def decode_wrench_stamped(data: bytes) -> tuple[int, int, str, float, float, float, float, float, float]:
     """geometry_msgs/WrenchStamped -> ``(sec, nanosec, frame_id, fx, fy, fz, tx, ty, tz)``."""
     le, sec, nanosec, frame_id, body = _header(data, "WrenchStamped")
     return (sec, nanosec, frame_id) + _floats(data, le, body, 6, "WrenchStamped")
@@ -348,9 +437,18 @@ def decode_road_profile(data: bytes) -> RoadProfileData:
 # Many messages: layouts and column packing (bags)
 # =============================================================================================
 PRIMITIVES = {  # ROS type -> (numpy dtype, size == alignment in CDR)
-    "bool": ("u1", 1), "byte": ("u1", 1), "char": ("u1", 1), "int8": ("i1", 1),
-    "uint8": ("u1", 1), "int16": ("<i2", 2), "uint16": ("<u2", 2), "int32": ("<i4", 4),
-    "uint32": ("<u4", 4), "int64": ("<i8", 8), "uint64": ("<u8", 8), "float32": ("<f4", 4),
+    "bool": ("u1", 1),
+    "byte": ("u1", 1),
+    "char": ("u1", 1),
+    "int8": ("i1", 1),
+    "uint8": ("u1", 1),
+    "int16": ("<i2", 2),
+    "uint16": ("<u2", 2),
+    "int32": ("<i4", 4),
+    "uint32": ("<u4", 4),
+    "int64": ("<i8", 8),
+    "uint64": ("<u8", 8),
+    "float32": ("<f4", 4),
     "float64": ("<f8", 8),
 }
 
@@ -450,13 +548,13 @@ def template(lay: Layout, strings: Mapping[str, bytes], defaults: Mapping[str, A
     out = bytearray(lay.size)
     out[:4] = ENCAPSULATION
     for path, (off, n) in lay.strings.items():
-        out[off:off + 4] = struct.pack("<I", n)
-        out[off + 4:off + 4 + n] = strings[path]
+        out[off : off + 4] = struct.pack("<I", n)
+        out[off + 4 : off + 4 + n] = strings[path]
     for _dtype, off, _data, count in lay.sequences.values():
-        out[off:off + 4] = struct.pack("<I", count)
+        out[off : off + 4] = struct.pack("<I", count)
     for path, value in (defaults or {}).items():
         dtype, off = lay.fields[path]
-        out[off:off + np.dtype(dtype).itemsize] = np.asarray(value, dtype=dtype).tobytes()
+        out[off : off + np.dtype(dtype).itemsize] = np.asarray(value, dtype=dtype).tobytes()
     return bytes(out)
 
 
@@ -479,10 +577,11 @@ def pack(lay: Layout, tmpl: bytes, n: int, columns: Mapping[str, Any]) -> np.nda
     spec = record_dtype(lay)
     if spec:
         names, formats, offsets = zip(*spec)
-        view = out.view(np.dtype({"names": list(names), "formats": list(formats),
-                                  "offsets": list(offsets), "itemsize": lay.size})).reshape(n)
+        view = out.view(
+            np.dtype({"names": list(names), "formats": list(formats), "offsets": list(offsets), "itemsize": lay.size})
+        ).reshape(n)
         for path, value in columns.items():
             if path in lay.sequences and not lay.sequences[path][3]:
-                continue            # an empty sequence: nothing to fill
+                continue  # an empty sequence: nothing to fill
             view[path] = value
     return out

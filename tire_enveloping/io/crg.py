@@ -22,6 +22,7 @@ inside a cell and u changes only across node lines: a section's breakpoints are 
 crossings, exact for straight reference lines and roads uniform across v; inside a cell the
 bilinear grid is quadratic along an oblique line and is sampled at the crossings only.
 """
+
 from __future__ import annotations
 
 import logging
@@ -43,11 +44,15 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 #: Border modes by name (the C API's dCrgBorderMode* values).
-BORDER_MODES = {'none': pycrg.BORDER_MODE_NONE, 'ex_zero': pycrg.BORDER_MODE_EX_ZERO,
-                'ex_keep': pycrg.BORDER_MODE_EX_KEEP, 'repeat': pycrg.BORDER_MODE_REPEAT,
-                'reflect': pycrg.BORDER_MODE_REFLECT}
+BORDER_MODES = {
+    'none': pycrg.BORDER_MODE_NONE,
+    'ex_zero': pycrg.BORDER_MODE_EX_ZERO,
+    'ex_keep': pycrg.BORDER_MODE_EX_KEEP,
+    'repeat': pycrg.BORDER_MODE_REPEAT,
+    'reflect': pycrg.BORDER_MODE_REFLECT,
+}
 _MODE_NAMES = {v: k for k, v in BORDER_MODES.items()}
-MAX_ABS_HEIGHT = 1000.0      # [m] a height beyond this after the modifiers is absurd
+MAX_ABS_HEIGHT = 1000.0  # [m] a height beyond this after the modifiers is absurd
 
 
 def _mode(value: str | int | None, what: str, path: Path) -> int | None:
@@ -61,26 +66,34 @@ def _mode(value: str | int | None, what: str, path: Path) -> int | None:
 
 
 def _reason(exc: pycrg.OpenCRGError) -> str:
-    fatal = [t.strip().rstrip('.') for lvl, t in getattr(exc, 'messages', ())
-             if lvl <= pycrg.MSG_LEVEL_FATAL and 'error loading <' not in t]
+    fatal = [
+        t.strip().rstrip('.')
+        for lvl, t in getattr(exc, 'messages', ())
+        if lvl <= pycrg.MSG_LEVEL_FATAL and 'error loading <' not in t
+    ]
     return '; '.join(fatal) or str(exc)
 
 
 def _referenced(path: Path, ref: str) -> Path | None:
     """Where the C API (working directory) or pycrg (referencing file's folder) finds ``ref``."""
-    if ref.startswith('$'):        # $VAR/rest: an environment variable, as the C API expands it
+    if ref.startswith('$'):  # $VAR/rest: an environment variable, as the C API expands it
         var, _, rest = ref[1:].partition('/')
         ref = os.environ.get(var, '') + ('/' + rest if rest else '')
     cand = Path(ref)
-    for p in ([cand] if cand.is_absolute() else [Path.cwd() / cand, path.parent / cand]):
+    for p in [cand] if cand.is_absolute() else [Path.cwd() / cand, path.parent / cand]:
         if p.is_file():
             return p
     return None
 
 
-def load_crg(path: str | os.PathLike[str], *, border_mode_u: str | int | None = None,
-             border_mode_v: str | int | None = None, border_offset_u: float | None = None,
-             border_offset_v: float | None = None) -> CrgSurface:
+def load_crg(
+    path: str | os.PathLike[str],
+    *,
+    border_mode_u: str | int | None = None,
+    border_mode_v: str | int | None = None,
+    border_offset_u: float | None = None,
+    border_offset_v: float | None = None,
+) -> CrgSurface:
     """Read an OpenCRG file and apply its modifiers.
 
     The keyword options override the file's ``$ROAD_CRG_OPTS`` (border modes by name:
@@ -104,11 +117,14 @@ def load_crg(path: str | os.PathLike[str], *, border_mode_u: str | int | None = 
     except (pycrg.OpenCRGError, OSError, ValueError, UnicodeError) as exc:
         raise CrgError(p, f'not a readable OpenCRG file ({exc})') from None
     if header.file_reference and _referenced(p, header.file_reference) is None:
-        raise CrgError(p, f'references {header.file_reference}, which does not exist (looked '
-                          f'in {p.parent} and in the working directory)')
+        raise CrgError(
+            p,
+            f'references {header.file_reference}, which does not exist (looked '
+            f'in {p.parent} and in the working directory)',
+        )
     quiet = logging.getLogger('pycrg')
     level = quiet.level
-    quiet.setLevel(logging.ERROR)          # the loader's notices are not the user's business
+    quiet.setLevel(logging.ERROR)  # the loader's notices are not the user's business
     try:
         ds = pycrg.DataSet.open(p, apply_modifiers=True)
     except pycrg.OpenCRGError as exc:
@@ -127,8 +143,14 @@ class CrgSurface:
     own coordinates (u along the reference line, v to its left [m]). Create with
     :func:`load_crg`; ``close()`` (or ``with``) releases the C API data set."""
 
-    def __init__(self, ds: pycrg.DataSet, path: Path, *, modes: tuple[int | None, int | None],
-                 offsets: tuple[float | None, float | None]) -> None:
+    def __init__(
+        self,
+        ds: pycrg.DataSet,
+        path: Path,
+        *,
+        modes: tuple[int | None, int | None],
+        offsets: tuple[float | None, float | None],
+    ) -> None:
         self.path = path
         self._ds = ds
         self._finalizer = weakref.finalize(self, ds.close)
@@ -139,13 +161,25 @@ class CrgSurface:
         for opt, off in zip((pycrg.CP_OPTION_BORDER_OFFSET_U, pycrg.CP_OPTION_BORDER_OFFSET_V), offsets):
             if off is not None:
                 cp.option_set_double(opt, float(off))
-        self._opts_int = {o: cp.option_get_int(o) for o in (pycrg.CP_OPTION_BORDER_MODE_U,
-                          pycrg.CP_OPTION_BORDER_MODE_V, pycrg.CP_OPTION_REF_LINE_CONTINUE,
-                          pycrg.CP_OPTION_CURV_MODE)}
-        self._opts_dbl = {o: cp.option_get_double(o) for o in (pycrg.CP_OPTION_BORDER_OFFSET_U,
-                          pycrg.CP_OPTION_BORDER_OFFSET_V, pycrg.CP_OPTION_SMOOTH_U_BEGIN,
-                          pycrg.CP_OPTION_SMOOTH_U_END)}
-        self._cp = cp                     # uv -> z has no history: one contact point serves
+        self._opts_int = {
+            o: cp.option_get_int(o)
+            for o in (
+                pycrg.CP_OPTION_BORDER_MODE_U,
+                pycrg.CP_OPTION_BORDER_MODE_V,
+                pycrg.CP_OPTION_REF_LINE_CONTINUE,
+                pycrg.CP_OPTION_CURV_MODE,
+            )
+        }
+        self._opts_dbl = {
+            o: cp.option_get_double(o)
+            for o in (
+                pycrg.CP_OPTION_BORDER_OFFSET_U,
+                pycrg.CP_OPTION_BORDER_OFFSET_V,
+                pycrg.CP_OPTION_SMOOTH_U_BEGIN,
+                pycrg.CP_OPTION_SMOOTH_U_END,
+            )
+        }
+        self._cp = cp  # uv -> z has no history: one contact point serves
         g = ds.grid()
         self.u_first, self.u_last = ds.u_range()
         self.v_first, self.v_last = ds.v_range()
@@ -156,7 +190,7 @@ class CrgSurface:
         self._v_uniform = bool(np.ptp(dvs) <= 1e-9 * float(np.mean(dvs)))
         self.closed = bool(ds.closed_track_data()[1])
         self.n = int(g.x.size)
-        self._heading = np.arctan2(np.diff(g.y), np.diff(g.x))     # of each reference segment
+        self._heading = np.arctan2(np.diff(g.y), np.diff(g.x))  # of each reference segment
         self._phi_first, self._phi_last = float(g.phi[0]), float(g.phi[-1])
         self._check_heights(g)
         self._spec = _crg_kernel.pack(self)
@@ -173,14 +207,17 @@ class CrgSurface:
         self.close()
 
     def __repr__(self) -> str:
-        return (f'CrgSurface({str(self.path)!r}, u {self.u_first:g}..{self.u_last:g} m, '
-                f'v {self.v_first:g}..{self.v_last:g} m, {self.n} x {self._vnodes.size} nodes, '
-                f'border {self.border_mode_u}/{self.border_mode_v})')
+        return (
+            f'CrgSurface({str(self.path)!r}, u {self.u_first:g}..{self.u_last:g} m, '
+            f'v {self.v_first:g}..{self.v_last:g} m, {self.n} x {self._vnodes.size} nodes, '
+            f'border {self.border_mode_u}/{self.border_mode_v})'
+        )
 
     def _check_heights(self, g: pycrg.CrgGrid) -> None:
         elev = g.elevation
-        off = (abs(self._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_U] or 0.0)
-               + abs(self._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0))
+        off = abs(self._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_U] or 0.0) + abs(
+            self._opts_dbl[pycrg.CP_OPTION_BORDER_OFFSET_V] or 0.0
+        )
         finite = np.isfinite(elev)
         if not finite.any():
             raise CrgError(self.path, 'has no finite height at all')
@@ -188,9 +225,12 @@ class CrgSurface:
         i, j = np.unravel_index(int(np.argmax(a)), a.shape)
         worst = float(a[i, j]) + off
         if worst > MAX_ABS_HEIGHT:
-            raise CrgError(self.path, f'|z| = {worst:.6g} m at u = {g.u[i]:g} m, v = {g.v[j]:g} m '
-                                      f'(after the modifiers{" and border offsets" if off else ""}) '
-                                      f'exceeds {MAX_ABS_HEIGHT:g} m')
+            raise CrgError(
+                self.path,
+                f'|z| = {worst:.6g} m at u = {g.u[i]:g} m, v = {g.v[j]:g} m '
+                f'(after the modifiers{" and border offsets" if off else ""}) '
+                f'exceeds {MAX_ABS_HEIGHT:g} m',
+            )
 
     # ------------------------------------------------------------------ the road's own data
     @property
@@ -265,8 +305,9 @@ class CrgSurface:
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         out = np.empty(x.shape, dtype=np.bool_)
         _, fp, ip, va, vb, _ = self._spec
-        _ks.crg_on_road(fp, ip, va, vb, np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(),
-                        out.reshape(-1))
+        _ks.crg_on_road(
+            fp, ip, va, vb, np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(), out.reshape(-1)
+        )
         return out
 
     def reference_line(self, u: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -281,8 +322,9 @@ class CrgSurface:
         return x, y, np.asarray(head, float)
 
     # ------------------------------------------------------------------ sections (compiled)
-    def section(self, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-                s_hi: float) -> tuple[FloatArray, FloatArray]:
+    def section(
+        self, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+    ) -> tuple[FloatArray, FloatArray]:
         """The road along the line (x0 + s hx, y0 + s hy), (hx, hy) a unit vector, s in
         [s_lo, s_hi] [m]: breakpoints s (strictly increasing, ends included) at every crossing
         of the road's cross sections (continued beyond the ends where u repeats) and long
@@ -303,7 +345,7 @@ class CrgSurface:
             k = int(_ks.crg_section(fp, ip, va, vb, z2, *line, s, z))
             if k <= m:
                 return s[:k].copy(), z[:k].copy()
-            m = k                          # it said how much room it needs
+            m = k  # it said how much room it needs
 
     def kernel_spec(self) -> _crg_kernel.Spec:
         """The road as the compiled 3D tick reads it (``model/kernels/crg_eval.py``'s layout,

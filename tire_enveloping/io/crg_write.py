@@ -10,6 +10,7 @@ The files carry an empty ``$ROAD_CRG_MODS`` block, so that a reader keeps the ro
 was written (OpenCRG's default modifiers would move its start to the origin), and single
 precision heights as every OpenCRG reader keeps them (about 1e-9 relative).
 """
+
 from __future__ import annotations
 
 import math
@@ -29,13 +30,23 @@ from .errors import CrgError
 __all__ = ['write_banked_crg', 'write_crg', 'write_profile_crg']
 
 
-def write_crg(path: str | os.PathLike[str], z: npt.ArrayLike, *, du: float, v: npt.ArrayLike,
-              u_start: float = 0.0, x0: float = 0.0, y0: float = 0.0,
-              heading: float | npt.ArrayLike = 0.0, z0: float = 0.0,
-              slope: float | npt.ArrayLike | None = None,
-              banking: float | npt.ArrayLike | None = None,
-              border_mode_u: str | None = None, border_mode_v: str | None = None,
-              comment: str | Iterable[str] = ()) -> Path:
+def write_crg(
+    path: str | os.PathLike[str],
+    z: npt.ArrayLike,
+    *,
+    du: float,
+    v: npt.ArrayLike,
+    u_start: float = 0.0,
+    x0: float = 0.0,
+    y0: float = 0.0,
+    heading: float | npt.ArrayLike = 0.0,
+    z0: float = 0.0,
+    slope: float | npt.ArrayLike | None = None,
+    banking: float | npt.ArrayLike | None = None,
+    border_mode_u: str | None = None,
+    border_mode_v: str | None = None,
+    comment: str | Iterable[str] = (),
+) -> Path:
     """Write the grid ``z[i, j]`` [m] (relative to the reference line) at u = u_start + i du,
     v = v[j] [m] as an ASCII OpenCRG file (LDFI).
 
@@ -57,8 +68,23 @@ def write_crg(path: str | os.PathLike[str], z: npt.ArrayLike, *, du: float, v: n
     fd, tmp = tempfile.mkstemp(prefix=f'.{p.name}.', suffix='.tmp', dir=p.parent if str(p.parent) else '.')
     os.close(fd)
     try:
-        pycrg.write(tmp, z, du, v, phi_arg, u0=u_start, x0=x0, y0=y0, z0=z0, slope=slope,
-                    banking=banking, fmt='LDFI', comment=comment, opts=opts or None, mods={})
+        pycrg.write(
+            tmp,
+            z,
+            du,
+            v,
+            phi_arg,
+            u0=u_start,
+            x0=x0,
+            y0=y0,
+            z0=z0,
+            slope=slope,
+            banking=banking,
+            fmt='LDFI',
+            comment=comment,
+            opts=opts or None,
+            mods={},
+        )
         os.replace(tmp, p)
     except (ValueError, pycrg.OpenCRGError) as exc:
         raise CrgError(p, f'cannot write this road: {exc}') from None
@@ -68,9 +94,17 @@ def write_crg(path: str | os.PathLike[str], z: npt.ArrayLike, *, du: float, v: n
     return p
 
 
-def write_profile_crg(path: str | os.PathLike[str], profile: RoadProfile, *, du: float,
-                      width: float = 4.0, heading: float = 0.0, x0: float = 0.0, y0: float = 0.0,
-                      n_v: int = 2) -> Path:
+def write_profile_crg(
+    path: str | os.PathLike[str],
+    profile: RoadProfile,
+    *,
+    du: float,
+    width: float = 4.0,
+    heading: float = 0.0,
+    x0: float = 0.0,
+    y0: float = 0.0,
+    n_v: int = 2,
+) -> Path:
     """The profile z(x) [m] as a road uniform across v: cross sections every ``du`` from
     x_min to x_max (each vertex must fall on one, so the CRG reproduces the profile exactly),
     ``n_v`` long sections over ``width`` [m]. Profile coordinate x = 0 lies at (x0, y0) [m]
@@ -85,8 +119,11 @@ def write_profile_crg(path: str | os.PathLike[str], profile: RoadProfile, *, du:
     off = np.abs(k - np.round(k))
     if off.max() > 1e-6:
         i = int(np.argmax(off))
-        raise CrgError(p, f'profile vertex x = {x[i]:.9g} m is not on a u node (x_min + k du, du = '
-                          f'{du:g} m): pick a du dividing the vertex spacing')
+        raise CrgError(
+            p,
+            f'profile vertex x = {x[i]:.9g} m is not on a u node (x_min + k du, du = '
+            f'{du:g} m): pick a du dividing the vertex spacing',
+        )
     nu = int(round(k[-1])) + 1
     u = x[0] + du * np.arange(nu)
     zu = np.interp(u, x, zp)
@@ -94,19 +131,48 @@ def write_profile_crg(path: str | os.PathLike[str], profile: RoadProfile, *, du:
         raise CrgError(p, f'width must be > 0 and n_v >= 2, got {width!r}, {n_v!r}')
     v = np.linspace(-0.5 * width, 0.5 * width, n_v)
     c, s = math.cos(heading), math.sin(heading)
-    return write_crg(p, np.repeat(zu[:, None], n_v, axis=1), du=du, v=v, u_start=float(x[0]),
-                     x0=x0 + x[0] * c, y0=y0 + x[0] * s, heading=heading,
-                     comment=[f'road uniform across v: a {x.size}-vertex profile, '
-                              f'x {x[0]:g}..{x[-1]:g} m, heading {math.degrees(heading):g} deg'])
+    return write_crg(
+        p,
+        np.repeat(zu[:, None], n_v, axis=1),
+        du=du,
+        v=v,
+        u_start=float(x[0]),
+        x0=x0 + x[0] * c,
+        y0=y0 + x[0] * s,
+        heading=heading,
+        comment=[
+            f'road uniform across v: a {x.size}-vertex profile, '
+            f'x {x[0]:g}..{x[-1]:g} m, heading {math.degrees(heading):g} deg'
+        ],
+    )
 
 
-def write_banked_crg(path: str | os.PathLike[str], bank: float, *, length: float = 20.0,
-                     width: float = 4.0, du: float = 0.5, n_v: int = 2, heading: float = 0.0,
-                     x0: float = 0.0, y0: float = 0.0, u_start: float = 0.0) -> Path:
+def write_banked_crg(
+    path: str | os.PathLike[str],
+    bank: float,
+    *,
+    length: float = 20.0,
+    width: float = 4.0,
+    du: float = 0.5,
+    n_v: int = 2,
+    heading: float = 0.0,
+    x0: float = 0.0,
+    y0: float = 0.0,
+    u_start: float = 0.0,
+) -> Path:
     """A plane banked by ``bank`` [rad] (rising to the left: z = v tan(bank)) on a straight
     reference line from (x0, y0) [m] at ``heading`` [rad], ``length`` x ``width`` [m]."""
     nu = int(round(length / du)) + 1
     v = np.linspace(-0.5 * width, 0.5 * width, n_v)
     z = np.repeat((v * math.tan(bank))[None, :], nu, axis=0)
-    return write_crg(path, z, du=du, v=v, u_start=u_start, x0=x0, y0=y0, heading=heading,
-                     comment=[f'plane banked by {math.degrees(bank):g} deg'])
+    return write_crg(
+        path,
+        z,
+        du=du,
+        v=v,
+        u_start=u_start,
+        x0=x0,
+        y0=y0,
+        heading=heading,
+        comment=[f'plane banked by {math.degrees(bank):g} deg'],
+    )

@@ -1,4 +1,5 @@
 """Exceptions and warnings of the bag reader and writer."""
+
 from __future__ import annotations
 
 from pathlib import Path

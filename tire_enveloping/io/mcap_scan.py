@@ -10,6 +10,7 @@ kept (``FileScan.damage``). Schema, Channel, Chunk and Footer records are parsed
 and parses every MessageIndex entry in Python (6.5 us each), hence this loop over opcodes and
 lengths.
 """
+
 from __future__ import annotations
 
 import struct
@@ -24,8 +25,7 @@ from mcap.records import Channel, Chunk, Footer, Schema
 
 from .mcap_sink import MAGIC, MSG_HEADER, ArrayMessageIndex
 
-__all__ = ["FileScan", "SchemaInfo", "ChannelInfo", "Segment", "scan_mcap", "gather", "gather_as",
-           "stride"]
+__all__ = ["FileScan", "SchemaInfo", "ChannelInfo", "Segment", "scan_mcap", "gather", "gather_as", "stride"]
 
 _U64 = struct.Struct("<Q")
 
@@ -43,8 +43,8 @@ class ChannelInfo(NamedTuple):
 
 
 class Segment(NamedTuple):
-    buf: np.ndarray          # uint8 view of a file or a decoded chunk
-    starts: np.ndarray       # int64 offsets of Message records in buf
+    buf: np.ndarray  # uint8 view of a file or a decoded chunk
+    starts: np.ndarray  # int64 offsets of Message records in buf
 
 
 class FileScan:
@@ -55,7 +55,7 @@ class FileScan:
         self.schemas: dict[int, SchemaInfo] = {}
         self.channels: dict[int, ChannelInfo] = {}
         self.segments: list[Segment] = []
-        self.damage: str | None = None       # why reading stopped early
+        self.damage: str | None = None  # why reading stopped early
         self.summary_missing = False
 
 
@@ -69,7 +69,7 @@ class _View:
     def read(self, n: int) -> bytes:
         if self.pos + n > self.end:
             raise EndOfFile()
-        out = bytes(self.buf[self.pos:self.pos + n])
+        out = bytes(self.buf[self.pos : self.pos + n])
         self.pos += n
         return out
 
@@ -132,9 +132,11 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
         return data
     if compression == "zstd":
         import zstandard
+
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
     if compression == "lz4":
         from lz4.frame import decompress
+
         return decompress(data)
     raise ValueError(f"unsupported chunk compression {compression!r}")
 
@@ -144,9 +146,11 @@ def _decompress_partial(compression: str, data: bytes) -> bytes:
     try:
         if compression == "zstd":
             import zstandard
+
             return zstandard.ZstdDecompressor().decompressobj().decompress(data)
         if compression == "lz4":
             from lz4.frame import LZ4FrameDecompressor
+
             return LZ4FrameDecompressor().decompress(data)
     except Exception:  # noqa: BLE001 - a damaged tail yields nothing, the caller warns
         return b""
@@ -163,7 +167,7 @@ class _OpenChunk:
 
     def finish(self, scan: FileScan) -> str | None:
         starts = None if self.bad_index else self._indexed_starts()
-        if starts is None:   # no (usable) index: walk the records
+        if starts is None:  # no (usable) index: walk the records
             found: list[int] = []
             reason = _walk(scan, self.raw, 0, len(self.raw), found)
             if reason:
@@ -187,9 +191,13 @@ class _OpenChunk:
         buf = np.frombuffer(self.raw, dtype=np.uint8)
         lens = gather_as(buf, offs + 1, "<u8").astype(np.int64)
         ends = offs + 9 + lens
-        ok = (bool(np.all(buf[offs] == Opcode.MESSAGE)) and bool(np.all(lens >= 22))
-              and bool(np.all(ends[:-1] == offs[1:])) and int(ends[-1]) == size
-              and bool(np.all(gather_as(buf, offs + 9, "<u2") == cids)))
+        ok = (
+            bool(np.all(buf[offs] == Opcode.MESSAGE))
+            and bool(np.all(lens >= 22))
+            and bool(np.all(ends[:-1] == offs[1:]))
+            and int(ends[-1]) == size
+            and bool(np.all(gather_as(buf, offs + 9, "<u2") == cids))
+        )
         return offs if ok else None
 
 
@@ -217,10 +225,10 @@ def _read_cut_chunk(scan: FileScan, data: bytes, pos: int) -> None:
     body = pos + 9
     try:
         (clen,) = struct.unpack_from("<I", data, body + 28)
-        compression = bytes(data[body + 32:body + 32 + clen]).decode("ascii")
+        compression = bytes(data[body + 32 : body + 32 + clen]).decode("ascii")
     except (struct.error, UnicodeDecodeError):
         return
-    avail = bytes(memoryview(data)[body + 32 + clen + 8:])
+    avail = bytes(memoryview(data)[body + 32 + clen + 8 :])
     raw = avail if compression == "" else _decompress_partial(compression, avail)
     starts: list[int] = []
     _walk(scan, raw, 0, len(raw), starts)
@@ -247,14 +255,15 @@ def scan_mcap(path: Any, data: bytes) -> FileScan:
         raise ValueError("is not an MCAP file (bad magic bytes)")
     end = len(data)
     pos = len(MAGIC)
-    loose: list[int] = []            # message records outside chunks
+    loose: list[int] = []  # message records outside chunks
     chunk: _OpenChunk | None = None
     reason: str | None = None
     unpack = _U64.unpack_from
     while True:
         if pos + 9 > end:
-            reason = (f"ends at byte {pos} without a data-end record" if pos == end
-                      else f"record header cut at byte {pos}")
+            reason = (
+                f"ends at byte {pos} without a data-end record" if pos == end else f"record header cut at byte {pos}"
+            )
             break
         op = data[pos]
         (ln,) = unpack(data, pos + 1)
@@ -270,7 +279,7 @@ def scan_mcap(path: Any, data: bytes) -> FileScan:
             try:
                 chunk.indexes.append(ArrayMessageIndex.read_body(data, pos + 9, nxt))
             except (struct.error, ValueError):
-                chunk.bad_index = True          # unusable: walk the chunk instead
+                chunk.bad_index = True  # unusable: walk the chunk instead
             pos = nxt
             continue
         if chunk is not None:
@@ -340,8 +349,9 @@ def gather(buf: np.ndarray, offsets: np.ndarray, nbytes: int, step: int | None =
     """(n, nbytes) uint8: buf[offsets[i]:offsets[i] + nbytes] for every i (clipped at the end)."""
     n = len(offsets)
     if step is not None and n and int(offsets[-1]) + nbytes <= len(buf) and offsets[0] >= 0:
-        return np.lib.stride_tricks.as_strided(buf[int(offsets[0]):], shape=(n, nbytes),
-                                               strides=(step, 1), writeable=False).copy()
+        return np.lib.stride_tricks.as_strided(
+            buf[int(offsets[0]) :], shape=(n, nbytes), strides=(step, 1), writeable=False
+        ).copy()
     m = len(buf) - nbytes + 1
     if m <= 0 or nbytes == 0:
         return np.zeros((n, nbytes), dtype=np.uint8)
@@ -359,5 +369,5 @@ def gather_as(buf: np.ndarray, offsets: np.ndarray, dtype: str, step: int | None
     m = len(buf) - dt.itemsize + 1
     if m <= 0:
         return np.zeros(n, dtype=dt)
-    every = np.ndarray((m,), dtype=dt, buffer=buf, strides=(1,))     # the value at each byte
+    every = np.ndarray((m,), dtype=dt, buffer=buf, strides=(1,))  # the value at each byte
     return every[np.clip(offsets, 0, m - 1)]

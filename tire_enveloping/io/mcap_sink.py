@@ -26,6 +26,7 @@ indexes, metadata indexes, summary offsets) and the chunk and summary CRCs, as m
 check them (``validate_crcs=True``); the data-section CRC is 0 (not computed), as mcap's own
 Writer leaves it by default.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -37,16 +38,28 @@ from typing import Any
 import numpy as np
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, McapRecord,
-                          MessageIndex, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    McapRecord,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
 
-__all__ = ["MAGIC", "MSG_HEADER", "COMPRESSIONS", "McapSink", "ArrayMessageIndex", "record_bytes",
-           "chunk_head"]
+__all__ = ["MAGIC", "MSG_HEADER", "COMPRESSIONS", "McapSink", "ArrayMessageIndex", "record_bytes", "chunk_head"]
 
 MAGIC = b"\x89MCAP0\r\n"
-MSG_HEADER = 31          # Message record: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8)
+MSG_HEADER = 31  # Message record: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8)
 COMPRESSIONS = ("none", "zstd", "lz4")
-_REC = struct.Struct("<BQHIQQ")      # the Message record header above
+_REC = struct.Struct("<BQHIQQ")  # the Message record header above
 
 
 def record_bytes(record: McapRecord) -> bytes:
@@ -94,9 +107,11 @@ def chunk_head(chunk: Chunk) -> bytes:
 def _compress(compression: str, raw: bytes) -> bytes:
     if compression == "zstd":
         import zstandard
+
         return zstandard.ZstdCompressor().compress(raw)
     if compression == "lz4":
         from lz4.frame import compress
+
         return compress(raw)
     return raw
 
@@ -109,8 +124,7 @@ class McapSink:
     bytes or on :meth:`flush_chunk`. Sequence numbers count per channel from 0.
     """
 
-    def __init__(self, fileobj: Any, *, chunk_size: int, compression: str, library: str,
-                 profile: str = "ros2") -> None:
+    def __init__(self, fileobj: Any, *, chunk_size: int, compression: str, library: str, profile: str = "ros2") -> None:
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be 'none', 'zstd' or 'lz4', not {compression!r}")
         self.f = fileobj
@@ -125,11 +139,11 @@ class McapSink:
         self.start_time = 2**64 - 1
         self.end_time = 0
         self.metadata: list[Metadata] = []
-        self._parts: list[Any] = []          # the open chunk's payload pieces
+        self._parts: list[Any] = []  # the open chunk's payload pieces
         self._size = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
-        self._buf = bytearray()              # buffered single messages (add_message)
-        self._pending: list[tuple[int, int, int]] = []   # (channel, log time, offset in _buf)
+        self._buf = bytearray()  # buffered single messages (add_message)
+        self._pending: list[tuple[int, int, int]] = []  # (channel, log time, offset in _buf)
         self._write(MAGIC + record_bytes(Header(profile=profile, library=library)))
 
     def _write(self, data: Any) -> None:
@@ -147,8 +161,7 @@ class McapSink:
 
     def add_channel(self, channel_id: int, schema_id: int, topic: str, metadata: Mapping[str, str]) -> None:
         self._hand_over()
-        rec = Channel(id=channel_id, topic=topic, message_encoding="cdr", metadata=dict(metadata),
-                      schema_id=schema_id)
+        rec = Channel(id=channel_id, topic=topic, message_encoding="cdr", metadata=dict(metadata), schema_id=schema_id)
         self.channels.append(rec)
         self.counts[channel_id] = 0
         self._write(record_bytes(rec))
@@ -221,8 +234,14 @@ class McapSink:
         t1 = max(int(v.max()) for v in logs_all)
         data = _compress(self.compression, raw)
         chunk_start = self.offset
-        chunk = Chunk(compression=self.compression, data=data, message_end_time=t1,
-                      message_start_time=t0, uncompressed_crc=zlib.crc32(raw), uncompressed_size=len(raw))
+        chunk = Chunk(
+            compression=self.compression,
+            data=data,
+            message_end_time=t1,
+            message_start_time=t0,
+            uncompressed_crc=zlib.crc32(raw),
+            uncompressed_size=len(raw),
+        )
         self._write(chunk_head(chunk))
         self._write(data)
         chunk_length = self.offset - chunk_start
@@ -234,13 +253,20 @@ class McapSink:
                 order = np.argsort(logs, kind="stable")
                 logs, offs = logs[order], offs[order]
             index_offsets[cid] = self.offset
-            self._write(record_bytes(ArrayMessageIndex(channel_id=cid,
-                                                        records=np.stack([logs, offs], axis=1))))
-        self.chunk_indexes.append(ChunkIndex(
-            chunk_length=chunk_length, chunk_start_offset=chunk_start, compression=self.compression,
-            compressed_size=len(data), message_end_time=t1,
-            message_index_length=self.offset - chunk_start - chunk_length,
-            message_index_offsets=index_offsets, message_start_time=t0, uncompressed_size=len(raw)))
+            self._write(record_bytes(ArrayMessageIndex(channel_id=cid, records=np.stack([logs, offs], axis=1))))
+        self.chunk_indexes.append(
+            ChunkIndex(
+                chunk_length=chunk_length,
+                chunk_start_offset=chunk_start,
+                compression=self.compression,
+                compressed_size=len(data),
+                message_end_time=t1,
+                message_index_length=self.offset - chunk_start - chunk_length,
+                message_index_offsets=index_offsets,
+                message_start_time=t0,
+                uncompressed_size=len(raw),
+            )
+        )
         self._parts, self._size, self._index = [], 0, {}
 
     def flush(self) -> None:
@@ -264,25 +290,34 @@ class McapSink:
         summary_start = self.offset
         self._summary_crc = 0
         count = self.message_count
-        stats = Statistics(attachment_count=0, channel_count=len(self.channels),
-                           channel_message_counts=dict(sorted(self.counts.items())),
-                           chunk_count=len(self.chunk_indexes), message_count=count,
-                           message_end_time=self.end_time if count else 0,
-                           message_start_time=self.start_time if count else 0,
-                           metadata_count=len(self.metadata), schema_count=len(self.schemas))
+        stats = Statistics(
+            attachment_count=0,
+            channel_count=len(self.channels),
+            channel_message_counts=dict(sorted(self.counts.items())),
+            chunk_count=len(self.chunk_indexes),
+            message_count=count,
+            message_end_time=self.end_time if count else 0,
+            message_start_time=self.start_time if count else 0,
+            metadata_count=len(self.metadata),
+            schema_count=len(self.schemas),
+        )
         offsets = []
-        for op, records in ((Opcode.SCHEMA, self.schemas), (Opcode.CHANNEL, self.channels),
-                            (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, self.chunk_indexes),
-                            (Opcode.METADATA_INDEX, metadata_indexes)):
+        for op, records in (
+            (Opcode.SCHEMA, self.schemas),
+            (Opcode.CHANNEL, self.channels),
+            (Opcode.STATISTICS, [stats]),
+            (Opcode.CHUNK_INDEX, self.chunk_indexes),
+            (Opcode.METADATA_INDEX, metadata_indexes),
+        ):
             if records:
                 start = self.offset
                 self._write(b"".join(record_bytes(r) for r in records))
-                offsets.append(SummaryOffset(group_opcode=op, group_start=start,
-                                             group_length=self.offset - start))
+                offsets.append(SummaryOffset(group_opcode=op, group_start=start, group_length=self.offset - start))
         summary_offset_start = self.offset
         self._write(b"".join(record_bytes(r) for r in offsets))
         # The summary CRC covers the summary through the footer's summary_offset_start field.
-        head = record_bytes(Footer(summary_start=summary_start,
-                                    summary_offset_start=summary_offset_start, summary_crc=0))[:-4]
+        head = record_bytes(
+            Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=0)
+        )[:-4]
         crc = zlib.crc32(head, self._summary_crc)
         self._write(head + struct.pack("<I", crc) + MAGIC)

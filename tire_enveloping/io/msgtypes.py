@@ -10,6 +10,7 @@
 * :func:`build_msg`, :func:`get_path`, :func:`stamp_of`: rosbags message objects by field
   name, for the message-by-message paths.
 """
+
 from __future__ import annotations
 
 import functools
@@ -26,8 +27,18 @@ from . import codec
 from .errors import BagError
 from .names import CUSTOM_TYPES, MSG_PACKAGE
 
-__all__ = ["message_definitions", "typestore", "bag_typestore", "leaves", "leaf_defaults",
-           "build_msg", "get_path", "stamp_of", "nodetype", "FIELD_DEFAULTS"]
+__all__ = [
+    "message_definitions",
+    "typestore",
+    "bag_typestore",
+    "leaves",
+    "leaf_defaults",
+    "build_msg",
+    "get_path",
+    "stamp_of",
+    "nodetype",
+    "FIELD_DEFAULTS",
+]
 
 _PRIMITIVES = codec.PRIMITIVES
 _PATH_RE = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?')
@@ -50,8 +61,7 @@ def message_definitions() -> dict[str, str]:
     for folder in _msg_dirs():
         files = {name: folder / f'{name}.msg' for name in CUSTOM_TYPES}
         if all(f.is_file() for f in files.values()):
-            return {f'{MSG_PACKAGE}/msg/{name}': f.read_text(encoding='utf-8')
-                    for name, f in files.items()}
+            return {f'{MSG_PACKAGE}/msg/{name}': f.read_text(encoding='utf-8') for name, f in files.items()}
     looked = ', '.join(str(d) for d in _msg_dirs())
     raise BagError(None, f'cannot find the {MSG_PACKAGE} .msg files (looked in {looked})')
 
@@ -71,6 +81,7 @@ def typestore() -> Any:
 
 def nodetype() -> Any:
     from rosbags.interfaces import Nodetype
+
     return Nodetype
 
 
@@ -134,7 +145,6 @@ def leaf_defaults(store: Any, msgtype: str, prefix: str = '') -> dict[str, float
     return out
 
 
-
 def stamp_of(msg: Any) -> int | None:
     header = getattr(msg, 'header', None)
     stamp = getattr(header, 'stamp', None)
@@ -182,7 +192,6 @@ def build_msg(store: Any, msgtype: str, values: Mapping[str, Any]) -> Any:
     return store.types[msgtype](**kwargs)
 
 
-
 def get_path(msg: Any, path: str) -> Any:
     if path == 'header.stamp':
         return stamp_of(msg)
@@ -192,7 +201,6 @@ def get_path(msg: Any, path: str) -> Any:
         if m.group(2) is not None:
             value = value[int(m.group(2))]
     return value
-
 
 
 def bag_typestore(path: Path, scans: Any, used: Mapping[str, str]) -> Any:
@@ -223,8 +231,9 @@ def bag_typestore(path: Path, scans: Any, used: Mapping[str, str]) -> Any:
                         types.update(get_types_from_idl(schema.data))
             except Exception as exc:  # rosbags' parsers raise several kinds
                 users = [t for t, m in used.items() if m == schema.name]
-                raise BagError(scan.path, f'cannot parse the schema of {schema.name} ({exc})',
-                               topic=users[0] if users else None) from None
+                raise BagError(
+                    scan.path, f'cannot parse the schema of {schema.name} ({exc})', topic=users[0] if users else None
+                ) from None
     store = get_typestore(Stores.EMPTY)
     fallback = typestore().fielddefs
     for msgtype in used.values():  # schemaless channels: use the standard definition if known
@@ -247,5 +256,3 @@ def _add_with_deps(types: dict[str, Any], fielddefs: Mapping[str, Any], msgtype:
             _add_with_deps(types, fielddefs, spec)
         elif kind in (nt.ARRAY, nt.SEQUENCE) and spec[0][0] == nt.NAME:
             _add_with_deps(types, fielddefs, spec[0][1])
-
-

@@ -5,15 +5,35 @@ them; the codec (:mod:`tire_enveloping.io.codec`), the bags, the node, the peer 
 read them from here. Field tuples are in wire (``.msg``) order; a dotted name is a nested
 field (``force.z`` of ``geometry_msgs/Wrench``). Nothing here imports ROS or numpy.
 """
+
 from __future__ import annotations
 
 __all__ = [
-    "WHEEL_CENTER", "ROAD_PROFILE", "ROAD_SURFACE", "MEASURED_FORCE", "EFFECTIVE_ROAD_PLANE",
-    "VERTICAL_FORCE", "CONTACT_FORCE", "ENVELOPING_STATE",
-    "POSE_STAMPED", "WRENCH_STAMPED", "ROAD_PROFILE_TYPE", "ROAD_SURFACE_TYPE",
-    "EFFECTIVE_ROAD_PLANE_TYPE", "ENVELOPING_STATE_TYPE", "MSG_PACKAGE", "CUSTOM_TYPES",
-    "PLANE_2D_FIELDS", "PLANE_3D_FIELDS", "PLANE_SCALAR_FIELDS", "PLANE_FIELDS", "STATE_FIELDS",
-    "WRENCH_FIELDS", "POSE_FIELDS", "ROAD_SURFACE_FIELDS", "DEFAULT_FRAME_ID",
+    "WHEEL_CENTER",
+    "ROAD_PROFILE",
+    "ROAD_SURFACE",
+    "MEASURED_FORCE",
+    "EFFECTIVE_ROAD_PLANE",
+    "VERTICAL_FORCE",
+    "CONTACT_FORCE",
+    "ENVELOPING_STATE",
+    "POSE_STAMPED",
+    "WRENCH_STAMPED",
+    "ROAD_PROFILE_TYPE",
+    "ROAD_SURFACE_TYPE",
+    "EFFECTIVE_ROAD_PLANE_TYPE",
+    "ENVELOPING_STATE_TYPE",
+    "MSG_PACKAGE",
+    "CUSTOM_TYPES",
+    "PLANE_2D_FIELDS",
+    "PLANE_3D_FIELDS",
+    "PLANE_SCALAR_FIELDS",
+    "PLANE_FIELDS",
+    "STATE_FIELDS",
+    "WRENCH_FIELDS",
+    "POSE_FIELDS",
+    "ROAD_SURFACE_FIELDS",
+    "DEFAULT_FRAME_ID",
 ]
 
 # --- topics (absolute, as writers record them; readers match the last name segment) ----------
@@ -41,13 +61,29 @@ DEFAULT_FRAME_ID = "road"
 # --- field order (after std_msgs/Header) ------------------------------------------------------
 # EffectiveRoadPlane: the 2D fields (every bag before the 3D extension has exactly these), the
 # 3D scalars appended by the extension, then the variable-length row_heights (float64[]).
-PLANE_2D_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length",
-                   "tandem_base", "front_cam_z", "rear_cam_z")
+PLANE_2D_FIELDS = (
+    "x",
+    "height",
+    "slope",
+    "curvature",
+    "deflection",
+    "contact_half_length",
+    "tandem_base",
+    "front_cam_z",
+    "rear_cam_z",
+)
 PLANE_3D_FIELDS = ("y", "heading", "inclination", "banking", "normal_x", "normal_y", "normal_z")
 PLANE_SCALAR_FIELDS = PLANE_2D_FIELDS + PLANE_3D_FIELDS
 PLANE_FIELDS = PLANE_SCALAR_FIELDS + ("row_heights",)
 STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
 WRENCH_FIELDS = ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")
-POSE_FIELDS = ("position.x", "position.y", "position.z",
-               "orientation.x", "orientation.y", "orientation.z", "orientation.w")
+POSE_FIELDS = (
+    "position.x",
+    "position.y",
+    "position.z",
+    "orientation.x",
+    "orientation.y",
+    "orientation.z",
+    "orientation.w",
+)
 ROAD_SURFACE_FIELDS = ("origin_x", "origin_y", "resolution_x", "resolution_y", "size_x", "size_y", "z")

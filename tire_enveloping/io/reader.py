@@ -9,6 +9,7 @@ were written. :meth:`Bag.columns` decodes a topic column-wise with numpy straigh
 CDR bytes (:func:`tire_enveloping.io.codec.layout_of_message`: scalars, strings, numeric
 sequences); anything else goes through rosbags' ``deserialize_cdr`` one message at a time.
 """
+
 from __future__ import annotations
 
 import re
@@ -39,10 +40,10 @@ class TopicInfo(NamedTuple):
 
 class _Part(NamedTuple):
     buf: np.ndarray
-    data_offsets: np.ndarray     # start of each message's CDR bytes in buf
+    data_offsets: np.ndarray  # start of each message's CDR bytes in buf
     lengths: np.ndarray
     log_times: np.ndarray
-    stride: int | None           # constant step of data_offsets, when there is one
+    stride: int | None  # constant step of data_offsets, when there is one
 
 
 class _Topic:
@@ -77,17 +78,15 @@ class _Topic:
         for p in self.parts:
             if i < len(p.lengths):
                 o = int(p.data_offsets[i])
-                return p.buf[o:o + int(p.lengths[i])].tobytes()
+                return p.buf[o : o + int(p.lengths[i])].tobytes()
             i -= len(p.lengths)
         raise IndexError(i)
 
     def gather(self, offset: int, dtype: str) -> np.ndarray:
-        return np.concatenate([gather_as(p.buf, p.data_offsets + offset, dtype, p.stride)
-                               for p in self.parts])
+        return np.concatenate([gather_as(p.buf, p.data_offsets + offset, dtype, p.stride) for p in self.parts])
 
     def gather_bytes(self, offset: int, nbytes: int) -> np.ndarray:
-        return np.concatenate([gather(p.buf, p.data_offsets + offset, nbytes, p.stride)
-                               for p in self.parts])
+        return np.concatenate([gather(p.buf, p.data_offsets + offset, nbytes, p.stride) for p in self.parts])
 
     def lengths(self) -> np.ndarray:
         return np.concatenate([p.lengths for p in self.parts])
@@ -132,16 +131,14 @@ class Bag:
                     if topic is None:
                         topic = self._topics[channel.topic] = _Topic(channel.topic, msgtype, channel.encoding)
                     elif topic.msgtype != msgtype:
-                        raise BagError(scan.path, f'has two types, {topic.msgtype} and {msgtype}',
-                                       topic=channel.topic)
+                        raise BagError(scan.path, f'has two types, {topic.msgtype} and {msgtype}', topic=channel.topic)
                     sel = cids == cid
                     offs = starts[sel] + MSG_HEADER
                     topic.parts.append(_Part(seg.buf, offs, lens[sel], logs[sel], stride(offs)))
-            for channel in scan.channels.values():   # topics that have no messages (yet)
+            for channel in scan.channels.values():  # topics that have no messages (yet)
                 if channel.topic not in self._topics:
                     schema = scan.schemas.get(channel.schema_id)
-                    self._topics[channel.topic] = _Topic(channel.topic, schema.name if schema else '',
-                                                         channel.encoding)
+                    self._topics[channel.topic] = _Topic(channel.topic, schema.name if schema else '', channel.encoding)
 
     # -- topics -------------------------------------------------------------------------
     @property
@@ -152,8 +149,7 @@ class Bag:
     def message_count(self) -> int:
         return sum(t.count for t in self._topics.values())
 
-    def find_topic(self, name: str, *, choice: Mapping[str, str] | None = None,
-                   required: bool = True) -> str | None:
+    def find_topic(self, name: str, *, choice: Mapping[str, str] | None = None, required: bool = True) -> str | None:
         """The full name of the topic called ``name`` by its last segment.
 
         ``wheel_center`` matches ``/wheel_center`` and ``/rig/wheel_center``; a name with a
@@ -166,8 +162,9 @@ class Bag:
             full = '/' + picked.strip('/')
             found = [t for t in self._topics if '/' + t.strip('/') == full]
             if not found:
-                raise BagError(self.path, f'chosen for {base} but not in the bag (topics: '
-                                          f'{self._topic_list()})', topic=picked)
+                raise BagError(
+                    self.path, f'chosen for {base} but not in the bag (topics: {self._topic_list()})', topic=picked
+                )
             return found[0]
         if '/' in name.strip('/'):
             full = '/' + name.strip('/')
@@ -175,9 +172,11 @@ class Bag:
         else:
             found = [t for t in self._topics if t.strip('/').split('/')[-1] == base]
         if len(found) > 1:
-            raise BagError(self.path, f'{len(found)} topics match: {", ".join(sorted(found))}; '
-                                      f'pick one (topic_choice={{{base!r}: TOPIC}})',
-                           topic=base)
+            raise BagError(
+                self.path,
+                f'{len(found)} topics match: {", ".join(sorted(found))}; pick one (topic_choice={{{base!r}: TOPIC}})',
+                topic=base,
+            )
         if not found:
             if required:
                 raise BagError(self.path, f'not in the bag (topics: {self._topic_list()})', topic=base)
@@ -217,8 +216,7 @@ class Bag:
         try:
             return self._store.deserialize_cdr(t.raw(i), t.msgtype)
         except Exception as exc:  # rosbags raises assorted errors on malformed CDR
-            raise BagError(self.path, f'message {i} does not decode as {t.msgtype} ({exc})',
-                           topic=t.name) from None
+            raise BagError(self.path, f'message {i} does not decode as {t.msgtype} ({exc})', topic=t.name) from None
 
     def columns(self, topic: str, paths: Sequence[str]) -> dict[str, np.ndarray]:
         """Fields of every message of the topic as arrays, in log-time order.
@@ -253,8 +251,9 @@ class Bag:
                 if p == 'header.stamp':
                     s_dt, s_off = layout.fields['header.stamp.sec']
                     ns_dt, ns_off = layout.fields['header.stamp.nanosec']
-                    out[p] = (t.gather(s_off, s_dt).astype(np.int64) * 1_000_000_000
-                              + t.gather(ns_off, ns_dt).astype(np.int64))
+                    out[p] = t.gather(s_off, s_dt).astype(np.int64) * 1_000_000_000 + t.gather(ns_off, ns_dt).astype(
+                        np.int64
+                    )
                 elif p in layout.fields:
                     dt, off = layout.fields[p]
                     out[p] = t.gather(off, dt)
@@ -275,14 +274,13 @@ class Bag:
                     try:
                         values[p].append(get_path(msg, p))
                     except (AttributeError, IndexError, TypeError):
-                        raise BagError(self.path, f'{t.msgtype} has no field {p!r}',
-                                       topic=t.name) from None
+                        raise BagError(self.path, f'{t.msgtype} has no field {p!r}', topic=t.name) from None
             for p in wanted:
                 col = _to_array(values[p])
                 if p not in out:
                     out[p] = col if len(slow) == n else np.empty(n, dtype=col.dtype)
                 if len(slow) != n:
-                    if out[p].ndim == 2:        # a sequence decoded fast: one array per message
+                    if out[p].ndim == 2:  # a sequence decoded fast: one array per message
                         rows = np.empty(n, dtype=object)
                         rows[:] = list(out[p])
                         out[p] = rows
@@ -340,8 +338,10 @@ def bag_files(path: Path, notes: list[str]) -> tuple[Path, list[Path]]:
         raise BagError(path, 'no such file or directory')
     if path.is_file():
         if path.suffix in ('.db3', '.sqlite3'):
-            raise BagError(path, 'is sqlite3 storage; only MCAP bags are supported '
-                                 '(convert with `ros2 bag convert` or rosbags-convert)')
+            raise BagError(
+                path,
+                'is sqlite3 storage; only MCAP bags are supported (convert with `ros2 bag convert` or rosbags-convert)',
+            )
         return path, [path]
     meta_path = path / 'metadata.yaml'
     if meta_path.is_file():
@@ -354,11 +354,15 @@ def bag_files(path: Path, notes: list[str]) -> tuple[Path, list[Path]]:
         except Exception as exc:  # noqa: BLE001 - any malformed yaml is the same error
             raise BagError(meta_path, f'is not rosbag2 metadata ({exc})') from None
         if storage != 'mcap':
-            raise BagError(path, f'is {storage} storage; only MCAP bags are supported '
-                                 '(convert with `ros2 bag convert` or rosbags-convert)')
+            raise BagError(
+                path,
+                f'is {storage} storage; only MCAP bags are supported '
+                '(convert with `ros2 bag convert` or rosbags-convert)',
+            )
         if mode == 'MESSAGE':
-            raise BagError(path, 'uses per-message compression, which is not supported; '
-                                 'use file or chunk (storage) compression')
+            raise BagError(
+                path, 'uses per-message compression, which is not supported; use file or chunk (storage) compression'
+            )
         files = [path / r for r in rel]
         missing = [f for f in files if not f.is_file()]
         if missing:
@@ -371,8 +375,9 @@ def bag_files(path: Path, notes: list[str]) -> tuple[Path, list[Path]]:
             raise BagError(path, 'is sqlite3 storage; only MCAP bags are supported')
         raise BagError(path, 'is not a bag: no metadata.yaml and no .mcap file')
     if not meta_path.is_file():
-        notes.append(f'{path}: no metadata.yaml (the recording did not finish?); '
-                     f'reading {", ".join(f.name for f in found)}')
+        notes.append(
+            f'{path}: no metadata.yaml (the recording did not finish?); reading {", ".join(f.name for f in found)}'
+        )
     return path, found
 
 
@@ -407,18 +412,21 @@ def read_bag(path: Path, *, strict: bool) -> Bag:
             raise BagError(f, f'cannot read ({exc.strerror})') from None
         if f.name.endswith('.zstd'):
             import zstandard
+
             try:
                 data = zstandard.ZstdDecompressor().decompressobj().decompress(data)
             except Exception as exc:  # noqa: BLE001
                 raise BagError(f, f'does not decompress as zstd ({exc})') from None
         try:
             scan = scan_mcap(f, data)
-        except ValueError as exc:     # not MCAP at all
+        except ValueError as exc:  # not MCAP at all
             raise BagError(f, str(exc)) from None
         if scan.damage:
             n = sum(len(s.starts) for s in scan.segments)
-            note = (f'{f}: truncated or damaged ({scan.damage}); read the {n} complete messages '
-                    'up to there, the rest is lost')
+            note = (
+                f'{f}: truncated or damaged ({scan.damage}); read the {n} complete messages '
+                'up to there, the rest is lost'
+            )
             if strict:
                 raise BagError(f, f'truncated or damaged ({scan.damage}); strict mode')
             notes.append(note)
@@ -430,4 +438,3 @@ def read_bag(path: Path, *, strict: bool) -> Bag:
     if strict and notes:
         raise BagError(path, notes[0].split(': ', 1)[-1] + '; strict mode')
     return Bag(path, files, scans, notes)
-

@@ -12,6 +12,7 @@ must see every pose), or an error (``unpaired='error'``, implied by ``strict=Tru
 fewer than half of the poses pair at all, that is an error in every mode: the stamps come
 from different clocks and dropping would hide it.
 """
+
 from __future__ import annotations
 
 import math
@@ -25,18 +26,36 @@ import numpy as np
 from .columns import check_stamps
 from .errors import BagError
 from .msgtypes import build_msg, stamp_of, typestore
-from .names import (DEFAULT_FRAME_ID, MEASURED_FORCE, POSE_STAMPED, ROAD_PROFILE, ROAD_PROFILE_TYPE, ROAD_SURFACE,
-                    ROAD_SURFACE_TYPE, WHEEL_CENTER, WRENCH_STAMPED)
+from .names import (
+    DEFAULT_FRAME_ID,
+    MEASURED_FORCE,
+    POSE_STAMPED,
+    ROAD_PROFILE,
+    ROAD_PROFILE_TYPE,
+    ROAD_SURFACE,
+    ROAD_SURFACE_TYPE,
+    WHEEL_CENTER,
+    WRENCH_STAMPED,
+)
 from .reader import Bag, emit, read_bag
 from .writer import AtomicOutput, BagWriter, resolve_layout
 
-__all__ = ["Run", "ProfileSample", "SurfaceSample", "read_run", "write_run", "pose_columns", "profile_message",
-           "surface_message",
-           "seconds_to_ns", "PAIRING_TOLERANCE_NS"]
+__all__ = [
+    "Run",
+    "ProfileSample",
+    "SurfaceSample",
+    "read_run",
+    "write_run",
+    "pose_columns",
+    "profile_message",
+    "surface_message",
+    "seconds_to_ns",
+    "PAIRING_TOLERANCE_NS",
+]
 
-PAIRING_TOLERANCE_NS = 1000          # pose/force pairing by header stamp, to 1 us
-MIN_PAIRED_FRACTION = 0.5            # below this the stamps are from different clocks
-LOAD_FRACTION = 0.05                 # load = mean force over the first 5 % of samples
+PAIRING_TOLERANCE_NS = 1000  # pose/force pairing by header stamp, to 1 us
+MIN_PAIRED_FRACTION = 0.5  # below this the stamps are from different clocks
+LOAD_FRACTION = 0.05  # load = mean force over the first 5 % of samples
 
 
 def seconds_to_ns(t: Any) -> np.ndarray:
@@ -105,19 +124,23 @@ class Run:
     def __post_init__(self) -> None:
         self.x = np.asarray(self.x, dtype=np.float64)
         self.z = np.asarray(self.z, dtype=np.float64)
-        self.y = (np.zeros(len(self.x)) if self.y is None else np.asarray(self.y, dtype=np.float64))
+        self.y = np.zeros(len(self.x)) if self.y is None else np.asarray(self.y, dtype=np.float64)
         if self.orientation is not None:
             self.orientation = np.asarray(self.orientation, dtype=np.float64).reshape(-1, 4)
         self.t = np.asarray(self.t, dtype=np.float64)
         if self.fz is not None:
             self.fz = np.asarray(self.fz, dtype=np.float64)
-        self.profile = (np.asarray(self.profile[0], dtype=np.float64),
-                        np.asarray(self.profile[1], dtype=np.float64))
-        self.stamp_ns = (seconds_to_ns(self.t) if self.stamp_ns is None
-                         else np.asarray(self.stamp_ns, dtype=np.int64))
+        self.profile = (np.asarray(self.profile[0], dtype=np.float64), np.asarray(self.profile[1], dtype=np.float64))
+        self.stamp_ns = seconds_to_ns(self.t) if self.stamp_ns is None else np.asarray(self.stamp_ns, dtype=np.int64)
         n = len(self.x)
-        for label, arr in (('z', self.z), ('t', self.t), ('stamp_ns', self.stamp_ns),
-                           ('fz', self.fz), ('y', self.y), ('orientation', self.orientation)):
+        for label, arr in (
+            ('z', self.z),
+            ('t', self.t),
+            ('stamp_ns', self.stamp_ns),
+            ('fz', self.fz),
+            ('y', self.y),
+            ('orientation', self.orientation),
+        ):
             if arr is not None and len(arr) != n:
                 raise BagError(self.source, f'run {self.name}: {label} has {len(arr)} samples, x has {n}')
         if not self.profiles and self.profile[0].size:
@@ -125,8 +148,17 @@ class Run:
             self.profiles = [ProfileSample(first, self.profile[0], self.profile[1], self.frame_id)]
 
     @classmethod
-    def from_arrays(cls, name: str, x: Any, z: Any, t: Any, fz: Any = None, *,
-                    profile: tuple[Any, Any], frame_id: str = DEFAULT_FRAME_ID) -> Run:
+    def from_arrays(
+        cls,
+        name: str,
+        x: Any,
+        z: Any,
+        t: Any,
+        fz: Any = None,
+        *,
+        profile: tuple[Any, Any],
+        frame_id: str = DEFAULT_FRAME_ID,
+    ) -> Run:
         return cls(name=name, x=x, z=z, t=t, fz=fz, profile=profile, frame_id=frame_id)
 
     def __len__(self) -> int:
@@ -136,8 +168,11 @@ class Run:
     def load_n(self) -> float:
         """Mean measured force over the first 5 % of the samples (the flat road before the obstacle)."""
         if self.fz is None:
-            raise BagError(self.source, f'run {self.name} has no measured force; no load',
-                           topic=self.topics.get('measured_force', 'measured_force'))
+            raise BagError(
+                self.source,
+                f'run {self.name} has no measured force; no load',
+                topic=self.topics.get('measured_force', 'measured_force'),
+            )
         k = max(1, int(math.ceil(LOAD_FRACTION * len(self.fz))))
         return float(np.nanmean(self.fz[:k]))
 
@@ -151,15 +186,25 @@ class Run:
         return float(np.median(v)) if v.size else math.nan
 
 
-def _check_series(path: Path, topic: str, stamps: np.ndarray, values: Mapping[str, np.ndarray],
-                  allow_nonfinite: bool, notes: list[str]) -> None:
+def _check_series(
+    path: Path,
+    topic: str,
+    stamps: np.ndarray,
+    values: Mapping[str, np.ndarray],
+    allow_nonfinite: bool,
+    notes: list[str],
+) -> None:
     if len(stamps) > 1:
         bad = np.flatnonzero(stamps[1:] <= stamps[:-1])
         if bad.size:
             i = int(bad[0]) + 1
-            raise BagError(path, f'message {i} (stamp {stamps[i] * 1e-9:.9f} s) is not after message '
-                                 f'{i - 1} ({stamps[i - 1] * 1e-9:.9f} s); samples must be in increasing '
-                                 f'time ({bad.size} such)', topic=topic)
+            raise BagError(
+                path,
+                f'message {i} (stamp {stamps[i] * 1e-9:.9f} s) is not after message '
+                f'{i - 1} ({stamps[i - 1] * 1e-9:.9f} s); samples must be in increasing '
+                f'time ({bad.size} such)',
+                topic=topic,
+            )
     for label, v in values.items():
         bad = np.flatnonzero(~np.isfinite(v))
         if bad.size:
@@ -170,8 +215,9 @@ def _check_series(path: Path, topic: str, stamps: np.ndarray, values: Mapping[st
             notes.append(f'{path}: topic {topic}: {text}')
 
 
-def _pair(path: Path, pose_topic: str, force_topic: str, tp: np.ndarray, tf: np.ndarray,
-          policy: str, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+def _pair(
+    path: Path, pose_topic: str, force_topic: str, tp: np.ndarray, tf: np.ndarray, policy: str, notes: list[str]
+) -> tuple[np.ndarray, np.ndarray]:
     """Indices (pose, force) of the pairs, by header stamp to PAIRING_TOLERANCE_NS."""
     if len(tf) == 0:
         j = np.zeros(len(tp), dtype=np.int64)
@@ -186,28 +232,38 @@ def _pair(path: Path, pose_topic: str, force_topic: str, tp: np.ndarray, tf: np.
     ip = np.flatnonzero(hit)
     jf = j[hit]
     if jf.size > 1 and np.any(jf[1:] == jf[:-1]):
-        raise BagError(path, f'poses closer than {PAIRING_TOLERANCE_NS} ns share a force sample; '
-                             'cannot pair by stamp', topic=pose_topic)
+        raise BagError(
+            path,
+            f'poses closer than {PAIRING_TOLERANCE_NS} ns share a force sample; cannot pair by stamp',
+            topic=pose_topic,
+        )
     lone_poses = len(tp) - ip.size
     lone_forces = len(tf) - jf.size
     if lone_poses or lone_forces:
         first = (tp[~hit][0] * 1e-9) if lone_poses else (np.delete(tf, jf)[0] * 1e-9)
-        text = (f'{lone_poses} of {len(tp)} poses have no {force_topic} within 1 us and '
-                f'{lone_forces} of {len(tf)} forces no {pose_topic} (first at {first:.6f} s)')
+        text = (
+            f'{lone_poses} of {len(tp)} poses have no {force_topic} within 1 us and '
+            f'{lone_forces} of {len(tf)} forces no {pose_topic} (first at {first:.6f} s)'
+        )
         if ip.size < MIN_PAIRED_FRACTION * len(tp):
-            raise BagError(path, f'{text}: pose and force stamps do not match (different clocks?)',
-                           topic=force_topic)
+            raise BagError(path, f'{text}: pose and force stamps do not match (different clocks?)', topic=force_topic)
         if policy == 'error':
-            raise BagError(path, f'{text} (unpaired samples are an error in strict mode)',
-                           topic=force_topic)
+            raise BagError(path, f'{text} (unpaired samples are an error in strict mode)', topic=force_topic)
         action = 'dropped' if policy == 'drop' else 'poses kept with fz=nan, forces dropped'
         notes.append(f'{path}: topic {force_topic}: {text}; {action}')
     return ip, jf
 
 
-def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[str, str] | None = None,
-             require_force: bool = True, unpaired: str | None = None,
-             allow_nonfinite: bool = False, require_road: bool = True) -> Run:
+def read_run(
+    path: str | Path,
+    *,
+    strict: bool = False,
+    topic_choice: Mapping[str, str] | None = None,
+    require_force: bool = True,
+    unpaired: str | None = None,
+    allow_nonfinite: bool = False,
+    require_road: bool = True,
+) -> Run:
     """Read a measurement bag into a :class:`Run`.
 
     The road comes from ``road_profile`` and/or ``road_surface`` messages; ``require_road=False``
@@ -232,8 +288,7 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
         raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''))
     pose_topic = bag.find_topic('wheel_center', choice=topic_choice)
     surface_topic = bag.find_topic('road_surface', choice=topic_choice, required=False)
-    profile_topic = bag.find_topic('road_profile', choice=topic_choice,
-                                   required=require_road and surface_topic is None)
+    profile_topic = bag.find_topic('road_profile', choice=topic_choice, required=require_road and surface_topic is None)
     force_topic = bag.find_topic('measured_force', choice=topic_choice, required=require_force)
     _expect_type(bag, pose_topic, POSE_STAMPED)
     if profile_topic is not None:
@@ -244,12 +299,12 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
         _expect_type(bag, force_topic, WRENCH_STAMPED)
 
     quat = ['pose.orientation.x', 'pose.orientation.y', 'pose.orientation.z', 'pose.orientation.w']
-    cols = bag.columns(pose_topic, ['header.stamp', 'header.frame_id', 'pose.position.x',
-                                    'pose.position.y', 'pose.position.z', *quat])
+    cols = bag.columns(
+        pose_topic, ['header.stamp', 'header.frame_id', 'pose.position.x', 'pose.position.y', 'pose.position.z', *quat]
+    )
     stamps = cols['header.stamp']
     if len(stamps) == 0:
-        raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''),
-                       topic=pose_topic)
+        raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''), topic=pose_topic)
     x = np.asarray(cols['pose.position.x'], dtype=np.float64)
     z = np.asarray(cols['pose.position.z'], dtype=np.float64)
     y = np.asarray(cols['pose.position.y'], dtype=np.float64)
@@ -284,16 +339,19 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
     surfaces = _read_surfaces(bag, surface_topic) if surface_topic is not None else []
     profiles = _read_profiles(bag, profile_topic) if profile_topic is not None else []
     if not profiles and not surfaces and require_road:
-        raise BagError(src, 'has no messages' + (' (truncated)' if bag.truncated else ''),
-                       topic=profile_topic or surface_topic)
+        raise BagError(
+            src, 'has no messages' + (' (truncated)' if bag.truncated else ''), topic=profile_topic or surface_topic
+        )
     before = [p for p in profiles if p.stamp_ns <= int(stamps[0])]
     if not profiles:
         chosen = ProfileSample(0, np.zeros(0), np.zeros(0), frame_ids[0])
     elif before:
         chosen = before[-1]
     else:
-        text = (f'no profile stamped at or before the first pose ({stamps[0] * 1e-9:.6f} s); '
-                f'the first is at {profiles[0].t:.6f} s')
+        text = (
+            f'no profile stamped at or before the first pose ({stamps[0] * 1e-9:.6f} s); '
+            f'the first is at {profiles[0].t:.6f} s'
+        )
         if strict:
             raise BagError(src, text + '; strict mode', topic=profile_topic)
         notes.append(f'{src}: topic {profile_topic}: {text}; using it')
@@ -303,14 +361,30 @@ def read_run(path: str | Path, *, strict: bool = False, topic_choice: Mapping[st
     varying = bool(np.any(frame_ids != frame_id))
     if varying:
         notes.append(f'{src}: topic {pose_topic}: frame_id varies ({sorted(set(frame_ids.tolist()))})')
-    run = Run(name=bag.name, x=x, z=z, t=stamps * 1e-9, fz=fz, profile=(chosen.x, chosen.z),
-              frame_id=frame_id, source=src, warnings=notes, stamp_ns=stamps, profiles=profiles,
-              frame_ids=frame_ids if varying else None,
-              topics={'wheel_center': pose_topic,
-                      **({'road_profile': profile_topic} if profile_topic else {}),
-                      **({'road_surface': surface_topic} if surface_topic else {}),
-                      **({'measured_force': force_topic} if force_topic else {})},
-              truncated=bag.truncated, y=y, orientation=orientation, surfaces=surfaces)
+    run = Run(
+        name=bag.name,
+        x=x,
+        z=z,
+        t=stamps * 1e-9,
+        fz=fz,
+        profile=(chosen.x, chosen.z),
+        frame_id=frame_id,
+        source=src,
+        warnings=notes,
+        stamp_ns=stamps,
+        profiles=profiles,
+        frame_ids=frame_ids if varying else None,
+        topics={
+            'wheel_center': pose_topic,
+            **({'road_profile': profile_topic} if profile_topic else {}),
+            **({'road_surface': surface_topic} if surface_topic else {}),
+            **({'measured_force': force_topic} if force_topic else {}),
+        },
+        truncated=bag.truncated,
+        y=y,
+        orientation=orientation,
+        surfaces=surfaces,
+    )
     emit(notes)
     return run
 
@@ -324,9 +398,19 @@ def _expect_type(bag: Bag, topic: str, msgtype: str) -> None:
 def _read_surfaces(bag: Bag, topic: str) -> list[SurfaceSample]:
     out = []
     for msg in bag.messages(topic):
-        out.append(SurfaceSample(stamp_of(msg), float(msg.origin_x), float(msg.origin_y), float(msg.resolution_x),
-                                 float(msg.resolution_y), int(msg.size_x), int(msg.size_y),
-                                 np.asarray(msg.z, dtype=np.float64), msg.header.frame_id))
+        out.append(
+            SurfaceSample(
+                stamp_of(msg),
+                float(msg.origin_x),
+                float(msg.origin_y),
+                float(msg.resolution_x),
+                float(msg.resolution_y),
+                int(msg.size_x),
+                int(msg.size_y),
+                np.asarray(msg.z, dtype=np.float64),
+                msg.header.frame_id,
+            )
+        )
     return out
 
 
@@ -360,21 +444,45 @@ def _as_run(run_or_arrays: Run | Mapping[str, Any]) -> Run:
             raise BagError(None, 'write_run needs t [s] or stamp_ns [ns]')
         t = np.asarray(stamp_ns) * 1e-9
     try:
-        main = {'name': d.pop('name', 'run'), 'x': d.pop('x'), 'z': d.pop('z'), 'fz': d.pop('fz', None),
-                'frame_id': d.pop('frame_id', DEFAULT_FRAME_ID)}
+        main = {
+            'name': d.pop('name', 'run'),
+            'x': d.pop('x'),
+            'z': d.pop('z'),
+            'fz': d.pop('fz', None),
+            'frame_id': d.pop('frame_id', DEFAULT_FRAME_ID),
+        }
     except KeyError as exc:
         raise BagError(None, f'write_run: missing {exc.args[0]!r}') from None
-    extra = set(d) - {'profiles', 'frame_ids', 'source', 'warnings', 'topics', 'truncated', 'y',
-                      'orientation', 'surfaces'}
+    extra = set(d) - {
+        'profiles',
+        'frame_ids',
+        'source',
+        'warnings',
+        'topics',
+        'truncated',
+        'y',
+        'orientation',
+        'surfaces',
+    }
     if extra:
-        raise BagError(None, f'write_run: unknown key {sorted(extra)[0]!r} (expected x, y, z, t or '
-                             'stamp_ns, fz, profile, frame_id, orientation, name)')
+        raise BagError(
+            None,
+            f'write_run: unknown key {sorted(extra)[0]!r} (expected x, y, z, t or '
+            'stamp_ns, fz, profile, frame_id, orientation, name)',
+        )
     return Run(t=t, profile=profile, stamp_ns=stamp_ns, **main, **d)
 
 
-def write_run(path: str | Path, run_or_arrays: Run | Mapping[str, Any], *, layout: str = 'auto',
-              overwrite: bool = False, extra_topics: Mapping[str, Any] | None = None,
-              backend: str = 'fast', compression: str = 'none') -> Path:
+def write_run(
+    path: str | Path,
+    run_or_arrays: Run | Mapping[str, Any],
+    *,
+    layout: str = 'auto',
+    overwrite: bool = False,
+    extra_topics: Mapping[str, Any] | None = None,
+    backend: str = 'fast',
+    compression: str = 'none',
+) -> Path:
     """Write a measurement bag: /road_profile, /wheel_center and (if fz) /measured_force.
 
     ``run_or_arrays``: a :class:`Run` or a mapping with ``x``, ``z``, ``t`` (or
@@ -436,8 +544,7 @@ def write_run(path: str | Path, run_or_arrays: Run | Mapping[str, Any], *, layou
 
 def pose_columns(run: Run) -> dict[str, Any]:
     """``wheel_center`` columns of a run (position x y z, the orientation when not the identity)."""
-    cols: dict[str, Any] = {'pose.position.x': run.x, 'pose.position.y': run.y,
-                            'pose.position.z': run.z}
+    cols: dict[str, Any] = {'pose.position.x': run.x, 'pose.position.y': run.y, 'pose.position.z': run.z}
     if run.orientation is not None:
         for i, a in enumerate('xyzw'):
             cols[f'pose.orientation.{a}'] = run.orientation[:, i]
@@ -456,22 +563,36 @@ def surface_message(sample: SurfaceSample, store: Any = None) -> Any:
 
 def _surface_msg(store: Any, sf: SurfaceSample) -> Any:
     sec, nsec = divmod(int(sf.stamp_ns), 1_000_000_000)
-    return build_msg(store, ROAD_SURFACE_TYPE, {
-        'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': sf.frame_id},
-        'origin_x': float(sf.origin_x), 'origin_y': float(sf.origin_y), 'resolution_x': float(sf.resolution_x),
-        'resolution_y': float(sf.resolution_y), 'size_x': int(sf.size_x), 'size_y': int(sf.size_y),
-        'z': np.asarray(sf.z, dtype=np.float64)})
+    return build_msg(
+        store,
+        ROAD_SURFACE_TYPE,
+        {
+            'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': sf.frame_id},
+            'origin_x': float(sf.origin_x),
+            'origin_y': float(sf.origin_y),
+            'resolution_x': float(sf.resolution_x),
+            'resolution_y': float(sf.resolution_y),
+            'size_x': int(sf.size_x),
+            'size_y': int(sf.size_y),
+            'z': np.asarray(sf.z, dtype=np.float64),
+        },
+    )
 
 
 def _profile_msg(store: Any, p: ProfileSample) -> Any:
     sec, nsec = divmod(int(p.stamp_ns), 1_000_000_000)
-    return build_msg(store, ROAD_PROFILE_TYPE, {
-        'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': p.frame_id},
-        'x': np.asarray(p.x, dtype=np.float64), 'z': np.asarray(p.z, dtype=np.float64)})
+    return build_msg(
+        store,
+        ROAD_PROFILE_TYPE,
+        {
+            'header': {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': p.frame_id},
+            'x': np.asarray(p.x, dtype=np.float64),
+            'z': np.asarray(p.z, dtype=np.float64),
+        },
+    )
 
 
-def _msg_from_columns(store: Any, msgtype: str, columns: Mapping[str, Any], i: int, stamp: int,
-                      frame_id: str) -> Any:
+def _msg_from_columns(store: Any, msgtype: str, columns: Mapping[str, Any], i: int, stamp: int, frame_id: str) -> Any:
     nested: dict[str, Any] = {}
     sec, nsec = divmod(stamp, 1_000_000_000)
     nested['header'] = {'stamp': {'sec': sec, 'nanosec': nsec}, 'frame_id': str(frame_id)}
@@ -484,8 +605,9 @@ def _msg_from_columns(store: Any, msgtype: str, columns: Mapping[str, Any], i: i
     return build_msg(store, msgtype, nested)
 
 
-def _write_with_rosbags(path: Path, layout: str, overwrite: bool,
-                        messages: list[tuple[str, int, Any]], store: Any) -> None:
+def _write_with_rosbags(
+    path: Path, layout: str, overwrite: bool, messages: list[tuple[str, int, Any]], store: Any
+) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     if resolve_layout(path, layout) != 'rosbag2':
@@ -502,8 +624,9 @@ def _write_with_rosbags(path: Path, layout: str, overwrite: bool,
         inner = out.tmp / f'{out.tmp.name}.mcap'
         inner.rename(out.tmp / f'{path.name}.mcap')
         meta = out.tmp / 'metadata.yaml'
-        meta.write_text(meta.read_text(encoding='utf-8').replace(f'{out.tmp.name}.mcap',
-                                                                 f'{path.name}.mcap'), encoding='utf-8')
+        meta.write_text(
+            meta.read_text(encoding='utf-8').replace(f'{out.tmp.name}.mcap', f'{path.name}.mcap'), encoding='utf-8'
+        )
         out.commit()
     except BaseException:
         out.abort()
@@ -520,15 +643,15 @@ def _to_plain(msg: Any) -> Any:
     return msg
 
 
-def _write_with_mcap_ros2(path: Path, layout: str, overwrite: bool,
-                          messages: list[tuple[str, int, Any]], store: Any, compression: str) -> None:
+def _write_with_mcap_ros2(
+    path: Path, layout: str, overwrite: bool, messages: list[tuple[str, int, Any]], store: Any, compression: str
+) -> None:
     from mcap.writer import CompressionType
     from mcap_ros2.writer import Writer
 
     if resolve_layout(path, layout) != 'mcap':
         raise BagError(path, "backend 'mcap_ros2' writes a bare .mcap only")
-    ctype = {'none': CompressionType.NONE, 'lz4': CompressionType.LZ4,
-             'zstd': CompressionType.ZSTD}.get(compression)
+    ctype = {'none': CompressionType.NONE, 'lz4': CompressionType.LZ4, 'zstd': CompressionType.ZSTD}.get(compression)
     if ctype is None:
         raise BagError(path, f'unknown compression {compression!r}')
     out = AtomicOutput(path, False, overwrite)
@@ -539,10 +662,8 @@ def _write_with_mcap_ros2(path: Path, layout: str, overwrite: bool,
             for topic, stamp, msg in messages:
                 msgtype = msg.__msgtype__
                 if msgtype not in schemas:
-                    schemas[msgtype] = writer.register_msgdef(
-                        msgtype, store.generate_msgdef(msgtype, ros_version=2)[0])
-                writer.write_message(topic, schemas[msgtype], _to_plain(msg), log_time=stamp,
-                                     publish_time=stamp)
+                    schemas[msgtype] = writer.register_msgdef(msgtype, store.generate_msgdef(msgtype, ros_version=2)[0])
+                writer.write_message(topic, schemas[msgtype], _to_plain(msg), log_time=stamp, publish_time=stamp)
             writer.finish()
         out.commit()
     except BaseException:

@@ -17,6 +17,7 @@ Two modes
     reads it with a warning). Closing, or leaving the ``with`` block by an exception, finishes
     the file properly: nothing recorded is discarded.
 """
+
 from __future__ import annotations
 
 import os
@@ -45,8 +46,7 @@ STREAMING_CHUNK_SIZE = 256 << 10
 
 # QoS written to the channel metadata and metadata.yaml so that `ros2 bag play` offers the
 # contract's QoS (road_profile latched for late subscribers).
-_QOS_DEFAULT = {'history': 'keep_last', 'depth': 10, 'reliability': 'reliable',
-                'durability': 'volatile'}
+_QOS_DEFAULT = {'history': 'keep_last', 'depth': 10, 'reliability': 'reliable', 'durability': 'volatile'}
 _QOS_BY_TOPIC = {ROAD_PROFILE: {**_QOS_DEFAULT, 'depth': 1, 'durability': 'transient_local'}}
 
 
@@ -94,7 +94,7 @@ class _InPlaceOutput:
     def commit(self) -> None:
         pass
 
-    def abort(self) -> None:        # keep what was recorded: it is readable up to the last chunk
+    def abort(self) -> None:  # keep what was recorded: it is readable up to the last chunk
         pass
 
 
@@ -129,16 +129,23 @@ def resolve_layout(path: Path, layout: str) -> str:
 
 def _qos_for(topic: str) -> list[dict[str, Any]]:
     q = _QOS_BY_TOPIC.get(topic, _QOS_DEFAULT)
-    return [{**q, 'deadline': {'sec': 0, 'nsec': 0}, 'lifespan': {'sec': 0, 'nsec': 0},
-             'liveliness': 'automatic', 'liveliness_lease_duration': {'sec': 0, 'nsec': 0},
-             'avoid_ros_namespace_conventions': False}]
+    return [
+        {
+            **q,
+            'deadline': {'sec': 0, 'nsec': 0},
+            'lifespan': {'sec': 0, 'nsec': 0},
+            'liveliness': 'automatic',
+            'liveliness_lease_duration': {'sec': 0, 'nsec': 0},
+            'avoid_ros_namespace_conventions': False,
+        }
+    ]
 
 
 class _Series(NamedTuple):
     cid: int
     packer: Packer
     columns: Mapping[str, Any]
-    per_message: frozenset[str]         # the columns holding one value per message
+    per_message: frozenset[str]  # the columns holding one value per message
 
 
 class BagWriter:
@@ -155,9 +162,18 @@ class BagWriter:
     columns, the fast path). Message log times default to the header stamps.
     """
 
-    def __init__(self, path: str | Path, layout: str = 'auto', *, overwrite: bool = False,
-                 compression: str = 'none', chunk_size: int | None = None, store: Any = None,
-                 streaming: bool = False, flush_period: float = 0.2) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        layout: str = 'auto',
+        *,
+        overwrite: bool = False,
+        compression: str = 'none',
+        chunk_size: int | None = None,
+        store: Any = None,
+        streaming: bool = False,
+        flush_period: float = 0.2,
+    ) -> None:
         self.path = Path(path)
         self.layout = resolve_layout(self.path, layout)
         self.store = typestore() if store is None else store
@@ -179,10 +195,12 @@ class BagWriter:
             else:
                 self._file = self._out.tmp
             from .. import __version__
+
             self._fh = open(self._file, 'xb')  # noqa: SIM115 - closed in close/abort
-            self._sink = McapSink(self._fh, chunk_size=chunk_size, compression=compression,
-                                  library=f'tire_enveloping {__version__}')
-        except ValueError as exc:       # a bad compression name
+            self._sink = McapSink(
+                self._fh, chunk_size=chunk_size, compression=compression, library=f'tire_enveloping {__version__}'
+            )
+        except ValueError as exc:  # a bad compression name
             self._out.abort()
             raise BagError(self.path, str(exc)) from None
         except BaseException:
@@ -199,8 +217,7 @@ class BagWriter:
                 raise BagError(self.path, f'has type {known[1]}, not {msgtype}', topic=topic)
             return known[0]
         if not topic.startswith('/') or topic.endswith('/') or '//' in topic:
-            raise BagError(self.path, 'writers use absolute topic names like /wheel_center',
-                           topic=topic)
+            raise BagError(self.path, 'writers use absolute topic names like /wheel_center', topic=topic)
         if msgtype not in self.store.fielddefs:
             raise BagError(self.path, f'unknown message type {msgtype}', topic=topic)
         if msgtype not in self._schemas:
@@ -209,8 +226,10 @@ class BagWriter:
             self._sink.add_schema(sid, msgtype, 'ros2msg', msgdef)
             self._schemas[msgtype] = sid
         cid = len(self._topics) + 1
-        meta = {'offered_qos_profiles': yaml.safe_dump(_qos_for(topic), sort_keys=False).strip(),
-                'topic_type_hash': self.store.hash_rihs01(msgtype)}
+        meta = {
+            'offered_qos_profiles': yaml.safe_dump(_qos_for(topic), sort_keys=False).strip(),
+            'topic_type_hash': self.store.hash_rihs01(msgtype),
+        }
         self._sink.add_channel(cid, self._schemas[msgtype], topic, meta)
         self._topics[topic] = (cid, msgtype)
         return cid
@@ -240,8 +259,16 @@ class BagWriter:
                 raise BagError(self.path, f'{msgtype} has no header; pass log_time', topic=topic)
         self.write_raw(topic, msgtype, log_time, data)
 
-    def write(self, topic: str, msgtype: str, stamp: int, frame_id: str = DEFAULT_FRAME_ID, *,
-              log_time: int | None = None, **fields: Any) -> None:
+    def write(
+        self,
+        topic: str,
+        msgtype: str,
+        stamp: int,
+        frame_id: str = DEFAULT_FRAME_ID,
+        *,
+        log_time: int | None = None,
+        **fields: Any,
+    ) -> None:
         """Write one message from its top-level fields; ``header`` comes from stamp [ns] and frame_id.
 
         Nested messages may be given as dicts (``pose={'position': {'x': 1.0}}``) or rosbags
@@ -261,8 +288,14 @@ class BagWriter:
         self.write_msg(topic, msg, log_time=stamp if log_time is None else log_time)
 
     # -- series (fast path) -------------------------------------------------------------
-    def write_series(self, stamps_ns: Any, topics: Mapping[str, tuple[str, Mapping[str, Any]]], *,
-                     frame_id: str | Sequence[str] = DEFAULT_FRAME_ID, log_times: Any = None) -> None:
+    def write_series(
+        self,
+        stamps_ns: Any,
+        topics: Mapping[str, tuple[str, Mapping[str, Any]]],
+        *,
+        frame_id: str | Sequence[str] = DEFAULT_FRAME_ID,
+        log_times: Any = None,
+    ) -> None:
         """Write n messages on each topic, interleaved by sample: sample i of every topic, then i+1.
 
         ``topics`` maps topic -> (msgtype, columns); columns map dotted field paths to arrays of
@@ -284,8 +317,7 @@ class BagWriter:
         if not isinstance(frame_id, str):
             self._write_series_by_frame(stamps, logs, topics, frame_id)
             return
-        series = [self._series(topic, msgtype, columns, frame_id, n)
-                  for topic, (msgtype, columns) in topics.items()]
+        series = [self._series(topic, msgtype, columns, frame_id, n) for topic, (msgtype, columns) in topics.items()]
         # One structured record group per sample: [record topic 1][record topic 2]...
         names, formats, offsets = [], [], []
         template = bytearray()
@@ -294,8 +326,13 @@ class BagWriter:
             base = len(template)
             rec_offsets.append(base)
             size = s.packer.layout.size
-            template += (bytes((0x05,)) + (22 + size).to_bytes(8, 'little') + s.cid.to_bytes(2, 'little')
-                         + bytes(20) + s.packer.template)
+            template += (
+                bytes((0x05,))
+                + (22 + size).to_bytes(8, 'little')
+                + s.cid.to_bytes(2, 'little')
+                + bytes(20)
+                + s.packer.template
+            )
             for name, fmt, off in ((f'{k}:seq', '<u4', 11), (f'{k}:log', '<u8', 15), (f'{k}:pub', '<u8', 23)):
                 names.append(name)
                 formats.append(fmt)
@@ -325,8 +362,7 @@ class BagWriter:
                 view[f'{k}:pub'] = logs[start:stop]
                 cols = {p: (v[start:stop] if p in s.per_message else v) for p, v in s.columns.items()}
                 try:
-                    fill_columns(view, f'{k}:', s.packer, cols,
-                                 stamps[start:stop] if s.packer.has_stamp else None)
+                    fill_columns(view, f'{k}:', s.packer, cols, stamps[start:stop] if s.packer.has_stamp else None)
                 except BagError as exc:
                     raise BagError(self.path, str(exc), topic=self._topic_of(s.cid)) from None
                 index.append((s.cid, logs[start:stop], np.arange(m, dtype=np.int64) * group + rec_offsets[k]))
@@ -348,12 +384,14 @@ class BagWriter:
         per = frozenset(p for p, v in columns.items() if self._per_message(msgtype, p, v))
         for path in per:
             if len(columns[path]) != n:
-                raise BagError(self.path, f'column {path!r} has {len(columns[path])} values, '
-                                          f'stamps_ns {n}', topic=topic)
+                raise BagError(
+                    self.path, f'column {path!r} has {len(columns[path])} values, stamps_ns {n}', topic=topic
+                )
         return _Series(cid, packer, columns, per)
 
-    def _write_series_by_frame(self, stamps: np.ndarray, logs: np.ndarray,
-                               topics: Mapping[str, tuple[str, Mapping[str, Any]]], frame_id: Any) -> None:
+    def _write_series_by_frame(
+        self, stamps: np.ndarray, logs: np.ndarray, topics: Mapping[str, tuple[str, Mapping[str, Any]]], frame_id: Any
+    ) -> None:
         """write_series with one frame id per sample: one call per run of equal frame ids."""
         n = len(stamps)
         ids = np.asarray(frame_id, dtype=object)
@@ -362,8 +400,10 @@ class BagWriter:
         cuts = np.flatnonzero(ids[1:] != ids[:-1]) + 1
         bounds = [0, *cuts.tolist(), n]
         for a, b in zip(bounds[:-1], bounds[1:]):
-            sub = {t: (m, {k: (v[a:b] if self._per_message(m, k, v) else v) for k, v in c.items()})
-                   for t, (m, c) in topics.items()}
+            sub = {
+                t: (m, {k: (v[a:b] if self._per_message(m, k, v) else v) for k, v in c.items()})
+                for t, (m, c) in topics.items()
+            }
             self.write_series(stamps[a:b], sub, frame_id=str(ids[a]), log_times=logs[a:b])
 
     def _leaves_of(self, msgtype: str) -> list[tuple[str, str]] | None:
@@ -407,14 +447,18 @@ class BagWriter:
             self._sink.flush_chunk()
             if self.layout == 'rosbag2':
                 meta = self._metadata()
-                self._sink.metadata.append(Metadata(name='rosbag2', metadata={
-                    'serialized_metadata': yaml.safe_dump(meta['rosbag2_bagfile_information'],
-                                                          sort_keys=False)}))
+                self._sink.metadata.append(
+                    Metadata(
+                        name='rosbag2',
+                        metadata={
+                            'serialized_metadata': yaml.safe_dump(meta['rosbag2_bagfile_information'], sort_keys=False)
+                        },
+                    )
+                )
             self._sink.finish()
             self._fh.close()
             if self.layout == 'rosbag2':
-                (self._out.tmp / 'metadata.yaml').write_text(yaml.safe_dump(meta, sort_keys=False),
-                                                              encoding='utf-8')
+                (self._out.tmp / 'metadata.yaml').write_text(yaml.safe_dump(meta, sort_keys=False), encoding='utf-8')
             self._out.commit()
         except BaseException:
             self._done = True
@@ -454,11 +498,19 @@ class BagWriter:
         count = sink.message_count
         start = sink.start_time if count else 0
         duration = sink.end_time - start if count else 0
-        topics = [{'topic_metadata': {'name': topic, 'type': msgtype, 'serialization_format': 'cdr',
-                                      'offered_qos_profiles': _qos_for(topic),
-                                      'type_description_hash': self.store.hash_rihs01(msgtype)},
-                   'message_count': sink.counts[cid]}
-                  for topic, (cid, msgtype) in self._topics.items()]
+        topics = [
+            {
+                'topic_metadata': {
+                    'name': topic,
+                    'type': msgtype,
+                    'serialization_format': 'cdr',
+                    'offered_qos_profiles': _qos_for(topic),
+                    'type_description_hash': self.store.hash_rihs01(msgtype),
+                },
+                'message_count': sink.counts[cid],
+            }
+            for topic, (cid, msgtype) in self._topics.items()
+        ]
         info = {
             'version': 9,
             'storage_identifier': 'mcap',
@@ -469,8 +521,14 @@ class BagWriter:
             'compression_format': '',
             'compression_mode': '',
             'relative_file_paths': [self._file.name],
-            'files': [{'path': self._file.name, 'starting_time': {'nanoseconds_since_epoch': start},
-                       'duration': {'nanoseconds': duration}, 'message_count': count}],
+            'files': [
+                {
+                    'path': self._file.name,
+                    'starting_time': {'nanoseconds_since_epoch': start},
+                    'duration': {'nanoseconds': duration},
+                    'message_count': count,
+                }
+            ],
             'custom_data': None,
             'ros_distro': 'jazzy',
         }

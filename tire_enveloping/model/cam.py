@@ -17,6 +17,7 @@ Two algorithms with one interface (:class:`CamCurve`):
 
 Both also give dZ/dX and d2Z/dX2 for the effective road's curvature.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,21 +42,22 @@ class CamShape:
     def height(self, s: np.ndarray) -> np.ndarray:
         """Contour depth z_e(s) [m]: how far below the centre the contour lies at offset s [m]."""
         u = np.minimum(np.abs(s) / self.a, 1.0)
-        z: np.ndarray = self.b * (1.0 - u ** self.c) ** (1.0 / self.c)
+        z: np.ndarray = self.b * (1.0 - u**self.c) ** (1.0 / self.c)
         return z
 
     def slope(self, s: np.ndarray) -> np.ndarray:
         """dz_e/ds [-] (finite: |s| is kept a hair inside a)."""
         u = np.minimum(np.abs(s) / self.a, 1.0 - 1e-12)
-        dz: np.ndarray = (-(self.b / self.a) * np.sign(s) * u ** (self.c - 1.0)
-                          * (1.0 - u ** self.c) ** (1.0 / self.c - 1.0))
+        dz: np.ndarray = (
+            -(self.b / self.a) * np.sign(s) * u ** (self.c - 1.0) * (1.0 - u**self.c) ** (1.0 / self.c - 1.0)
+        )
         return dz
 
     def tangent_offset(self, m: np.ndarray) -> np.ndarray:
         """Offset s* [m] where the contour has slope -m, i.e. where a road segment of slope m
         touches the cam: u/v = (|m| a/b)^(1/(c-1)), u^c + v^c = 1, s* = sign(m) a u."""
         r = (np.abs(m) * self.a / self.b) ** (1.0 / (self.c - 1.0))
-        v = (1.0 + r ** self.c) ** (-1.0 / self.c)
+        v = (1.0 + r**self.c) ** (-1.0 / self.c)
         s: np.ndarray = np.sign(m) * self.a * np.minimum(r * v, 1.0)
         return s
 
@@ -88,8 +90,9 @@ def _extended_vertices(road: RoadProfile, reach: float) -> tuple[np.ndarray, np.
 class BasicCurve:
     """Exact basic curve of one cam on a piecewise-linear road, tabulated on a uniform grid."""
 
-    def __init__(self, road: RoadProfile, shape: CamShape, grid_step: float = 1e-4,
-                 x_range: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self, road: RoadProfile, shape: CamShape, grid_step: float = 1e-4, x_range: tuple[float, float] | None = None
+    ) -> None:
         """Tabulate over the whole road (beyond which Z is flat), or only over ``x_range`` [m]
         of cam-centre positions when the caller knows where the cams will go (fitting)."""
         self.road, self.shape = road, shape
@@ -146,10 +149,11 @@ class BasicCurve:
         best_dz = np.zeros(grid.size)
 
         def span(lo: float, hi: float) -> slice:
-            return slice(max(0, int(math.ceil((lo - x0) / h - 1e-9))),
-                         min(grid.size, int(math.floor((hi - x0) / h + 1e-9)) + 1))
+            return slice(
+                max(0, int(math.ceil((lo - x0) / h - 1e-9))), min(grid.size, int(math.floor((hi - x0) / h + 1e-9)) + 1)
+            )
 
-        for k in range(m.size):        # tangent on segment k: X + s* in [x_k, x_k+1]
+        for k in range(m.size):  # tangent on segment k: X + s* in [x_k, x_k+1]
             j = span(vx[k] - s_star[k], vx[k + 1] - s_star[k])
             if j.stop <= j.start:
                 continue
@@ -158,7 +162,7 @@ class BasicCurve:
             best[j] = np.where(better, val, best[j])
             best_dz[j] = np.where(better, m[k], best_dz[j])
         crest = np.flatnonzero(m[1:] < m[:-1]) + 1
-        for v in crest:                # resting on crest vertex v: |x_v - X| <= a
+        for v in crest:  # resting on crest vertex v: |x_v - X| <= a
             j = span(vx[v] - a, vx[v] + a)
             if j.stop <= j.start:
                 continue
@@ -245,8 +249,14 @@ class ReferenceCam:
         """Nothing to build: every call works on the road itself."""
 
 
-def make_cam(road: RoadProfile, shape: CamShape, algorithm: str, d_step: float,
-             grid_step: float, x_range: tuple[float, float] | None = None) -> CamCurve:
+def make_cam(
+    road: RoadProfile,
+    shape: CamShape,
+    algorithm: str,
+    d_step: float,
+    grid_step: float,
+    x_range: tuple[float, float] | None = None,
+) -> CamCurve:
     """The cam curve for ``enveloping.algorithm`` ('fast' or 'reference')."""
     if algorithm == "fast":
         return BasicCurve(road, shape, grid_step, x_range)

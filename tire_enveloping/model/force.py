@@ -1,4 +1,5 @@
 """Symmetric vertical force of the tandem-cam tyre (eq. 2.7) and its stiffness."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -29,6 +29,7 @@ not represent, each a law of its own (defined here; MF-Swift names where it has 
 
 Pure numpy, a leaf of the model package (imports only paramspec and road), fully typed.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,8 @@ from .road import RoadProfile
 
 Array = npt.NDArray[np.float64]
 
-LEVEL_STEP = 1e-3        # [m] grid of the road level w_0 (a moving median: smooth at this scale)
-SMOOTH_SAMPLES = 12      # samples per tread length around each road vertex (chord error ~ L dm / 1150)
+LEVEL_STEP = 1e-3  # [m] grid of the road level w_0 (a moving median: smooth at this scale)
+SMOOTH_SAMPLES = 12  # samples per tread length around each road vertex (chord error ~ L dm / 1150)
 
 
 @dataclass(frozen=True)
@@ -59,19 +60,36 @@ class GeometryParams(ParamGroup):
         "tread_smoothing": {"tread_length": (1e-4, 0.08)},
     }
 
-    env_c1: float = param(1.0, doc="effective height attenuation C1 (MF-Swift ENV_C1): w' = w_0 + "
-                          "C1 (w - w_0), w_0 the road's moving median over the tyre's diameter "
-                          "(1: none)", lo=0.0, hi=3.0)
-    env_c2: float = param(1.0, doc="effective plane angle attenuation C2 (MF-Swift ENV_C2): beta' = "
-                          "beta_0 + C2 (beta - beta_0) (1: none)", lo=0.0, hi=3.0)
-    cam_load_a: float = param(0.0, doc="load exponent of the cam half length: a_e(F) = a_e "
-                              "(F/F_z0)^k (0: none)", lo=-3.0, hi=3.0)
-    cam_load_b: float = param(0.0, doc="load exponent of the cam half height: b_e(F) = b_e "
-                              "(F/F_z0)^k (0: none)", lo=-3.0, hi=3.0)
-    cam_load_c: float = param(0.0, doc="load exponent of the cam power: c_e(F) = c_e "
-                              "(F/F_z0)^k (0: none)", lo=-3.0, hi=3.0)
-    tread_length: float = param(0.0, unit="m", doc="the tread's smoothing of the road: the cams "
-                                "see the road's moving average over this length (0: none)", lo=0.0, hi=0.5)
+    env_c1: float = param(
+        1.0,
+        doc="effective height attenuation C1 (MF-Swift ENV_C1): w' = w_0 + "
+        "C1 (w - w_0), w_0 the road's moving median over the tyre's diameter "
+        "(1: none)",
+        lo=0.0,
+        hi=3.0,
+    )
+    env_c2: float = param(
+        1.0,
+        doc="effective plane angle attenuation C2 (MF-Swift ENV_C2): beta' = beta_0 + C2 (beta - beta_0) (1: none)",
+        lo=0.0,
+        hi=3.0,
+    )
+    cam_load_a: float = param(
+        0.0, doc="load exponent of the cam half length: a_e(F) = a_e (F/F_z0)^k (0: none)", lo=-3.0, hi=3.0
+    )
+    cam_load_b: float = param(
+        0.0, doc="load exponent of the cam half height: b_e(F) = b_e (F/F_z0)^k (0: none)", lo=-3.0, hi=3.0
+    )
+    cam_load_c: float = param(
+        0.0, doc="load exponent of the cam power: c_e(F) = c_e (F/F_z0)^k (0: none)", lo=-3.0, hi=3.0
+    )
+    tread_length: float = param(
+        0.0,
+        unit="m",
+        doc="the tread's smoothing of the road: the cams see the road's moving average over this length (0: none)",
+        lo=0.0,
+        hi=0.5,
+    )
 
     @property
     def attenuates(self) -> bool:
@@ -84,6 +102,7 @@ class GeometryParams(ParamGroup):
 
 # ----------------------------------------------------------------------------- 3. tread smoothing
 
+
 def _integral(road: RoadProfile, x: Array) -> Array:
     """Exact integral of the (flat-continued) piecewise-linear road from its first vertex to x [m^2]."""
     rx, rz = np.asarray(road.x, dtype=float), np.asarray(road.z, dtype=float)
@@ -95,7 +114,7 @@ def _integral(road: RoadProfile, x: Array) -> Array:
     zi = rz[i]
     slope = (rz[i + 1] - rz[i]) / (rx[i + 1] - rx[i])
     inside = cum[i] + zi * h + 0.5 * slope * h * h
-    below = (x - rx[0]) * rz[0]                       # flat continuation before the first vertex
+    below = (x - rx[0]) * rz[0]  # flat continuation before the first vertex
     above = cum[-1] + (x - rx[-1]) * rz[-1]
     out: Array = np.where(x < rx[0], below, np.where(x > rx[-1], above, inside))
     return out
@@ -118,6 +137,7 @@ def smoothed_road(road: RoadProfile, length: float) -> RoadProfile:
 
 # ----------------------------------------------------------------------------- 1. attenuation
 
+
 class RoadLevel:
     """w_0(X): the road's moving median over [X - half, X + half] on a LEVEL_STEP grid, and its slope."""
 
@@ -126,8 +146,13 @@ class RoadLevel:
         n = int(math.ceil((hi - lo) / LEVEL_STEP)) + 1
         grid = lo + LEVEL_STEP * np.arange(n)
         w = max(1, int(round(half / LEVEL_STEP)))
-        padded = np.interp(np.concatenate([grid[0] - LEVEL_STEP * np.arange(w, 0, -1), grid,
-                                           grid[-1] + LEVEL_STEP * np.arange(1, w + 1)]), road.x, road.z)
+        padded = np.interp(
+            np.concatenate(
+                [grid[0] - LEVEL_STEP * np.arange(w, 0, -1), grid, grid[-1] + LEVEL_STEP * np.arange(1, w + 1)]
+            ),
+            road.x,
+            road.z,
+        )
         win = np.lib.stride_tricks.sliding_window_view(padded, 2 * w + 1)
         self.grid = grid
         self.level: Array = np.asarray(np.median(win, axis=1), dtype=float)
@@ -138,8 +163,9 @@ class RoadLevel:
         return np.interp(x, self.grid, self.level), np.interp(x, self.grid, self.slope)
 
 
-def attenuate(level: RoadLevel, g: GeometryParams, x: Array, zc: Array, w: Array, beta: Array,
-              r0: float, penetration: bool) -> tuple[Array, Array, Array]:
+def attenuate(
+    level: RoadLevel, g: GeometryParams, x: Array, zc: Array, w: Array, beta: Array, r0: float, penetration: bool
+) -> tuple[Array, Array, Array]:
     """Law 1 on arrays: (w', beta', rho') for wheel centres (x, zc) [m] and the plain plane (w, beta)."""
     w0, s0 = level.at(x)
     b0 = np.arctan(s0)
@@ -150,28 +176,31 @@ def attenuate(level: RoadLevel, g: GeometryParams, x: Array, zc: Array, w: Array
     return w2, b2, rho
 
 
-def attenuate_scalar(level: RoadLevel, g: GeometryParams, x: float, zc: float, w: float, beta: float,
-                     r0: float, penetration: bool) -> tuple[float, float, float]:
+def attenuate_scalar(
+    level: RoadLevel, g: GeometryParams, x: float, zc: float, w: float, beta: float, r0: float, penetration: bool
+) -> tuple[float, float, float]:
     """Law 1 for one tick (the same operations as :func:`attenuate`)."""
-    w2, b2, rho = attenuate(level, g, np.array([x]), np.array([zc]), np.array([w]), np.array([beta]),
-                            r0, penetration)
+    w2, b2, rho = attenuate(level, g, np.array([x]), np.array([zc]), np.array([w]), np.array([beta]), r0, penetration)
     return float(w2[0]), float(b2[0]), float(rho[0])
 
 
 # ----------------------------------------------------------------------------- 2. load-dependent cam
 
-def loaded_cam(a_e: float, b_e: float, c_e: float, g: GeometryParams, load: float | None,
-               nominal_load: float) -> tuple[float, float, float]:
+
+def loaded_cam(
+    a_e: float, b_e: float, c_e: float, g: GeometryParams, load: float | None, nominal_load: float
+) -> tuple[float, float, float]:
     """Law 2: (a_e, b_e, c_e) at the load [N] (the plain cam when the load is unknown or off)."""
     if load is None or not g.load_dependent or not load > 0.0:
         return a_e, b_e, c_e
     r = load / nominal_load
-    c = c_e * r ** g.cam_load_c
-    return a_e * r ** g.cam_load_a, b_e * r ** g.cam_load_b, max(c, 1.05)
+    c = c_e * r**g.cam_load_c
+    return a_e * r**g.cam_load_a, b_e * r**g.cam_load_b, max(c, 1.05)
 
 
-def static_load(road: RoadProfile, x0: float, z0: float, r0: float, q_fz1: float, q_fz2: float,
-                nominal_load: float) -> float:
+def static_load(
+    road: RoadProfile, x0: float, z0: float, r0: float, q_fz1: float, q_fz2: float, nominal_load: float
+) -> float:
     """Eq. 2.7 at the first pose's deflection rho_0 = R0 - (z0 - h(x0)) [N] (0 without contact)."""
     rho = r0 - (z0 - float(np.interp(x0, road.x, road.z)))
     if rho <= 0.0:

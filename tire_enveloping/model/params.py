@@ -5,6 +5,7 @@ The YAML is a ROS 2 parameter file (``/**: ros__parameters: {...}``); keys are d
 unknown key under a model prefix is an error naming it; keys under other prefixes (the
 node's own, e.g. ``qos.*``) are left to their owner.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,9 +22,23 @@ from .geometry import GeometryParams
 from .effects import REGISTRY
 from .paramspec import ParamGroup, ParameterError, ParamInfo
 
-__all__ = ["CORE_GROUPS", "CamParams", "EnvelopingParams", "ModelParams", "TireParams", "all_groups",
-           "all_infos", "atomic_write_text", "check_unknown_prefixes", "dump_params",
-           "effect_param_classes", "flatten", "load_params", "read_parameter_file", "save_params"]
+__all__ = [
+    "CORE_GROUPS",
+    "CamParams",
+    "EnvelopingParams",
+    "ModelParams",
+    "TireParams",
+    "all_groups",
+    "all_infos",
+    "atomic_write_text",
+    "check_unknown_prefixes",
+    "dump_params",
+    "effect_param_classes",
+    "flatten",
+    "load_params",
+    "read_parameter_file",
+    "save_params",
+]
 
 
 def effect_param_classes() -> dict[str, type[ParamGroup]]:
@@ -49,14 +64,16 @@ class ModelParams:
     cam: CamParams
     enveloping: EnvelopingParams = field(default_factory=EnvelopingParams)
     effects: Mapping[str, ParamGroup] = field(default_factory=dict)
-    geometry: GeometryParams = field(default_factory=GeometryParams)    # model/geometry.py (defaults: off)
+    geometry: GeometryParams = field(default_factory=GeometryParams)  # model/geometry.py (defaults: off)
 
     def __post_init__(self) -> None:
         full = {name: self.effects.get(name, cls()) for name, cls in effect_param_classes().items()}
         object.__setattr__(self, "effects", full)
         if self.cam.n_width > 1 and not self.tire.width > 0.0:
-            raise ParameterError(f"'tire.width' must be > 0 when cam.n_width > 1 (cam.n_width = "
-                                 f"{self.cam.n_width}, tire.width = {self.tire.width!r})")
+            raise ParameterError(
+                f"'tire.width' must be > 0 when cam.n_width > 1 (cam.n_width = "
+                f"{self.cam.n_width}, tire.width = {self.tire.width!r})"
+            )
 
     @property
     def softening(self) -> Any:
@@ -65,11 +82,13 @@ class ModelParams:
     @classmethod
     def from_flat(cls, flat: Mapping[str, Any], source: str = "parameters") -> "ModelParams":
         """From dotted keys; keys outside the model prefixes are ignored (they are the node's)."""
-        return cls(tire=TireParams.from_flat(flat, source), cam=CamParams.from_flat(flat, source),
-                   enveloping=EnvelopingParams.from_flat(flat, source),
-                   effects={name: pc.from_flat(flat, source)
-                            for name, pc in effect_param_classes().items()},
-                   geometry=GeometryParams.from_flat(flat, source))
+        return cls(
+            tire=TireParams.from_flat(flat, source),
+            cam=CamParams.from_flat(flat, source),
+            enveloping=EnvelopingParams.from_flat(flat, source),
+            effects={name: pc.from_flat(flat, source) for name, pc in effect_param_classes().items()},
+            geometry=GeometryParams.from_flat(flat, source),
+        )
 
     def to_flat(self) -> dict[str, Any]:
         flat: dict[str, Any] = {}
@@ -100,8 +119,10 @@ def check_unknown_prefixes(flat: Mapping[str, Any], source: str) -> None:
     for key in flat:
         if key.split(".")[0] in MODEL_PREFIXES or key.startswith(NODE_KEYS):
             continue
-        raise ParameterError(f"{source}: unknown parameter '{key}' (model prefixes: "
-                             f"{', '.join(MODEL_PREFIXES)}; node keys: {', '.join(NODE_KEYS)})")
+        raise ParameterError(
+            f"{source}: unknown parameter '{key}' (model prefixes: "
+            f"{', '.join(MODEL_PREFIXES)}; node keys: {', '.join(NODE_KEYS)})"
+        )
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -123,7 +144,8 @@ class _RosYamlLoader(yaml.SafeLoader):
 _RosYamlLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     __import__("re").compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
+    list("-+0123456789"),
+)
 
 
 def read_parameter_file(path: str | os.PathLike[str], node_name: str | None = None) -> dict[str, Any]:
@@ -139,8 +161,10 @@ def read_parameter_file(path: str | os.PathLike[str], node_name: str | None = No
         raise ParameterError(f"{path}: expected a ROS 2 parameter file ('/**: ros__parameters: ...')")
     keys = [k for k in ("/**", node_name, f"/{node_name}" if node_name else None) if k in doc]
     if not keys:
-        raise ParameterError(f"{path}: no '/**' section (found: {', '.join(map(str, doc))}); "
-                             "ship tyre files under the wildcard '/**:' so any node name reads them")
+        raise ParameterError(
+            f"{path}: no '/**' section (found: {', '.join(map(str, doc))}); "
+            "ship tyre files under the wildcard '/**:' so any node name reads them"
+        )
     merged: dict[str, Any] = {}
     for k in keys:
         section = doc[k]
@@ -164,7 +188,7 @@ def _fmt(v: Any) -> str:
         if not math.isfinite(v):
             return ".inf" if v > 0 else ("-.inf" if v < 0 else ".nan")
         text = repr(v)
-        if "e" in text and "." not in text:   # YAML 1.1 reads 1e-09 as a string; 1.0e-09 is a float
+        if "e" in text and "." not in text:  # YAML 1.1 reads 1e-09 as a string; 1.0e-09 is a float
             text = text.replace("e", ".0e")
         return text
     if isinstance(v, str):
@@ -193,7 +217,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)          # as open() would create it (mkstemp makes it 0600)
+    os.chmod(tmp, 0o666 & ~umask)  # as open() would create it (mkstemp makes it 0600)
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)

@@ -5,6 +5,7 @@ description) in their metadata. The same specs validate YAML input, generate the
 ROS ``ParameterDescriptor`` objects and document the YAML keys, so a name or a bound is
 written exactly once. No ROS import here.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -29,8 +30,15 @@ class Spec:
     choices: tuple[str, ...] | None = None
 
 
-def param(default: Any = MISSING, *, unit: str = "-", doc: str, lo: float | None = None,
-          hi: float | None = None, choices: tuple[str, ...] | None = None) -> Any:
+def param(
+    default: Any = MISSING,
+    *,
+    unit: str = "-",
+    doc: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
     """Declare a parameter field. No default means the key is required in the YAML."""
     meta = {"spec": Spec(unit=unit, doc=doc, lo=lo, hi=hi, choices=choices)}
     if default is MISSING:
@@ -42,9 +50,9 @@ def param(default: Any = MISSING, *, unit: str = "-", doc: str, lo: float | None
 class ParamInfo:
     """One parameter as the outside world sees it (YAML key, type, default, spec)."""
 
-    key: str            # full dotted YAML name, e.g. 'cam.a_e'
+    key: str  # full dotted YAML name, e.g. 'cam.a_e'
     type: type
-    default: Any        # dataclasses.MISSING when required
+    default: Any  # dataclasses.MISSING when required
     spec: Spec
 
     @property
@@ -73,17 +81,19 @@ class ParamGroup:
         prefix = cls.PREFIX + "."
         known = {f.name for f in dataclasses.fields(cls)}
         for key in flat:
-            if key.startswith(prefix) and key[len(prefix):] not in known:
-                raise ParameterError(f"{source}: unknown parameter '{key}' "
-                                     f"(known under '{cls.PREFIX}.': {', '.join(sorted(known))})")
+            if key.startswith(prefix) and key[len(prefix) :] not in known:
+                raise ParameterError(
+                    f"{source}: unknown parameter '{key}' (known under '{cls.PREFIX}.': {', '.join(sorted(known))})"
+                )
         values: dict[str, Any] = {}
         for info in cls.infos():
-            name = info.key[len(prefix):]
+            name = info.key[len(prefix) :]
             if info.key in flat:
                 values[name] = coerce(info, flat[info.key], source)
             elif info.required:
-                raise ParameterError(f"{source}: missing required parameter '{info.key}' "
-                                     f"({info.spec.doc} [{info.spec.unit}])")
+                raise ParameterError(
+                    f"{source}: missing required parameter '{info.key}' ({info.spec.doc} [{info.spec.unit}])"
+                )
         group = cls(**values)
         group.check(source)
         return group
@@ -126,8 +136,7 @@ def coerce(info: ParamInfo, value: Any, source: str) -> Any:
         if not math.isfinite(number):
             raise ParameterError(f"{source}: '{key}' must be finite, got {value!r}")
     if (spec.lo is not None and number < spec.lo) or (spec.hi is not None and number > spec.hi):
-        raise ParameterError(f"{source}: '{key}' = {value!r} is outside its range "
-                             f"[{spec.lo}, {spec.hi}] {spec.unit}")
+        raise ParameterError(f"{source}: '{key}' = {value!r} is outside its range [{spec.lo}, {spec.hi}] {spec.unit}")
     return number
 
 

@@ -12,6 +12,7 @@ A pose is rejected when q is non-finite, when | |q| - 1 | > 1e-3 (q is normalise
 or when |y_w . e_z| > 0.99 (the wheel lies nearly flat: no heading). The identity
 quaternion gives psi = gamma = 0.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,8 +20,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-QUAT_NORM_TOL = 1e-3     # | |q| - 1 | beyond this: rejected
-MAX_AXIS_TILT = 0.99     # |y_w . e_z| beyond this: rejected
+QUAT_NORM_TOL = 1e-3  # | |q| - 1 | beyond this: rejected
+MAX_AXIS_TILT = 0.99  # |y_w . e_z| beyond this: rejected
 
 
 class PoseError(ValueError):
@@ -41,14 +42,16 @@ def heading_inclination(qx: float, qy: float, qz: float, qw: float) -> tuple[flo
     yy = 1.0 - 2.0 * (qx * qx + qz * qz)
     yz = 2.0 * (qy * qz + qx * qw)
     if abs(yz) > MAX_AXIS_TILT:
-        raise PoseError(f"spin axis nearly vertical: y_w . e_z = {yz:.4f} (beyond +-{MAX_AXIS_TILT:g}): "
-                        "the wheel has no heading")
+        raise PoseError(
+            f"spin axis nearly vertical: y_w . e_z = {yz:.4f} (beyond +-{MAX_AXIS_TILT:g}): the wheel has no heading"
+        )
     # f = normalize(y_w x e_z) = normalize((yy, -yx, 0))
     return math.atan2(-yx, yy), math.asin(yz)
 
 
-def heading_inclination_array(q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
-                                                         npt.NDArray[np.bool_], list[str]]:
+def heading_inclination_array(
+    q: npt.ArrayLike,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.bool_], list[str]]:
     """Vectorised :func:`heading_inclination` over quaternions q (n, 4) = (x, y, z, w):
     (psi, gamma, ok, reasons) with psi = gamma = NaN where ok is False and one reason per
     rejected sample, in order (replay applies the node's rules to a whole bag)."""

@@ -3,6 +3,7 @@
 Beyond its ends a profile continues flat at its end heights (the node says so when a pose
 leaves the profile). Heights are above the road datum [m], x forward [m] (REP-103).
 """
+
 from __future__ import annotations
 
 import math
@@ -33,14 +34,18 @@ class RoadProfile:
         bad = np.flatnonzero(~(np.isfinite(x) & np.isfinite(z)))
         if bad.size:
             i = int(bad[0])
-            raise ProfileError(f"road profile: non-finite value at index {i} "
-                               f"(x={float(x[i])!r}, z={float(z[i])!r}; {bad.size} such points)")
+            raise ProfileError(
+                f"road profile: non-finite value at index {i} "
+                f"(x={float(x[i])!r}, z={float(z[i])!r}; {bad.size} such points)"
+            )
         dx = np.diff(x)
         bad = np.flatnonzero(dx <= 0.0)
         if bad.size:
             i = int(bad[0])
-            raise ProfileError(f"road profile: x must be strictly increasing, but x[{i + 1}]={float(x[i + 1])!r} "
-                               f"<= x[{i}]={float(x[i])!r} ({bad.size} such steps)")
+            raise ProfileError(
+                f"road profile: x must be strictly increasing, but x[{i + 1}]={float(x[i + 1])!r} "
+                f"<= x[{i}]={float(x[i])!r} ({bad.size} such steps)"
+            )
         x.flags.writeable = False
         z.flags.writeable = False
         object.__setattr__(self, "x", x)
@@ -90,23 +95,31 @@ def flat(x_start: float = -1.0, x_end: float = 1.0, height: float = 0.0) -> Road
     return RoadProfile(np.array([x_start, x_end]), np.array([height, height]))
 
 
-def step(height: float, x_step: float = 0.0, x_start: float = -1.0, x_end: float = 1.0,
-         rise: float = 1e-5) -> RoadProfile:
+def step(
+    height: float, x_step: float = 0.0, x_start: float = -1.0, x_end: float = 1.0, rise: float = 1e-5
+) -> RoadProfile:
     """A step of ``height`` [m] at ``x_step``; the riser is ``rise`` [m] long (x strictly increasing)."""
-    return RoadProfile(np.array([x_start, x_step, x_step + rise, x_end]),
-                       np.array([0.0, 0.0, height, height]))
+    return RoadProfile(np.array([x_start, x_step, x_step + rise, x_end]), np.array([0.0, 0.0, height, height]))
 
 
-def trapezoidal_cleat(height: float = 0.010, base_length: float = 0.050, bevel_deg: float = 45.0,
-                      x_center: float = 0.0, x_start: float = -1.0, x_end: float = 1.0) -> RoadProfile:
+def trapezoidal_cleat(
+    height: float = 0.010,
+    base_length: float = 0.050,
+    bevel_deg: float = 45.0,
+    x_center: float = 0.0,
+    x_start: float = -1.0,
+    x_end: float = 1.0,
+) -> RoadProfile:
     """A trapezoidal cleat (thesis Fig. 2.5: 10 mm high, 50 mm base, 45 degree bevels).
 
     ``bevel_deg`` = 90 gives a rectangular cleat (risers 10 um long so x stays increasing).
     """
     run = height / math.tan(math.radians(bevel_deg)) if bevel_deg < 90.0 else 1e-5
     if 2.0 * run >= base_length:
-        raise ProfileError(f"cleat: bevels of {bevel_deg} deg on a {height} m high cleat need a base "
-                           f"longer than {2 * run} m, got {base_length} m")
+        raise ProfileError(
+            f"cleat: bevels of {bevel_deg} deg on a {height} m high cleat need a base "
+            f"longer than {2 * run} m, got {base_length} m"
+        )
     h = base_length / 2.0
     xs = np.array([x_start, x_center - h, x_center - h + run, x_center + h - run, x_center + h, x_end])
     if not (x_start < x_center - h and x_center + h < x_end):
@@ -114,7 +127,8 @@ def trapezoidal_cleat(height: float = 0.010, base_length: float = 0.050, bevel_d
     return RoadProfile(xs, np.array([0.0, 0.0, height, height, 0.0, 0.0]))
 
 
-def rectangular_cleat(height: float, length: float, x_center: float = 0.0,
-                      x_start: float = -1.0, x_end: float = 1.0) -> RoadProfile:
+def rectangular_cleat(
+    height: float, length: float, x_center: float = 0.0, x_start: float = -1.0, x_end: float = 1.0
+) -> RoadProfile:
     """A rectangular cleat ("step obstacle" of Table 5.1: length l_c, height h_c) [m]."""
     return trapezoidal_cleat(height, length, 90.0, x_center, x_start, x_end)

@@ -4,6 +4,7 @@
 at a time (the node, a rigid-ring loop). Both give the same numbers (see the tests).
 Nothing about ROS, bags or files enters here.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -26,7 +27,7 @@ from .tandem3d import RoadHeightError, Tandem3D
 
 
 RANGE_MARGIN = 0.2  # [m] beyond a declared x_range, for the cams' half tandem base
-POSE_LIMIT = 1e6    # [m] a pose coordinate beyond this is rejected: finite, but no tyre is there
+POSE_LIMIT = 1e6  # [m] a pose coordinate beyond this is rejected: finite, but no tyre is there
 
 
 def travelled(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -36,7 +37,7 @@ def travelled(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
     n = x.size
     if n == 0:
         return np.zeros(0)
-    ch = np.array([math.cos(h) for h in heading.tolist()])   # libm, as Stepper.step_pose
+    ch = np.array([math.cos(h) for h in heading.tolist()])  # libm, as Stepper.step_pose
     sh = np.array([math.sin(h) for h in heading.tolist()])
     d = np.empty(n)
     d[0] = x[0] * ch[0] + y[0] * sh[0]
@@ -46,7 +47,7 @@ def travelled(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
 
 def pose_ok(x: float, z: float) -> bool:
     """A usable pose: x and z finite and within +-POSE_LIMIT [m]."""
-    return abs(x) <= POSE_LIMIT and abs(z) <= POSE_LIMIT      # False for NaN too
+    return abs(x) <= POSE_LIMIT and abs(z) <= POSE_LIMIT  # False for NaN too
 
 
 @dataclass
@@ -101,17 +102,18 @@ class Model:
     (tandem3d.py), whose n = 1 limit on a profile along x is the 2D model.
     """
 
-    def __init__(self, params: ModelParams, road: RoadProfile | Surface,
-                 x_range: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self, params: ModelParams, road: RoadProfile | Surface, x_range: tuple[float, float] | None = None
+    ) -> None:
         """``x_range`` [m]: wheel-centre positions the caller will simulate (a fit's runs);
         the fast cam curve is then tabulated only there, plus ``RANGE_MARGIN``."""
         self._cam: CamCurve | None = None
         self._cam_for: tuple[int, _CamKey] | None = None
         self._x_range = None if x_range is None else (x_range[0] - RANGE_MARGIN, x_range[1] + RANGE_MARGIN)
         self.params = params
-        self.load: float | None = None        # [N] the run's static load (geometry: load-dependent cam)
-        self._level: tuple[tuple, geo.RoadLevel] | None = None
-        self._smooth: tuple[tuple, RoadProfile] | None = None
+        self.load: float | None = None  # [N] the run's static load (geometry: load-dependent cam)
+        self._level: tuple[tuple[Any, ...], geo.RoadLevel] | None = None
+        self._smooth: tuple[tuple[Any, ...], RoadProfile] | None = None
         self._set_road(road)
         self._rebuild()
 
@@ -137,11 +139,15 @@ class Model:
             shape = geo.loaded_cam(c.a_e, c.b_e, c.c_e, g, self.load, p.tire.nominal_load)
             key = (id(self.road), _cam_key(p, shape))
             if self._cam is None or key != self._cam_for:
-                self._cam = make_cam(self._cam_road(), CamShape(*shape), e.algorithm, e.d_step,
-                                     e.grid_step, self._x_range)
+                self._cam = make_cam(
+                    self._cam_road(), CamShape(*shape), e.algorithm, e.d_step, e.grid_step, self._x_range
+                )
                 self._cam_for = key
-            cams = c if shape == (c.a_e, c.b_e, c.c_e) else dataclasses.replace(c, a_e=shape[0], b_e=shape[1],
-                                                                                  c_e=shape[2])
+            cams = (
+                c
+                if shape == (c.a_e, c.b_e, c.c_e)
+                else dataclasses.replace(c, a_e=shape[0], b_e=shape[1], c_e=shape[2])
+            )
             self.solver: TandemSolver | None = TandemSolver(self._cam, p.tire, cams, p.enveloping)
         else:
             self._cam, self._cam_for, self.solver = None, None, None
@@ -185,21 +191,49 @@ class Model:
         g = self.params.geometry
         if not g.attenuates:
             return plane
-        w, b, rho = geo.attenuate(self.road_level(), g, plane.x, z, plane.height, plane.slope,
-                                  self.params.tire.unloaded_radius, self.params.enveloping.deflection == "penetration")
-        return dataclasses.replace(plane, height=w, slope=b, deflection=rho, normal_x=-np.sin(b),
-                                   normal_z=np.cos(b), row_heights=w.reshape(-1, 1))
+        w, b, rho = geo.attenuate(
+            self.road_level(),
+            g,
+            plane.x,
+            z,
+            plane.height,
+            plane.slope,
+            self.params.tire.unloaded_radius,
+            self.params.enveloping.deflection == "penetration",
+        )
+        return dataclasses.replace(
+            plane,
+            height=w,
+            slope=b,
+            deflection=rho,
+            normal_x=-np.sin(b),
+            normal_z=np.cos(b),
+            row_heights=w.reshape(-1, 1),
+        )
 
     def attenuate_tick(self, plane: Plane, z: float) -> Plane:
         """Law 1 for one tick of the 2D path."""
         g = self.params.geometry
         if not g.attenuates:
             return plane
-        w, b, rho = geo.attenuate_scalar(self.road_level(), g, plane.x, z, plane.height, plane.slope,
-                                         self.params.tire.unloaded_radius,
-                                         self.params.enveloping.deflection == "penetration")
-        return plane._replace(height=w, slope=b, deflection=rho, normal_x=-math.sin(b), normal_z=math.cos(b),
-                              row_heights=(w,) if len(plane.row_heights) <= 1 else plane.row_heights)
+        w, b, rho = geo.attenuate_scalar(
+            self.road_level(),
+            g,
+            plane.x,
+            z,
+            plane.height,
+            plane.slope,
+            self.params.tire.unloaded_radius,
+            self.params.enveloping.deflection == "penetration",
+        )
+        return plane._replace(
+            height=w,
+            slope=b,
+            deflection=rho,
+            normal_x=-math.sin(b),
+            normal_z=math.cos(b),
+            row_heights=(w,) if len(plane.row_heights) <= 1 else plane.row_heights,
+        )
 
     def _effect(self, name: str) -> Any:
         """The enabled effect ``name`` on this road. Effects of the local tread strain
@@ -208,8 +242,10 @@ class Model:
         group = p.effects[name]
         if self.road is not None:
             return REGISTRY[name](group, tire=p.tire, road=self.road)
-        why = (f"{name}.variant {getattr(group, 'variant', '')!r} needs a longitudinal road profile (the 2D "
-               "rig road); this road is a 3D surface")
+        why = (
+            f"{name}.variant {getattr(group, 'variant', '')!r} needs a longitudinal road profile (the 2D "
+            "rig road); this road is a 3D surface"
+        )
         try:
             eff = REGISTRY[name](group, tire=p.tire, road=None)
         except (TypeError, AttributeError, ValueError):
@@ -245,31 +281,50 @@ class Model:
         assert self._cam is not None, "no 2D cam curve: the road is a 3D surface"
         return self._cam
 
-    def simulate_poses(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, heading: np.ndarray,
-                       inclination: np.ndarray, t: np.ndarray | None = None) -> SimResult:
+    def simulate_poses(
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        z: np.ndarray,
+        heading: np.ndarray,
+        inclination: np.ndarray,
+        t: np.ndarray | None = None,
+    ) -> SimResult:
         """Run full wheel poses in order: centre (x, y, z) [m], heading and inclination [rad]
         (pose.heading_inclination), t [s]. Each sample takes the path the Stepper takes, so the
         two agree sample for sample; effects see the travelled distance along the heading."""
         x = np.ascontiguousarray(x, dtype=float)
         shape = x.shape
-        y, z, heading, inclination = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), shape))
-                                      for v in (y, z, heading, inclination))
+        y, z, heading, inclination = (
+            np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), shape))
+            for v in (y, z, heading, inclination)
+        )
         t = np.arange(x.size, dtype=float) if t is None else np.ascontiguousarray(t, dtype=float)
         if not (x.size == t.size):
             raise ValueError(f"simulate_poses: x and t lengths differ ({x.size}, {t.size})")
         lim = POSE_LIMIT
-        bad = np.flatnonzero(~((np.abs(x) <= lim) & (np.abs(y) <= lim) & (np.abs(z) <= lim) & np.isfinite(t)
-                               & np.isfinite(heading) & np.isfinite(inclination)))
+        bad = np.flatnonzero(
+            ~(
+                (np.abs(x) <= lim)
+                & (np.abs(y) <= lim)
+                & (np.abs(z) <= lim)
+                & np.isfinite(t)
+                & np.isfinite(heading)
+                & np.isfinite(inclination)
+            )
+        )
         if bad.size:
-            raise ValueError(f"simulate_poses: non-finite pose, or one beyond +-{lim:g} m, at sample "
-                             f"{int(bad[0])} ({bad.size} samples)")
+            raise ValueError(
+                f"simulate_poses: non-finite pose, or one beyond +-{lim:g} m, at sample "
+                f"{int(bad[0])} ({bad.size} samples)"
+            )
         flat2d = (heading == 0.0) & (inclination == 0.0) if self.planar else np.zeros(x.size, dtype=bool)
         if flat2d.any():
-            self.use_load(float(x[0]), float(z[0]))          # geometry hook (law 2; the 2D path only)
+            self.use_load(float(x[0]), float(z[0]))  # geometry hook (law 2; the 2D path only)
         if flat2d.all():
             plane = self.solver.solve_array(x, z) if self.solver is not None else None
             assert plane is not None
-            plane = self.attenuate(plane, z)                  # geometry hook (law 1; the 2D path only)
+            plane = self.attenuate(plane, z)  # geometry hook (law 1; the 2D path only)
             plane.y = y.copy()
         else:
             ticks: list[Plane] = []
@@ -278,7 +333,7 @@ class Model:
             for i in range(x.size):
                 xi, yi, zi = float(x[i]), float(y[i]), float(z[i])
                 if flat2d[i] and two is not None:
-                    pl = self.attenuate_tick(two.solve(xi, zi), zi)     # geometry hook (law 1)
+                    pl = self.attenuate_tick(two.solve(xi, zi), zi)  # geometry hook (law 1)
                     ticks.append(pl._replace(y=yi) if yi != 0.0 else pl)
                 else:
                     try:
@@ -296,8 +351,10 @@ class Model:
         if off.any():
             warnings.append(f"{int(off.sum())} poses off the road's area: its border rule applied")
         if ood.any():
-            warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
-                            f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
+            warnings.append(
+                f"{int(ood.sum())} samples faster than softening.max_speed "
+                f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain"
+            )
         return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings)
 
     def simulate(self, x: np.ndarray, z: np.ndarray, t: np.ndarray | None = None) -> SimResult:
@@ -309,21 +366,23 @@ class Model:
             raise ValueError(f"simulate: x, z, t lengths differ ({x.size}, {z.size}, {t.size})")
         bad = np.flatnonzero(~((np.abs(x) <= POSE_LIMIT) & (np.abs(z) <= POSE_LIMIT) & np.isfinite(t)))
         if bad.size:
-            raise ValueError(f"simulate: non-finite pose, or one beyond +-{POSE_LIMIT:g} m, at sample "
-                             f"{int(bad[0])} ({bad.size} samples)")
+            raise ValueError(
+                f"simulate: non-finite pose, or one beyond +-{POSE_LIMIT:g} m, at sample "
+                f"{int(bad[0])} ({bad.size} samples)"
+            )
         env = self.params.enveloping
         if self.solver is None:
             raise ValueError("simulate(x, z, t) runs the 2D rig road; on a 3D surface use simulate_poses")
         if x.size:
-            self.use_load(float(x[0]), float(z[0]))          # geometry hook (law 2)
+            self.use_load(float(x[0]), float(z[0]))  # geometry hook (law 2)
             assert self.solver is not None
         if env.loop == "lowpass":
             plane = self._lowpass(x, z, t)
         else:
             plane = self.solver.solve_array(x, z)
-        plane = self.attenuate(plane, z)                      # geometry hook (law 1)
+        plane = self.attenuate(plane, z)  # geometry hook (law 1)
         if self._x_range is not None and x.size and not self._covered(x, plane):
-            self._x_range = None                     # the cams went further: tabulate it all
+            self._x_range = None  # the cams went further: tabulate it all
             self._cam = None
             self._rebuild()
             return self.simulate(x, z, t)
@@ -336,16 +395,26 @@ class Model:
         if not plane.converged.all():
             warnings.append(f"a_c loop did not converge at {int((~plane.converged).sum())} samples")
         if off.any():
-            warnings.append(f"{int(off.sum())} poses beyond the road profile "
-                            f"[{self.road.x_min:g}, {self.road.x_max:g}] m: road taken flat at its end heights")
+            warnings.append(
+                f"{int(off.sum())} poses beyond the road profile "
+                f"[{self.road.x_min:g}, {self.road.x_max:g}] m: road taken flat at its end heights"
+            )
         if ood.any():
-            warnings.append(f"{int(ood.sum())} samples faster than softening.max_speed "
-                            f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain")
+            warnings.append(
+                f"{int(ood.sum())} samples faster than softening.max_speed "
+                f"({self.params.softening.max_speed:g} m/s): outside the quasi-static domain"
+            )
         return SimResult(t, plane, fz, f_sym, kz, cycle_count, scale, off, ood, warnings, contributions)
 
-    def forces(self, plane: PlaneArrays, x: np.ndarray, t: np.ndarray,
-               z: np.ndarray | None = None, *,
-               components: dict[str, np.ndarray] | None = None) -> tuple[np.ndarray, ...]:
+    def forces(
+        self,
+        plane: PlaneArrays,
+        x: np.ndarray,
+        t: np.ndarray,
+        z: np.ndarray | None = None,
+        *,
+        components: dict[str, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, ...]:
         """Symmetric force (2.7), then every enabled effect in order, on a solved plane:
         (fz_symmetric, fz, stiffness, cycle_count, stiffness_scale). The force is clipped at 0
         (a tyre cannot pull the road). ``z`` (axle heights [m]): needed by effects of the
@@ -431,18 +500,21 @@ class Stepper:
         m = self.model
         self._steppers = [e.stepper() for e in m.effects]
         self._pose = [bool(getattr(e, "uses_pose", False)) for e in m.effects]
-        self._lowpass = (_LowpassLoop(m.solver, m.params.enveloping.lowpass_cutoff)
-                         if m.params.enveloping.loop == "lowpass" and m.solver is not None else None)
+        self._lowpass = (
+            _LowpassLoop(m.solver, m.params.enveloping.lowpass_cutoff)
+            if m.params.enveloping.loop == "lowpass" and m.solver is not None
+            else None
+        )
         enabled = m.params.enabled_effects()
         self._soft = "softening" in enabled
         self._soft_stepper = self._steppers[enabled.index("softening")] if self._soft else None
         self._max_v = m.params.softening.max_speed
         self._last: tuple[float, float] | None = None
-        self._path: tuple[float, float, float] | None = None     # (x, y, s) of the last pose tick
-        self._first = m.params.geometry.load_dependent       # geometry hook (law 2): load at the first tick
+        self._path: tuple[float, float, float] | None = None  # (x, y, s) of the last pose tick
+        self._first = m.params.geometry.load_dependent  # geometry hook (law 2): load at the first tick
         self._attenuates = m.params.geometry.attenuates
         if m.solver is not None:
-            m.cam.prepare_ticks()       # here, not on the first tick (a stall inside a 1 kHz loop)
+            m.cam.prepare_ticks()  # here, not on the first tick (a stall inside a 1 kHz loop)
 
     def reset(self) -> None:
         """Forget every effect's memory and the loop state (a fresh tyre)."""
@@ -465,7 +537,7 @@ class Stepper:
         m = self.model
         was_planar = m.road is not None
         m.set_road(road)
-        if (m.road is not None) != was_planar:          # effects were rebuilt for the new kind of road
+        if (m.road is not None) != was_planar:  # effects were rebuilt for the new kind of road
             self._sync()
             return
         for s, pose in zip(self._steppers, self._pose):
@@ -481,14 +553,14 @@ class Stepper:
         m = self.model
         if m.solver is None:
             raise ValueError("Stepper.step(x, z, t) runs the 2D rig road; on a 3D surface use step_pose")
-        if self._first:                                           # geometry hook (law 2)
+        if self._first:  # geometry hook (law 2)
             self._first = False
             m.use_load(x, z)
             if self._lowpass is not None and m.solver is not None:
                 self._lowpass.solver = m.solver
             m.cam.prepare_ticks()
         plane = self._lowpass.step(x, z, t) if self._lowpass is not None else m.solver.solve(x, z)
-        if self._attenuates:                                      # geometry hook (law 1)
+        if self._attenuates:  # geometry hook (law 1)
             plane = m.attenuate_tick(plane, z)
         road = m.road
         off = road is None or not (road.x_min <= x <= road.x_max)
@@ -501,21 +573,20 @@ class Stepper:
         (:func:`travelled`), so a straight drive along +x gives them x as in :meth:`step`."""
         m = self.model
         if self._lowpass is None and m.planar and heading == 0.0 and inclination == 0.0:
-            if self._first:                                       # geometry hook (law 2; 2D path)
+            if self._first:  # geometry hook (law 2; 2D path)
                 self._first = False
                 m.use_load(x, z)
                 m.cam.prepare_ticks()
-            plane = m.solver.solve(x, z)       # type: ignore[union-attr]
-            if self._attenuates:                                  # geometry hook (law 1; 2D path)
+            plane = m.solver.solve(x, z)  # type: ignore[union-attr]
+            if self._attenuates:  # geometry hook (law 1; 2D path)
                 plane = m.attenuate_tick(plane, z)
             if y != 0.0:
                 plane = plane._replace(y=y)
             road = m.road
-            off = not (road.x_min <= x <= road.x_max)   # type: ignore[union-attr]
+            off = not (road.x_min <= x <= road.x_max)  # type: ignore[union-attr]
         elif self._lowpass is not None:
             if heading != 0.0 or inclination != 0.0:
-                raise RoadHeightError("enveloping.loop 'lowpass' runs the 2D rig case only "
-                                      "(heading 0, inclination 0)")
+                raise RoadHeightError("enveloping.loop 'lowpass' runs the 2D rig case only (heading 0, inclination 0)")
             plane = self._lowpass.step(x, z, t)
             road = m.road
             off = road is None or not (road.x_min <= x <= road.x_max)
@@ -555,8 +626,10 @@ class Stepper:
         self._last = (s, t)
         return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
 
-def simulate(params: ModelParams, road: RoadProfile, x: np.ndarray, z: np.ndarray,
-             t: np.ndarray | None = None) -> SimResult:
+
+def simulate(
+    params: ModelParams, road: RoadProfile, x: np.ndarray, z: np.ndarray, t: np.ndarray | None = None
+) -> SimResult:
     """Convenience: ``Model(params, road).simulate(x, z, t)``."""
     return Model(params, road).simulate(x, z, t)
 

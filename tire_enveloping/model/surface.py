@@ -16,6 +16,7 @@ where the surface is piecewise linear along the line (a profile's vertices, a gr
 edges for a road uniform across one axis); elsewhere the breakpoints are the crossings of the
 surface's own data lines, i.e. "the road at its own resolution".
 """
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,8 @@ _NO_F1 = np.zeros(0)
 _NO_I1 = np.zeros(0, dtype=np.int64)
 _NO_F2 = np.zeros((1, 1))
 
-MAX_GRID_NODES = 50_000_000     # RoadSurface.msg: more nodes than this are refused
-MAX_ABS_HEIGHT = 1000.0         # [m] a height beyond this is absurd (a unit error)
+MAX_GRID_NODES = 50_000_000  # RoadSurface.msg: more nodes than this are refused
+MAX_ABS_HEIGHT = 1000.0  # [m] a height beyond this is absurd (a unit error)
 
 
 class SurfaceError(ProfileError):
@@ -62,8 +63,9 @@ class Surface(Protocol):
         """True where (x, y) lies on the road's own data; elsewhere its border rule applies."""
         ...
 
-    def section(self, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-                s_hi: float) -> tuple[FloatArray, FloatArray]:
+    def section(
+        self, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+    ) -> tuple[FloatArray, FloatArray]:
         """The road along the line (x0 + s hx, y0 + s hy), (hx, hy) a unit vector, for s in
         [s_lo, s_hi] [m]: breakpoints s (strictly increasing, both ends included) and the
         heights z there [m]; the section is linear between breakpoints."""
@@ -94,8 +96,9 @@ class ProfileSurface:
         ok: BoolArray = inside & np.isfinite(np.asarray(y, dtype=float))
         return ok
 
-    def section(self, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-                s_hi: float) -> tuple[FloatArray, FloatArray]:
+    def section(
+        self, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+    ) -> tuple[FloatArray, FloatArray]:
         vx, vz = self.profile.x, self.profile.z
         s = np.empty(vx.size + 4)
         z = np.empty(vx.size + 4)
@@ -103,8 +106,14 @@ class ProfileSurface:
         return s[:n].copy(), z[:n].copy()
 
     def kernel_spec(self) -> KernelSpec:
-        return (_rows.KIND_PROFILE, _NO_F1, _NO_I1, np.ascontiguousarray(self.profile.x),
-                np.ascontiguousarray(self.profile.z), _NO_F2)
+        return (
+            _rows.KIND_PROFILE,
+            _NO_F1,
+            _NO_I1,
+            np.ascontiguousarray(self.profile.x),
+            np.ascontiguousarray(self.profile.z),
+            _NO_F2,
+        )
 
 
 class GridSurface:
@@ -115,10 +124,17 @@ class GridSurface:
     (the node warns that the pose is off the road).
     """
 
-    def __init__(self, origin_x: float, origin_y: float, resolution_x: float, resolution_y: float,
-                 size_x: int, size_y: int, z: npt.ArrayLike) -> None:
-        vals = {"origin_x": origin_x, "origin_y": origin_y, "resolution_x": resolution_x,
-                "resolution_y": resolution_y}
+    def __init__(
+        self,
+        origin_x: float,
+        origin_y: float,
+        resolution_x: float,
+        resolution_y: float,
+        size_x: int,
+        size_y: int,
+        z: npt.ArrayLike,
+    ) -> None:
+        vals = {"origin_x": origin_x, "origin_y": origin_y, "resolution_x": resolution_x, "resolution_y": resolution_y}
         for name, v in vals.items():
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise SurfaceError(f"road surface: {name} must be finite, got {v!r}")
@@ -130,20 +146,24 @@ class GridSurface:
                 raise SurfaceError(f"road surface: {name} must be >= 2, got {n}")
         nodes = int(size_x) * int(size_y)
         if nodes > MAX_GRID_NODES:
-            raise SurfaceError(f"road surface: {size_x} x {size_y} = {nodes} nodes, more than the "
-                               f"{MAX_GRID_NODES} allowed")
+            raise SurfaceError(
+                f"road surface: {size_x} x {size_y} = {nodes} nodes, more than the {MAX_GRID_NODES} allowed"
+            )
         arr = np.asarray(z, dtype=float).ravel()
         if arr.size != nodes:
             raise SurfaceError(f"road surface: size_x * size_y = {nodes} but z has {arr.size} values")
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             i = int(bad[0])
-            raise SurfaceError(f"road surface: non-finite z at index {i} (node i={i % int(size_x)}, "
-                               f"j={i // int(size_x)}; {bad.size} such values)")
+            raise SurfaceError(
+                f"road surface: non-finite z at index {i} (node i={i % int(size_x)}, "
+                f"j={i // int(size_x)}; {bad.size} such values)"
+            )
         big = np.flatnonzero(np.abs(arr) > MAX_ABS_HEIGHT)
         if big.size:
-            raise SurfaceError(f"road surface: |z| = {abs(float(arr[big[0]])):g} m at index {int(big[0])} "
-                               f"exceeds {MAX_ABS_HEIGHT:g} m")
+            raise SurfaceError(
+                f"road surface: |z| = {abs(float(arr[big[0]])):g} m at index {int(big[0])} exceeds {MAX_ABS_HEIGHT:g} m"
+            )
         self.origin_x, self.origin_y = float(origin_x), float(origin_y)
         self.dx, self.dy = float(resolution_x), float(resolution_y)
         self.nx, self.ny = int(size_x), int(size_y)
@@ -172,26 +192,49 @@ class GridSurface:
         fu, fv = u - i, v - j
         z = self.z
         z00, z10, z01, z11 = z[j, i], z[j, i + 1], z[j + 1, i], z[j + 1, i + 1]
-        return np.asarray((z00 + fu * (z10 - z00)) + fv * ((z01 + fu * (z11 - z01)) - (z00 + fu * (z10 - z00))),
-                          dtype=float)
+        return np.asarray(
+            (z00 + fu * (z10 - z00)) + fv * ((z01 + fu * (z11 - z01)) - (z00 + fu * (z10 - z00))), dtype=float
+        )
 
     def on_road(self, x: FloatArray, y: FloatArray) -> BoolArray:
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         return (x >= self.origin_x) & (x <= self.x_max) & (y >= self.origin_y) & (y <= self.y_max)
 
-    def section(self, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-                s_hi: float) -> tuple[FloatArray, FloatArray]:
+    def section(
+        self, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float
+    ) -> tuple[FloatArray, FloatArray]:
         """Breakpoints at every crossing of a grid line (and of the grid's border): exact for a
         grid that varies along one axis only; between crossings a bilinear cell is quadratic
         along an oblique line, sampled at its midpoint too."""
         m = int(_rows.grid_section_size(self.dx, self.dy, float(s_lo), float(s_hi)))
         s = np.empty(m)
         z = np.empty(m)
-        n = _rows.section_grid(self.origin_x, self.origin_y, self.dx, self.dy, self.nx, self.ny, self.z,
-                               float(x0), float(y0), float(hx), float(hy), float(s_lo), float(s_hi), s, z)
+        n = _rows.section_grid(
+            self.origin_x,
+            self.origin_y,
+            self.dx,
+            self.dy,
+            self.nx,
+            self.ny,
+            self.z,
+            float(x0),
+            float(y0),
+            float(hx),
+            float(hy),
+            float(s_lo),
+            float(s_hi),
+            s,
+            z,
+        )
         return s[:n].copy(), z[:n].copy()
 
     def kernel_spec(self) -> KernelSpec:
-        return (_rows.KIND_GRID, np.array([self.origin_x, self.origin_y, self.dx, self.dy]),
-                np.array([self.nx, self.ny], dtype=np.int64), _NO_F1, _NO_F1, self._zc)
+        return (
+            _rows.KIND_GRID,
+            np.array([self.origin_x, self.origin_y, self.dx, self.dy]),
+            np.array([self.nx, self.ny], dtype=np.int64),
+            _NO_F1,
+            _NO_F1,
+            self._zc,
+        )

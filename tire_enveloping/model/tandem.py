@@ -17,6 +17,7 @@ the softening's valley detector sees no rounding noise. ``at`` evaluates the pla
 given a_c (the thesis' low-pass loop, App. E.2). 1/cos(b) is computed as sqrt(1 + tan^2 b)
 so the scalar and array paths perform the same IEEE operations and agree bit for bit.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,17 +31,35 @@ from .kernels import tandem2d as _k2
 from .kernels.tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM
 from .params import CamParams, EnvelopingParams, TireParams
 
-_Ev = tuple[float, float, float, float, float, float]    # (rho, ls, zf, zr, w, t) of one evaluation
-_Kernel = tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float, float, float, float, float,
-                bool, float, int, float]                  # the constant arguments of kernels.tandem2d.solve
+_Ev = tuple[float, float, float, float, float, float]  # (rho, ls, zf, zr, w, t) of one evaluation
+_Kernel = tuple[
+    np.ndarray, np.ndarray, np.ndarray, float, float, float, float, float, float, float, float, bool, float, int, float
+]  # the constant arguments of kernels.tandem2d.solve
 
-__all__ = ["BISECT_MAX", "LS_MIN", "RESTART_QUANTUM", "PLANE_FIELDS", "STATE_FIELDS", "Plane", "PlaneArrays",
-           "TandemSolver"]
+__all__ = [
+    "BISECT_MAX",
+    "LS_MIN",
+    "RESTART_QUANTUM",
+    "PLANE_FIELDS",
+    "STATE_FIELDS",
+    "Plane",
+    "PlaneArrays",
+    "TandemSolver",
+]
 
 
 # The model's own plane and state field names (the 2D ones; the wire order is io/names.py's).
-PLANE_FIELDS = ("x", "height", "slope", "curvature", "deflection", "contact_half_length", "tandem_base",
-                "front_cam_z", "rear_cam_z")
+PLANE_FIELDS = (
+    "x",
+    "height",
+    "slope",
+    "curvature",
+    "deflection",
+    "contact_half_length",
+    "tandem_base",
+    "front_cam_z",
+    "rear_cam_z",
+)
 STATE_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
 
 
@@ -101,7 +120,7 @@ class PlaneArrays:
 
     def __post_init__(self) -> None:
         n = self.x.size
-        if self.y.size != n:            # a 2D plane: fill the 3D fields from the 2D ones
+        if self.y.size != n:  # a 2D plane: fill the 3D fields from the 2D ones
             self.y = np.zeros(n)
             self.heading = np.zeros(n)
             self.inclination = np.zeros(n)
@@ -119,8 +138,9 @@ class PlaneArrays:
         """Stack per-tick planes into arrays (the stepwise paths of lowpass and replay)."""
         cols = {f: np.array([getattr(p, f) for p in planes]) for f in Plane._fields if f != "row_heights"}
         rows = max((len(p.row_heights) for p in planes), default=1) or 1
-        rh = np.array([p.row_heights if len(p.row_heights) == rows else (p.height,) * rows for p in planes],
-                      dtype=float).reshape(len(planes), rows)
+        rh = np.array(
+            [p.row_heights if len(p.row_heights) == rows else (p.height,) * rows for p in planes], dtype=float
+        ).reshape(len(planes), rows)
         return cls(**cols, row_heights=rh)
 
 
@@ -141,9 +161,23 @@ class TandemSolver:
         # same operations as _secant/_bisect/_plane below); other cams run the Python loop.
         self._kernel: _Kernel | None = None
         if isinstance(cam, BasicCurve):
-            self._kernel = (cam.z_tab, cam.dz_tab, cam.d2z_tab, cam.x0, cam.inv_h, float(cam.grid.size - 1),
-                            self.p2, self.b, self.r0, self.q1, self.q2, self.penetration, self.tol,
-                            int(self.max_it), self.a_cap)
+            self._kernel = (
+                cam.z_tab,
+                cam.dz_tab,
+                cam.d2z_tab,
+                cam.x0,
+                cam.inv_h,
+                float(cam.grid.size - 1),
+                self.p2,
+                self.b,
+                self.r0,
+                self.q1,
+                self.q2,
+                self.penetration,
+                self.tol,
+                int(self.max_it),
+                self.a_cap,
+            )
 
     # -- scalar (per tick) --------------------------------------------------------------
     def contact_half_length(self, rho: float) -> float:
@@ -178,8 +212,9 @@ class TandemSolver:
         if k is not None:
             a, rho, ls, zf, zr, w, slope, kappa, t, it, ok = _k2.solve(*k, x, zc)
             sec = math.sqrt(1.0 + t * t)
-            return Plane(x, w, slope, kappa, rho, a, ls, zf, zr, it, ok, 0.0, 0.0, 0.0, 0.0, -t / sec, 0.0,
-                         1.0 / sec, (w,))
+            return Plane(
+                x, w, slope, kappa, rho, a, ls, zf, zr, it, ok, 0.0, 0.0, 0.0, 0.0, -t / sec, 0.0, 1.0 / sec, (w,)
+            )
         a0 = self.contact_half_length(self.r0 - zc)
         a, it, ok, ev = self._secant(x, zc, a0)
         if it > 1:
@@ -198,8 +233,10 @@ class TandemSolver:
         poses give mirrored planes; converged when the bracket is below the loop tolerance (the
         root is within tol of the answer; |g| itself can be larger near lift-off, where a_c(rho)
         is steep)."""
+
         def g(a: float) -> float:
             return self.contact_half_length(self._eval(x, zc, a)[0]) - a
+
         g0 = g(a0)
         it = 1
         if g0 < 0.0:
@@ -240,23 +277,53 @@ class TandemSolver:
                 if a_new < 0.0:
                     a_new = 0.0
             a_prev, g_prev, a = a, g, a_new
-        return a_eval, it, False, ev        # the last evaluated iterate, as _secant_array
+        return a_eval, it, False, ev  # the last evaluated iterate, as _secant_array
 
     def at(self, x: float, zc: float, a: float) -> Plane:
         """The plane for a given half contact length a [m] (one evaluation, no loop)."""
         rho, ls, zf, zr, w, t = self._eval(x, zc, a)
         return self._plane(x, a, rho, ls, zf, zr, w, t, 1, True)
 
-    def _plane(self, x: float, a: float, rho: float, ls: float, zf: float, zr: float, w: float,
-               t: float, it: int, converged: bool) -> Plane:
+    def _plane(
+        self,
+        x: float,
+        a: float,
+        rho: float,
+        ls: float,
+        zf: float,
+        zr: float,
+        w: float,
+        t: float,
+        it: int,
+        converged: bool,
+    ) -> Plane:
         d1f, d2f = self.cam.derivatives(x + 0.5 * ls)
         d1r, d2r = self.cam.derivatives(x - 0.5 * ls)
         w1 = 0.5 * (d1f + d1r)
         w2 = 0.5 * (d2f + d2r)
         kappa = w2 / (1.0 + w1 * w1) ** 1.5
         sec = math.sqrt(1.0 + t * t)
-        return Plane(x, w, math.atan(t), kappa, rho, a, ls, zf, zr, it, converged, 0.0, 0.0, 0.0, 0.0, -t / sec,
-                     0.0, 1.0 / sec, (w,))
+        return Plane(
+            x,
+            w,
+            math.atan(t),
+            kappa,
+            rho,
+            a,
+            ls,
+            zf,
+            zr,
+            it,
+            converged,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -t / sec,
+            0.0,
+            1.0 / sec,
+            (w,),
+        )
 
     # -- arrays (replay, fitting): the same operations, sample by sample --------------
     def contact_half_length_array(self, rho: np.ndarray) -> np.ndarray:
@@ -286,7 +353,7 @@ class TandemSolver:
             a[again], its[again], conv[again] = a2, its[again] + its2, conv2
             for arr, val in zip(ev, ev2):
                 arr[again] = val
-        for i in np.flatnonzero(~conv).tolist():        # rare: the scalar fallback, the node's own
+        for i in np.flatnonzero(~conv).tolist():  # rare: the scalar fallback, the node's own
             xi, zi = float(x[i]), float(zc[i])
             ai, it3, ok, evi = self._bisect(xi, zi, float(a0[i]))
             a[i], its[i], conv[i] = ai, its[i] + it3, ok
@@ -295,8 +362,9 @@ class TandemSolver:
         rho, ls, zf, zr, w, t = ev
         return self._planes(x, a, rho, ls, zf, zr, w, t, its, conv)
 
-    def _secant_array(self, x: np.ndarray, zc: np.ndarray,
-                      a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
+    def _secant_array(
+        self, x: np.ndarray, zc: np.ndarray, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
         ev = list(self._eval_array(x, zc, a))
         g = self.contact_half_length_array(ev[0]) - a
         its = np.ones(x.size, dtype=np.int64)
@@ -328,11 +396,32 @@ class TandemSolver:
     def at_array(self, x: np.ndarray, zc: np.ndarray, a: np.ndarray) -> PlaneArrays:
         x = np.asarray(x, dtype=float)
         rho, ls, zf, zr, w, t = self._eval_array(x, np.asarray(zc, dtype=float), np.asarray(a, dtype=float))
-        return self._planes(x, np.asarray(a, dtype=float), rho, ls, zf, zr, w, t,
-                            np.ones(x.size, dtype=np.int64), np.ones(x.size, dtype=bool))
+        return self._planes(
+            x,
+            np.asarray(a, dtype=float),
+            rho,
+            ls,
+            zf,
+            zr,
+            w,
+            t,
+            np.ones(x.size, dtype=np.int64),
+            np.ones(x.size, dtype=bool),
+        )
 
-    def _planes(self, x: np.ndarray, a: np.ndarray, rho: np.ndarray, ls: np.ndarray, zf: np.ndarray,
-                zr: np.ndarray, w: np.ndarray, t: np.ndarray, its: np.ndarray, conv: np.ndarray) -> PlaneArrays:
+    def _planes(
+        self,
+        x: np.ndarray,
+        a: np.ndarray,
+        rho: np.ndarray,
+        ls: np.ndarray,
+        zf: np.ndarray,
+        zr: np.ndarray,
+        w: np.ndarray,
+        t: np.ndarray,
+        its: np.ndarray,
+        conv: np.ndarray,
+    ) -> PlaneArrays:
         d1f, d2f = self.cam.derivatives_array(x + 0.5 * ls)
         d1r, d2r = self.cam.derivatives_array(x - 0.5 * ls)
         w1 = 0.5 * (d1f + d1r)

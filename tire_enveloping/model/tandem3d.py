@@ -18,6 +18,7 @@ heading psi (h forward, l left) and inclination gamma:
 
 With n = 1, gamma = 0 and a profile road along x this is the 2D model (eq. 2.5, 5.1-5.3).
 """
+
 from __future__ import annotations
 
 import math
@@ -36,11 +37,12 @@ from .tandem import Plane, PlaneArrays
 _tick: Callable[..., tuple[Any, ...]] = _rows.tick
 _tick_on_sections: Callable[..., tuple[Any, ...]] = _rows.tick_on_sections
 
-FD_STEP = 1e-4   # [m] central difference of the rows' dZ/dX for the curvature (the 2D grid step)
+FD_STEP = 1e-4  # [m] central difference of the rows' dZ/dX for the curvature (the 2D grid step)
 
 
-def direct_cam_height(s: npt.NDArray[np.float64], zs: npt.NDArray[np.float64], a: float, b: float, c: float,
-                      x: float) -> float:
+def direct_cam_height(
+    s: npt.NDArray[np.float64], zs: npt.NDArray[np.float64], a: float, b: float, c: float, x: float
+) -> float:
     """Z(X) = max over |s'| <= a of section(X + s') + z_e(s') by brute force over every segment
     (tangent point or nearer end, exact formulas), independent of the compiled scan; beyond the
     section the road continues flat at its end heights. For checks, not for ticks."""
@@ -74,13 +76,31 @@ class Tandem3D:
             try:
                 spec: KernelSpec = spec_of()
                 self._args = (*spec,)
-            except NotImplementedError:       # a road the compiled sampler cannot read
+            except NotImplementedError:  # a road the compiled sampler cannot read
                 self._args = None
-        self._tyre = (r0, tire.q_ra1, tire.q_ra2, cams.a_e, cams.b_e, cams.c_e, 2.0 * cams.p_ls,
-                      env.deflection == "penetration", env.loop_tolerance, int(env.max_iterations), 2.0 * r0,
-                      float(tire.width), FD_STEP)
-        self._tab = np.ascontiguousarray(np.stack([_rows.contour_table(cams.a_e, cams.b_e, cams.c_e),
-                                                   _rows.contour_slope_table(cams.a_e, cams.b_e, cams.c_e)]))
+        self._tyre = (
+            r0,
+            tire.q_ra1,
+            tire.q_ra2,
+            cams.a_e,
+            cams.b_e,
+            cams.c_e,
+            2.0 * cams.p_ls,
+            env.deflection == "penetration",
+            env.loop_tolerance,
+            int(env.max_iterations),
+            2.0 * r0,
+            float(tire.width),
+            FD_STEP,
+        )
+        self._tab = np.ascontiguousarray(
+            np.stack(
+                [
+                    _rows.contour_table(cams.a_e, cams.b_e, cams.c_e),
+                    _rows.contour_slope_table(cams.a_e, cams.b_e, cams.c_e),
+                ]
+            )
+        )
         self._rows = np.empty(self.n_rows)
         self._front = np.empty(self.n_rows)
         self._rear = np.empty(self.n_rows)
@@ -90,15 +110,33 @@ class Tandem3D:
         RoadHeightError where the road has no height under the tyre."""
         rows = self._rows
         if self._args is not None:
-            r = _tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front,
-                           self._rear)
+            r = _tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front, self._rear)
         else:
             r = self._tick_python(x, y, z, heading, inclination)
         if r[0] != _rows.STATUS_OK:
             raise RoadHeightError(f"the road gives no height under the tyre at x={x:g}, y={y:g} m")
         (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r
-        return Plane(x, w, math.atan(tb), kappa, rho, a, ls, zf, zr, it, ok, y, heading, inclination,
-                     math.atan(tphi), nx, ny, nz, tuple(rows.tolist()))
+        return Plane(
+            x,
+            w,
+            math.atan(tb),
+            kappa,
+            rho,
+            a,
+            ls,
+            zf,
+            zr,
+            it,
+            ok,
+            y,
+            heading,
+            inclination,
+            math.atan(tphi),
+            nx,
+            ny,
+            nz,
+            tuple(rows.tolist()),
+        )
 
     def _tick_python(self, x: float, y: float, z: float, heading: float, inclination: float) -> tuple[Any, ...]:
         """The tick on a road without a compiled sampler: its own ``sections`` (or ``section`` row
@@ -107,24 +145,52 @@ class Tandem3D:
         z_under = float(self.surface.height(np.array([x]), np.array([y]))[0])
         if z_under != z_under:
             return (_rows.STATUS_NO_HEIGHT,)
-        lat, x0, y0, reach, rho0 = _rows.row_lines(x, y, z, z_under, heading, inclination, r0, q1, q2, a_e, p2,
-                                                   width, self.n_rows)
+        lat, x0, y0, reach, rho0 = _rows.row_lines(
+            x, y, z, z_under, heading, inclination, r0, q1, q2, a_e, p2, width, self.n_rows
+        )
         ch, sh = math.cos(heading), math.sin(heading)
         many = getattr(self.surface, "sections", None)
-        secs = (many(x0, y0, ch, sh, -reach, reach) if many is not None else
-                [self.surface.section(float(a), float(b), ch, sh, -reach, reach) for a, b in zip(x0, y0)])
+        secs = (
+            many(x0, y0, ch, sh, -reach, reach)
+            if many is not None
+            else [self.surface.section(float(a), float(b), ch, sh, -reach, reach) for a, b in zip(x0, y0)]
+        )
         m = max(len(sv) for sv, _ in secs)
         sb = np.zeros((self.n_rows, m))
         zb = np.zeros((self.n_rows, m))
         npts = np.empty(self.n_rows, dtype=np.int64)
         for i, (sv, zv) in enumerate(secs):
-            sb[i, :sv.size], zb[i, :sv.size], npts[i] = sv, zv, sv.size
-        return _tick_on_sections(sb, zb, npts, lat, rho0, z, heading, inclination, r0, q1, q2, a_e, b_e, c_e,
-                                      p2, pen, tol, max_it, a_cap, fd_h, self._tab, self._rows, self._front,
-                                      self._rear)
+            sb[i, : sv.size], zb[i, : sv.size], npts[i] = sv, zv, sv.size
+        return _tick_on_sections(
+            sb,
+            zb,
+            npts,
+            lat,
+            rho0,
+            z,
+            heading,
+            inclination,
+            r0,
+            q1,
+            q2,
+            a_e,
+            b_e,
+            c_e,
+            p2,
+            pen,
+            tol,
+            max_it,
+            a_cap,
+            fd_h,
+            self._tab,
+            self._rows,
+            self._front,
+            self._rear,
+        )
 
-    def row_sections(self, x: float, y: float, z: float, heading: float,
-                     inclination: float) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
+    def row_sections(
+        self, x: float, y: float, z: float, heading: float, inclination: float
+    ) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
         """Each row's road section (s, z) for this pose, from the surface's own ``section``
         (the lines and reach the tick uses): for checks of the compiled tick."""
         r0, q1, q2, a_e, _b, _c, p2 = self._tyre[:7]
@@ -143,11 +209,17 @@ class Tandem3D:
             out.append(self.surface.section(x - lat * sh, y + lat * ch, ch, sh, -reach, reach))
         return out
 
-    def solve_array(self, x: npt.ArrayLike, y: npt.ArrayLike, z: npt.ArrayLike, heading: npt.ArrayLike,
-                    inclination: npt.ArrayLike) -> PlaneArrays:
+    def solve_array(
+        self, x: npt.ArrayLike, y: npt.ArrayLike, z: npt.ArrayLike, heading: npt.ArrayLike, inclination: npt.ArrayLike
+    ) -> PlaneArrays:
         """``solve`` for every sample (the same kernel, so replay equals the node bit for bit)."""
-        xs, ys, zs, hs, gs = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), np.shape(x)))
-                              for v in (x, y, z, heading, inclination))
-        return PlaneArrays.from_planes([self.solve(float(a), float(b), float(c), float(d), float(e))
-                                        for a, b, c, d, e in zip(xs.ravel(), ys.ravel(), zs.ravel(), hs.ravel(),
-                                                                 gs.ravel())])
+        xs, ys, zs, hs, gs = (
+            np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), np.shape(x)))
+            for v in (x, y, z, heading, inclination)
+        )
+        return PlaneArrays.from_planes(
+            [
+                self.solve(float(a), float(b), float(c), float(d), float(e))
+                for a, b, c, d, e in zip(xs.ravel(), ys.ravel(), zs.ravel(), hs.ravel(), gs.ravel())
+            ]
+        )

@@ -4,6 +4,7 @@ Stamps: a ``builtin_interfaces/Time`` is (sec, nanosec); the model's time is flo
 ``sec + nanosec * 1e-9`` (:func:`stamp_to_sec`, the one conversion the node, the crossing
 client and the tests share, so they hand the model bit-identical times).
 """
+
 from __future__ import annotations
 
 import math
@@ -13,8 +14,7 @@ import numpy as np
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from std_msgs.msg import Header
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
 from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
@@ -25,10 +25,11 @@ from ..io.names import PLANE_SCALAR_FIELDS as PLANE_FIELDS  # noqa: F401 (messag
 from ..io.names import STATE_FIELDS  # noqa: F401 (message field order)
 
 NS_PER_S = 1_000_000_000
-INT64_MIN, INT64_MAX = -(2 ** 63), 2 ** 63 - 1
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 
 
 # --- time ----------------------------------------------------------------------------------
+
 
 def stamp_to_ns(stamp: Time) -> int:
     return stamp.sec * NS_PER_S + stamp.nanosec
@@ -53,6 +54,7 @@ def ns_to_stamp(ns: int) -> Time:
 
 # --- inputs --------------------------------------------------------------------------------
 
+
 def pose_msg(x: float, z: float, stamp: Time, frame_id: str = "road") -> PoseStamped:
     """A wheel_center message: position (x, 0, z) in the road frame, identity orientation."""
     msg = PoseStamped()
@@ -64,8 +66,9 @@ def pose_msg(x: float, z: float, stamp: Time, frame_id: str = "road") -> PoseSta
     return msg
 
 
-def profile_to_msg(road: RoadProfile | tuple[Iterable[float], Iterable[float]],
-                   stamp: Time | None = None, frame_id: str = "road") -> RoadProfileMsg:
+def profile_to_msg(
+    road: RoadProfile | tuple[Iterable[float], Iterable[float]], stamp: Time | None = None, frame_id: str = "road"
+) -> RoadProfileMsg:
     """A RoadProfile message from a model profile or from raw (x, z) (even invalid ones)."""
     if isinstance(road, RoadProfile):
         x, z = road.x, road.z
@@ -85,6 +88,7 @@ def profile_from_msg(msg: RoadProfileMsg) -> RoadProfile:
 
 # --- outputs -------------------------------------------------------------------------------
 
+
 def plane_values(msg: EffectiveRoadPlane) -> tuple[float, ...]:
     """The plane's scalar fields in message order (``row_heights`` is separate)."""
     return tuple(getattr(msg, f) for f in PLANE_FIELDS)
@@ -101,8 +105,12 @@ def wrench_values(msg: WrenchStamped) -> tuple[float, float, float, float, float
 
 # --- parameters ----------------------------------------------------------------------------
 
-_ROS_TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
-              bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING}
+_ROS_TYPES = {
+    float: ParameterType.PARAMETER_DOUBLE,
+    int: ParameterType.PARAMETER_INTEGER,
+    bool: ParameterType.PARAMETER_BOOL,
+    str: ParameterType.PARAMETER_STRING,
+}
 
 
 def parameter_type(py_type: type) -> int:
@@ -114,8 +122,9 @@ def descriptor(info: ParamInfo, read_only: bool = False) -> ParameterDescriptor:
     spec = info.spec
     unit = f" [{spec.unit}]" if spec.unit not in ("", "-") else ""
     req = " (required)" if info.required else ""
-    d = ParameterDescriptor(name=info.key, type=parameter_type(info.type),
-                            description=f"{spec.doc}{unit}{req}", read_only=read_only)
+    d = ParameterDescriptor(
+        name=info.key, type=parameter_type(info.type), description=f"{spec.doc}{unit}{req}", read_only=read_only
+    )
     constraints = []
     if info.type is float and (spec.lo is not None or spec.hi is not None):
         lo = -math.inf if spec.lo is None else float(spec.lo)

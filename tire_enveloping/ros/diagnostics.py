@@ -20,6 +20,7 @@ The message joins every reason that applies, most severe first; cumulative count
 the key/values (``processed``, ``rejected_poses``, ``dropped_poses``, ``rejected_profiles``
 and more), so a monitor can also compute rates itself.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
@@ -30,9 +31,18 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 # Counters that are reported cumulatively and whose change drives the level.
-COUNTERS = ("processed", "rejected_poses", "dropped_poses", "rejected_profiles",
-            "accepted_profiles", "off_profile", "not_converged", "out_of_domain",
-            "rejected_parameter_changes", "resets")
+COUNTERS = (
+    "processed",
+    "rejected_poses",
+    "dropped_poses",
+    "rejected_profiles",
+    "accepted_profiles",
+    "off_profile",
+    "not_converged",
+    "out_of_domain",
+    "rejected_parameter_changes",
+    "resets",
+)
 
 
 @dataclass
@@ -40,20 +50,20 @@ class Health:
     """Everything /diagnostics reports; the node mutates it, the timer reads it."""
 
     processed: int = 0
-    rejected_poses: int = 0           # non-finite pose or stamp, stamp went backwards
-    dropped_poses: int = 0            # no profile yet (and QoS message-lost events)
+    rejected_poses: int = 0  # non-finite pose or stamp, stamp went backwards
+    dropped_poses: int = 0  # no profile yet (and QoS message-lost events)
     rejected_profiles: int = 0
     accepted_profiles: int = 0
-    off_profile: int = 0              # processed poses beyond the profile's ends
-    not_converged: int = 0            # processed poses whose a_c loop hit max_iterations
-    out_of_domain: int = 0            # processed poses faster than softening.max_speed
+    off_profile: int = 0  # processed poses beyond the profile's ends
+    not_converged: int = 0  # processed poses whose a_c loop hit max_iterations
+    out_of_domain: int = 0  # processed poses faster than softening.max_speed
     rejected_parameter_changes: int = 0
     resets: int = 0
     last_pose_rejection: str = ""
     last_profile_rejection: str = ""
-    profile_ok: bool = False          # a validated road is in use (profile, grid or OpenCRG)
-    road_source: str = ""             # 'profile', 'grid' or 'crg'; '' before the first road
-    model_time_s: float = 0.0         # CPU time (this thread) in the model's step; the rest of a pose is ROS
+    profile_ok: bool = False  # a validated road is in use (profile, grid or OpenCRG)
+    road_source: str = ""  # 'profile', 'grid' or 'crg'; '' before the first road
+    model_time_s: float = 0.0  # CPU time (this thread) in the model's step; the rest of a pose is ROS
     profile_points: int = 0
     profile_x_min: float = 0.0
     profile_x_max: float = 0.0
@@ -84,16 +94,20 @@ def assess(h: Health, d: dict[str, int]) -> tuple[bytes, str]:
     elif d["dropped_poses"]:
         warns.append(f"{d['dropped_poses']} poses dropped")
     if d["off_profile"] and h.road_source == "profile":
-        warns.append(f"{d['off_profile']} poses beyond the road profile [{h.profile_x_min:g}, "
-                     f"{h.profile_x_max:g}] m: road taken flat at its end heights")
+        warns.append(
+            f"{d['off_profile']} poses beyond the road profile [{h.profile_x_min:g}, "
+            f"{h.profile_x_max:g}] m: road taken flat at its end heights"
+        )
     elif d["off_profile"]:
         rule = "flat at its edge heights" if h.road_source == "grid" else "its border mode applied"
         warns.append(f"{d['off_profile']} poses off the road's area ({h.road_source}): {rule}")
     if d["not_converged"]:
         warns.append(f"a_c loop not converged at {d['not_converged']} poses")
     if d["out_of_domain"]:
-        warns.append(f"{d['out_of_domain']} poses faster than softening.max_speed: outside the "
-                     "quasi-static domain of the softening model")
+        warns.append(
+            f"{d['out_of_domain']} poses faster than softening.max_speed: outside the "
+            "quasi-static domain of the softening model"
+        )
     if errors:
         return ERROR, "; ".join(errors + warns)
     if warns:
@@ -106,14 +120,14 @@ def diagnostic_array(h: Health, stamp: Time, name: str, hardware_id: str = "") -
     d = h.window()
     level, message = assess(h, d)
     values = [KeyValue(key=k, value=str(getattr(h, k))) for k in COUNTERS]
-    values += [KeyValue(key=f"{k}_in_window", value=str(d[k])) for k in ("processed", "rejected_poses",
-                                                                       "dropped_poses")]
+    values += [
+        KeyValue(key=f"{k}_in_window", value=str(d[k])) for k in ("processed", "rejected_poses", "dropped_poses")
+    ]
     for f in fields(h):
         if f.name not in COUNTERS and not f.name.startswith("_"):
             v = getattr(h, f.name)
             values.append(KeyValue(key=f.name, value=str(v).lower() if isinstance(v, bool) else str(v)))
-    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
-                              values=values)
+    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id, values=values)
     arr = DiagnosticArray(status=[status])
     arr.header.stamp = stamp
     return arr

@@ -121,6 +121,7 @@ The EventsExecutor is the default: at 1 kHz over loopback it roughly
 halves the node's CPU per pose against the SingleThreadedExecutor and keeps the queue
 from overflowing (benchmarks/bench_node_latency.py measures both).
 """
+
 from __future__ import annotations
 
 import gc
@@ -132,8 +133,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterException)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -156,8 +156,13 @@ from ..model.road import RoadProfile
 from ..model.tandem3d import RoadHeightError
 from ..model.simulate import POSE_LIMIT, Model, Stepper, pose_ok
 from . import convert
-from ..io.codec import (decode_pose_stamped, encode_contact_force, encode_effective_road_plane,
-                        encode_enveloping_state, encode_vertical_force)
+from ..io.codec import (
+    decode_pose_stamped,
+    encode_contact_force,
+    encode_effective_road_plane,
+    encode_enveloping_state,
+    encode_vertical_force,
+)
 from .diagnostics import Health, diagnostic_array
 from .roads import BORDER_MODES, Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text
 
@@ -169,46 +174,91 @@ RCLPY_KEYS = frozenset({"use_sim_time", "start_type_description_service"})
 
 # The node's own parameters (read-only, fixed at start).
 NODE_INFOS: tuple[ParamInfo, ...] = (
-    ParamInfo("qos.wheel_center", str, "reliable",
-              Spec("-", "reliability of the wheel_center subscription", choices=("reliable", "best_effort"))),
-    ParamInfo("qos.wheel_center_depth", int, 10,
-              Spec("-", "depth of the wheel_center subscription: the bound of the input queue", lo=1, hi=1000)),
-    ParamInfo("node.diagnostics_period", float, 1.0,
-              Spec("s", "period of the /diagnostics report (steady clock)", lo=0.01, hi=3600.0)),
-    ParamInfo("node.warn_throttle", float, 5.0,
-              Spec("s", "minimum interval between repeated warnings of one kind", lo=0.0, hi=3600.0)),
-    ParamInfo("node.executor", str, "events",
-              Spec("-", "executor used by main(): events (rclpy's C++ EventsExecutor) or "
-                        "single_threaded", choices=("events", "single_threaded"))),
+    ParamInfo(
+        "qos.wheel_center",
+        str,
+        "reliable",
+        Spec("-", "reliability of the wheel_center subscription", choices=("reliable", "best_effort")),
+    ),
+    ParamInfo(
+        "qos.wheel_center_depth",
+        int,
+        10,
+        Spec("-", "depth of the wheel_center subscription: the bound of the input queue", lo=1, hi=1000),
+    ),
+    ParamInfo(
+        "node.diagnostics_period",
+        float,
+        1.0,
+        Spec("s", "period of the /diagnostics report (steady clock)", lo=0.01, hi=3600.0),
+    ),
+    ParamInfo(
+        "node.warn_throttle",
+        float,
+        5.0,
+        Spec("s", "minimum interval between repeated warnings of one kind", lo=0.0, hi=3600.0),
+    ),
+    ParamInfo(
+        "node.executor",
+        str,
+        "events",
+        Spec(
+            "-",
+            "executor used by main(): events (rclpy's C++ EventsExecutor) or single_threaded",
+            choices=("events", "single_threaded"),
+        ),
+    ),
 )
 # The road source from a file (settable at run time: validated on set, previous road kept on failure).
 ROAD_INFOS: tuple[ParamInfo, ...] = (
-    ParamInfo("road.crg_file", str, "", Spec("-", "OpenCRG road file (path; empty = none): loaded at "
-                                             "start or when set, replacing any other road source")),
-    ParamInfo("road.crg_border_mode_u", str, "", Spec("-", "OpenCRG border mode along u ('' = the "
-              "file's)", choices=BORDER_MODES)),
-    ParamInfo("road.crg_border_mode_v", str, "", Spec("-", "OpenCRG border mode along v ('' = the "
-              "file's)", choices=BORDER_MODES)),
+    ParamInfo(
+        "road.crg_file",
+        str,
+        "",
+        Spec(
+            "-", "OpenCRG road file (path; empty = none): loaded at start or when set, replacing any other road source"
+        ),
+    ),
+    ParamInfo(
+        "road.crg_border_mode_u",
+        str,
+        "",
+        Spec("-", "OpenCRG border mode along u ('' = the file's)", choices=BORDER_MODES),
+    ),
+    ParamInfo(
+        "road.crg_border_mode_v",
+        str,
+        "",
+        Spec("-", "OpenCRG border mode along v ('' = the file's)", choices=BORDER_MODES),
+    ),
 )
 NODE_KEYS = frozenset(i.key for i in NODE_INFOS + ROAD_INFOS)
 ROAD_KEYS = frozenset(i.key for i in ROAD_INFOS)
 
-COUNTER_DEPTH = 2000   # the arrival counter's history: deeper than any allowed queue (<= 1000)
+COUNTER_DEPTH = 2000  # the arrival counter's history: deeper than any allowed queue (<= 1000)
 
-ROAD_PROFILE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                              reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+ROAD_PROFILE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+OUTPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 DIAGNOSTICS_QOS = QoSProfile(depth=10)
 
 
 def wheel_center_qos(reliability: str = "reliable", depth: int = 10) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort"
-                                   else ReliabilityPolicy.RELIABLE),
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort" else ReliabilityPolicy.RELIABLE),
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 class StartupError(ParameterError):
@@ -223,8 +273,10 @@ def received_overrides(node: Node) -> dict[str, Any]:
     """
     raw = getattr(node, "_parameter_overrides", None)
     if raw is None:  # pragma: no cover - a future rclpy renaming it
-        raise StartupError("this rclpy does not expose the node's parameter overrides "
-                           "(Node._parameter_overrides); cannot validate the parameter file")
+        raise StartupError(
+            "this rclpy does not expose the node's parameter overrides "
+            "(Node._parameter_overrides); cannot validate the parameter file"
+        )
     return {name: convert.python_value(p.value) for name, p in raw.items()}
 
 
@@ -232,28 +284,39 @@ def validate_node_keys(flat: Mapping[str, Any], source: str) -> dict[str, Any]:
     """Values of the node's own keys (defaults filled in); unknown qos./node. keys raise."""
     for key in flat:
         if key.startswith(("qos.", "node.", "road.")) and key not in NODE_KEYS:
-            raise ParameterError(f"{source}: unknown parameter '{key}' "
-                                 f"(node keys: {', '.join(sorted(NODE_KEYS))})")
-    return {i.key: coerce(i, flat[i.key], source) if i.key in flat else i.default
-            for i in NODE_INFOS + ROAD_INFOS}
+            raise ParameterError(f"{source}: unknown parameter '{key}' (node keys: {', '.join(sorted(NODE_KEYS))})")
+    return {i.key: coerce(i, flat[i.key], source) if i.key in flat else i.default for i in NODE_INFOS + ROAD_INFOS}
 
 
 class EnvelopingNode(Node):
     """Tandem-cam effective road plane and vertical force for one wheel (see module doc)."""
 
-    def __init__(self, node_name: str = NODE_NAME, *, namespace: str | None = None,
-                 context: rclpy.context.Context | None = None, cli_args: list[str] | None = None,
-                 parameter_overrides: Iterable[Parameter] | None = None,
-                 poses_by_executor: bool = True, shared_road: bool = False, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        node_name: str = NODE_NAME,
+        *,
+        namespace: str | None = None,
+        context: rclpy.context.Context | None = None,
+        cli_args: list[str] | None = None,
+        parameter_overrides: Iterable[Parameter] | None = None,
+        poses_by_executor: bool = True,
+        shared_road: bool = False,
+        **kwargs: Any,
+    ) -> None:
         """``poses_by_executor=False`` (composition): the ``wheel_center`` reader is hidden
         from executors and served only by :meth:`process_pending`, which the host calls
         after each pose it publishes (an executor would otherwise queue one event per pose
         that nothing consumes)."""
         self._poses_by_executor = poses_by_executor
         self._shared_road = shared_road
-        super().__init__(node_name, namespace=namespace, context=context, cli_args=cli_args,
-                         parameter_overrides=list(parameter_overrides) if parameter_overrides else None,
-                         **kwargs)
+        super().__init__(
+            node_name,
+            namespace=namespace,
+            context=context,
+            cli_args=cli_args,
+            parameter_overrides=list(parameter_overrides) if parameter_overrides else None,
+            **kwargs,
+        )
         try:
             self._setup()
         except BaseException:
@@ -296,16 +359,18 @@ class EnvelopingNode(Node):
             self.create_subscription(RoadSurfaceMsg, "road_surface", self._on_surface, ROAD_PROFILE_QOS)
             if own["road.crg_file"]:
                 try:
-                    road = from_crg_file(own["road.crg_file"], border_mode_u=own["road.crg_border_mode_u"],
-                                         border_mode_v=own["road.crg_border_mode_v"])
+                    road = from_crg_file(
+                        own["road.crg_file"],
+                        border_mode_u=own["road.crg_border_mode_u"],
+                        border_mode_v=own["road.crg_border_mode_v"],
+                    )
                 except RoadRejected as e:
                     raise StartupError(f"road.crg_file: {e}") from None
                 if not self._use_road(road):
                     raise StartupError(f"road.crg_file: {self._health.last_profile_rejection}")
         pose_qos = wheel_center_qos(own["qos.wheel_center"], own["qos.wheel_center_depth"])
         if self._poses_by_executor:
-            self._sub_pose = self.create_subscription(PoseStamped, "wheel_center", self._on_pose,
-                                                      pose_qos, raw=True)
+            self._sub_pose = self.create_subscription(PoseStamped, "wheel_center", self._on_pose, pose_qos, raw=True)
             self._pose_reader = self._sub_pose.handle
         else:
             self._sub_pose = None
@@ -321,16 +386,24 @@ class EnvelopingNode(Node):
         self._overflow = 0
         self._counter = self._create_hidden_reader(wheel_center_qos(own["qos.wheel_center"], COUNTER_DEPTH))
         self.create_service(Trigger, "~/reset", self._on_reset)
-        self._diag_timer = self.create_timer(float(own["node.diagnostics_period"]), self.publish_diagnostics,
-                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._diag_timer = self.create_timer(
+            float(own["node.diagnostics_period"]),
+            self.publish_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         t = params.tire
-        log.info(f"ready: R0={t.unloaded_radius:g} m, C_z0={t.vertical_stiffness:g} N/m, "
-                 f"effects: {self._health.effects}; wheel_center {own['qos.wheel_center']} depth "
-                 f"{own['qos.wheel_center_depth']}; "
-                 + (f"road: {self._road.summary}" if self._road is not None else
-                    "waiting for a road (road_profile, road_surface or road.crg_file)"))
+        log.info(
+            f"ready: R0={t.unloaded_radius:g} m, C_z0={t.vertical_stiffness:g} N/m, "
+            f"effects: {self._health.effects}; wheel_center {own['qos.wheel_center']} depth "
+            f"{own['qos.wheel_center_depth']}; "
+            + (
+                f"road: {self._road.summary}"
+                if self._road is not None
+                else "waiting for a road (road_profile, road_surface or road.crg_file)"
+            )
+        )
 
     def _declare(self, params: ModelParams, own: Mapping[str, Any]) -> None:
         values = params.to_flat()
@@ -343,12 +416,12 @@ class EnvelopingNode(Node):
             try:
                 # The value is the validated one: ignore_override keeps rclpy from re-reading
                 # the raw override (which may be an int for a float parameter).
-                self.declare_parameter(info.key, value, convert.descriptor(info, read_only),
-                                       ignore_override=True)
-            except (InvalidParameterValueException, InvalidParameterTypeException,
-                    ParameterException) as e:
-                raise StartupError(f"parameters: '{info.key}' = {value!r} rejected by rclpy: "
-                                   f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+                self.declare_parameter(info.key, value, convert.descriptor(info, read_only), ignore_override=True)
+            except (InvalidParameterValueException, InvalidParameterTypeException, ParameterException) as e:
+                raise StartupError(
+                    f"parameters: '{info.key}' = {value!r} rejected by rclpy: "
+                    f"{str(e).splitlines()[0] if str(e) else type(e).__name__}"
+                ) from None
 
     # --- parameters at run time ---------------------------------------------------------------
     def _candidate(self, parameters: Iterable[Parameter]) -> ModelParams | None:
@@ -383,10 +456,13 @@ class EnvelopingNode(Node):
                 raise RoadRejected(str(e)) from None
         if not cur["road.crg_file"]:
             raise RoadRejected("road.crg_file: empty; to change the road publish road_profile or road_surface")
-        road = from_crg_file(cur["road.crg_file"], border_mode_u=cur["road.crg_border_mode_u"],
-                             border_mode_v=cur["road.crg_border_mode_v"])
+        road = from_crg_file(
+            cur["road.crg_file"],
+            border_mode_u=cur["road.crg_border_mode_u"],
+            border_mode_v=cur["road.crg_border_mode_v"],
+        )
         try:
-            Model(self._params, road.road)       # the enabled effects can run on it
+            Model(self._params, road.road)  # the enabled effects can run on it
         except ParameterError as e:
             raise RoadRejected(str(e)) from None
         return road
@@ -395,7 +471,7 @@ class EnvelopingNode(Node):
         road, self._pending_road = self._pending_road, None
         if road is not None:
             self._use_road(road)
-        new = self._candidate(parameters)   # validated a moment ago by _validate_parameters
+        new = self._candidate(parameters)  # validated a moment ago by _validate_parameters
         if new is None or new == self._params:
             return
         self._params = new
@@ -430,14 +506,14 @@ class EnvelopingNode(Node):
         graph; but it is neither wrapped in an ``rclpy.Subscription`` nor added to the
         node's list, so executors never wait on it. :meth:`destroy_node` destroys it.
         """
-        check_is_valid_msg_type(PoseStamped)    # loads the type support (create_subscription does)
+        check_is_valid_msg_type(PoseStamped)  # loads the type support (create_subscription does)
         with self.handle:
             return _rclpy.Subscription(self.handle, PoseStamped, "wheel_center", qos.get_c_qos_profile())
 
     def _count_arrivals(self) -> None:
         """Take every pose waiting in the arrival counter (raw, never decoded) and count it."""
         counter = self._counter
-        if counter is None:     # destroyed
+        if counter is None:  # destroyed
             return
         take = counter.take_message
         n = 0
@@ -448,7 +524,7 @@ class EnvelopingNode(Node):
 
     def destroy_node(self) -> None:
         hidden = [getattr(self, "_counter", None)]
-        if not self._poses_by_executor:         # the pose reader is a hidden one too
+        if not self._poses_by_executor:  # the pose reader is a hidden one too
             hidden.append(getattr(self, "_pose_reader", None))
         self._counter = self._pose_reader = None
         for reader in hidden:
@@ -487,7 +563,7 @@ class EnvelopingNode(Node):
         Returns the number of poses taken (at most ``limit``).
         """
         reader = self._pose_reader
-        if reader is None:      # destroyed
+        if reader is None:  # destroyed
             return 0
         take, on_pose = reader.take_message, self._on_pose
         n = 0
@@ -510,12 +586,13 @@ class EnvelopingNode(Node):
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             return self._reject_pose(f"non-finite pose x={x!r} y={y!r} z={z!r} at stamp {sec}.{nsec:09d}")
         if not (pose_ok(x, z) and abs(y) <= POSE_LIMIT):
-            return self._reject_pose(f"pose x={x!r} y={y!r} z={z!r} beyond +-{POSE_LIMIT:g} m at stamp "
-                                     f"{sec}.{nsec:09d}")
+            return self._reject_pose(
+                f"pose x={x!r} y={y!r} z={z!r} beyond +-{POSE_LIMIT:g} m at stamp {sec}.{nsec:09d}"
+            )
         if nsec >= 1_000_000_000:
             return self._reject_pose(f"malformed stamp sec={sec} nanosec={nsec} (nanosec >= 1e9)")
         if qw == 1.0 and qx == 0.0 and qy == 0.0 and qz == 0.0:
-            psi = gamma = 0.0                      # the rig's identity orientation
+            psi = gamma = 0.0  # the rig's identity orientation
         else:
             try:
                 psi, gamma = heading_inclination(qx, qy, qz, qw)
@@ -525,22 +602,26 @@ class EnvelopingNode(Node):
         h = self._health
         if stepper is None:
             h.dropped_poses += 1
-            self._warn("no road yet: pose dropped (publish road_profile or road_surface, or set road.crg_file)",
-                       throttle_duration_sec=self._throttle)
+            self._warn(
+                "no road yet: pose dropped (publish road_profile or road_surface, or set road.crg_file)",
+                throttle_duration_sec=self._throttle,
+            )
             return
         ns = sec * 1_000_000_000 + nsec
         last = self._last_ns
         if last is not None and ns < last:
-            return self._reject_pose(f"stamp went backwards ({sec}.{nsec:09d} s after "
-                                     f"{last // 1_000_000_000}.{last % 1_000_000_000:09d} s)")
+            return self._reject_pose(
+                f"stamp went backwards ({sec}.{nsec:09d} s after {last // 1_000_000_000}.{last % 1_000_000_000:09d} s)"
+            )
         t_model = thread_time()
         try:
             tick = stepper.step_pose(x, y, z, psi, gamma, sec + nsec * 1e-9)
         except RoadHeightError as e:
             return self._reject_pose(f"{e} (stamp {sec}.{nsec:09d})")
         except Exception as e:  # a model bug must not take the node down
-            self.get_logger().error(f"model step failed at x={x!r} y={y!r} z={z!r}: {e!r}",
-                                    throttle_duration_sec=self._throttle)
+            self.get_logger().error(
+                f"model step failed at x={x!r} y={y!r} z={z!r}: {e!r}", throttle_duration_sec=self._throttle
+            )
             return self._reject_pose(f"model error: {e!r}")
         self._last_ns = ns
         h.model_time_s += thread_time() - t_model
@@ -553,15 +634,38 @@ class EnvelopingNode(Node):
         sh = math.sin(pl.heading)
         self._pub_force.publish(encode_vertical_force(sec, nsec, frame_id, fz))
         # F = fz (-tan(beta) h - tan(phi) l + e_z), h = (cos psi, sin psi, 0), l = (-sin psi, cos psi, 0)
-        self._pub_contact.publish(encode_contact_force(sec, nsec, frame_id, fz * (tp * sh - tb * ch),
-                                                       -fz * (tb * sh + tp * ch), fz))
-        self._pub_state.publish(encode_enveloping_state(
-            sec, nsec, frame_id, fz, tick.fz_symmetric, tick.stiffness, tick.cycle_count,
-            tick.stiffness_scale))
-        self._pub_plane.publish(encode_effective_road_plane(
-            sec, nsec, frame_id, pl.x, pl.height, pl.slope, pl.curvature, pl.deflection,
-            pl.contact_half_length, pl.tandem_base, pl.front_cam_z, pl.rear_cam_z,
-            y, pl.heading, pl.inclination, pl.banking, pl.normal_x, pl.normal_y, pl.normal_z, pl.row_heights))
+        self._pub_contact.publish(
+            encode_contact_force(sec, nsec, frame_id, fz * (tp * sh - tb * ch), -fz * (tb * sh + tp * ch), fz)
+        )
+        self._pub_state.publish(
+            encode_enveloping_state(
+                sec, nsec, frame_id, fz, tick.fz_symmetric, tick.stiffness, tick.cycle_count, tick.stiffness_scale
+            )
+        )
+        self._pub_plane.publish(
+            encode_effective_road_plane(
+                sec,
+                nsec,
+                frame_id,
+                pl.x,
+                pl.height,
+                pl.slope,
+                pl.curvature,
+                pl.deflection,
+                pl.contact_half_length,
+                pl.tandem_base,
+                pl.front_cam_z,
+                pl.rear_cam_z,
+                y,
+                pl.heading,
+                pl.inclination,
+                pl.banking,
+                pl.normal_x,
+                pl.normal_y,
+                pl.normal_z,
+                pl.row_heights,
+            )
+        )
 
         h.processed += 1
         if tick.off_profile:
@@ -612,7 +716,7 @@ class EnvelopingNode(Node):
                 stepper = self._stepper
         except Exception as e:  # ParameterError says why; anything else is reported too
             if not isinstance(e, ParameterError) and self._stepper is not None and self._road is not None:
-                self._stepper.set_road(self._road.road)   # a half-done set_road: back to the old road
+                self._stepper.set_road(self._road.road)  # a half-done set_road: back to the old road
             reason = str(e) if isinstance(e, ParameterError) else f"model error: {e!r}"
             self._reject_road(f"{road.source} road rejected: {reason}", reason)
             return False
@@ -633,8 +737,11 @@ class EnvelopingNode(Node):
         self._last_ns = None
         self._health.resets += 1
         response.success = True
-        response.message = ("softening memory and last stamp cleared" if self._stepper is not None
-                            else "last stamp cleared (no road yet, no model state)")
+        response.message = (
+            "softening memory and last stamp cleared"
+            if self._stepper is not None
+            else "last stamp cleared (no road yet, no model state)"
+        )
         self.get_logger().info(f"reset: {response.message}")
         return response
 
@@ -644,8 +751,7 @@ class EnvelopingNode(Node):
         self._update_overflow()
         last = self._last_ns
         self._health.last_stamp = "" if last is None else f"{last // 1_000_000_000}.{last % 1_000_000_000:09d}"
-        arr = diagnostic_array(self._health, self.get_clock().now().to_msg(), self._status_name,
-                               self._hardware_id)
+        arr = diagnostic_array(self._health, self.get_clock().now().to_msg(), self._status_name, self._hardware_id)
         self._pub_diag.publish(arr)
 
 
@@ -654,6 +760,7 @@ def make_executor(kind: str, context: rclpy.context.Context | None = None) -> An
     if kind == "events":
         try:
             from rclpy.experimental import EventsExecutor
+
             return EventsExecutor(context=context)
         except ImportError:  # pragma: no cover - rclpy without the EventsExecutor
             pass
@@ -679,6 +786,7 @@ def _first_line(e: BaseException) -> str:
 def check_params_files(args: Iterable[str]) -> None:
     """Every ``--params-file`` exists and is YAML (else rcl fails with two lines of C paths)."""
     import yaml
+
     args = list(args)
     for flag, path in zip(args, args[1:]):
         if flag != "--params-file":
@@ -692,8 +800,9 @@ def check_params_files(args: Iterable[str]) -> None:
         except yaml.YAMLError as e:
             where = getattr(e, "problem_mark", None)
             at = f" (line {where.line + 1})" if where is not None else ""
-            raise StartupError(f"--params-file {path}: not valid YAML{at}: "
-                               f"{getattr(e, 'problem', None) or _first_line(e)}") from None
+            raise StartupError(
+                f"--params-file {path}: not valid YAML{at}: {getattr(e, 'problem', None) or _first_line(e)}"
+            ) from None
 
 
 def run_process(prog: str, argv: list[str] | None, build: Callable[[list[str]], tuple[Node, list[Node], str]]) -> int:
@@ -722,7 +831,7 @@ def run_process(prog: str, argv: list[str] | None, build: Callable[[list[str]], 
         for n in nodes:
             executor.add_node(n)
         gc.collect()
-        gc.freeze()     # start-up objects are never scanned again by the cyclic GC (shorter pauses)
+        gc.freeze()  # start-up objects are never scanned again by the cyclic GC (shorter pauses)
         spin(executor, root.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -738,9 +847,11 @@ def run_process(prog: str, argv: list[str] | None, build: Callable[[list[str]], 
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``tire_enveloping_node``; returns the exit status (2 on bad parameters)."""
+
     def build(args: list[str]) -> tuple[Node, list[Node], str]:
         node = EnvelopingNode()
         return node, [node], str(node.node_settings["node.executor"])
+
     return run_process(PROG, argv, build)
 
 

@@ -5,6 +5,7 @@ with a one-line reason naming the field or file at fault. At most one source is 
 last one received or set wins (CONTRACT.md). A vehicle host loads the road once and hands the
 same object to every wheel (``EnvelopingNode.use_road``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 from ..model.road import ProfileError, RoadProfile
 from ..model.surface import GridSurface, Surface, SurfaceError
 
-BORDER_MODES = ("", "none", "ex_zero", "ex_keep", "repeat", "reflect")   # "" = as the file says
+BORDER_MODES = ("", "none", "ex_zero", "ex_keep", "repeat", "reflect")  # "" = as the file says
 
 
 class RoadRejected(ValueError):
@@ -28,55 +29,79 @@ class Road:
     """A validated road and what /diagnostics says of it."""
 
     road: RoadProfile | Surface
-    source: str            # 'profile', 'grid' or 'crg'
-    summary: str           # one line: size and extent
+    source: str  # 'profile', 'grid' or 'crg'
+    summary: str  # one line: size and extent
     x_min: float = float("nan")
     x_max: float = float("nan")
 
 
 def from_profile_msg(msg: RoadProfileMsg) -> Road:
     from .convert import profile_from_msg
+
     try:
         road = profile_from_msg(msg)
     except ProfileError as e:
         raise RoadRejected(str(e)) from None
-    return Road(road, "profile", f"road_profile: {road.x.size} points over [{road.x_min:g}, {road.x_max:g}] m",
-                road.x_min, road.x_max)
+    return Road(
+        road,
+        "profile",
+        f"road_profile: {road.x.size} points over [{road.x_min:g}, {road.x_max:g}] m",
+        road.x_min,
+        road.x_max,
+    )
 
 
 def from_surface_msg(msg: RoadSurfaceMsg) -> Road:
     try:
         z = msg.z
-        g = GridSurface(float(msg.origin_x), float(msg.origin_y), float(msg.resolution_x),
-                        float(msg.resolution_y), int(msg.size_x), int(msg.size_y), z)
+        g = GridSurface(
+            float(msg.origin_x),
+            float(msg.origin_y),
+            float(msg.resolution_x),
+            float(msg.resolution_y),
+            int(msg.size_x),
+            int(msg.size_y),
+            z,
+        )
     except SurfaceError as e:
         raise RoadRejected(str(e)) from None
-    return Road(g, "grid", f"road_surface: {g.nx} x {g.ny} nodes at {g.dx:g} x {g.dy:g} m from "
-                f"({g.origin_x:g}, {g.origin_y:g}) m", g.origin_x, g.x_max)
+    return Road(
+        g,
+        "grid",
+        f"road_surface: {g.nx} x {g.ny} nodes at {g.dx:g} x {g.dy:g} m from ({g.origin_x:g}, {g.origin_y:g}) m",
+        g.origin_x,
+        g.x_max,
+    )
 
 
 def from_crg_file(path: str, *, border_mode_u: str = "", border_mode_v: str = "") -> Road:
     """An OpenCRG file (``road.crg_file``), border modes as the file says unless given."""
     from ..io.crg import CrgError, load_crg
+
     for name, mode in (("road.crg_border_mode_u", border_mode_u), ("road.crg_border_mode_v", border_mode_v)):
         if mode not in BORDER_MODES:
-            raise RoadRejected(f"{name} must be one of {', '.join(m or repr('') for m in BORDER_MODES)}, "
-                               f"got {mode!r}")
+            raise RoadRejected(f"{name} must be one of {', '.join(m or repr('') for m in BORDER_MODES)}, got {mode!r}")
     try:
         surf: Any = load_crg(path, border_mode_u=border_mode_u or None, border_mode_v=border_mode_v or None)
     except CrgError as e:
         raise RoadRejected(str(e)) from None
     u0, u1 = surf.u_range
     v0, v1 = surf.v_range
-    return Road(surf, "crg", f"OpenCRG {path}: u {u0:g}..{u1:g} m, v {v0:g}..{v1:g} m at "
-                f"{surf.resolution:g} m (border modes u {surf.border_mode_u}, v {surf.border_mode_v})")
+    return Road(
+        surf,
+        "crg",
+        f"OpenCRG {path}: u {u0:g}..{u1:g} m, v {v0:g}..{v1:g} m at "
+        f"{surf.resolution:g} m (border modes u {surf.border_mode_u}, v {surf.border_mode_v})",
+    )
 
 
 def off_road_text(road: Road, x: float, y: float) -> str:
     """The throttled warning for a pose off the road's area."""
     if road.source == "profile":
-        return (f"pose x={x:g} m beyond the road profile [{road.x_min:g}, {road.x_max:g}] m: "
-                "road taken flat at its end heights")
+        return (
+            f"pose x={x:g} m beyond the road profile [{road.x_min:g}, {road.x_max:g}] m: "
+            "road taken flat at its end heights"
+        )
     if road.source == "grid":
         return f"pose ({x:g}, {y:g}) m off the road_surface grid: flat at its edge heights"
     return f"pose ({x:g}, {y:g}) m off the OpenCRG road's area: its border mode applied"

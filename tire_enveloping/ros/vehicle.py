@@ -21,6 +21,7 @@ wheel, so one OpenCRG load and one grid serve them all. All nodes share one exec
 Bad parameters (a missing tyre file, an unknown key, a road that does not load) stop the host
 at start with one line naming the key and exit status 2.
 """
+
 from __future__ import annotations
 
 import sys
@@ -38,8 +39,16 @@ from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 from ..model.params import ModelParams, check_unknown_prefixes, read_parameter_file
 from ..model.paramspec import ParameterError
 from ..model.simulate import Model
-from .node import (NODE_INFOS, RCLPY_KEYS, ROAD_PROFILE_QOS, EnvelopingNode, StartupError, received_overrides,
-                   run_process, validate_node_keys)
+from .node import (
+    NODE_INFOS,
+    RCLPY_KEYS,
+    ROAD_PROFILE_QOS,
+    EnvelopingNode,
+    StartupError,
+    received_overrides,
+    run_process,
+    validate_node_keys,
+)
 from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg
 
 HOST_NAME = "tire_enveloping_vehicle"
@@ -52,7 +61,7 @@ class WheelSpec:
     name: str
     namespace: str
     params_file: Path
-    overrides: dict[str, Any]          # the wheel node's parameters (tyre file + host's node keys)
+    overrides: dict[str, Any]  # the wheel node's parameters (tyre file + host's node keys)
 
 
 def _resolve(path: str, base: Path | None) -> Path:
@@ -67,19 +76,21 @@ def wheel_specs(flat: dict[str, Any], base: Path | None) -> tuple[list[WheelSpec
     naming the key at fault."""
     names = flat.get("vehicle.wheels")
     if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
-        raise StartupError("parameters: 'vehicle.wheels' must be a non-empty list of wheel names "
-                           f"(got {names!r})")
+        raise StartupError(f"parameters: 'vehicle.wheels' must be a non-empty list of wheel names (got {names!r})")
     if len(set(names)) != len(names):
         raise StartupError(f"parameters: 'vehicle.wheels' names a wheel twice: {names}")
     for key in flat:
         if key.startswith("vehicle.") and key != "vehicle.wheels":
             _, wheel, *rest = key.split(".")
             if wheel not in names or len(rest) != 1 or rest[0] not in WHEEL_KEYS:
-                raise StartupError(f"parameters: unknown parameter '{key}' (per wheel: "
-                                   f"vehicle.<name>.{{{', '.join(WHEEL_KEYS)}}}; wheels: {', '.join(names)})")
+                raise StartupError(
+                    f"parameters: unknown parameter '{key}' (per wheel: "
+                    f"vehicle.<name>.{{{', '.join(WHEEL_KEYS)}}}; wheels: {', '.join(names)})"
+                )
         elif not key.startswith(("vehicle.", "qos.", "node.", "road.")):
-            raise StartupError(f"parameters: unknown parameter '{key}' (the host takes vehicle.*, road.*, "
-                               "qos.*, node.*)")
+            raise StartupError(
+                f"parameters: unknown parameter '{key}' (the host takes vehicle.*, road.*, qos.*, node.*)"
+            )
     try:
         own = validate_node_keys({k: v for k, v in flat.items() if not k.startswith("vehicle.")}, "parameters")
     except ParameterError as e:
@@ -125,8 +136,14 @@ def _params_base(argv: list[str]) -> Path | None:
 class VehicleHost(Node):
     """The wheels of one vehicle in one process, sharing one road (module doc)."""
 
-    def __init__(self, *, context: rclpy.context.Context | None = None, cli_args: list[str] | None = None,
-                 base: Path | None = None, poses_by_executor: bool = True) -> None:
+    def __init__(
+        self,
+        *,
+        context: rclpy.context.Context | None = None,
+        cli_args: list[str] | None = None,
+        base: Path | None = None,
+        poses_by_executor: bool = True,
+    ) -> None:
         super().__init__(HOST_NAME, context=context, cli_args=cli_args)
         self.wheels: list[EnvelopingNode] = []
         try:
@@ -134,16 +151,25 @@ class VehicleHost(Node):
             specs, own = wheel_specs(flat, base)
             self.settings = own
             for spec in specs:
-                self.wheels.append(EnvelopingNode(
-                    spec.name, namespace=spec.namespace, context=self.context, use_global_arguments=False,
-                    parameter_overrides=[Parameter(k, value=v) for k, v in spec.overrides.items()],
-                    shared_road=True, poses_by_executor=poses_by_executor))
+                self.wheels.append(
+                    EnvelopingNode(
+                        spec.name,
+                        namespace=spec.namespace,
+                        context=self.context,
+                        use_global_arguments=False,
+                        parameter_overrides=[Parameter(k, value=v) for k, v in spec.overrides.items()],
+                        shared_road=True,
+                        poses_by_executor=poses_by_executor,
+                    )
+                )
             self.road: Road | None = None
             if own["road.crg_file"]:
                 try:
-                    road = from_crg_file(str(_resolve(own["road.crg_file"], base)),
-                                         border_mode_u=own["road.crg_border_mode_u"],
-                                         border_mode_v=own["road.crg_border_mode_v"])
+                    road = from_crg_file(
+                        str(_resolve(own["road.crg_file"], base)),
+                        border_mode_u=own["road.crg_border_mode_u"],
+                        border_mode_v=own["road.crg_border_mode_v"],
+                    )
                 except RoadRejected as e:
                     raise StartupError(f"road.crg_file: {e}") from None
                 why = self._check(road)
@@ -155,9 +181,11 @@ class VehicleHost(Node):
         except BaseException:
             self.destroy_node()
             raise
-        self.get_logger().info(f"{len(self.wheels)} wheels: " + ", ".join(
-            f"{w.get_fully_qualified_name()} (n_width {w.params.cam.n_width})" for w in self.wheels)
-            + (f"; road: {self.road.summary}" if self.road else "; waiting for road_surface or road_profile"))
+        self.get_logger().info(
+            f"{len(self.wheels)} wheels: "
+            + ", ".join(f"{w.get_fully_qualified_name()} (n_width {w.params.cam.n_width})" for w in self.wheels)
+            + (f"; road: {self.road.summary}" if self.road else "; waiting for road_surface or road_profile")
+        )
 
     def _check(self, road: Road) -> str:
         """'' when every wheel's effects can run on the road, else the first reason."""
@@ -210,9 +238,11 @@ class VehicleHost(Node):
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``tire_enveloping_vehicle``; exit status 2 on bad parameters."""
+
     def build(args: list[str]) -> tuple[Node, list[Node], str]:
         host = VehicleHost(base=_params_base(args))
         return host, host.nodes(), str(host.settings["node.executor"])
+
     return run_process(PROG, argv, build)
 
 

@@ -33,6 +33,7 @@ mode, :func:`recorder`): chunks are flushed to the file every 0.2 s (wall) so a 
 killed leaves a bag readable up to the last flushed chunk (:func:`tire_enveloping.io.open_bag`
 reads a cut file with a warning); a finished run has the full MCAP summary and footer.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -66,30 +67,30 @@ def recorder(path: str | os.PathLike[str], flush_period: float = 0.2) -> BagWrit
 class ClosedLoopResult:
     bag: Path
     mode: str
-    t: np.ndarray                 # simulated time [s]
-    x_rim: np.ndarray             # rim's path coordinate s [m]
+    t: np.ndarray  # simulated time [s]
+    x_rim: np.ndarray  # rim's path coordinate s [m]
     z_rim: np.ndarray
-    x_ring: np.ndarray            # ring's path coordinate s (sim.path x: the published wheel_center x)
-    z_ring: np.ndarray            # = the published wheel_center z
+    x_ring: np.ndarray  # ring's path coordinate s (sim.path x: the published wheel_center x)
+    z_ring: np.ndarray  # = the published wheel_center z
     vz_ring: np.ndarray
-    u_ring: np.ndarray            # ring x relative to the rim [m]
-    z_sprung: np.ndarray          # quarter car (0 on a rig)
-    fz: np.ndarray                # contact force from the node (enveloping_state.fz) [N]
+    u_ring: np.ndarray  # ring x relative to the rim [m]
+    z_sprung: np.ndarray  # quarter car (0 on a rig)
+    fz: np.ndarray  # contact force from the node (enveloping_state.fz) [N]
     stiffness: np.ndarray
-    height: np.ndarray            # effective road plane
+    height: np.ndarray  # effective road plane
     slope: np.ndarray
     curvature: np.ndarray
     deflection: np.ndarray
-    axle_fx: np.ndarray           # sidewall force on the rim [N]
+    axle_fx: np.ndarray  # sidewall force on the rim [N]
     axle_fz: np.ndarray
-    latency: np.ndarray           # pose published -> last of the three answers [s]
-    late: np.ndarray              # free running: 1 where the answer was not there in time
-    start_lag: np.ndarray         # free running: how late each step began after its target [s]
-    x_pose: np.ndarray            # the published wheel_center x, y [m] (road frame) and heading [rad]
+    latency: np.ndarray  # pose published -> last of the three answers [s]
+    late: np.ndarray  # free running: 1 where the answer was not there in time
+    start_lag: np.ndarray  # free running: how late each step began after its target [s]
+    x_pose: np.ndarray  # the published wheel_center x, y [m] (road frame) and heading [rad]
     y_pose: np.ndarray
     heading: np.ndarray
-    banking: np.ndarray           # effective road plane's banking [rad]
-    rate_hz: float                # steps per wall second reached
+    banking: np.ndarray  # effective road plane's banking [rad]
+    rate_hz: float  # steps per wall second reached
     wall_time: float
     late_count: int
     lost_count: int
@@ -127,9 +128,13 @@ class NodeProcess:
     def start(self) -> None:
         env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain_id), PYTHONUNBUFFERED="1")
         self._err = open(self.stderr_path, "a")
-        self.proc = subprocess.Popen([self.exe, "--ros-args", "--params-file", str(self.tire_yaml),
-                                      *self.extra_args], env=env, stdin=subprocess.DEVNULL,
-                                     stdout=subprocess.DEVNULL, stderr=self._err)
+        self.proc = subprocess.Popen(
+            [self.exe, "--ros-args", "--params-file", str(self.tire_yaml), *self.extra_args],
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=self._err,
+        )
         self.starts += 1
 
     def rss_kb(self) -> int:
@@ -142,6 +147,7 @@ class NodeProcess:
 
     def stop(self) -> int | None:
         import signal
+
         if self.proc is None:
             return None
         if self.proc.poll() is None:
@@ -172,14 +178,14 @@ class InProcessNode:
     ``process_pending`` right after each pose it publishes (``RigidRingPeer.serve``).
     """
 
-    def __init__(self, tire_yaml: Path, context: Any, extra_args: list[str] | None = None,
-                 quiet: bool = False) -> None:
+    def __init__(self, tire_yaml: Path, context: Any, extra_args: list[str] | None = None, quiet: bool = False) -> None:
         from rclpy.logging import LoggingSeverity, get_logger_effective_level, set_logger_level
 
         from ..ros.node import NODE_NAME, EnvelopingNode, StartupError, check_params_files
+
         args = ["--ros-args", "--params-file", str(tire_yaml), *(extra_args or [])]
         self._log_level = None
-        if quiet:       # its INFO lines would interleave with the host's output; warnings stay
+        if quiet:  # its INFO lines would interleave with the host's output; warnings stay
             self._log_level = get_logger_effective_level(NODE_NAME)
             set_logger_level(NODE_NAME, LoggingSeverity.WARN)
         try:
@@ -194,10 +200,11 @@ class InProcessNode:
         return vm_rss_kb()
 
     def _restore_log_level(self) -> None:
-        if self._log_level is not None:     # the logger level is process-wide: put it back
+        if self._log_level is not None:  # the logger level is process-wide: put it back
             from rclpy.logging import set_logger_level
 
             from ..ros.node import NODE_NAME
+
             set_logger_level(NODE_NAME, self._log_level)
             self._log_level = None
 
@@ -206,7 +213,7 @@ class InProcessNode:
         self._restore_log_level()
 
 
-FREE_RUNNING_DEPTH = 100     # the node's wheel_center queue in free-running loops (see run_closed_loop)
+FREE_RUNNING_DEPTH = 100  # the node's wheel_center queue in free-running loops (see run_closed_loop)
 
 
 def crg_node_args(cfg: PeerConfig) -> list[str]:
@@ -220,13 +227,25 @@ def crg_node_args(cfg: PeerConfig) -> list[str]:
     return args
 
 
-def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: float,
-                    mode: str = "lockstep", *, ring: RingParams | None = None,
-                    road: Any = None, bag_name: str | None = None, domain_id: int | None = None,
-                    hooks: Mapping[int, Callable[[RigidRingPeer, int], None]] | None = None,
-                    rss_every: float = 1.0, node_args: list[str] | None = None,
-                    quiet: bool = False, final_diagnostics: bool = True, composed: bool = False,
-                    **cfg_overrides: Any) -> ClosedLoopResult:
+def run_closed_loop(
+    out_dir: Path,
+    tire_yaml: Path,
+    ring_yaml: Path,
+    speed_kmh: float,
+    mode: str = "lockstep",
+    *,
+    ring: RingParams | None = None,
+    road: Any = None,
+    bag_name: str | None = None,
+    domain_id: int | None = None,
+    hooks: Mapping[int, Callable[[RigidRingPeer, int], None]] | None = None,
+    rss_every: float = 1.0,
+    node_args: list[str] | None = None,
+    quiet: bool = False,
+    final_diagnostics: bool = True,
+    composed: bool = False,
+    **cfg_overrides: Any,
+) -> ClosedLoopResult:
     """Run node + rigid-ring peer once over the road (default: the trapezoidal cleat).
 
     ``ring`` overrides the mechanics read from ``ring_yaml`` (e.g. ``RingParams.stiff()``);
@@ -254,7 +273,7 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
     ring = ring or ring0
     if road is not None and cfg.road_file:
         raise ParameterError(f"'sim.road_file' {cfg.road_file!r} and a road object given: give one")
-    crg = open_road_file(cfg)       # a bad file fails here, before the node, the bag or the peer
+    crg = open_road_file(cfg)  # a bad file fails here, before the node, the bag or the peer
     name = bag_name or f"closed_loop_{Path(tire_yaml).stem}_{mode}_{cfg.axle}_{speed_kmh:g}kmh.mcap"
     bag_path = out_dir / name
     domain = domain_id if domain_id is not None else random_domain_id()
@@ -267,8 +286,11 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
     rclpy.init(args=["rigid_ring"], context=ctx, domain_id=domain)
     node: NodeProcess | InProcessNode
     try:
-        node = (InProcessNode(Path(tire_yaml), ctx, node_args, quiet=quiet) if composed
-                else NodeProcess(Path(tire_yaml), domain, node_args))
+        node = (
+            InProcessNode(Path(tire_yaml), ctx, node_args, quiet=quiet)
+            if composed
+            else NodeProcess(Path(tire_yaml), domain, node_args)
+        )
     except BaseException:
         rclpy.try_shutdown(context=ctx)
         if crg is not None:
@@ -291,12 +313,21 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
                 h = base.get(k)
                 if h is not None:
                     h(p, k)
+
             for k in range(0, cfg.steps, every):
                 all_hooks[k] = sample
-        peer = RigidRingPeer(ring, cfg, context=ctx, road=road, recorder=rec, logger=logger,
-                             hooks=all_hooks, crg=crg,
-                             serve=node.node.process_pending if isinstance(node, InProcessNode) else None)
-        crg = None                  # the peer's now (it closes it)
+        peer = RigidRingPeer(
+            ring,
+            cfg,
+            context=ctx,
+            road=road,
+            recorder=rec,
+            logger=logger,
+            hooks=all_hooks,
+            crg=crg,
+            serve=node.node.process_pending if isinstance(node, InProcessNode) else None,
+        )
+        crg = None  # the peer's now (it closes it)
         if isinstance(node, InProcessNode):
             peer.executor.add_node(node.node)
         peer.loop = node  # type: ignore[attr-defined]
@@ -307,15 +338,23 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
                 tail = node.stderr_path.read_text().strip().splitlines()[-1:] or [""]
                 raise NodeTimeout(f"{e} (the node exited with status {node.proc.returncode}: {tail[0]})") from None
             raise
-        if final_diagnostics:   # the node reports about once a second: wait for one more
+        if final_diagnostics:  # the node reports about once a second: wait for one more
             n0 = peer.diag_count
             peer.spin_until(lambda: peer.diag_count > n0, 2.5)
-        if not composed:        # (composed: this process's later allocations are not the node's)
+        if not composed:  # (composed: this process's later allocations are not the node's)
             rss.append(node.rss_kb())
         st = peer.stats
-        return ClosedLoopResult(bag=bag_path, mode=mode, **{k: out[k] for k in out},
-                                rate_hz=st.rate_hz, wall_time=st.wall_time, late_count=st.late,
-                                lost_count=st.lost, stats=st, node_rss_kb=rss)
+        return ClosedLoopResult(
+            bag=bag_path,
+            mode=mode,
+            **{k: out[k] for k in out},
+            rate_hz=st.rate_hz,
+            wall_time=st.wall_time,
+            late_count=st.late,
+            lost_count=st.lost,
+            stats=st,
+            node_rss_kb=rss,
+        )
     finally:
         rec.close()
         if peer is not None:
@@ -327,41 +366,72 @@ def run_closed_loop(out_dir: Path, tire_yaml: Path, ring_yaml: Path, speed_kmh: 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tire_enveloping.sim.closed_loop",
-                                 description="node + rigid-ring peer over the trapezoidal cleat (or along a "
-                                             "path over an OpenCRG road), recorded")
+    ap = argparse.ArgumentParser(
+        prog="python -m tire_enveloping.sim.closed_loop",
+        description="node + rigid-ring peer over the trapezoidal cleat (or along a "
+        "path over an OpenCRG road), recorded",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "closed_loop")
     ap.add_argument("--tire", type=Path, default=ROOT / "config" / "tire_a.yaml")
     ap.add_argument("--ring", type=Path, default=ROOT / "config" / "rigid_ring_tire_a.yaml")
     ap.add_argument("--speed", type=float, nargs="+", default=[20.0], help="km/h (several: one run each)")
     ap.add_argument("--mode", choices=("lockstep", "free_running"), default="lockstep")
     ap.add_argument("--axle", choices=("rig", "quarter_car"), default=None)
-    ap.add_argument("--composed", action="store_true",
-                    help="run the node in this process (same Context) instead of as a subprocess")
-    ap.add_argument("--path", choices=("x", "heading", "crg"), default=None,
-                    help="sim.path: x (along +x), heading (straight at --heading), crg (along --road's "
-                         "reference line at --lateral)")
+    ap.add_argument(
+        "--composed", action="store_true", help="run the node in this process (same Context) instead of as a subprocess"
+    )
+    ap.add_argument(
+        "--path",
+        choices=("x", "heading", "crg"),
+        default=None,
+        help="sim.path: x (along +x), heading (straight at --heading), crg (along --road's "
+        "reference line at --lateral)",
+    )
     ap.add_argument("--heading", type=float, default=None, metavar="DEG", help="sim.heading_deg")
-    ap.add_argument("--road", default=None, metavar="FILE.crg",
-                    help="sim.road_file: the OpenCRG road (the node is started on it)")
+    ap.add_argument(
+        "--road", default=None, metavar="FILE.crg", help="sim.road_file: the OpenCRG road (the node is started on it)"
+    )
     ap.add_argument("--lateral", type=float, default=None, metavar="V", help="sim.lateral [m]")
     ap.add_argument("--u-start", type=float, default=None, metavar="U", help="sim.u_start [m]")
-    ap.add_argument("--border-mode-u", default=None, metavar="MODE",
-                    help="sim.crg_border_mode_u (e.g. repeat to drive a short road again and again)")
-    ap.add_argument("--duration", type=float, default=None, metavar="S",
-                    help="sim.duration: simulated seconds instead of x_start..x_end")
-    ap.add_argument("--node-param", action="append", default=[], metavar="KEY:=VALUE",
-                    help="a parameter for the node (repeatable), e.g. cam.n_width:=10")
+    ap.add_argument(
+        "--border-mode-u",
+        default=None,
+        metavar="MODE",
+        help="sim.crg_border_mode_u (e.g. repeat to drive a short road again and again)",
+    )
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="sim.duration: simulated seconds instead of x_start..x_end",
+    )
+    ap.add_argument(
+        "--node-param",
+        action="append",
+        default=[],
+        metavar="KEY:=VALUE",
+        help="a parameter for the node (repeatable), e.g. cam.n_width:=10",
+    )
     a = ap.parse_args(argv)
     node_args = [arg for kv in a.node_param for arg in ("-p", kv)]
-    over: dict[str, Any] = {k: v for k, v in (
-        ("axle", a.axle), ("path", a.path), ("heading_deg", a.heading), ("road_file", a.road),
-        ("lateral", a.lateral), ("u_start", a.u_start), ("crg_border_mode_u", a.border_mode_u),
-        ("duration", a.duration)) if v is not None}
+    over: dict[str, Any] = {
+        k: v
+        for k, v in (
+            ("axle", a.axle),
+            ("path", a.path),
+            ("heading_deg", a.heading),
+            ("road_file", a.road),
+            ("lateral", a.lateral),
+            ("u_start", a.u_start),
+            ("crg_border_mode_u", a.border_mode_u),
+            ("duration", a.duration),
+        )
+        if v is not None
+    }
     for v in a.speed:
         try:
-            r = run_closed_loop(a.out, a.tire, a.ring, v, a.mode, composed=a.composed, node_args=node_args,
-                                **over)
+            r = run_closed_loop(a.out, a.tire, a.ring, v, a.mode, composed=a.composed, node_args=node_args, **over)
         except NodeTimeout as e:
             print(f"closed_loop: error: {e}", file=sys.stderr)
             return 1
@@ -369,9 +439,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"closed_loop: error: {e}", file=sys.stderr)
             return 2
         i = int(np.nanargmax(r.fz))
-        print(f"closed_loop: {v:g} km/h {a.mode}: {len(r.t)} steps at {r.rate_hz:.0f} steps/s, "
-              f"peak contact {r.fz[i]:.0f} N at s={r.x_ring[i] * 1e3:.1f} mm, late {r.late_count}, "
-              f"lost {r.lost_count}, gaps {len(r.gaps)}; bag {r.bag}")
+        print(
+            f"closed_loop: {v:g} km/h {a.mode}: {len(r.t)} steps at {r.rate_hz:.0f} steps/s, "
+            f"peak contact {r.fz[i]:.0f} N at s={r.x_ring[i] * 1e3:.1f} mm, late {r.late_count}, "
+            f"lost {r.lost_count}, gaps {len(r.gaps)}; bag {r.bag}"
+        )
     return 0
 
 

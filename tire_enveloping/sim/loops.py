@@ -4,6 +4,7 @@ A mix-in of the peer (the modes are described in :mod:`tire_enveloping.sim.peer`
 publishes the pose, takes the node's answers and advances the ring with
 :meth:`tire_enveloping.sim.ring.RigidRingDynamics.step`.
 """
+
 from __future__ import annotations
 
 import gc
@@ -29,8 +30,17 @@ class SteppingLoops:
     stats: Any
     path: Any
 
-    def _store(self, out: dict[str, np.ndarray], k: int, s: RingState, ns: int, a: Any,
-               latency: float, late: bool, pose: tuple[float, float, float]) -> None:
+    def _store(
+        self,
+        out: dict[str, np.ndarray],
+        k: int,
+        s: RingState,
+        ns: int,
+        a: Any,
+        latency: float,
+        late: bool,
+        pose: tuple[float, float, float],
+    ) -> None:
         fx, fz = self._publish_rim(s, ns)
         y = s.y
         out["x_pose"][k], out["y_pose"][k], out["heading"][k] = pose
@@ -55,8 +65,9 @@ class SteppingLoops:
         self.current_pose = (x, y, z, q, ns)
         return x, y, psi, q
 
-    def _run_lockstep(self, s: RingState, n: int, dt: float, dt_ns: int, t0_ns: int,
-                      out: dict[str, np.ndarray]) -> None:
+    def _run_lockstep(
+        self, s: RingState, n: int, dt: float, dt_ns: int, t0_ns: int, out: dict[str, np.ndarray]
+    ) -> None:
         cfg = self.cfg
         for k in range(n):
             ns = t0_ns + k * dt_ns
@@ -69,15 +80,17 @@ class SteppingLoops:
             self._awaited_min = ns
             t_pub = self.publish_pose(x, z, ns, y=y, q=q)
             a = None
-            if self.spin_until(lambda: ns in self._answers and self._answers[ns].complete,
-                               cfg.answer_timeout):
+            if self.spin_until(lambda: ns in self._answers and self._answers[ns].complete, cfg.answer_timeout):
                 a = self._take(ns)
             else:
                 t_gap = time.monotonic()
-                self._log(f"gap: no answer to step {k} (t={ns / 1e9:.6f} s) for {cfg.answer_timeout:g} s; "
-                          f"re-sending every {cfg.resend_period:g} s for up to {cfg.node_timeout:g} s")
-                a = self.exchange(x, z, ns, cfg.node_timeout - cfg.answer_timeout, f"step {k}",
-                                  resend=cfg.resend_period, y=y, q=q)
+                self._log(
+                    f"gap: no answer to step {k} (t={ns / 1e9:.6f} s) for {cfg.answer_timeout:g} s; "
+                    f"re-sending every {cfg.resend_period:g} s for up to {cfg.node_timeout:g} s"
+                )
+                a = self.exchange(
+                    x, z, ns, cfg.node_timeout - cfg.answer_timeout, f"step {k}", resend=cfg.resend_period, y=y, q=q
+                )
                 gap = time.monotonic() - t_gap + cfg.answer_timeout
                 self.stats.gaps.append({"step": k, "t": ns * 1e-9, "wall_s": gap})
                 self._log(f"gap: the node answered step {k} again after {gap:.2f} s; resumed")
@@ -88,8 +101,9 @@ class SteppingLoops:
             if self.recorder is not None:
                 self.recorder.maybe_flush()
 
-    def _run_free(self, s: RingState, contact: Contact, n: int, dt: float, dt_ns: int, t0_ns: int,
-                  out: dict[str, np.ndarray]) -> None:
+    def _run_free(
+        self, s: RingState, contact: Contact, n: int, dt: float, dt_ns: int, t0_ns: int, out: dict[str, np.ndarray]
+    ) -> None:
         cfg = self.cfg
         period = int(round(1e9 / cfg.rate_hz))
         clock = time.perf_counter_ns
@@ -113,8 +127,9 @@ class SteppingLoops:
         gc_on = gc.isenabled()
         gc.disable()
         try:
-            self._run_free_loop(s, held, n, dt, dt_ns, t0_ns, out, period, start, sent, pose_z,
-                                last_answer_wall, sleep, busy, off)
+            self._run_free_loop(
+                s, held, n, dt, dt_ns, t0_ns, out, period, start, sent, pose_z, last_answer_wall, sleep, busy, off
+            )
         finally:
             if gc_on:
                 gc.enable()
@@ -132,19 +147,34 @@ class SteppingLoops:
                 if k is not None and not np.isfinite(out["latency"][k]):
                     self._store_answer(out, k, a, sent[k])
             return bool(np.isfinite(out["latency"]).all())
+
         while not collect() and time.monotonic() < deadline:
             spin_once(timeout_sec=0.01)
         self._answers.clear()
         self.stats.lost = int(np.sum(~np.isfinite(out["latency"])))
 
-    BUSY_WAIT_NS = 250_000      # free running: busy-wait this long before each step's start
-    DRAIN_EVERY = 20            # free running: run the executor's due callbacks every N steps
-    GC_MIDDLE_EVERY = 5000      # free running: collect GC generation 1 every N steps (0 with each drain)
+    BUSY_WAIT_NS = 250_000  # free running: busy-wait this long before each step's start
+    DRAIN_EVERY = 20  # free running: run the executor's due callbacks every N steps
+    GC_MIDDLE_EVERY = 5000  # free running: collect GC generation 1 every N steps (0 with each drain)
 
-    def _run_free_loop(self, s: RingState, held: Contact, n: int, dt: float, dt_ns: int, t0_ns: int,
-                       out: dict[str, np.ndarray], period: int, start: int, sent: np.ndarray,
-                       pose_z: np.ndarray, last_answer_wall: float, sleep: Callable[[float], None],
-                       busy: int, off: int) -> None:
+    def _run_free_loop(
+        self,
+        s: RingState,
+        held: Contact,
+        n: int,
+        dt: float,
+        dt_ns: int,
+        t0_ns: int,
+        out: dict[str, np.ndarray],
+        period: int,
+        start: int,
+        sent: np.ndarray,
+        pose_z: np.ndarray,
+        last_answer_wall: float,
+        sleep: Callable[[float], None],
+        busy: int,
+        off: int,
+    ) -> None:
         cfg = self.cfg
         clock = time.perf_counter_ns
         prev_ns = None
@@ -176,18 +206,18 @@ class SteppingLoops:
                     self._store_answer(out, k - 1, a, sent[k - 1])
                     now = time.monotonic()
                     if now - last_answer_wall > cfg.answer_timeout:
-                        self.stats.gaps.append({"step": k - 1, "t": prev_ns * 1e-9,
-                                                "wall_s": now - last_answer_wall})
-                        self._log(f"gap: no answers for {now - last_answer_wall:.2f} s before step {k - 1}; "
-                                  "resumed")
+                        self.stats.gaps.append({"step": k - 1, "t": prev_ns * 1e-9, "wall_s": now - last_answer_wall})
+                        self._log(f"gap: no answers for {now - last_answer_wall:.2f} s before step {k - 1}; resumed")
                     last_answer_wall = now
                 else:
                     late = True
                     self.stats.late += 1
                     if time.monotonic() - last_answer_wall > cfg.node_timeout:
-                        raise NodeTimeout(f"the tire_enveloping node sent no answer for "
-                                          f"{cfg.node_timeout:g} s (free running, step {k})"
-                                          f"{self._diag_hint()}")
+                        raise NodeTimeout(
+                            f"the tire_enveloping node sent no answer for "
+                            f"{cfg.node_timeout:g} s (free running, step {k})"
+                            f"{self._diag_hint()}"
+                        )
                 s = self.dyn.step(s, held, dt)
             x, y, psi, q = self._pose(s, ns)
             hook = self.hooks.get(k)
@@ -199,10 +229,10 @@ class SteppingLoops:
             prev_ns = ns
             self._store(out, k, s, ns, None, math.nan, late, (x, y, psi))
             out["start_lag"][k] = -left * 1e-9
-            if len(self._answers) > 1:          # late arrivals of earlier poses
+            if len(self._answers) > 1:  # late arrivals of earlier poses
                 for ns_a in [t for t, a in self._answers.items() if a.complete]:
                     j = (ns_a - t0_ns) // dt_ns
-                    if j == k:                  # (this pose's answer: taken next step)
+                    if j == k:  # (this pose's answer: taken next step)
                         continue
                     a = self._answers.pop(ns_a)
                     if 0 <= j < k and (ns_a - t0_ns) % dt_ns == 0 and not np.isfinite(out["latency"][j]):

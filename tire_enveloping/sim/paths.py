@@ -20,6 +20,7 @@ inclination again). ``sim.path``:
   The C API's uv -> xy costs ~0.35 ms a call, so the points at the run's planned rim positions
   are computed once, in one vectorised call; any other s is computed exactly when asked.
 """
+
 from __future__ import annotations
 
 import math
@@ -72,7 +73,7 @@ class XPath(RunPath):
         return IDENTITY
 
     def ring_pose(self, s_rim: float, u_ring: float) -> tuple[float, float, float, Quaternion]:
-        return s_rim + u_ring, 0.0, 0.0, IDENTITY       # RingState.x_ring's sum, exactly
+        return s_rim + u_ring, 0.0, 0.0, IDENTITY  # RingState.x_ring's sum, exactly
 
 
 class HeadingPath(RunPath):
@@ -112,7 +113,7 @@ class CrgPath(RunPath):
         u_first = self.u0 + self.s_first
         x, y, hd = reference_line_path(crg, self.lateral, u_first, u_first + (n - 0.25) * self.ds, self.ds)
         self._x, self._y, self._hd = x[:n], y[:n], hd[:n]
-        self._u = u_first + self.ds * np.arange(n)         # np.arange's u, as reference_line_path took it
+        self._u = u_first + self.ds * np.arange(n)  # np.arange's u, as reference_line_path took it
 
     def point(self, s: float) -> tuple[float, float, float]:
         u = self.u0 + s
@@ -131,9 +132,11 @@ def open_road_file(cfg: PeerConfig) -> Any:
         return None
     from ..io.crg import load_crg
     from ..io.errors import CrgError
+
     try:
-        return load_crg(cfg.road_file, border_mode_u=cfg.crg_border_mode_u or None,
-                        border_mode_v=cfg.crg_border_mode_v or None)
+        return load_crg(
+            cfg.road_file, border_mode_u=cfg.crg_border_mode_u or None, border_mode_v=cfg.crg_border_mode_v or None
+        )
     except CrgError as e:
         raise ParameterError(f"'sim.road_file': {e}") from None
 

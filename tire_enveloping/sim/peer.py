@@ -55,6 +55,7 @@ Parameters: the peer declares every ``ring.*``, ``rim.*``, ``suspension.*`` and 
 (:func:`tire_enveloping.sim.ring.ring_infos`) as a read-only ROS parameter with the
 descriptor its spec gives (unit, bounds, choices), like the node's model parameters.
 """
+
 from __future__ import annotations
 
 import gc
@@ -68,33 +69,61 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
-from ..io.codec import (decode_effective_road_plane, decode_enveloping_state, decode_stamp,
-                        encode_pose_stamped, encode_wrench_stamped)
+from ..io.codec import (
+    decode_effective_road_plane,
+    decode_enveloping_state,
+    decode_stamp,
+    encode_pose_stamped,
+    encode_wrench_stamped,
+)
 from ..model.paramspec import ParameterError
-from ..io.names import (CONTACT_FORCE, EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE,
-                        ENVELOPING_STATE, ENVELOPING_STATE_TYPE, VERTICAL_FORCE, WRENCH_STAMPED)
+from ..io.names import (
+    CONTACT_FORCE,
+    EFFECTIVE_ROAD_PLANE,
+    EFFECTIVE_ROAD_PLANE_TYPE,
+    ENVELOPING_STATE,
+    ENVELOPING_STATE_TYPE,
+    VERTICAL_FORCE,
+    WRENCH_STAMPED,
+)
 from .loops import NodeTimeout, SteppingLoops
 from .paths import IDENTITY, make_path, open_road_file
-from .ring import (IZA, Contact, PeerConfig, RigidRingDynamics, RingParams, RingState, params_from_flat,
-                   ring_infos, ring_to_flat)
+from .ring import (
+    IZA,
+    Contact,
+    PeerConfig,
+    RigidRingDynamics,
+    RingParams,
+    RingState,
+    params_from_flat,
+    ring_infos,
+    ring_to_flat,
+)
 
-__all__ = ["RigidRingPeer", "NodeTimeout", "PeerStats", "PlaneValues", "StateValues",
-           "parse_after_header", "RUN_FIELDS"]
+__all__ = [
+    "RigidRingPeer",
+    "NodeTimeout",
+    "PeerStats",
+    "PlaneValues",
+    "StateValues",
+    "parse_after_header",
+    "RUN_FIELDS",
+]
 
 
 @dataclass
 class PeerStats:
     steps: int = 0
     wall_time: float = 0.0
-    rate_hz: float = 0.0                # steps per wall second reached
-    late: int = 0                       # free running: answer not there when needed
-    lost: int = 0                       # free running: never arrived
-    stale: int = 0                      # answers for poses no longer awaited (duplicates)
-    overruns: int = 0                   # free running: the peer itself fell behind the pace
-    behind: int = 0                     # free running: steps begun more than one period late
-    gaps: list[dict[str, float]] = field(default_factory=list)   # lockstep: node silences
+    rate_hz: float = 0.0  # steps per wall second reached
+    late: int = 0  # free running: answer not there when needed
+    lost: int = 0  # free running: never arrived
+    stale: int = 0  # answers for poses no longer awaited (duplicates)
+    overruns: int = 0  # free running: the peer itself fell behind the pace
+    behind: int = 0  # free running: steps begun more than one period late
+    gaps: list[dict[str, float]] = field(default_factory=list)  # lockstep: node silences
     resent: int = 0
-    node_diagnostics: dict[str, str] = field(default_factory=dict)   # last node status values
+    node_diagnostics: dict[str, str] = field(default_factory=dict)  # last node status values
 
 
 class PlaneValues(NamedTuple):
@@ -150,9 +179,31 @@ class _Answer:
         return self.plane is not None and self.state is not None and self.force and self.contact
 
 
-RUN_FIELDS = ("t", "x_rim", "z_rim", "x_ring", "z_ring", "vz_ring", "u_ring", "z_sprung",
-              "fz", "stiffness", "height", "slope", "curvature", "deflection",
-              "axle_fx", "axle_fz", "latency", "late", "start_lag", "x_pose", "y_pose", "heading", "banking")
+RUN_FIELDS = (
+    "t",
+    "x_rim",
+    "z_rim",
+    "x_ring",
+    "z_ring",
+    "vz_ring",
+    "u_ring",
+    "z_sprung",
+    "fz",
+    "stiffness",
+    "height",
+    "slope",
+    "curvature",
+    "deflection",
+    "axle_fx",
+    "axle_fz",
+    "latency",
+    "late",
+    "start_lag",
+    "x_pose",
+    "y_pose",
+    "heading",
+    "banking",
+)
 
 
 class RigidRingPeer(SteppingLoops):
@@ -174,11 +225,19 @@ class RigidRingPeer(SteppingLoops):
     raises :class:`~tire_enveloping.model.paramspec.ParameterError` naming the key.
     """
 
-    def __init__(self, ring: RingParams | None = None, cfg: PeerConfig | None = None, *,
-                 context: Any = None,
-                 road: Any = None, recorder: Any = None, logger: Callable[[str], None] | None = None,
-                 hooks: Mapping[int, Callable[["RigidRingPeer", int], None]] | None = None,
-                 serve: Callable[[], Any] | None = None, crg: Any = None) -> None:
+    def __init__(
+        self,
+        ring: RingParams | None = None,
+        cfg: PeerConfig | None = None,
+        *,
+        context: Any = None,
+        road: Any = None,
+        recorder: Any = None,
+        logger: Callable[[str], None] | None = None,
+        hooks: Mapping[int, Callable[["RigidRingPeer", int], None]] | None = None,
+        serve: Callable[[], Any] | None = None,
+        crg: Any = None,
+    ) -> None:
         import uuid
 
         from rclpy.node import Node
@@ -207,7 +266,7 @@ class RigidRingPeer(SteppingLoops):
         try:
             # the OpenCRG road of sim.road_file, which the node runs on (or None); ``crg``: loaded already
             self.crg = crg if crg is not None else open_road_file(cfg)
-            self.path = make_path(cfg, self.crg)    # sim.path: where the rim drives
+            self.path = make_path(cfg, self.crg)  # sim.path: where the rim drives
         except BaseException:
             self.node.destroy_node()
             raise
@@ -218,37 +277,55 @@ class RigidRingPeer(SteppingLoops):
         self.serve = serve
         self.stats = PeerStats()
         self._log = logger or (lambda s: print(f"rigid_ring: {s}", file=sys.stderr))
-        self._types = dict(pose=PoseStamped, wrench=WrenchStamped, plane=EffectiveRoadPlane,
-                           state=EnvelopingState, profile=RoadProfileMsg, diag=DiagnosticArray)
+        self._types = dict(
+            pose=PoseStamped,
+            wrench=WrenchStamped,
+            plane=EffectiveRoadPlane,
+            state=EnvelopingState,
+            profile=RoadProfileMsg,
+            diag=DiagnosticArray,
+        )
         n = self.node
         self._declare_parameters()
-        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-        pose_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        deep = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=1000,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        pose_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=10,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
         self.pub_pose = n.create_publisher(PoseStamped, "wheel_center", pose_qos)
         self.pub_profile = n.create_publisher(RoadProfileMsg, "road_profile", ROAD_PROFILE_QOS)
         self.pub_rim = n.create_publisher(PoseStamped, "rim_center", pose_qos)
         self.pub_axle = n.create_publisher(WrenchStamped, "axle_force", pose_qos)
         self._answers: OrderedDict[int, _Answer] = OrderedDict()
-        self._awaited_min = -1           # answers stamped below this are stale
-        self.diag_count = 0              # node statuses received
-        self._events = 0                 # subscription callbacks run (see _drain)
-        self.recording = False           # off during the start-up probes (their answers too)
-        self._rim_listeners = True       # rim_center/axle_force go out over DDS only when
-        n.create_timer(0.5, self._check_listeners)   # someone listens (saves ~0.15 ms a step)
+        self._awaited_min = -1  # answers stamped below this are stale
+        self.diag_count = 0  # node statuses received
+        self._events = 0  # subscription callbacks run (see _drain)
+        self.recording = False  # off during the start-up probes (their answers too)
+        self._rim_listeners = True  # rim_center/axle_force go out over DDS only when
+        n.create_timer(0.5, self._check_listeners)  # someone listens (saves ~0.15 ms a step)
         # The four answer readers sit on their own node: the executor delivers them in lockstep
         # and start-up; free running takes them directly (see _poll_answers).
         self.rx_node = rx = Node(f"{n.get_name()}_rx", context=context)
         self.subs = [
-            rx.create_subscription(EffectiveRoadPlane, "effective_road_plane",
-                                   lambda raw: self._on_output("plane", raw), deep, raw=True),
-            rx.create_subscription(EnvelopingState, "enveloping_state",
-                                   lambda raw: self._on_output("state", raw), deep, raw=True),
-            rx.create_subscription(WrenchStamped, "vertical_force",
-                                   lambda raw: self._on_output("force", raw), deep, raw=True),
-            rx.create_subscription(WrenchStamped, "contact_force",
-                                   lambda raw: self._on_output("contact", raw), deep, raw=True),
+            rx.create_subscription(
+                EffectiveRoadPlane, "effective_road_plane", lambda raw: self._on_output("plane", raw), deep, raw=True
+            ),
+            rx.create_subscription(
+                EnvelopingState, "enveloping_state", lambda raw: self._on_output("state", raw), deep, raw=True
+            ),
+            rx.create_subscription(
+                WrenchStamped, "vertical_force", lambda raw: self._on_output("force", raw), deep, raw=True
+            ),
+            rx.create_subscription(
+                WrenchStamped, "contact_force", lambda raw: self._on_output("contact", raw), deep, raw=True
+            ),
         ]
         self._rx = list(zip(("plane", "state", "force", "contact"), self.subs))
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=50), raw=True)
@@ -262,15 +339,22 @@ class RigidRingPeer(SteppingLoops):
         self.current: tuple[float, float, int] = (math.nan, math.nan, self._t0_ns)
         #: the pose about to be published, whole: (x, y, z, (qx, qy, qz, qw), stamp_ns)
         self.current_pose: tuple[float, float, float, tuple[float, float, float, float], int] = (
-            math.nan, math.nan, math.nan, IDENTITY, self._t0_ns)
+            math.nan,
+            math.nan,
+            math.nan,
+            IDENTITY,
+            self._t0_ns,
+        )
 
     def _declare_parameters(self) -> None:
         """Every peer parameter as a read-only ROS parameter, its descriptor from its spec."""
         from ..ros.convert import descriptor
+
         values = ring_to_flat(self.ring, self.cfg)
         for info in ring_infos():
-            self.node.declare_parameter(info.key, values[info.key], descriptor(info, read_only=True),
-                                        ignore_override=True)
+            self.node.declare_parameter(
+                info.key, values[info.key], descriptor(info, read_only=True), ignore_override=True
+            )
 
     # --- recording and callbacks ---------------------------------------------------------------
     def _record(self, topic: str, msgtype: str, log_ns: int, raw: bytes, always: bool = False) -> None:
@@ -307,9 +391,12 @@ class RigidRingPeer(SteppingLoops):
                     self._on_output(kind, r[0], r[1]["received_timestamp"] + wall_to_perf)
         return n
 
-    _OUTPUTS = {"plane": (EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE),
-                "state": (ENVELOPING_STATE, ENVELOPING_STATE_TYPE),
-                "force": (VERTICAL_FORCE, WRENCH_STAMPED), "contact": (CONTACT_FORCE, WRENCH_STAMPED)}
+    _OUTPUTS = {
+        "plane": (EFFECTIVE_ROAD_PLANE, EFFECTIVE_ROAD_PLANE_TYPE),
+        "state": (ENVELOPING_STATE, ENVELOPING_STATE_TYPE),
+        "force": (VERTICAL_FORCE, WRENCH_STAMPED),
+        "contact": (CONTACT_FORCE, WRENCH_STAMPED),
+    }
 
     def _on_output(self, kind: str, raw: bytes, t_rx: int | None = None) -> None:
         self._events += 1
@@ -317,7 +404,7 @@ class RigidRingPeer(SteppingLoops):
             t_rx = time.perf_counter_ns()
         topic, typ = self._OUTPUTS[kind]
         ns = decode_stamp(raw)
-        if ns >= self._t0_ns:            # not the start-up probes' (stamped from 1 us)
+        if ns >= self._t0_ns:  # not the start-up probes' (stamped from 1 us)
             self._record(topic, typ, ns, raw)
         if ns < self._awaited_min:
             self.stats.stale += 1
@@ -325,7 +412,7 @@ class RigidRingPeer(SteppingLoops):
         a = self._answers.get(ns)
         if a is None:
             a = self._answers[ns] = _Answer()
-            while len(self._answers) > 2000:        # bounded: never grows with a flood
+            while len(self._answers) > 2000:  # bounded: never grows with a flood
                 self._answers.popitem(last=False)
         if kind == "force" or kind == "contact":
             if getattr(a, kind):
@@ -338,15 +425,15 @@ class RigidRingPeer(SteppingLoops):
         if t_rx > a.t_last:
             a.t_last = t_rx
         if a.complete and not a.t_done:
-            a.t_done = a.t_last        # the last of the four to arrive (taken in any order)
+            a.t_done = a.t_last  # the last of the four to arrive (taken in any order)
 
     def _check_listeners(self) -> None:
-        self._rim_listeners = (self.pub_rim.get_subscription_count() > 0
-                               or self.pub_axle.get_subscription_count() > 0)
+        self._rim_listeners = self.pub_rim.get_subscription_count() > 0 or self.pub_axle.get_subscription_count() > 0
 
     def _on_diag(self, raw: bytes) -> None:
         self._events += 1
         from rclpy.serialization import deserialize_message
+
         self._record("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", self._sim_ns, raw)
         msg = deserialize_message(raw, self._types["diag"])
         for s in msg.status:
@@ -360,6 +447,7 @@ class RigidRingPeer(SteppingLoops):
         from rclpy.serialization import serialize_message
 
         from ..ros import convert
+
         self.road = road
         msg = convert.profile_to_msg(road)
         msg.header.stamp = convert.ns_to_stamp(self._sim_ns)
@@ -367,8 +455,16 @@ class RigidRingPeer(SteppingLoops):
         self._record("/road_profile", "tire_enveloping_msgs/msg/RoadProfile", self._sim_ns, raw, always=True)
         self.pub_profile.publish(raw)
 
-    def publish_pose(self, x: float, z: float, ns: int, record: bool = True, *, y: float = 0.0,
-                     q: tuple[float, float, float, float] = IDENTITY) -> int:
+    def publish_pose(
+        self,
+        x: float,
+        z: float,
+        ns: int,
+        record: bool = True,
+        *,
+        y: float = 0.0,
+        q: tuple[float, float, float, float] = IDENTITY,
+    ) -> int:
         """Publish ``wheel_center`` (pre-encoded CDR, io/codec.py: no rclpy message conversion):
         position (x, y, z) [m], orientation q = (x, y, z, w) (default the identity)."""
         sec, nsec = divmod(int(ns), 1_000_000_000)
@@ -388,7 +484,7 @@ class RigidRingPeer(SteppingLoops):
         self._record("/rim_center", "geometry_msgs/msg/PoseStamped", ns, raw)
         if self._rim_listeners:
             self.pub_rim.publish(raw)
-        fx, fz = self.dyn.axle_force(s)        # in the wheel plane: fx along the heading
+        fx, fz = self.dyn.axle_force(s)  # in the wheel plane: fx along the heading
         raw = encode_wrench_stamped(sec, nsec, "road", fx, 0.0, fz, 0.0, 0.0, 0.0)
         self._record("/axle_force", "geometry_msgs/msg/WrenchStamped", ns, raw)
         if self._rim_listeners:
@@ -415,34 +511,52 @@ class RigidRingPeer(SteppingLoops):
         return None
 
     def _wait_matched(self) -> None:
-        ok = self.spin_until(lambda: (self.pub_pose.get_subscription_count() > 0
-                                      and all(s.get_publisher_count() > 0 for s in self.subs)
-                                      and self.cli_reset.service_is_ready()
-                                      and self.cli_get.service_is_ready()),
-                             self.cfg.start_timeout)
+        ok = self.spin_until(
+            lambda: (
+                self.pub_pose.get_subscription_count() > 0
+                and all(s.get_publisher_count() > 0 for s in self.subs)
+                and self.cli_reset.service_is_ready()
+                and self.cli_get.service_is_ready()
+            ),
+            self.cfg.start_timeout,
+        )
         if not ok:
-            raise NodeTimeout(f"no tire_enveloping node '{self.cfg.node_name}' found within "
-                              f"{self.cfg.start_timeout:g} s (wheel_center subscriber, outputs and "
-                              f"/{self.cfg.node_name}/reset missing): is it running on this ROS_DOMAIN_ID?")
+            raise NodeTimeout(
+                f"no tire_enveloping node '{self.cfg.node_name}' found within "
+                f"{self.cfg.start_timeout:g} s (wheel_center subscriber, outputs and "
+                f"/{self.cfg.node_name}/reset missing): is it running on this ROS_DOMAIN_ID?"
+            )
 
-    def exchange(self, x: float, z: float, ns: int, timeout: float, what: str,
-                 resend: float | None = None, *, y: float = 0.0,
-                 q: tuple[float, float, float, float] = IDENTITY) -> _Answer:
+    def exchange(
+        self,
+        x: float,
+        z: float,
+        ns: int,
+        timeout: float,
+        what: str,
+        resend: float | None = None,
+        *,
+        y: float = 0.0,
+        q: tuple[float, float, float, float] = IDENTITY,
+    ) -> _Answer:
         """Publish a pose and wait for its four answers, re-sending every ``resend`` s."""
         self._awaited_min = ns
         t_end = time.monotonic() + timeout
         while True:
             self.publish_pose(x, z, ns, record=False, y=y, q=q)
             period = resend if resend is not None else timeout
-            got = self.spin_until(lambda: ns in self._answers and self._answers[ns].complete,
-                                  min(period, max(t_end - time.monotonic(), 0.0)))
+            got = self.spin_until(
+                lambda: ns in self._answers and self._answers[ns].complete,
+                min(period, max(t_end - time.monotonic(), 0.0)),
+            )
             if got:
                 return self._take(ns)  # type: ignore[return-value]
             if time.monotonic() >= t_end:
-                raise NodeTimeout(f"the tire_enveloping node did not answer {what} (pose x={x:.6g} m "
-                                  f"y={y:.6g} m z={z:.6g} m stamped {ns / 1e9:.9f} s) within {timeout:g} s: no "
-                                  "complete effective_road_plane/enveloping_state/vertical_force"
-                                  + self._diag_hint())
+                raise NodeTimeout(
+                    f"the tire_enveloping node did not answer {what} (pose x={x:.6g} m "
+                    f"y={y:.6g} m z={z:.6g} m stamped {ns / 1e9:.9f} s) within {timeout:g} s: no "
+                    "complete effective_road_plane/enveloping_state/vertical_force" + self._diag_hint()
+                )
 
     def _diag_hint(self) -> str:
         d = self.stats.node_diagnostics
@@ -463,13 +577,14 @@ class RigidRingPeer(SteppingLoops):
 
     def reset_node(self) -> None:
         from std_srvs.srv import Trigger
+
         self._call(self.cli_reset, Trigger.Request(), f"/{self.cfg.node_name}/reset")
 
     def node_parameters(self, names: list[str]) -> dict[str, Any]:
         from rclpy.parameter import parameter_value_to_python
         from rcl_interfaces.srv import GetParameters
-        r = self._call(self.cli_get, GetParameters.Request(names=names),
-                       f"/{self.cfg.node_name}/get_parameters")
+
+        r = self._call(self.cli_get, GetParameters.Request(names=names), f"/{self.cfg.node_name}/get_parameters")
         return {k: parameter_value_to_python(v) for k, v in zip(names, r.values)}
 
     # --- start-up --------------------------------------------------------------------------------
@@ -477,9 +592,10 @@ class RigidRingPeer(SteppingLoops):
         """With ``sim.road_file``, the node must run that file with the same border modes."""
         cfg = self.cfg
         keys = ("road.crg_file", "road.crg_border_mode_u", "road.crg_border_mode_v")
-        if any(got.get(k) is None for k in keys):       # a host whose wheels share its road
-            self._log(f"the node '{cfg.node_name}' has no road.* parameters: its road is not checked "
-                      f"against sim.road_file")
+        if any(got.get(k) is None for k in keys):  # a host whose wheels share its road
+            self._log(
+                f"the node '{cfg.node_name}' has no road.* parameters: its road is not checked against sim.road_file"
+            )
             return
         file, mu, mv = (str(got[k]) for k in keys)
         same = bool(file) and os.path.exists(file) and os.path.samefile(file, cfg.road_file)
@@ -489,8 +605,12 @@ class RigidRingPeer(SteppingLoops):
                 f"u {mu!r}, v {mv!r}), not {cfg.road_file!r} (u {cfg.crg_border_mode_u!r}, "
                 f"v {cfg.crg_border_mode_v!r}): the same file and border modes for both, e.g. start the node "
                 f"with -p road.crg_file:={os.path.abspath(cfg.road_file)}"
-                + "".join(f" -p road.crg_border_mode_{a}:={m}" for a, m in
-                          (("u", cfg.crg_border_mode_u), ("v", cfg.crg_border_mode_v)) if m))
+                + "".join(
+                    f" -p road.crg_border_mode_{a}:={m}"
+                    for a, m in (("u", cfg.crg_border_mode_u), ("v", cfg.crg_border_mode_v))
+                    if m
+                )
+            )
 
     def initialise(self) -> tuple[RingState, Contact]:
         """Handshake, static equilibrium on the road at the path's start (Newton; on a road not at
@@ -502,8 +622,10 @@ class RigidRingPeer(SteppingLoops):
         if self.crg is None:
             if self.road is None:
                 from ..model.road import RoadProfile, trapezoidal_cleat
-                self.road = (trapezoidal_cleat() if cfg.profile == "cleat"
-                             else RoadProfile(np.array([-10.0, 10.0]), np.zeros(2)))
+
+                self.road = (
+                    trapezoidal_cleat() if cfg.profile == "cleat" else RoadProfile(np.array([-10.0, 10.0]), np.zeros(2))
+                )
             self.publish_profile(self.road)
         self._wait_matched()
         names = ["tire.unloaded_radius", "tire.vertical_stiffness"]
@@ -522,9 +644,9 @@ class RigidRingPeer(SteppingLoops):
 
         self.reset_node()
         fixed_rim = cfg.axle == "rig" and math.isfinite(cfg.axle_height)
-        z = (cfg.axle_height + cfg.load / self.ring.c_bz if fixed_rim else r0 - cfg.load / cz)
-        a = probe(z, cfg.start_timeout, resend=0.2)     # proves the whole path (volatile topics)
-        if not fixed_rim and a.plane.height != 0.0:     # a road not at height 0 under the start
+        z = cfg.axle_height + cfg.load / self.ring.c_bz if fixed_rim else r0 - cfg.load / cz
+        a = probe(z, cfg.start_timeout, resend=0.2)  # proves the whole path (volatile topics)
+        if not fixed_rim and a.plane.height != 0.0:  # a road not at height 0 under the start
             z += a.plane.height
             a = probe(z, cfg.node_timeout)
         for _ in range(50):
@@ -555,13 +677,15 @@ class RigidRingPeer(SteppingLoops):
         cfg = self.cfg
         s, contact = self.initialise()
         gc.collect()
-        gc.freeze()     # start-up objects (modules, rclpy, numpy) never scanned again by the cyclic GC
+        gc.freeze()  # start-up objects (modules, rclpy, numpy) never scanned again by the cyclic GC
         n, dt = cfg.steps, cfg.dt
         dt_ns = int(round(dt * 1e9))
         t0_ns = int(round(cfg.t0 * 1e9))
         out = {k: np.full(n, np.nan) for k in RUN_FIELDS}
-        self._log(f"{cfg.mode}, {cfg.axle}, {cfg.speed_kmh:g} km/h, {n} steps of {dt * 1e3:.4g} ms "
-                  f"({cfg.speed * dt * 1e3:.3g} mm), path {self._path_text()}")
+        self._log(
+            f"{cfg.mode}, {cfg.axle}, {cfg.speed_kmh:g} km/h, {n} steps of {dt * 1e3:.4g} ms "
+            f"({cfg.speed * dt * 1e3:.3g} mm), path {self._path_text()}"
+        )
         t_wall0 = time.perf_counter()
         if cfg.mode == "lockstep":
             self._run_lockstep(s, n, dt, dt_ns, t0_ns, out)
@@ -571,8 +695,10 @@ class RigidRingPeer(SteppingLoops):
         st = self.stats
         st.wall_time = wall
         st.rate_hz = st.steps / wall if wall > 0 else math.nan
-        self._log(f"{st.steps} steps in {wall:.2f} s wall: {st.rate_hz:.0f} steps/s; late {st.late}, "
-                  f"lost {st.lost}, gaps {len(st.gaps)}, stale answers {st.stale}")
+        self._log(
+            f"{st.steps} steps in {wall:.2f} s wall: {st.rate_hz:.0f} steps/s; late {st.late}, "
+            f"lost {st.lost}, gaps {len(st.gaps)}, stale answers {st.stale}"
+        )
         return out
 
     def _store_answer(self, out: dict[str, np.ndarray], k: int, a: _Answer, t_sent: int) -> None:

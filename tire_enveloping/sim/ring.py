@@ -60,6 +60,7 @@ Parameters: a ROS 2 parameter YAML (``config/rigid_ring_tire_a.yaml``) with the 
 ``rim.*`` (:class:`RimParams`), ``suspension.*`` (:class:`SuspensionParams`) make the
 mechanics (:class:`RingParams`), ``sim.*`` the run (:class:`PeerConfig`).
 """
+
 from __future__ import annotations
 
 import math
@@ -72,9 +73,33 @@ import numpy as np
 
 from ..model.paramspec import ParameterError, ParamGroup, ParamInfo, param
 
-__all__ = ["G", "PATHS", "CRG_BORDER_MODES", "expm", "SidewallParams", "RimParams", "SuspensionParams", "PeerConfig", "RingParams",
-           "RING_GROUPS", "ring_infos", "ring_to_flat", "params_from_flat", "load_ring_yaml", "RingState", "Contact",
-           "RigidRingDynamics", "IZB", "IWB", "IUB", "IWU", "IZA", "IWA", "IZS", "IWS"]
+__all__ = [
+    "G",
+    "PATHS",
+    "CRG_BORDER_MODES",
+    "expm",
+    "SidewallParams",
+    "RimParams",
+    "SuspensionParams",
+    "PeerConfig",
+    "RingParams",
+    "RING_GROUPS",
+    "ring_infos",
+    "ring_to_flat",
+    "params_from_flat",
+    "load_ring_yaml",
+    "RingState",
+    "Contact",
+    "RigidRingDynamics",
+    "IZB",
+    "IWB",
+    "IUB",
+    "IWU",
+    "IZA",
+    "IWA",
+    "IZS",
+    "IWS",
+]
 
 G = 9.81
 PATHS = ("x", "heading", "crg")
@@ -90,7 +115,7 @@ def expm(m: np.ndarray) -> np.ndarray:
     """
     norm = float(np.abs(m).sum(axis=1).max())
     sq = max(0, int(math.ceil(math.log2(norm / 0.5)))) if norm > 0.5 else 0
-    a = m / (2.0 ** sq)
+    a = m / (2.0**sq)
     n = a.shape[0]
     result = np.eye(n)
     term = np.eye(n)
@@ -146,46 +171,51 @@ class PeerConfig(ParamGroup):
     (:mod:`tire_enveloping.sim.paths` maps it to the road frame)."""
 
     PREFIX: ClassVar[str] = "sim"
-    mode: str = param("lockstep", doc="lockstep (wait for every answer) or free_running (paced)",
-                      choices=("lockstep", "free_running"))
+    mode: str = param(
+        "lockstep", doc="lockstep (wait for every answer) or free_running (paced)", choices=("lockstep", "free_running")
+    )
     axle: str = param("rig", doc="rig (fixed axle height) or quarter_car", choices=("rig", "quarter_car"))
     speed_kmh: float = param(10.0, unit="km/h", doc="forward speed (> 0)", lo=0.0)
-    load: float = param(3500.0, unit="N", doc="static contact force (rig without axle_height; quarter car)",
-                        lo=0.0)
+    load: float = param(3500.0, unit="N", doc="static contact force (rig without axle_height; quarter car)", lo=0.0)
     axle_height: float = param(math.nan, unit="m", doc="rig: fixed rim height (absent: found from load)")
     x_start: float = param(-0.5, unit="m", doc="rim path coordinate s at the first pose (path x: its x)")
     x_end: float = param(0.5, unit="m", doc="rim path coordinate s at the last pose")
     max_travel: float = param(1e-3, unit="m", doc="travel per step (dt = max_travel / v)", lo=1e-9)
     max_dt: float = param(0.1, unit="s", doc="step cap", lo=1e-9)
-    duration: float = param(0.0, unit="s", doc="> 0: run this long in simulated time instead of to x_end",
-                            lo=0.0)
+    duration: float = param(0.0, unit="s", doc="> 0: run this long in simulated time instead of to x_end", lo=0.0)
     rate_hz: float = param(1000.0, unit="Hz", doc="free_running pace", lo=1e-3)
     t0: float = param(1.0, unit="s", doc="first stamp", lo=0.0)
-    answer_timeout: float = param(1.0, unit="s", doc="lockstep: silence after which a gap is reported",
-                                  lo=0.0)
+    answer_timeout: float = param(1.0, unit="s", doc="lockstep: silence after which a gap is reported", lo=0.0)
     node_timeout: float = param(10.0, unit="s", doc="silence after which the run fails", lo=0.0)
     start_timeout: float = param(20.0, unit="s", doc="start-up handshake", lo=0.0)
-    resend_period: float = param(0.2, unit="s", doc="lockstep gap: re-send period of the awaited pose",
-                                 lo=1e-6)
+    resend_period: float = param(0.2, unit="s", doc="lockstep gap: re-send period of the awaited pose", lo=1e-6)
     settle: float = param(1.0, unit="s", doc="free_running: wait for late answers at the end", lo=0.0)
     node_name: str = param("tire_enveloping", doc="the node's name (its ~/reset and parameters)")
     bag: str = param("", doc="record every topic here (bare .mcap); empty: no bag")
     profile: str = param("cleat", doc="cleat (thesis Fig. 2.5 trapezoid) or flat", choices=("cleat", "flat"))
     gravity: float = param(G, unit="m/s^2", doc="gravity on every mass", lo=0.0)
-    path: str = param("x", doc="x (along +x), heading (straight at sim.heading_deg through the origin) or "
-                      "crg (along sim.road_file's reference line at sim.lateral from sim.u_start)",
-                      choices=PATHS)
-    heading_deg: float = param(0.0, unit="deg", doc="path heading: the heading of its straight line",
-                               lo=-360.0, hi=360.0)
-    road_file: str = param("", doc="OpenCRG road file (path, from the working directory) the node runs on "
-                           "(road.crg_file) instead of sim.profile; required by path crg")
+    path: str = param(
+        "x",
+        doc="x (along +x), heading (straight at sim.heading_deg through the origin) or "
+        "crg (along sim.road_file's reference line at sim.lateral from sim.u_start)",
+        choices=PATHS,
+    )
+    heading_deg: float = param(
+        0.0, unit="deg", doc="path heading: the heading of its straight line", lo=-360.0, hi=360.0
+    )
+    road_file: str = param(
+        "",
+        doc="OpenCRG road file (path, from the working directory) the node runs on "
+        "(road.crg_file) instead of sim.profile; required by path crg",
+    )
     lateral: float = param(0.0, unit="m", doc="path crg: offset v from the reference line, + left")
-    u_start: float = param(math.nan, unit="m", doc="path crg: u at path coordinate 0 (absent: the road's "
-                           "first u)")
-    crg_border_mode_u: str = param("", doc="sim.road_file's border mode along u: '' (the file's), none, "
-                                   "ex_zero, ex_keep, repeat or reflect")
-    crg_border_mode_v: str = param("", doc="sim.road_file's border mode along v: '' (the file's), none, "
-                                   "ex_zero, ex_keep, repeat or reflect")
+    u_start: float = param(math.nan, unit="m", doc="path crg: u at path coordinate 0 (absent: the road's first u)")
+    crg_border_mode_u: str = param(
+        "", doc="sim.road_file's border mode along u: '' (the file's), none, ex_zero, ex_keep, repeat or reflect"
+    )
+    crg_border_mode_v: str = param(
+        "", doc="sim.road_file's border mode along v: '' (the file's), none, ex_zero, ex_keep, repeat or reflect"
+    )
 
     def __post_init__(self) -> None:
         self.check("sim")
@@ -199,16 +229,23 @@ class PeerConfig(ParamGroup):
         except ParameterError as e:
             text = str(e)
             if text.startswith("sim: "):
-                raise ParameterError(f"{source}: {text[len('sim: '):]}") from None
+                raise ParameterError(f"{source}: {text[len('sim: ') :]}") from None
             raise
 
     def check(self, source: str) -> None:
-        for f, choices in (("mode", ("lockstep", "free_running")), ("axle", ("rig", "quarter_car")),
-                           ("profile", ("cleat", "flat")), ("path", PATHS),
-                           ("crg_border_mode_u", CRG_BORDER_MODES), ("crg_border_mode_v", CRG_BORDER_MODES)):
+        for f, choices in (
+            ("mode", ("lockstep", "free_running")),
+            ("axle", ("rig", "quarter_car")),
+            ("profile", ("cleat", "flat")),
+            ("path", PATHS),
+            ("crg_border_mode_u", CRG_BORDER_MODES),
+            ("crg_border_mode_v", CRG_BORDER_MODES),
+        ):
             if getattr(self, f) not in choices:
-                raise ParameterError(f"{source}: 'sim.{f}' must be one of "
-                                     f"{', '.join(c or repr('') for c in choices)}, got {getattr(self, f)!r}")
+                raise ParameterError(
+                    f"{source}: 'sim.{f}' must be one of "
+                    f"{', '.join(c or repr('') for c in choices)}, got {getattr(self, f)!r}"
+                )
         if not self.speed_kmh > 0:
             raise ParameterError(f"{source}: 'sim.speed_kmh' must be > 0, got {self.speed_kmh!r}")
         if self.path == "crg" and not self.road_file:
@@ -217,13 +254,18 @@ class PeerConfig(ParamGroup):
             what = "is a directory" if os.path.isdir(self.road_file) else "does not exist"
             raise ParameterError(f"{source}: 'sim.road_file' {self.road_file!r} {what}")
         if self.path == "crg" and self.axle == "rig":
-            raise ParameterError(f"{source}: 'sim.axle' rig cannot drive sim.path crg: a fixed axle on a "
-                                 "real road lifts off or crushes the tyre; use sim.axle quarter_car")
+            raise ParameterError(
+                f"{source}: 'sim.axle' rig cannot drive sim.path crg: a fixed axle on a "
+                "real road lifts off or crushes the tyre; use sim.axle quarter_car"
+            )
 
     def replace(self, **changes: Any) -> PeerConfig:
         """A copy with some fields changed, validated like a YAML load (NaN axle_height: absent)."""
-        flat = {k: v for k, v in {**self.to_flat(), **{f"sim.{n}": v for n, v in changes.items()}}.items()
-                if not (isinstance(v, float) and math.isnan(v))}
+        flat = {
+            k: v
+            for k, v in {**self.to_flat(), **{f"sim.{n}": v for n, v in changes.items()}}.items()
+            if not (isinstance(v, float) and math.isnan(v))
+        }
         return type(self).from_flat(flat, source="replace")
 
     @property
@@ -254,20 +296,29 @@ class RingParams:
     """Rigid-ring mechanics as the dynamics use them (module doc), from the ``ring.*``,
     ``rim.*``, ``suspension.*`` groups and ``sim.gravity``."""
 
-    ring_mass: float = 7.6                  # m_b [kg]
-    c_bz: float = 1.7e6                     # sidewall vertical stiffness [N/m]
-    k_bz: float = 400.0                     # sidewall vertical damping [N s/m]
-    c_bx: float = 1.7e6                     # sidewall longitudinal stiffness [N/m]
-    k_bx: float = 400.0                     # sidewall longitudinal damping [N s/m]
-    longitudinal: bool = True               # ring x DOF driven by F_x = -F_c tan(beta_y)
-    rim_mass: float = 25.0                  # quarter car: rim + unsprung mass m_a [kg]
-    suspension_stiffness: float = 2.0e4     # c_s [N/m]
-    suspension_damping: float = 1.5e3       # k_s [N s/m]
-    gravity: float = G                      # [m/s^2]
+    ring_mass: float = 7.6  # m_b [kg]
+    c_bz: float = 1.7e6  # sidewall vertical stiffness [N/m]
+    k_bz: float = 400.0  # sidewall vertical damping [N s/m]
+    c_bx: float = 1.7e6  # sidewall longitudinal stiffness [N/m]
+    k_bx: float = 400.0  # sidewall longitudinal damping [N s/m]
+    longitudinal: bool = True  # ring x DOF driven by F_x = -F_c tan(beta_y)
+    rim_mass: float = 25.0  # quarter car: rim + unsprung mass m_a [kg]
+    suspension_stiffness: float = 2.0e4  # c_s [N/m]
+    suspension_damping: float = 1.5e3  # k_s [N s/m]
+    gravity: float = G  # [m/s^2]
 
     def __post_init__(self) -> None:
-        for name in ("ring_mass", "c_bz", "k_bz", "c_bx", "k_bx", "rim_mass", "suspension_stiffness",
-                     "suspension_damping", "gravity"):
+        for name in (
+            "ring_mass",
+            "c_bz",
+            "k_bz",
+            "c_bx",
+            "k_bx",
+            "rim_mass",
+            "suspension_stiffness",
+            "suspension_damping",
+            "gravity",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"rigid ring: {name} must be finite and >= 0, got {v!r}")
@@ -275,11 +326,21 @@ class RingParams:
             raise ValueError("rigid ring: ring.mass must be > 0")
 
     @classmethod
-    def from_groups(cls, ring: SidewallParams, rim: RimParams, suspension: SuspensionParams,
-                    gravity: float = G) -> RingParams:
-        return cls(ring_mass=ring.mass, c_bz=ring.c_bz, k_bz=ring.k_bz, c_bx=ring.c_bx, k_bx=ring.k_bx,
-                   longitudinal=ring.longitudinal, rim_mass=rim.mass, suspension_stiffness=suspension.stiffness,
-                   suspension_damping=suspension.damping, gravity=gravity)
+    def from_groups(
+        cls, ring: SidewallParams, rim: RimParams, suspension: SuspensionParams, gravity: float = G
+    ) -> RingParams:
+        return cls(
+            ring_mass=ring.mass,
+            c_bz=ring.c_bz,
+            k_bz=ring.k_bz,
+            c_bx=ring.c_bx,
+            k_bx=ring.k_bx,
+            longitudinal=ring.longitudinal,
+            rim_mass=rim.mass,
+            suspension_stiffness=suspension.stiffness,
+            suspension_damping=suspension.damping,
+            gravity=gravity,
+        )
 
     def with_values(self, **kw: Any) -> RingParams:
         return replace(self, **kw)
@@ -301,7 +362,7 @@ def params_from_flat(flat: Mapping[str, Any], source: str = "parameters") -> tup
     flat = dict(flat)
     if "gravity" in flat:
         flat.setdefault("sim.gravity", flat.pop("gravity"))
-    for key in ("sim.axle_height", "sim.u_start"):     # NaN: the default (found from the load / the road)
+    for key in ("sim.axle_height", "sim.u_start"):  # NaN: the default (found from the load / the road)
         if isinstance(flat.get(key), float) and math.isnan(flat[key]):
             del flat[key]
     ring, rim, suspension, cfg = (group.from_flat(flat, source) for group in RING_GROUPS)
@@ -310,10 +371,17 @@ def params_from_flat(flat: Mapping[str, Any], source: str = "parameters") -> tup
 
 def ring_to_flat(ring: RingParams, cfg: PeerConfig) -> dict[str, Any]:
     """The dotted keys of a (RingParams, PeerConfig): what :func:`params_from_flat` reads back."""
-    flat = {"ring.mass": ring.ring_mass, "ring.c_bz": ring.c_bz, "ring.k_bz": ring.k_bz,
-            "ring.c_bx": ring.c_bx, "ring.k_bx": ring.k_bx, "ring.longitudinal": ring.longitudinal,
-            "rim.mass": ring.rim_mass, "suspension.stiffness": ring.suspension_stiffness,
-            "suspension.damping": ring.suspension_damping}
+    flat = {
+        "ring.mass": ring.ring_mass,
+        "ring.c_bz": ring.c_bz,
+        "ring.k_bz": ring.k_bz,
+        "ring.c_bx": ring.c_bx,
+        "ring.k_bx": ring.k_bx,
+        "ring.longitudinal": ring.longitudinal,
+        "rim.mass": ring.rim_mass,
+        "suspension.stiffness": ring.suspension_stiffness,
+        "suspension.damping": ring.suspension_damping,
+    }
     flat.update(cfg.to_flat())
     flat["sim.gravity"] = ring.gravity
     return flat
@@ -327,7 +395,7 @@ def load_ring_yaml(path: str | os.PathLike[str], /, **overrides: Any) -> tuple[R
     flat = read_parameter_file(path)
     if not overrides:
         return params_from_flat(flat, str(path))
-    params_from_flat(flat, str(path))               # the file alone first: its own errors name it
+    params_from_flat(flat, str(path))  # the file alone first: its own errors name it
     flat.update({f"sim.{k}": v for k, v in overrides.items() if not (isinstance(v, float) and math.isnan(v))})
     return params_from_flat(flat, f"{path} with {', '.join(f'sim.{k}' for k in overrides)}")
 
@@ -342,7 +410,7 @@ IZB, IWB, IUB, IWU, IZA, IWA, IZS, IWS = range(8)
 
 @dataclass
 class RingState:
-    y: np.ndarray                     # the 8 states above
+    y: np.ndarray  # the 8 states above
     x_rim: float
 
     @property
@@ -398,7 +466,7 @@ class RigidRingDynamics:
         mb = p.ring_mass
         cosb = math.cos(c.slope)
         kc = max(c.stiffness, 0.0) / cosb if c.fz > 0 else 0.0
-        f0 = c.fz + kc * c.z_pose          # contact F = f0 - kc z_b
+        f0 = c.fz + kc * c.z_pose  # contact F = f0 - kc z_b
         tb = math.tan(c.slope) if p.longitudinal else 0.0
         A = np.zeros((9, 9))
         # kinematics

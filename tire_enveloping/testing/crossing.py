@@ -27,6 +27,7 @@ time, each with a later stamp) until one comes back, which proves the whole path
 ``~/reset`` so the crossing starts from the virgin state. (The probes count in the node's
 ``processed`` on /diagnostics.)
 """
+
 from __future__ import annotations
 
 import os
@@ -69,11 +70,18 @@ OUTPUT_TOPICS = ("vertical_force", "contact_force", "enveloping_state", "effecti
 OUTPUT_TYPES = (WrenchStamped, WrenchStamped, EnvelopingState, EffectiveRoadPlane)
 # The client's output readers are deep so that a slow client never loses an output (the
 # node's writers are depth 10; a reliable reader takes whatever its history can hold).
-CLIENT_OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                               reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.VOLATILE)
-POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+CLIENT_OUTPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+POSE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 
 class CrossingError(RuntimeError):
@@ -98,7 +106,7 @@ class Outputs:
     state: EnvelopingState
     plane: EffectiveRoadPlane
     latency_force: float
-    latency: float          # to the last of the four
+    latency: float  # to the last of the four
     contact: WrenchStamped | None = None
 
 
@@ -107,13 +115,13 @@ class CrossingResult:
     """Every published field per pose (arrays in pose order) and per-pose latency [s]."""
 
     stamp_ns: np.ndarray
-    t: np.ndarray                      # the stamps as the node's float seconds
+    t: np.ndarray  # the stamps as the node's float seconds
     frame_id: list[str]
-    plane: dict[str, np.ndarray]       # EffectiveRoadPlane scalar fields (+ row_heights: objects)
-    state: dict[str, np.ndarray]       # EnvelopingState fields
-    wrench: np.ndarray                 # (n, 6): force x y z, torque x y z
-    latency_force: np.ndarray          # pose published -> vertical_force received [s]
-    latency: np.ndarray                # pose published -> last of the four received [s]
+    plane: dict[str, np.ndarray]  # EffectiveRoadPlane scalar fields (+ row_heights: objects)
+    state: dict[str, np.ndarray]  # EnvelopingState fields
+    wrench: np.ndarray  # (n, 6): force x y z, torque x y z
+    latency_force: np.ndarray  # pose published -> vertical_force received [s]
+    latency: np.ndarray  # pose published -> last of the four received [s]
     contact: np.ndarray | None = None  # (n, 6): contact_force's force x y z, torque x y z
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -132,7 +140,7 @@ class StreamResult:
     """An open-loop run: per-pose latency [s] per output topic (NaN: never arrived)."""
 
     n: int
-    duration: float                    # first to last publish [s]
+    duration: float  # first to last publish [s]
     latency_force: np.ndarray
     latency: dict[str, np.ndarray]
 
@@ -165,12 +173,21 @@ def _params_yaml(params: ModelParams | Mapping[str, Any], extra: Mapping[str, An
 class CrossingClient:
     """A node (in-process or subprocess) plus a client node wired to all its topics."""
 
-    def __init__(self, params: str | os.PathLike[str] | ModelParams | Mapping[str, Any], *,
-                 mode: str = "inprocess", domain_id: int | None = None, timeout: float = 5.0,
-                 start_timeout: float = 20.0, extra_params: Mapping[str, Any] | None = None,
-                 node_name: str = NODE_NAME, executor: str | None = None,
-                 node_executable: str | None = None, env: Mapping[str, str] | None = None,
-                 client_executor: str = "events") -> None:
+    def __init__(
+        self,
+        params: str | os.PathLike[str] | ModelParams | Mapping[str, Any],
+        *,
+        mode: str = "inprocess",
+        domain_id: int | None = None,
+        timeout: float = 5.0,
+        start_timeout: float = 20.0,
+        extra_params: Mapping[str, Any] | None = None,
+        node_name: str = NODE_NAME,
+        executor: str | None = None,
+        node_executable: str | None = None,
+        env: Mapping[str, str] | None = None,
+        client_executor: str = "events",
+    ) -> None:
         if mode not in ("inprocess", "subprocess"):
             raise ValueError(f"mode must be 'inprocess' or 'subprocess', got {mode!r}")
         if domain_id is None:
@@ -229,8 +246,7 @@ class CrossingClient:
             self.node = EnvelopingNode(self.node_name, context=self.ctx, cli_args=self._ros_args())
             self._executor = make_executor(self.node.node_settings["node.executor"], context=self.ctx)
             self._executor.add_node(self.node)
-            self._thread = threading.Thread(target=self._spin_node, name="tire_enveloping_node",
-                                            daemon=True)
+            self._thread = threading.Thread(target=self._spin_node, name="tire_enveloping_node", daemon=True)
             self._thread.start()
             return
         exe = self._node_exec or str(Path(sys.executable).with_name("tire_enveloping_node"))
@@ -238,8 +254,13 @@ class CrossingClient:
         env["ROS_DOMAIN_ID"] = str(self.domain_id)
         env.setdefault("PYTHONUNBUFFERED", "1")
         self._stderr_file = open(self._stderr_path, "w+")
-        self.proc = subprocess.Popen([exe, *self._ros_args()], env=env, stdin=subprocess.DEVNULL,
-                                     stdout=subprocess.DEVNULL, stderr=self._stderr_file)
+        self.proc = subprocess.Popen(
+            [exe, *self._ros_args()],
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=self._stderr_file,
+        )
 
     def _spin_node(self) -> None:
         ex, stop = self._executor, self._stop
@@ -260,10 +281,13 @@ class CrossingClient:
         self.subs = []
         for topic, typ in zip(OUTPUT_TOPICS, OUTPUT_TYPES):
             q = self._queues[topic]
-            self.subs.append(c.create_subscription(
-                typ, topic, lambda m, q=q: q.append((time.perf_counter_ns(), m)), CLIENT_OUTPUT_QOS))
-        self.diagnostics: list[DiagnosticStatus] = []   # the node's statuses, oldest first
-        self._diag_dropped = 0                             # how many were trimmed off the front
+            self.subs.append(
+                c.create_subscription(
+                    typ, topic, lambda m, q=q: q.append((time.perf_counter_ns(), m)), CLIENT_OUTPUT_QOS
+                )
+            )
+        self.diagnostics: list[DiagnosticStatus] = []  # the node's statuses, oldest first
+        self._diag_dropped = 0  # how many were trimmed off the front
         c.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=10))
         base = f"/{self.node_name}"
         self.cli_reset = c.create_client(Trigger, f"{base}/reset")
@@ -310,15 +334,23 @@ class CrossingClient:
             if self.pub_profile.get_subscription_count() < 1:
                 out.append("road_profile subscriber")
             out += [f"{t} publisher" for t, s in zip(OUTPUT_TOPICS, self.subs) if s.get_publisher_count() < 1]
-            out += [f"{c.srv_name} service" for c in (self.cli_reset, self.cli_get, self.cli_set)
-                    if not c.service_is_ready()]
+            out += [
+                f"{c.srv_name} service"
+                for c in (self.cli_reset, self.cli_get, self.cli_set)
+                if not c.service_is_ready()
+            ]
             return out
-        self.spin_until(lambda: not missing(), self.start_timeout,
-                        lambda: "the node did not come up; missing: " + ", ".join(missing()))
+
+        self.spin_until(
+            lambda: not missing(),
+            self.start_timeout,
+            lambda: "the node did not come up; missing: " + ", ".join(missing()),
+        )
 
     # --- inputs -----------------------------------------------------------------------------
-    def publish_profile(self, road: RoadProfile | tuple[Sequence[float], Sequence[float]],
-                        frame_id: str = "road") -> None:
+    def publish_profile(
+        self, road: RoadProfile | tuple[Sequence[float], Sequence[float]], frame_id: str = "road"
+    ) -> None:
         """Publish a road profile (transient local: the node gets it whenever it joins)."""
         self.pub_profile.publish(convert.profile_to_msg(road, frame_id=frame_id))
 
@@ -341,8 +373,14 @@ class CrossingClient:
             q.clear()
         return out
 
-    def wait_outputs(self, stamp: Time, frame_id: str | None = None, t_sent: int | None = None,
-                     timeout: float | None = None, label: str = "") -> Outputs:
+    def wait_outputs(
+        self,
+        stamp: Time,
+        frame_id: str | None = None,
+        t_sent: int | None = None,
+        timeout: float | None = None,
+        label: str = "",
+    ) -> Outputs:
         """Wait for the four outputs stamped ``stamp``; anything else arriving first is an error."""
         ns = convert.stamp_to_ns(stamp)
         got: dict[str, tuple[int, Any]] = {}
@@ -356,30 +394,40 @@ class CrossingClient:
                         raise CrossingError(
                             f"unexpected {topic} output stamped {m.header.stamp.sec}.{m.header.stamp.nanosec:09d} "
                             f"frame '{m.header.frame_id}' while waiting for {label or 'the pose'} stamped "
-                            f"{stamp.sec}.{stamp.nanosec:09d}")
+                            f"{stamp.sec}.{stamp.nanosec:09d}"
+                        )
                     got[topic] = (t_rx, m)
             return len(got) == len(OUTPUT_TOPICS)
 
-        self.spin_until(ready, self.timeout if timeout is None else timeout,
-                        lambda: f"{label or 'pose'} stamped {stamp.sec}.{stamp.nanosec:09d}: no "
-                                + ", ".join(t for t in OUTPUT_TOPICS if t not in got)
-                                + (f" (arrived: {', '.join(got)})" if got else ""))
+        self.spin_until(
+            ready,
+            self.timeout if timeout is None else timeout,
+            lambda: (
+                f"{label or 'pose'} stamped {stamp.sec}.{stamp.nanosec:09d}: no "
+                + ", ".join(t for t in OUTPUT_TOPICS if t not in got)
+                + (f" (arrived: {', '.join(got)})" if got else "")
+            ),
+        )
         t0 = t_sent if t_sent is not None else min(v[0] for v in got.values())
-        return Outputs(force=got["vertical_force"][1], state=got["enveloping_state"][1],
-                       plane=got["effective_road_plane"][1], contact=got["contact_force"][1],
-                       latency_force=(got["vertical_force"][0] - t0) * 1e-9,
-                       latency=(max(v[0] for v in got.values()) - t0) * 1e-9)
+        return Outputs(
+            force=got["vertical_force"][1],
+            state=got["enveloping_state"][1],
+            plane=got["effective_road_plane"][1],
+            contact=got["contact_force"][1],
+            latency_force=(got["vertical_force"][0] - t0) * 1e-9,
+            latency=(max(v[0] for v in got.values()) - t0) * 1e-9,
+        )
 
-    def send(self, x: float, z: float, stamp: Time | float, frame_id: str = "road",
-             label: str = "") -> Outputs:
+    def send(self, x: float, z: float, stamp: Time | float, frame_id: str = "road", label: str = "") -> Outputs:
         """Publish one pose and wait for its four outputs (lockstep)."""
         if not isinstance(stamp, Time):
             stamp = convert.sec_to_stamp(stamp)
         t0 = self.publish_pose(x, z, stamp, frame_id)
         return self.wait_outputs(stamp, frame_id, t0, label=label)
 
-    def cross(self, x: Sequence[float], z: Sequence[float] | float, t: Sequence[float],
-              frame_id: str = "road") -> CrossingResult:
+    def cross(
+        self, x: Sequence[float], z: Sequence[float] | float, t: Sequence[float], frame_id: str = "road"
+    ) -> CrossingResult:
         """Run poses (x [m], z [m], t [s]) one by one and collect every output field."""
         x = np.asarray(x, dtype=float)
         z = np.broadcast_to(np.asarray(z, dtype=float), x.shape)
@@ -396,8 +444,7 @@ class CrossingClient:
         lat_f, lat = np.empty(n), np.empty(n)
         frames: list[str] = []
         for i in range(n):
-            o = self.send(float(x[i]), float(z[i]), stamps[i], frame_id,
-                          label=f"pose {i} (x={x[i]:.6g} m)")
+            o = self.send(float(x[i]), float(z[i]), stamps[i], frame_id, label=f"pose {i} (x={x[i]:.6g} m)")
             for f, v in zip(convert.PLANE_FIELDS, convert.plane_values(o.plane)):
                 plane[f][i] = v
             rows[i] = np.array(o.plane.row_heights, dtype=float)
@@ -412,8 +459,15 @@ class CrossingClient:
         plane["row_heights"] = rows
         return CrossingResult(ns, t_node, frames, plane, state, wrench, lat_f, lat, contact)
 
-    def stream(self, x: Sequence[float], z: Sequence[float] | float, t: Sequence[float],
-               rate_hz: float, settle: float = 2.0, frame_id: str = "road") -> "StreamResult":
+    def stream(
+        self,
+        x: Sequence[float],
+        z: Sequence[float] | float,
+        t: Sequence[float],
+        rate_hz: float,
+        settle: float = 2.0,
+        frame_id: str = "road",
+    ) -> "StreamResult":
         """Publish the poses open-loop at ``rate_hz`` (not lockstep) and time each one.
 
         Between publishes the client spins, stamping every output on arrival; after the last
@@ -444,6 +498,7 @@ class CrossingClient:
                     time.sleep(left * 1e-9)
                 sent[i] = clock()
                 publish(msgs[i])
+
         feeder = threading.Thread(target=feed, name="pose_feeder", daemon=True)
         feeder.start()
         spin_once = self.executor.spin_once
@@ -463,16 +518,20 @@ class CrossingClient:
                         arr[i] = t_rx
                         total[topic] += 1
             return all(v == n for v in total.values())
+
         deadline = time.monotonic() + settle
         while not collect() and time.monotonic() < deadline:
             self._check_alive()
             spin_once(timeout_sec=0.01)
+
         def lat(topic: str) -> np.ndarray:
             a = rx[topic]
             return np.where(a >= 0, (a - sent) * 1e-9, np.nan)
+
         duration = (sent[-1] - sent[0]) * 1e-9 if n > 1 else 0.0
-        return StreamResult(n=n, duration=duration, latency_force=lat("vertical_force"),
-                            latency={t: lat(t) for t in OUTPUT_TOPICS})
+        return StreamResult(
+            n=n, duration=duration, latency_force=lat("vertical_force"), latency={t: lat(t) for t in OUTPUT_TOPICS}
+        )
 
     # --- services -----------------------------------------------------------------------------
     def _call(self, client: Any, request: Any, what: str) -> Any:
@@ -489,16 +548,20 @@ class CrossingClient:
 
     def set_parameters(self, values: Mapping[str, Any]) -> list[SetParametersResult]:
         """``~/set_parameters`` (each parameter on its own, as ``ros2 param set`` does)."""
-        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
-                                                for k, v in values.items()])
+        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
         return list(self._call(self.cli_set, req, self.cli_set.srv_name).results)
 
     def get_parameters(self, names: Sequence[str]) -> dict[str, Any]:
         resp = self._call(self.cli_get, GetParameters.Request(names=list(names)), self.cli_get.srv_name)
         return {n: parameter_value_to_python(v) for n, v in zip(names, resp.values)}
 
-    def wait_diagnostics(self, pred: Callable[[DiagnosticStatus], bool], timeout: float = 5.0,
-                         what: str = "a matching /diagnostics status", since_now: bool = False) -> DiagnosticStatus:
+    def wait_diagnostics(
+        self,
+        pred: Callable[[DiagnosticStatus], bool],
+        timeout: float = 5.0,
+        what: str = "a matching /diagnostics status",
+        since_now: bool = False,
+    ) -> DiagnosticStatus:
         """The first /diagnostics status of the node for which ``pred`` holds.
 
         Searches every status received so far (oldest first) and then new ones; with
@@ -516,6 +579,7 @@ class CrossingClient:
                 i += 1
             pos[0] = i + self._diag_dropped
             return False
+
         self.spin_until(cond, timeout, what)
         return found[0]
 
@@ -533,8 +597,10 @@ class CrossingClient:
                 break
             except CrossingError:
                 if time.monotonic() > deadline:
-                    raise CrossingError(f"no output for probe poses within {self.start_timeout:g} s "
-                                        f"(is a road profile published?){self._diag_hint()}") from None
+                    raise CrossingError(
+                        f"no output for probe poses within {self.start_timeout:g} s "
+                        f"(is a road profile published?){self._diag_hint()}"
+                    ) from None
             i += 1
         self.reset()
         for q in self._queues.values():
@@ -547,10 +613,11 @@ class CrossingClient:
         def cond() -> bool:
             for topic, q in self._queues.items():
                 while q:
-                    _, m = q.popleft()   # earlier probes' outputs are discarded
+                    _, m = q.popleft()  # earlier probes' outputs are discarded
                     if convert.stamp_to_ns(m.header.stamp) == ns:
                         seen.add(topic)
             return len(seen) == len(OUTPUT_TOPICS)
+
         self.spin_until(cond, timeout, "probe")
 
     # --- tear-down ----------------------------------------------------------------------------
@@ -605,10 +672,19 @@ class CrossingClient:
         self.close()
 
 
-def run_crossing(params: str | os.PathLike[str] | ModelParams, road: RoadProfile,
-                 x: Sequence[float], z: Sequence[float] | float, t: Sequence[float], *,
-                 mode: str = "inprocess", timeout: float = 5.0, domain_id: int | None = None,
-                 frame_id: str = "road", **kwargs: Any) -> CrossingResult:
+def run_crossing(
+    params: str | os.PathLike[str] | ModelParams,
+    road: RoadProfile,
+    x: Sequence[float],
+    z: Sequence[float] | float,
+    t: Sequence[float],
+    *,
+    mode: str = "inprocess",
+    timeout: float = 5.0,
+    domain_id: int | None = None,
+    frame_id: str = "road",
+    **kwargs: Any,
+) -> CrossingResult:
     """Start a node, publish ``road`` and run the poses through it in lockstep.
 
     ``params``: a tyre parameter YAML path or a ModelParams. Returns every published field

@@ -18,6 +18,7 @@ Frozen seeds: the ``tuning`` set draws case i from seed 1000 + i, the ``holdout`
 block), so case i is the same whatever the number of cases asked for. The holdout set must
 not be generated, read or scored while the diagnosis is being tuned (docs/truth_model.md).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -31,41 +32,51 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.optimize import nnls
 
-from .ring import (DampingLaw, HysteresisLaw, RunConfig, SofteningLaw, TruthEffects, TruthTyre,
-                   flat_curve, prepare_run, simulate_run, steady_flat)
+from .ring import (
+    DampingLaw,
+    HysteresisLaw,
+    RunConfig,
+    SofteningLaw,
+    TruthEffects,
+    TruthTyre,
+    flat_curve,
+    prepare_run,
+    simulate_run,
+    steady_flat,
+)
 
 SEED_BASE = {"tuning": 1000, "holdout": 9000}
-SET_SIZE = 20                            # cases per frozen set (the full benchmark runs them all)
+SET_SIZE = 20  # cases per frozen set (the full benchmark runs them all)
 KINDS = (("none", ""), ("softening", "rolling"), ("softening", "global"), ("hysteresis", ""), ("damping", ""))
-SPEEDS = (0.02, 0.5)                     # m/s: quasi-static, and fast enough for damping to show
-SAMPLE_DX = 5e-4                         # one load-cell sample per 0.5 mm of travel
+SPEEDS = (0.02, 0.5)  # m/s: quasi-static, and fast enough for damping to show
+SAMPLE_DX = 5e-4  # one load-cell sample per 0.5 mm of travel
 FORMAT = 1
 
 # Parameter ranges (docs/truth_model.md; calibrated in benchmarks/calibrate_truth.py)
 RANGES: dict[str, tuple[float, float]] = {
-    "radius": (0.28, 0.36),                    # R0 [m]
-    "k_radial": (0.9e6, 1.5e6),                # radial stiffness per metre of circumference [N/m^2]
-    "shear_per_radius": (0.11, 0.15),          # lambda / R0 [-]
-    "bending_per_radius": (0.18, 0.23),        # L_b / R0 [-]
-    "nonlinearity": (-4.0, -2.0),              # nl [1/m]
-    "cleat_height": (0.008, 0.015),            # [m]
-    "cleat_base": (0.040, 0.060),              # [m]
-    "cleat_center": (-0.03, 0.03),             # [m]
-    "rel_deflection_low": (0.082, 0.088),      # rho / R0 at the three loads
+    "radius": (0.28, 0.36),  # R0 [m]
+    "k_radial": (0.9e6, 1.5e6),  # radial stiffness per metre of circumference [N/m^2]
+    "shear_per_radius": (0.11, 0.15),  # lambda / R0 [-]
+    "bending_per_radius": (0.18, 0.23),  # L_b / R0 [-]
+    "nonlinearity": (-4.0, -2.0),  # nl [1/m]
+    "cleat_height": (0.008, 0.015),  # [m]
+    "cleat_base": (0.040, 0.060),  # [m]
+    "cleat_center": (-0.03, 0.03),  # [m]
+    "rel_deflection_low": (0.082, 0.088),  # rho / R0 at the three loads
     "rel_deflection_mid": (0.095, 0.102),
     "rel_deflection_high": (0.108, 0.115),
-    "noise_n": (2.0, 5.0),                     # white noise sigma [N]
-    "drift_offset_n": (-5.0, 5.0),             # per run
-    "drift_trend_n": (-4.0, 4.0),              # per run, change from first to last sample
+    "noise_n": (2.0, 5.0),  # white noise sigma [N]
+    "drift_offset_n": (-5.0, 5.0),  # per run
+    "drift_trend_n": (-4.0, 4.0),  # per run, change from first to last sample
     "softening_rolling_depth": (0.006, 0.020),
     "softening_global_depth": (0.004, 0.012),
-    "softening_saturation": (0.003, 0.006),    # [m]
-    "softening_width": (0.002, 0.004),         # [m]
-    "hysteresis_yield_strain": (1.5e-4, 4.0e-4),   # [m]
+    "softening_saturation": (0.003, 0.006),  # [m]
+    "softening_width": (0.002, 0.004),  # [m]
+    "hysteresis_yield_strain": (1.5e-4, 4.0e-4),  # [m]
     "hysteresis_stiffness_ratio": (0.2, 0.4),
-    "damping_tau": (0.010, 0.030),             # [s]
+    "damping_tau": (0.010, 0.030),  # [s]
 }
-CAM_START = {"cam.a_e": 1.44, "cam.b_e": 0.85}   # x R0; c_e and p_ls absolute
+CAM_START = {"cam.a_e": 1.44, "cam.b_e": 0.85}  # x R0; c_e and p_ls absolute
 CAM_START_ABS = {"cam.c_e": 1.5, "cam.p_ls": 0.8}
 
 
@@ -84,8 +95,8 @@ class CaseSpec:
     case: str
     set: str
     seed: int
-    effect: str                     # none | softening | hysteresis | damping
-    variant: str                    # rolling | global for softening, else ""
+    effect: str  # none | softening | hysteresis | damping
+    variant: str  # rolling | global for softening, else ""
     tyre: TruthTyre
     effects: TruthEffects
     cleat: dict[str, float]
@@ -101,9 +112,16 @@ class CaseSpec:
 
     def describe(self) -> dict[str, Any]:
         """Everything drawn for the case (the answer key's case header)."""
-        return {"effect": self.effect, "variant": self.variant, "strengths": self.strengths(),
-                "seed": self.seed, "tyre": asdict(self.tyre), "cleat": dict(self.cleat),
-                "noise_n": self.noise_n, "rel_deflections": list(self.rel_deflections)}
+        return {
+            "effect": self.effect,
+            "variant": self.variant,
+            "strengths": self.strengths(),
+            "seed": self.seed,
+            "tyre": asdict(self.tyre),
+            "cleat": dict(self.cleat),
+            "noise_n": self.noise_n,
+            "rel_deflections": list(self.rel_deflections),
+        }
 
 
 def _u(rng: np.random.Generator, key: str) -> float:
@@ -127,17 +145,27 @@ def sample_case(set_name: str, index: int) -> CaseSpec:
     effect, variant = kind_of(set_name, index)
     r0 = _u(rng, "radius")
     n_el = int(round(2.0 * math.pi * r0 / 0.0026 / 8.0)) * 8
-    tyre = TruthTyre(radius=r0, n_elements=n_el, k_radial=_u(rng, "k_radial"),
-                     shear_length=r0 * _u(rng, "shear_per_radius"), nonlinearity=_u(rng, "nonlinearity"),
-                     bending_length=r0 * _u(rng, "bending_per_radius"))
-    cleat = {"height_m": _u(rng, "cleat_height"), "base_m": _u(rng, "cleat_base"), "bevel_deg": 45.0,
-             "center_m": _u(rng, "cleat_center")}
+    tyre = TruthTyre(
+        radius=r0,
+        n_elements=n_el,
+        k_radial=_u(rng, "k_radial"),
+        shear_length=r0 * _u(rng, "shear_per_radius"),
+        nonlinearity=_u(rng, "nonlinearity"),
+        bending_length=r0 * _u(rng, "bending_per_radius"),
+    )
+    cleat = {
+        "height_m": _u(rng, "cleat_height"),
+        "base_m": _u(rng, "cleat_base"),
+        "bevel_deg": 45.0,
+        "center_m": _u(rng, "cleat_center"),
+    }
     rel = (_u(rng, "rel_deflection_low"), _u(rng, "rel_deflection_mid"), _u(rng, "rel_deflection_high"))
     noise = _u(rng, "noise_n")
     # all strengths are drawn for every case, so the stream (and the other draws) do not
     # depend on the effect; only the chosen one is switched on
-    sr = SofteningLaw(True, "rolling", _u(rng, "softening_rolling_depth"), _u(rng, "softening_saturation"),
-                      _u(rng, "softening_width"))
+    sr = SofteningLaw(
+        True, "rolling", _u(rng, "softening_rolling_depth"), _u(rng, "softening_saturation"), _u(rng, "softening_width")
+    )
     sg_depth = _u(rng, "softening_global_depth")
     hy = HysteresisLaw(True, _u(rng, "hysteresis_yield_strain"), _u(rng, "hysteresis_stiffness_ratio"))
     dp = DampingLaw(True, _u(rng, "damping_tau"))
@@ -152,12 +180,14 @@ def sample_case(set_name: str, index: int) -> CaseSpec:
     else:
         effects = TruthEffects()
     drift = [(_u(rng, "drift_offset_n"), _u(rng, "drift_trend_n")) for _ in range(6)]
-    order = rng.permutation(6)              # opaque, shuffled run names
+    order = rng.permutation(6)  # opaque, shuffled run names
     combos = [(li, v) for v in SPEEDS for li in range(3)]
     run_seeds = rng.integers(0, 2**31 - 1, size=6)
     loads = _loads(tyre, rel)
-    runs = tuple(RunSpec(f"run_{int(order[k]) + 1:02d}", loads[li], v, drift[k][0], drift[k][1], int(run_seeds[k]))
-                 for k, (li, v) in enumerate(combos))
+    runs = tuple(
+        RunSpec(f"run_{int(order[k]) + 1:02d}", loads[li], v, drift[k][0], drift[k][1], int(run_seeds[k]))
+        for k, (li, v) in enumerate(combos)
+    )
     runs = tuple(sorted(runs, key=lambda r: r.name))
     return CaseSpec(f"case_{index + 1:03d}", set_name, seed, effect, variant, tyre, effects, cleat, noise, runs, rel)
 
@@ -170,8 +200,11 @@ def _loads(tyre: TruthTyre, rel: tuple[float, float, float]) -> list[float]:
 
 def spec_digest(specs: list[CaseSpec]) -> str:
     """SHA-256 over the drawn case data: the frozen sets' fingerprint."""
-    blob = json.dumps([{**s.describe(), "case": s.case, "runs": [asdict(r) for r in s.runs]} for s in specs],
-                      sort_keys=True, default=float)
+    blob = json.dumps(
+        [{**s.describe(), "case": s.case, "runs": [asdict(r) for r in s.runs]} for s in specs],
+        sort_keys=True,
+        default=float,
+    )
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -203,15 +236,26 @@ def static_tyre_data(spec: CaseSpec, points: int = 8) -> dict[str, Any]:
     f0 = sorted({r.load_n for r in spec.runs})[1]
     r = defl / r0
     a = np.column_stack([r, r * r]) * f0
-    (q1, q2), _ = nnls(a, force)          # q_Fz2 >= 0: the YAML's bound
+    (q1, q2), _ = nnls(a, force)  # q_Fz2 >= 0: the YAML's bound
     b = np.column_stack([r, np.sqrt(r)]) * r0
     (qra2, qra1), _ = nnls(b, half)
     cz = f0 / r0 * math.sqrt(q1 * q1 + 4.0 * q2) if q1 * q1 + 4.0 * q2 > 0 else f0 / (0.08 * r0)
     fit_f = f0 * (q1 * r + q2 * r * r)
-    return {"tire.unloaded_radius": r0, "tire.vertical_stiffness": float(cz), "tire.nominal_load": float(f0),
-            "tire.q_fz1": float(q1), "tire.q_fz2": float(q2), "tire.q_ra1": float(qra1), "tire.q_ra2": float(qra2),
-            "_fit": {"deflection_m": defl.tolist(), "force_n": force.tolist(), "half_length_m": half.tolist(),
-                     "force_fit_rms_n": float(np.sqrt(np.mean((fit_f - force) ** 2)))}}
+    return {
+        "tire.unloaded_radius": r0,
+        "tire.vertical_stiffness": float(cz),
+        "tire.nominal_load": float(f0),
+        "tire.q_fz1": float(q1),
+        "tire.q_fz2": float(q2),
+        "tire.q_ra1": float(qra1),
+        "tire.q_ra2": float(qra2),
+        "_fit": {
+            "deflection_m": defl.tolist(),
+            "force_n": force.tolist(),
+            "half_length_m": half.tolist(),
+            "force_fit_rms_n": float(np.sqrt(np.mean((fit_f - force) ** 2))),
+        },
+    }
 
 
 def start_params(static: dict[str, Any]) -> Any:
@@ -221,8 +265,12 @@ def start_params(static: dict[str, Any]) -> Any:
 
     r0 = static["tire.unloaded_radius"]
     tire = TireParams(**{k.split(".", 1)[1]: float(v) for k, v in static.items() if k.startswith("tire.")})
-    cam = CamParams(a_e=CAM_START["cam.a_e"] * r0, b_e=CAM_START["cam.b_e"] * r0,
-                    c_e=CAM_START_ABS["cam.c_e"], p_ls=CAM_START_ABS["cam.p_ls"])
+    cam = CamParams(
+        a_e=CAM_START["cam.a_e"] * r0,
+        b_e=CAM_START["cam.b_e"] * r0,
+        c_e=CAM_START_ABS["cam.c_e"],
+        p_ls=CAM_START_ABS["cam.p_ls"],
+    )
     p = ModelParams(tire=tire, cam=cam)
     return p.with_values(**{f"{name}.enabled": False for name in REGISTRY})
 
@@ -232,7 +280,7 @@ def start_params(static: dict[str, Any]) -> Any:
 # --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class GenOptions:
-    span: float = 0.4                    # every run goes from x = -span to +span [m]
+    span: float = 0.4  # every run goes from x = -span to +span [m]
     dx: float = SAMPLE_DX
 
     def run_config(self, speed: float) -> RunConfig:
@@ -243,12 +291,12 @@ def _road(spec: CaseSpec, opts: GenOptions) -> Any:
     from ..model import trapezoidal_cleat
 
     c = spec.cleat
-    return trapezoidal_cleat(c["height_m"], c["base_m"], c["bevel_deg"], c["center_m"],
-                             -opts.span - 0.5, opts.span + 0.5)
+    return trapezoidal_cleat(
+        c["height_m"], c["base_m"], c["bevel_deg"], c["center_m"], -opts.span - 0.5, opts.span + 0.5
+    )
 
 
-def simulate_case(spec: CaseSpec, opts: GenOptions = GenOptions(), only: Sequence[int] | None = None
-                  ) -> dict[str, Any]:
+def simulate_case(spec: CaseSpec, opts: GenOptions = GenOptions(), only: Sequence[int] | None = None) -> dict[str, Any]:
     """Every run of a case (or the runs ``only``): measured force (truth + noise + drift) and
     the effect's contribution."""
     road = _road(spec, opts)
@@ -272,8 +320,19 @@ def simulate_case(spec: CaseSpec, opts: GenOptions = GenOptions(), only: Sequenc
         ramp = np.linspace(0.0, 1.0, n)
         meas = res.fz + run.drift_offset_n + run.drift_trend_n * ramp + rng.normal(0.0, spec.noise_n, n)
         t = (res.x - res.x[0]) / run.speed_mps
-        out.append({"run": run, "x": res.x, "z": np.full(n, z), "t": t, "fz": meas, "truth": res.fz,
-                    "effect": e, "flat_share": flat_share, "axle_height": z})
+        out.append(
+            {
+                "run": run,
+                "x": res.x,
+                "z": np.full(n, z),
+                "t": t,
+                "fz": meas,
+                "truth": res.fz,
+                "effect": e,
+                "flat_share": flat_share,
+                "axle_height": z,
+            }
+        )
     return {"spec": spec, "road": road, "runs": out}
 
 
@@ -289,16 +348,23 @@ def write_case(sim: dict[str, Any], folder: Path, static: dict[str, Any]) -> dic
     meas_sq, eff_sq, count = 0.0, 0.0, 0
     for r in sim["runs"]:
         run: RunSpec = r["run"]
-        write_run(folder / f"{run.name}.mcap", {"x": r["x"], "z": r["z"], "t": r["t"], "fz": r["fz"],
-                                                "profile": (road.x, road.z)}, layout="mcap")
+        write_run(
+            folder / f"{run.name}.mcap",
+            {"x": r["x"], "z": r["z"], "t": r["t"], "fz": r["fz"], "profile": (road.x, road.z)},
+            layout="mcap",
+        )
         meas_sq += float(np.sum(r["fz"] ** 2))
         eff_sq += float(np.sum(r["effect"] ** 2))
         count += r["fz"].size
         runs_key[run.name] = {
-            "load_n": run.load_n, "speed_mps": run.speed_mps, "axle_height_m": r["axle_height"],
+            "load_n": run.load_n,
+            "speed_mps": run.speed_mps,
+            "axle_height_m": r["axle_height"],
             "load_definition": "axle height at which the truth's steady flat-road force (with its "
-                               "effect) equals load_n",
-            "drift_offset_n": run.drift_offset_n, "drift_trend_n": run.drift_trend_n, "noise_seed": run.seed,
+            "effect) equals load_n",
+            "drift_offset_n": run.drift_offset_n,
+            "drift_trend_n": run.drift_trend_n,
+            "noise_seed": run.seed,
             "samples": int(r["fz"].size),
             "effect_flat_share_n": r["flat_share"],
             "effect_rms_n": float(np.sqrt(np.mean(r["effect"] ** 2))),
@@ -306,12 +372,24 @@ def write_case(sim: dict[str, Any], folder: Path, static: dict[str, Any]) -> dic
             "effect_contribution_n": [round(float(v), 3) for v in r["effect"]],
         }
     params = start_params(static)
-    save_params(params, folder / "start.yaml", header="Static tyre data of the case (quadratic fit of the flat-road\n"
-                "load-deflection, contact-length fit), generic cam start values, effects off.")
+    save_params(
+        params,
+        folder / "start.yaml",
+        header="Static tyre data of the case (quadratic fit of the flat-road\n"
+        "load-deflection, contact-length fit), generic cam start values, effects off.",
+    )
     entry = spec.describe()
-    entry.update({"runs": runs_key, "static_fit": static["_fit"],
-                  "pooled": {"samples": count, "measured_rms_n": math.sqrt(meas_sq / count),
-                             "effect_rms_n": math.sqrt(eff_sq / count)}})
+    entry.update(
+        {
+            "runs": runs_key,
+            "static_fit": static["_fit"],
+            "pooled": {
+                "samples": count,
+                "measured_rms_n": math.sqrt(meas_sq / count),
+                "effect_rms_n": math.sqrt(eff_sq / count),
+            },
+        }
+    )
     return entry
 
 
@@ -321,9 +399,15 @@ def _build(args: tuple[str, int, GenOptions]) -> tuple[CaseSpec, dict[str, Any],
     return spec, simulate_case(spec, opts), static_tyre_data(spec)
 
 
-def write_set(out: Path, set_name: str, n_cases: int, opts: GenOptions = GenOptions(), jobs: int = 1,
-              progress: Callable[[str], None] | None = None, indices: Sequence[int] | None = None
-              ) -> dict[str, Any]:
+def write_set(
+    out: Path,
+    set_name: str,
+    n_cases: int,
+    opts: GenOptions = GenOptions(),
+    jobs: int = 1,
+    progress: Callable[[str], None] | None = None,
+    indices: Sequence[int] | None = None,
+) -> dict[str, Any]:
     """Write the first ``n_cases`` cases of a set (or the cases ``indices``, 0-based) and
     ``answer_key.json`` into the directory ``out`` (created if missing); returns the key."""
     out = Path(out)
@@ -347,18 +431,31 @@ def write_set(out: Path, set_name: str, n_cases: int, opts: GenOptions = GenOpti
     else:
         for t in tasks:
             take(*_build(t))
-    key = {"format": FORMAT, "set": set_name, "seed_base": SEED_BASE[set_name], "n_cases": n_cases,
-           "spec_digest": spec_digest(specs), "sample_dx_m": opts.dx, "span_m": opts.span,
-           "effect_contribution": "truth force with the effect minus the effect-free ring at the same "
-                                  "axle height, sample by sample, less its mean over the first 5 % of "
-                                  "the run (the flat-road share the static tyre data carry)",
-           "cases": key_cases}
+    key = {
+        "format": FORMAT,
+        "set": set_name,
+        "seed_base": SEED_BASE[set_name],
+        "n_cases": n_cases,
+        "spec_digest": spec_digest(specs),
+        "sample_dx_m": opts.dx,
+        "span_m": opts.span,
+        "effect_contribution": "truth force with the effect minus the effect-free ring at the same "
+        "axle height, sample by sample, less its mean over the first 5 % of "
+        "the run (the flat-road share the static tyre data carry)",
+        "cases": key_cases,
+    }
     (out / "answer_key.json").write_text(json.dumps(key, indent=1))
     return key
 
 
-def generate_set(out: Path, set_name: str, n_cases: int, opts: GenOptions = GenOptions(), jobs: int = 1,
-                 progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+def generate_set(
+    out: Path,
+    set_name: str,
+    n_cases: int,
+    opts: GenOptions = GenOptions(),
+    jobs: int = 1,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
     """:func:`write_set` into a temporary sibling of ``out`` renamed on success (``out`` must
     not exist; nothing partial is left behind)."""
     import shutil
@@ -382,6 +479,23 @@ def case_bags(folder: Path) -> list[Path]:
     return sorted(Path(folder).glob("run_*.mcap"))
 
 
-__all__ = ["SEED_BASE", "SET_SIZE", "KINDS", "SPEEDS", "RANGES", "RunSpec", "CaseSpec", "GenOptions", "sample_case",
-           "kind_of", "spec_digest", "static_tyre_data", "start_params", "simulate_case", "write_case",
-           "write_set", "generate_set", "case_bags"]
+__all__ = [
+    "SEED_BASE",
+    "SET_SIZE",
+    "KINDS",
+    "SPEEDS",
+    "RANGES",
+    "RunSpec",
+    "CaseSpec",
+    "GenOptions",
+    "sample_case",
+    "kind_of",
+    "spec_digest",
+    "static_tyre_data",
+    "start_params",
+    "simulate_case",
+    "write_case",
+    "write_set",
+    "generate_set",
+    "case_bags",
+]

@@ -34,6 +34,7 @@ Rolling: rim angle psi = travel / R_e with R_e = R0 - delta/3 (delta the flat-ro
 deflection); an element at material angle theta is at world angle alpha = theta - psi from
 the downward vertical, positive forward.
 """
+
 from __future__ import annotations
 
 import functools
@@ -54,13 +55,13 @@ _IWAN_SHARE = np.array([1.0, 1.0, 1.0]) / 3.0
 class TruthTyre:
     """The elastic ring: geometry and stiffness."""
 
-    radius: float = 0.30              # R0 [m]
-    n_elements: int = 720             # tread elements around the ring
-    k_radial: float = 1.0e6           # radial stiffness per metre of circumference [N/m^2]
-    shear_length: float = 0.04        # lambda [m]: interradial (shear) length, k_t = k (lambda/ds)^2
-    nonlinearity: float = -3.0        # nl [1/m] of the radial law k (u + nl u^2)
-    tread_ratio: float = 200.0        # stiffness of the tread layer under a pad / k
-    bending_length: float = 0.06      # L_b [m]: belt bending, k_b = k (L_b / ds)^4 (0: none)
+    radius: float = 0.30  # R0 [m]
+    n_elements: int = 720  # tread elements around the ring
+    k_radial: float = 1.0e6  # radial stiffness per metre of circumference [N/m^2]
+    shear_length: float = 0.04  # lambda [m]: interradial (shear) length, k_t = k (lambda/ds)^2
+    nonlinearity: float = -3.0  # nl [1/m] of the radial law k (u + nl u^2)
+    tread_ratio: float = 200.0  # stiffness of the tread layer under a pad / k
+    bending_length: float = 0.06  # L_b [m]: belt bending, k_b = k (L_b / ds)^4 (0: none)
 
     @property
     def ds(self) -> float:
@@ -82,23 +83,23 @@ class TruthTyre:
 @dataclass(frozen=True)
 class SofteningLaw:
     enabled: bool = False
-    variant: str = "rolling"          # rolling (memory per material point) | global (one shared)
-    depth: float = 0.0                # d_max: stiffness loss at full damage [-]
-    saturation: float = 0.004         # u_s [m]: exceedance of the conditioning level for ~63 % damage
-    width: float = 0.003              # mu [m]: how far below the maximum the softened path joins
+    variant: str = "rolling"  # rolling (memory per material point) | global (one shared)
+    depth: float = 0.0  # d_max: stiffness loss at full damage [-]
+    saturation: float = 0.004  # u_s [m]: exceedance of the conditioning level for ~63 % damage
+    width: float = 0.003  # mu [m]: how far below the maximum the softened path joins
 
 
 @dataclass(frozen=True)
 class HysteresisLaw:
     enabled: bool = False
-    yield_strain: float = 0.0         # e_y [m]: mean slider threshold f_y / k
-    stiffness_ratio: float = 0.3      # (sum of the Jenkins springs) / k
+    yield_strain: float = 0.0  # e_y [m]: mean slider threshold f_y / k
+    stiffness_ratio: float = 0.3  # (sum of the Jenkins springs) / k
 
 
 @dataclass(frozen=True)
 class DampingLaw:
     enabled: bool = False
-    tau: float = 0.0                  # c / k [s]
+    tau: float = 0.0  # c / k [s]
 
 
 @dataclass(frozen=True)
@@ -126,14 +127,14 @@ class RingResult:
 class _Road:
     """Piecewise-linear road, flat beyond its ends; radial interference of a ray fan."""
 
-    MARGIN = 0.005    # [m] pads this far clear of the road are not checked
+    MARGIN = 0.005  # [m] pads this far clear of the road are not checked
 
     def __init__(self, x: Sequence[float], z: Sequence[float]) -> None:
         x = np.asarray(x, dtype=float)
         z = np.asarray(z, dtype=float)
         big = 1e3
-        self.x0 = np.concatenate(([x[0] - big], x))        # segment starts
-        self.x1 = np.concatenate((x, [x[-1] + big]))        # segment ends
+        self.x0 = np.concatenate(([x[0] - big], x))  # segment starts
+        self.x1 = np.concatenate((x, [x[-1] + big]))  # segment ends
         self.z0 = np.concatenate(([z[0]], z))
         z1 = np.concatenate((z, [z[-1]]))
         self.m = (z1 - self.z0) / (self.x1 - self.x0)
@@ -159,8 +160,9 @@ class _Road:
         r_out[down] = np.where(ok, r, np.inf).min(axis=1)
         return r_out
 
-    def interference(self, X: float, Z: float, R0: float, alpha: np.ndarray, dtheta: float,
-                     sub: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    def interference(
+        self, X: float, Z: float, R0: float, alpha: np.ndarray, dtheta: float, sub: int = 8
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Radial interference R0 - r* (negative: clear of the road) of ``sub`` rays across
         each element's pad (alpha +- dtheta/2, midpoints) for the elements whose pad comes
         within MARGIN of the road: their window indices and an array (those elements, sub)."""
@@ -181,7 +183,7 @@ class _Road:
 class Ring:
     """State of every material point of the ring, and one quasi-static step at a time."""
 
-    WINDOW_DECAYS = 6.0     # the solved window: contact (0.16 m) plus this many decay lengths
+    WINDOW_DECAYS = 6.0  # the solved window: contact (0.16 m) plus this many decay lengths
 
     def __init__(self, tyre: TruthTyre, effects: TruthEffects, window: float | None = None) -> None:
         self.tyre, self.fx = tyre, effects
@@ -195,16 +197,16 @@ class Ring:
         decay = max(tyre.shear_length, math.sqrt(2.0) * tyre.bending_length)
         w = window if window is not None else min(math.pi * 0.75, (0.16 + self.WINDOW_DECAYS * decay) / tyre.radius)
         self.half = int(math.ceil(w / self.dtheta))
-        self.u = np.zeros(n)            # radial compression of every material point [m]
-        self.m = np.zeros(n)            # own maximum past compression (softening, rolling)
-        self.mc = np.zeros(n)           # conditioning level (softening)
-        self.M = 0.0                    # shared maximum (softening, global)
+        self.u = np.zeros(n)  # radial compression of every material point [m]
+        self.m = np.zeros(n)  # own maximum past compression (softening, rolling)
+        self.mc = np.zeros(n)  # conditioning level (softening)
+        self.M = 0.0  # shared maximum (softening, global)
         self.Mc = 0.0
-        self.p = np.zeros((n, _IWAN_YIELD.size))   # Jenkins slider slips (hysteresis)
+        self.p = np.zeros((n, _IWAN_YIELD.size))  # Jenkins slider slips (hysteresis)
         self.damage_on = True
-        self._last: tuple[np.ndarray, np.ndarray] | None = None   # (alpha, u) of the last step
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (alpha, u) of the last step
         self.iterations = 0
-        self.unconverged = 0                      # steps that hit max_iter (should stay 0)
+        self.unconverged = 0  # steps that hit max_iter (should stay 0)
         self._sl = effects.softening
         self._hy = effects.hysteresis
         self._dp = effects.damping
@@ -214,14 +216,13 @@ class Ring:
         self.c = self.k * self._dp.tau if self._dp.enabled else 0.0
 
     # -- element law ------------------------------------------------------------------
-    def _force(self, idx: np.ndarray, u: np.ndarray, u_old: np.ndarray, dt: float
-               ) -> tuple[np.ndarray, np.ndarray]:
+    def _force(self, idx: np.ndarray, u: np.ndarray, u_old: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         k, nl = self.k, self.nl
         pos = u > 0.0
         if nl >= 0.0:
             fe = np.where(pos, k * (u + nl * u * u), k * u)
             ke = np.where(pos, k * (1.0 + 2.0 * nl * u), k)
-        else:   # degressive: quadratic down to a slope of 0.2 k at u* = 0.4/|nl|, then linear
+        else:  # degressive: quadratic down to a slope of 0.2 k at u* = 0.4/|nl|, then linear
             us = 0.4 / -nl
             uq = np.clip(u, 0.0, us)
             fe = np.where(pos, k * (uq + nl * uq * uq + 0.2 * (u - uq)), k * u)
@@ -233,8 +234,11 @@ class Ring:
                 m, mc = np.full(u.size, self.M), np.full(u.size, self.Mc)
             else:
                 m, mc = self.m[idx], self.mc[idx]
-            d = sl.depth * (1.0 - np.exp(-np.maximum(m - mc, 0.0) / sl.saturation)) if self.damage_on \
+            d = (
+                sl.depth * (1.0 - np.exp(-np.maximum(m - mc, 0.0) / sl.saturation))
+                if self.damage_on
                 else np.zeros(u.size)
+            )
             below = pos & (u < m) & (d > 0.0)
             if np.any(below):
                 z = (m - u) / sl.width
@@ -268,8 +272,9 @@ class Ring:
         self.u[idx] = u
 
     # -- one quasi-static step ----------------------------------------------------------
-    def step(self, X: float, Z: float, psi: float, road: _Road, dt: float,
-             tol: float = 1e-9, max_iter: int = 100) -> tuple[float, float, float]:
+    def step(
+        self, X: float, Z: float, psi: float, road: _Road, dt: float, tol: float = 1e-9, max_iter: int = 100
+    ) -> tuple[float, float, float]:
         """Equilibrium at rim centre (X, Z), rim angle psi; returns (Fz, contact half length, max u).
 
         Contact through the tread layer: each element's pad is a Winkler layer of stiffness
@@ -429,9 +434,9 @@ def deflection_for_force(tyre: TruthTyre, load: float) -> float:
 class RunConfig:
     x_start: float = -0.4
     x_end: float = 0.4
-    dx: float = 5e-4                   # travel per step = sample spacing [m]
-    speed: float = 0.02                # [m/s]
-    preroll_dx: float = 8e-3           # step of the flat run-in [m]
+    dx: float = 5e-4  # travel per step = sample spacing [m]
+    speed: float = 0.02  # [m/s]
+    preroll_dx: float = 8e-3  # step of the flat run-in [m]
 
 
 def fine_steps(tyre: TruthTyre, effects: TruthEffects, cfg: RunConfig) -> int:
@@ -444,8 +449,9 @@ def fine_steps(tyre: TruthTyre, effects: TruthEffects, cfg: RunConfig) -> int:
     return n
 
 
-def _run_in(ring: Ring, road: _Road, axle_height: float, cfg: RunConfig, r_e: float,
-            n_fine: int | None = None) -> list[tuple[float, float, float]]:
+def _run_in(
+    ring: Ring, road: _Road, axle_height: float, cfg: RunConfig, r_e: float, n_fine: int | None = None
+) -> list[tuple[float, float, float]]:
     """Condition the ring by steady rolling on the flat before ``cfg.x_start``.
 
     Two window lengths at ``preroll_dx`` (one for a ring without memory, which needs the
@@ -490,8 +496,9 @@ def rolling_radius(tyre: TruthTyre, axle_height: float, ground: float = 0.0) -> 
     return tyre.radius - max(tyre.radius - (axle_height - ground), 0.0) / 3.0
 
 
-def steady_flat(tyre: TruthTyre, effects: TruthEffects, axle_height: float, speed: float = 0.02,
-                dx: float = 5e-4) -> tuple[float, float]:
+def steady_flat(
+    tyre: TruthTyre, effects: TruthEffects, axle_height: float, speed: float = 0.02, dx: float = 5e-4
+) -> tuple[float, float]:
     """Flat-road force [N] and contact half length [m] in steady rolling at ``axle_height``
     (the road at 0), with the effects: the run-in alone, averaged over its fine steps
     (more than one element pitch, so the discretisation ripple averages out)."""
@@ -509,9 +516,16 @@ def _elastic_start(tyre: TruthTyre, load: float) -> tuple[float, float]:
     return tyre.radius - d, kz
 
 
-def prepare_run(tyre: TruthTyre, effects: TruthEffects, road_x: Sequence[float], road_z: Sequence[float],
-                load: float, cfg: RunConfig = RunConfig(), tol: float = 1.5, max_iter: int = 8
-                ) -> tuple[float, "Ring"]:
+def prepare_run(
+    tyre: TruthTyre,
+    effects: TruthEffects,
+    road_x: Sequence[float],
+    road_z: Sequence[float],
+    load: float,
+    cfg: RunConfig = RunConfig(),
+    tol: float = 1.5,
+    max_iter: int = 8,
+) -> tuple[float, "Ring"]:
     """Axle height [m] at which the steady flat-road force before the obstacle, with the
     effects, equals ``load`` [N], and the ring conditioned at that height by its run-in,
     ready for :func:`simulate_run` (Newton on the elastic flat stiffness; one run-in per
@@ -529,15 +543,23 @@ def prepare_run(tyre: TruthTyre, effects: TruthEffects, road_x: Sequence[float],
     raise RuntimeError(f"ring: no axle height found for {load} N (last flat force {f:.2f} N)")
 
 
-def axle_height_for_load(tyre: TruthTyre, effects: TruthEffects, load: float, speed: float = 0.02,
-                         tol: float = 0.2) -> float:
+def axle_height_for_load(
+    tyre: TruthTyre, effects: TruthEffects, load: float, speed: float = 0.02, tol: float = 0.2
+) -> float:
     """Axle height [m] (flat road at 0) at which the steady flat-road force with the effects
     equals ``load`` [N]."""
     return prepare_run(tyre, effects, [-1.0, 1.0], [0.0, 0.0], load, RunConfig(speed=speed), tol)[0]
 
 
-def simulate_run(tyre: TruthTyre, effects: TruthEffects, road_x: Sequence[float], road_z: Sequence[float],
-                 axle_height: float, cfg: RunConfig = RunConfig(), ring: "Ring | None" = None) -> RingResult:
+def simulate_run(
+    tyre: TruthTyre,
+    effects: TruthEffects,
+    road_x: Sequence[float],
+    road_z: Sequence[float],
+    axle_height: float,
+    cfg: RunConfig = RunConfig(),
+    ring: "Ring | None" = None,
+) -> RingResult:
     """One fixed-axle-height run from x_start to x_end every dx, after the flat run-in
     (the road must be flat, at its first vertex's height, before x_start). ``ring``: one
     already conditioned at this height with this cfg (from :func:`prepare_run`)."""
@@ -559,6 +581,21 @@ def simulate_run(tyre: TruthTyre, effects: TruthEffects, road_x: Sequence[float]
     return RingResult(x, fz, ac, um)
 
 
-__all__ = ["TruthTyre", "SofteningLaw", "HysteresisLaw", "DampingLaw", "TruthEffects", "RingResult", "Ring",
-           "RunConfig", "simulate_run", "static_flat", "flat_curve", "deflection_for_force", "steady_flat",
-           "axle_height_for_load", "prepare_run", "rolling_radius"]
+__all__ = [
+    "TruthTyre",
+    "SofteningLaw",
+    "HysteresisLaw",
+    "DampingLaw",
+    "TruthEffects",
+    "RingResult",
+    "Ring",
+    "RunConfig",
+    "simulate_run",
+    "static_flat",
+    "flat_curve",
+    "deflection_for_force",
+    "steady_flat",
+    "axle_height_for_load",
+    "prepare_run",
+    "rolling_radius",
+]

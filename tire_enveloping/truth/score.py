@@ -31,6 +31,7 @@ which should be about 0), median variance share over the effect cases; issue 4's
 are >= 0.9, 1.0 and >= 0.5 (not applicable when the set has no case of that kind). A
 missing or failed report counts as wrong.
 """
+
 from __future__ import annotations
 
 import math
@@ -66,7 +67,7 @@ def effect_fidelity(entry: Mapping[str, Any], report: Mapping[str, Any]) -> floa
         if e_hat.size != e.size:
             return None
         num += float(np.sum((e - e_hat) ** 2))
-        den += float(np.sum(e ** 2))
+        den += float(np.sum(e**2))
     return 1.0 - num / den if den > 0 else None
 
 
@@ -81,11 +82,25 @@ def _num(v: Any) -> float | None:
 def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> dict[str, Any]:
     """One case's row: truth, reported, errors in % and N, shrink, variance share, right."""
     truth = entry["effect"]
-    row: dict[str, Any] = {"truth": truth, "variant": entry.get("variant", ""), "reported": None,
-                           "ambiguous": [], "before_pct": None, "after_pct": None, "shrink_pct": None,
-                           "b_n": None, "a_n": None, "e_n": None, "variance_share": None,
-                           "right": False, "variant_reported": None, "scoring": None, "error": None,
-                           "fidelity": None, "second_found": None}
+    row: dict[str, Any] = {
+        "truth": truth,
+        "variant": entry.get("variant", ""),
+        "reported": None,
+        "ambiguous": [],
+        "before_pct": None,
+        "after_pct": None,
+        "shrink_pct": None,
+        "b_n": None,
+        "a_n": None,
+        "e_n": None,
+        "variance_share": None,
+        "right": False,
+        "variant_reported": None,
+        "scoring": None,
+        "error": None,
+        "fidelity": None,
+        "second_found": None,
+    }
     pooled = entry["pooled"]
     e_n = float(pooled["effect_rms_n"])
     row["e_n"] = e_n if truth != "none" else 0.0
@@ -111,13 +126,16 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
     else:
         row["right"] = bool(effects) and effects[0] == truth
         if row["b_n"] is not None and row["a_n"] is not None and e_n > 0:
-            row["variance_share"] = (row["b_n"] ** 2 - row["a_n"] ** 2) / e_n ** 2
+            row["variance_share"] = (row["b_n"] ** 2 - row["a_n"] ** 2) / e_n**2
         row["fidelity"] = effect_fidelity(entry, report)
-        both = list(entry.get("effects") or [])      # a two-effect case's truth names, largest first
+        both = list(entry.get("effects") or [])  # a two-effect case's truth names, largest first
         if len(both) >= 2:
             row["second_found"] = set(both[:2]) <= set(effects)
-        tried = [e for e in (report.get("effects") or []) if e.get("name") == truth
-                 and _num(e.get("heldout_error_pct")) is not None]
+        tried = [
+            e
+            for e in (report.get("effects") or [])
+            if e.get("name") == truth and _num(e.get("heldout_error_pct")) is not None
+        ]
         variants = diag.get("variants")
         chosen = variants.get(truth) if isinstance(variants, Mapping) else None
         if chosen:
@@ -127,8 +145,8 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
     return row
 
 
-ROLLING_MEMORY = frozenset({"rolling", "strain_rolling"})   # candidate variants whose memory rolls
-GLOBAL_MEMORY = frozenset({"global", "strain_global", "max_strain"})   # ... and one memory for the tyre
+ROLLING_MEMORY = frozenset({"rolling", "strain_rolling"})  # candidate variants whose memory rolls
+GLOBAL_MEMORY = frozenset({"global", "strain_global", "max_strain"})  # ... and one memory for the tyre
 
 
 def memory_kind(variant: str | None) -> str | None:
@@ -152,7 +170,10 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     eff = [r for r in rows.values() if r["truth"] != "none"]
     none = [r for r in rows.values() if r["truth"] == "none"]
     summary: dict[str, Any] = {
-        "set": key.get("set"), "n_cases": len(rows), "n_effect_cases": len(eff), "n_none_cases": len(none),
+        "set": key.get("set"),
+        "n_cases": len(rows),
+        "n_effect_cases": len(eff),
+        "n_none_cases": len(none),
         "n_missing_reports": sum(1 for r in rows.values() if r["reported"] is None),
         "main_effect_right_share": (sum(r["right"] for r in eff) / len(eff)) if eff else None,
         "none_right_share": (sum(r["right"] for r in none) / len(none)) if none else None,
@@ -162,11 +183,13 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
         "median_effect_fidelity": _median([r["fidelity"] for r in eff]),
         "min_effect_fidelity": min((r["fidelity"] for r in eff if r["fidelity"] is not None), default=None),
         "second_effect_found_share": (lambda two: sum(two) / len(two) if two else None)(
-            [r["second_found"] for r in eff if r["second_found"] is not None]),
+            [r["second_found"] for r in eff if r["second_found"] is not None]
+        ),
     }
     soft = [r for r in eff if r["truth"] == "softening" and r["variant_reported"] is not None]
-    summary["softening_variant_right_share"] = (sum(memory_kind(r["variant_reported"]) == r["variant"]
-                                                    for r in soft) / len(soft)) if soft else None
+    summary["softening_variant_right_share"] = (
+        (sum(memory_kind(r["variant_reported"]) == r["variant"] for r in soft) / len(soft)) if soft else None
+    )
     by_kind: dict[str, dict[str, Any]] = {}
     for r in rows.values():
         k = r["truth"] + (f"/{r['variant']}" if r["variant"] else "")
@@ -174,8 +197,10 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
         d["n"] += 1
         d["right"] += int(r["right"])
         d["shares"].append(r["variance_share"])
-    summary["by_kind"] = {k: {"n": d["n"], "right_share": d["right"] / d["n"],
-                              "median_variance_share": _median(d["shares"])} for k, d in sorted(by_kind.items())}
+    summary["by_kind"] = {
+        k: {"n": d["n"], "right_share": d["right"] / d["n"], "median_variance_share": _median(d["shares"])}
+        for k, d in sorted(by_kind.items())
+    }
     confusion: dict[str, dict[str, int]] = {}
     for r in rows.values():
         got = "missing" if r["reported"] is None else (r["reported"][0] if r["reported"] else "none")
@@ -186,7 +211,7 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     for name, target in TARGETS.items():
         v = summary[name]
         checks[name] = {"value": v, "target": target, "met": None if v is None else bool(v >= target - 1e-12)}
-    summary["targets"] = checks           # met None: not applicable (no case of that kind)
+    summary["targets"] = checks  # met None: not applicable (no case of that kind)
     summary["all_targets_met"] = all(c["met"] is not False for c in checks.values())
     return {"summary": summary, "cases": rows}
 
@@ -200,8 +225,10 @@ def _f(v: Any, fmt: str) -> str:
 
 def table(result: Mapping[str, Any]) -> str:
     """One screen: a row per case, then the summary against the targets."""
-    lines = [f"{'case':9} {'truth':20} {'reported':24} {'before%':>7} {'after%':>7} {'shrink%':>7} "
-             f"{'B N':>6} {'A N':>6} {'E N':>6} {'share':>6} ok"]
+    lines = [
+        f"{'case':9} {'truth':20} {'reported':24} {'before%':>7} {'after%':>7} {'shrink%':>7} "
+        f"{'B N':>6} {'A N':>6} {'E N':>6} {'share':>6} ok"
+    ]
     for case, r in result["cases"].items():
         truth = r["truth"] + (f"/{r['variant']}" if r["variant"] else "")
         if r["reported"] is None:
@@ -210,28 +237,37 @@ def table(result: Mapping[str, Any]) -> str:
             rep = ",".join(r["reported"]) or "none"
             if r["variant_reported"] and r["truth"] == "softening":
                 rep += f" [{r['variant_reported']}]"
-        lines.append(f"{case:9} {truth:20} {rep[:24]:24} {_f(r['before_pct'], '7.3f')} {_f(r['after_pct'], '7.3f')} "
-                     f"{_f(r['shrink_pct'], '7.1f')} {_f(r['b_n'], '6.1f')} {_f(r['a_n'], '6.1f')} "
-                     f"{_f(r['e_n'], '6.1f')} {_f(r['variance_share'], '6.2f')} {'yes' if r['right'] else 'NO'}")
+        lines.append(
+            f"{case:9} {truth:20} {rep[:24]:24} {_f(r['before_pct'], '7.3f')} {_f(r['after_pct'], '7.3f')} "
+            f"{_f(r['shrink_pct'], '7.1f')} {_f(r['b_n'], '6.1f')} {_f(r['a_n'], '6.1f')} "
+            f"{_f(r['e_n'], '6.1f')} {_f(r['variance_share'], '6.2f')} {'yes' if r['right'] else 'NO'}"
+        )
     s = result["summary"]
     lines.append("")
-    lines.append(f"set {s['set']}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
-                 f"{s['n_none_cases']} effect-free, {s['n_missing_reports']} without a report)")
-    names = {"main_effect_right_share": "main effect right (effect cases)",
-             "none_right_share": "effect-free reported as none",
-             "median_variance_share": "median (B^2-A^2)/E^2 (effect cases)"}
+    lines.append(
+        f"set {s['set']}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
+        f"{s['n_none_cases']} effect-free, {s['n_missing_reports']} without a report)"
+    )
+    names = {
+        "main_effect_right_share": "main effect right (effect cases)",
+        "none_right_share": "effect-free reported as none",
+        "median_variance_share": "median (B^2-A^2)/E^2 (effect cases)",
+    }
     for k, c in s["targets"].items():
         verdict = "n/a" if c["met"] is None else ("met" if c["met"] else "NOT met")
         lines.append(f"  {names[k]:38} {_f(c['value'], '6.2f')}   target >= {c['target']:.2f}  {verdict}")
     lines.append(f"  {'median held-out shrink, effect cases':38} {_f(s['median_shrink_pct'], '6.1f')} %")
     lines.append(f"  {'median held-out shrink, effect-free':38} {_f(s['median_shrink_pct_none'], '6.1f')} %")
     if s.get("median_effect_fidelity") is not None:
-        lines.append(f"  {'median effect fidelity (effect cases)':38} {s['median_effect_fidelity']:6.2f}   "
-                     f"(lowest {s['min_effect_fidelity']:.2f})")
+        lines.append(
+            f"  {'median effect fidelity (effect cases)':38} {s['median_effect_fidelity']:6.2f}   "
+            f"(lowest {s['min_effect_fidelity']:.2f})"
+        )
     if s.get("softening_variant_right_share") is not None:
         lines.append(f"  {'softening variant right':38} {s['softening_variant_right_share']:6.2f}")
-    conf = "; ".join(f"{t} -> " + ", ".join(f"{g} {n}" for g, n in sorted(d.items()))
-                     for t, d in sorted(s["confusion"].items()))
+    conf = "; ".join(
+        f"{t} -> " + ", ".join(f"{g} {n}" for g, n in sorted(d.items())) for t, d in sorted(s["confusion"].items())
+    )
     lines.append(f"  confusion: {conf}")
     return "\n".join(lines)
 

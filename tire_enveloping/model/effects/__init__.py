@@ -4,6 +4,7 @@
 the factory that builds the class of ``softening.variant``); the order is the order in which
 enabled effects are applied to the force.
 """
+
 from __future__ import annotations
 
 from .base import Effect, EffectFactory, EffectStepper, EffectTrace, VariantFactory
@@ -17,5 +18,17 @@ REGISTRY: dict[str, EffectFactory] = {
     Damping.NAME: Damping,
 }
 
-__all__ = ["Effect", "EffectFactory", "EffectStepper", "EffectTrace", "REGISTRY", "VariantFactory", "Softening",
-           "SofteningParams", "Hysteresis", "HysteresisParams", "Damping", "DampingParams"]
+__all__ = [
+    "Effect",
+    "EffectFactory",
+    "EffectStepper",
+    "EffectTrace",
+    "REGISTRY",
+    "VariantFactory",
+    "Softening",
+    "SofteningParams",
+    "Hysteresis",
+    "HysteresisParams",
+    "Damping",
+    "DampingParams",
+]

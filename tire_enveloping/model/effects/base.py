@@ -16,6 +16,7 @@ new road with the memory kept; the others ignore ``z`` and ``set_road``. An effe
 several variants (``softening.variant``) is one class per variant behind one registry entry,
 a :class:`VariantFactory`.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -66,10 +67,11 @@ class Effect(Protocol):
     NAME: ClassVar[str]
     Params: ClassVar[type[ParamGroup]]
     STATE: ClassVar[tuple[str, ...]]
-    uses_pose: ClassVar[bool]       # apply and step read the axle height z (and the road)
+    uses_pose: ClassVar[bool]  # apply and step read the axle height z (and the road)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-              z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         """All samples at once (arrays as in ``EffectStepper.step``); the same numbers."""
         ...
 
@@ -91,8 +93,7 @@ class EffectFactory(Protocol):
     @property
     def STATE(self) -> tuple[str, ...]: ...
 
-    def __call__(self, params: Any, *, tire: TireParams | None = None,
-                 road: RoadProfile | None = None) -> Effect: ...
+    def __call__(self, params: Any, *, tire: TireParams | None = None, road: RoadProfile | None = None) -> Effect: ...
 
 
 class VariantFactory:
@@ -104,17 +105,16 @@ class VariantFactory:
         self.NAME, self.Params, self.STATE = first.NAME, first.Params, first.STATE
         for variant, cls in classes.items():
             if (cls.NAME, cls.Params, cls.STATE) != (self.NAME, self.Params, self.STATE):
-                raise TypeError(f"{_name(cls)} (variant {variant}) does not share "
-                                f"{self.NAME}'s NAME, Params and STATE")
+                raise TypeError(f"{_name(cls)} (variant {variant}) does not share {self.NAME}'s NAME, Params and STATE")
         self.classes: dict[str, EffectFactory] = dict(classes)
 
-    def __call__(self, params: Any, *, tire: TireParams | None = None,
-                 road: RoadProfile | None = None) -> Effect:
+    def __call__(self, params: Any, *, tire: TireParams | None = None, road: RoadProfile | None = None) -> Effect:
         try:
             cls = self.classes[params.variant]
         except KeyError:
-            raise ParameterError(f"'{self.NAME}.variant' must be one of {', '.join(self.classes)}, "
-                                 f"got {params.variant!r}") from None
+            raise ParameterError(
+                f"'{self.NAME}.variant' must be one of {', '.join(self.classes)}, got {params.variant!r}"
+            ) from None
         return cls(params, tire=tire, road=road)
 
     def __repr__(self) -> str:

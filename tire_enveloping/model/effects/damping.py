@@ -21,6 +21,7 @@ drho/dt = v drho/dx, so the term scales with the speed v and vanishes quasi-stat
 advances the loading peaks' force and lowers the unloading side (a peak asymmetry growing with
 speed, and no residual force). Stiffness: k_in (1 + alpha drho/dt).
 """
+
 from __future__ import annotations
 
 import math
@@ -45,9 +46,14 @@ class DampingParams(ParamGroup):
     FIT_LOG: ClassVar[frozenset[str]] = frozenset({"alpha"})
 
     enabled: bool = param(False, doc="run the viscous (rate-dependent) damping term")
-    alpha: float = param(0.0, unit="s/m", doc="Hunt-Crossley damping factor alpha: F = F_in (1 + "
-                         "alpha drho/dt); equivalent viscous coefficient alpha F_in [N s/m] (0: none)",
-                         lo=0.0, hi=10.0)
+    alpha: float = param(
+        0.0,
+        unit="s/m",
+        doc="Hunt-Crossley damping factor alpha: F = F_in (1 + "
+        "alpha drho/dt); equivalent viscous coefficient alpha F_in [N s/m] (0: none)",
+        lo=0.0,
+        hi=10.0,
+    )
 
 
 class DampingStepper:
@@ -58,11 +64,10 @@ class DampingStepper:
         self.reset()
 
     def reset(self) -> None:
-        self._prev: tuple[float, float] | None = None   # (rho, t) of the previous sample
+        self._prev: tuple[float, float] | None = None  # (rho, t) of the previous sample
         self.rate = 0.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         prev = self._prev
         if prev is not None and t > prev[1]:
             self.rate = (rho - prev[0]) / (t - prev[1])
@@ -101,15 +106,17 @@ class Damping:
     STATE: ClassVar[tuple[str, ...]] = ("deflection_rate",)
     uses_pose: ClassVar[bool] = False
 
-    def __init__(self, params: DampingParams, *, tire: TireParams | None = None,
-                 road: RoadProfile | None = None) -> None:
+    def __init__(
+        self, params: DampingParams, *, tire: TireParams | None = None, road: RoadProfile | None = None
+    ) -> None:
         self.p = params
 
     def stepper(self) -> DampingStepper:
         return DampingStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-              z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         rate = deflection_rate(np.asarray(rho, dtype=float), np.asarray(t, dtype=float))
         g = 1.0 + self.p.alpha * rate
         return EffectTrace(fz * g, kz * g, {"deflection_rate": rate})

@@ -54,6 +54,7 @@ Parameters (variant ``residual``): ``hysteresis.residual_deflection`` e_max (the
 ``hysteresis.travel`` lambda, ``hysteresis.play`` r. For lambda much larger than the unloading
 travels only e_max / lambda is identifiable (e ~ e_max L / lambda): fix lambda then.
 """
+
 from __future__ import annotations
 
 import math
@@ -74,28 +75,55 @@ class HysteresisParams(ParamGroup):
 
     PREFIX: ClassVar[str] = "hysteresis"
     # what a diagnosis fits (ranges narrower than the YAML bounds, searched by decades)
-    FIT: ClassVar[dict[str, tuple[float, float]]] = {"residual_deflection": (0.0, 2e-3),
-                                                     "travel": (5e-4, 0.05)}
+    FIT: ClassVar[dict[str, tuple[float, float]]] = {"residual_deflection": (0.0, 2e-3), "travel": (5e-4, 0.05)}
     FIT_LOG: ClassVar[frozenset[str]] = frozenset({"residual_deflection", "travel"})
     # per variant (the diagnosis' candidates): lead fits the lead only
     FIT_BY_VARIANT: ClassVar[dict[str, dict[str, tuple[float, float]]]] = {
         "residual": {"residual_deflection": (0.0, 2e-3), "travel": (5e-4, 0.05)},
-        "lead": {"lead": (0.0, 0.01)}}
+        "lead": {"lead": (0.0, 0.01)},
+    }
     FIT_LOG_BY_VARIANT: ClassVar[dict[str, frozenset[str]]] = {
-        "residual": frozenset({"residual_deflection", "travel"}), "lead": frozenset({"lead"})}
+        "residual": frozenset({"residual_deflection", "travel"}),
+        "lead": frozenset({"lead"}),
+    }
 
     enabled: bool = param(False, doc="run the loading/unloading hysteresis with residual strain")
-    variant: str = param("residual", doc="residual (residual deflection left by unloading, through "
-                         "a play operator) or lead (rate-independent lead of the contact pressure: "
-                         "F = F_in + k_in lead drho/ds)", choices=("residual", "lead"))
-    lead: float = param(0.0, unit="m", doc="lead variant: distance delta ahead of the wheel centre "
-                        "at which the force answers the deflection (0: none)", lo=0.0, hi=0.05)
-    residual_deflection: float = param(0.0, unit="m", doc="saturation value e_max of the residual "
-                                       "deflection left by unloading (0: no hysteresis)", lo=0.0, hi=0.01)
-    travel: float = param(0.005, unit="m", doc="unloading travel lambda over which the residual "
-                          "deflection approaches e_max (to 63 %)", lo=1e-5, hi=1.0)
-    play: float = param(2e-5, unit="m", doc="half-width r of the play operator: deflection "
-                        "reversals smaller than 2 r leave no residual deflection", lo=0.0, hi=1e-3)
+    variant: str = param(
+        "residual",
+        doc="residual (residual deflection left by unloading, through "
+        "a play operator) or lead (rate-independent lead of the contact pressure: "
+        "F = F_in + k_in lead drho/ds)",
+        choices=("residual", "lead"),
+    )
+    lead: float = param(
+        0.0,
+        unit="m",
+        doc="lead variant: distance delta ahead of the wheel centre "
+        "at which the force answers the deflection (0: none)",
+        lo=0.0,
+        hi=0.05,
+    )
+    residual_deflection: float = param(
+        0.0,
+        unit="m",
+        doc="saturation value e_max of the residual deflection left by unloading (0: no hysteresis)",
+        lo=0.0,
+        hi=0.01,
+    )
+    travel: float = param(
+        0.005,
+        unit="m",
+        doc="unloading travel lambda over which the residual deflection approaches e_max (to 63 %)",
+        lo=1e-5,
+        hi=1.0,
+    )
+    play: float = param(
+        2e-5,
+        unit="m",
+        doc="half-width r of the play operator: deflection reversals smaller than 2 r leave no residual deflection",
+        lo=0.0,
+        hi=1e-3,
+    )
 
 
 class HysteresisStepper:
@@ -106,11 +134,10 @@ class HysteresisStepper:
         self.reset()
 
     def reset(self) -> None:
-        self.pl: float | None = None    # play output p [m]
-        self.e = 0.0                    # residual deflection [m]
+        self.pl: float | None = None  # play output p [m]
+        self.e = 0.0  # residual deflection [m]
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         pl = self.pl
         if pl is None:
             self.pl = rho - self.r
@@ -140,8 +167,7 @@ class LeadStepper:
         self.anchor: tuple[float, float] | None = None
         self.slope = 0.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         if self.anchor is None:
             self.anchor = (rho, x)
         else:
@@ -158,7 +184,7 @@ class LeadStepper:
         """Nothing to do: this effect does not read the road."""
 
 
-LEAD_BASE = 2.5e-4   # [m] travel over which the lead variant's slope drho/ds is taken (noise-proof)
+LEAD_BASE = 2.5e-4  # [m] travel over which the lead variant's slope drho/ds is taken (noise-proof)
 
 
 def lead_slope(rho: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -194,24 +220,24 @@ class Hysteresis:
     STATE: ClassVar[tuple[str, ...]] = ("residual_deflection",)
     uses_pose: ClassVar[bool] = False
 
-    def __init__(self, params: HysteresisParams, *, tire: TireParams | None = None,
-                 road: RoadProfile | None = None) -> None:
+    def __init__(
+        self, params: HysteresisParams, *, tire: TireParams | None = None, road: RoadProfile | None = None
+    ) -> None:
         self.p = params
 
     def stepper(self) -> HysteresisStepper | LeadStepper:
         return LeadStepper(self.p) if self.p.variant == "lead" else HysteresisStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-              z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         if self.p.variant == "lead":
             f = fz + kz * (self.p.lead * lead_slope(rho, x))
-            return EffectTrace(f, np.array(kz, dtype=float, copy=True),
-                               {"residual_deflection": np.zeros(rho.size)})
+            return EffectTrace(f, np.array(kz, dtype=float, copy=True), {"residual_deflection": np.zeros(rho.size)})
         st = HysteresisStepper(self.p)
         step = st.step
         out_f, e = [], []
         for r, f, k in zip(rho.tolist(), fz.tolist(), kz.tolist()):
             out_f.append(step(r, 0.0, 0.0, f, k)[0])
             e.append(st.e)
-        return EffectTrace(np.array(out_f), np.array(kz, dtype=float, copy=True),
-                           {"residual_deflection": np.array(e)})
+        return EffectTrace(np.array(out_f), np.array(kz, dtype=float, copy=True), {"residual_deflection": np.array(e)})

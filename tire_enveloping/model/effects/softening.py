@@ -41,6 +41,7 @@ Recovery (``softening.recovery_time`` tau [s], 0 = never, as in the thesis): bet
 samples N_t - 1, D_kz - D_kz0, d and the remembered maximum all decay by exp(-dt / tau),
 so a tyre that rests regains its virgin stiffness.
 """
+
 from __future__ import annotations
 
 from .base import VariantFactory
@@ -61,6 +62,16 @@ VARIANTS: dict[str, type[SofteningVariant]] = {
 # The registry entry: ``Softening(params, tire=..., road=...)`` builds the class of params.variant.
 Softening = VariantFactory(VARIANTS)
 
-__all__ = ["VARIANTS", "GlobalSoftening", "MaxStrainSoftening", "RollingSoftening", "Softening",
-           "SofteningParams", "SofteningStepper", "SofteningVariant", "StrainSoftening", "ValleyDetector",
-           "cycle_starts"]
+__all__ = [
+    "VARIANTS",
+    "GlobalSoftening",
+    "MaxStrainSoftening",
+    "RollingSoftening",
+    "Softening",
+    "SofteningParams",
+    "SofteningStepper",
+    "SofteningVariant",
+    "StrainSoftening",
+    "ValleyDetector",
+    "cycle_starts",
+]

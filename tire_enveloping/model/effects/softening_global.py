@@ -1,6 +1,7 @@
 """The thesis' stress softening (``softening.variant: global``, App. E.1): one memory for
 the whole tyre, a new cycle at each deflection valley, eq. 4.10 at a new maximum (see
 ``softening.py``)."""
+
 from __future__ import annotations
 
 import math
@@ -18,16 +19,16 @@ class _Memory:
     def __init__(self, p: SofteningParams) -> None:
         self.p = p
         self.s1 = p.s(1.0)
-        self.d0 = p.d_kz if p.d_kz > 0.0 else 1.0     # nested form: only ratios matter
-        self.kv = self.s1 * self.d0                   # virgin stiffness k_z0
+        self.d0 = p.d_kz if p.d_kz > 0.0 else 1.0  # nested form: only ratios matter
+        self.kv = self.s1 * self.d0  # virgin stiffness k_z0
         self.reset()
 
     def reset(self) -> None:
-        self.m = 1.0             # N_t
-        self.dkz = self.d0       # D_kz
-        self.k = self.kv         # k_z
-        self.d = 0.0             # intercept [N]
-        self.global_max = 0.0    # largest deflection of the ended cycles [m]
+        self.m = 1.0  # N_t
+        self.dkz = self.d0  # D_kz
+        self.k = self.kv  # k_z
+        self.d = 0.0  # intercept [N]
+        self.global_max = 0.0  # largest deflection of the ended cycles [m]
         self.cycle_max = -math.inf
 
     def new_cycle(self, f_old: float, rho: float, f_in: float, nested: bool) -> None:
@@ -65,8 +66,7 @@ class SofteningStepper:
         self.det.reset()
         self._t = None
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         mem = self.mem
         if self.p.recovery_time > 0.0 and self._t is not None and t > self._t:
             mem.recover(math.exp(-(t - self._t) / self.p.recovery_time))
@@ -94,8 +94,9 @@ class GlobalSoftening(SofteningVariant):
     def stepper(self) -> SofteningStepper:
         return SofteningStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-              fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         if self.p.recovery_time > 0.0:
             return self._apply_stepwise(rho, x, t, fz, kz)
         n = rho.size
@@ -125,13 +126,13 @@ class GlobalSoftening(SofteningVariant):
             out_f, out_k = k * rho + d, k
         return EffectTrace(out_f, out_k, {"cycle_count": ms[seg], "stiffness_scale": dk[seg]})
 
-    def _apply_stepwise(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray,
-                        fz: np.ndarray, kz: np.ndarray) -> EffectTrace:
+    def _apply_stepwise(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray
+    ) -> EffectTrace:
         st = self.stepper()
         n = rho.size
         out_f, out_k, m, dk = (np.empty(n) for _ in range(4))
-        for i, (r, xi, ti, f, k) in enumerate(zip(rho.tolist(), x.tolist(), t.tolist(),
-                                                  fz.tolist(), kz.tolist())):
+        for i, (r, xi, ti, f, k) in enumerate(zip(rho.tolist(), x.tolist(), t.tolist(), fz.tolist(), kz.tolist())):
             out_f[i], out_k[i] = st.step(r, xi, ti, f, k)
             m[i], dk[i] = st.mem.m, st.mem.dkz
         return EffectTrace(out_f, out_k, {"cycle_count": m, "stiffness_scale": dk})

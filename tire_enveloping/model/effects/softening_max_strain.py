@@ -14,6 +14,7 @@ residual force, which the thesis' E.1 rule (force line rotating about the valley
 Recovery (softening.recovery_time tau > 0): rho_max relaxes towards rho_ref by exp(-dt / tau).
 Published state: cycle_count 1 (no cycle counting here), stiffness_scale D_kz (1 - delta (1 - rho/rho_max)).
 """
+
 from __future__ import annotations
 
 import math
@@ -42,8 +43,7 @@ class MaxStrainStepper:
         self.t: float | None = None
         self.g = 1.0
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         if self.ref is None:
             self.ref = max(rho, RHO_FLOOR)
             self.rmax = self.ref
@@ -72,8 +72,9 @@ class MaxStrainSoftening(SofteningVariant):
     def stepper(self) -> MaxStrainStepper:
         return MaxStrainStepper(self.p)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-              z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         n = rho.size
         if self.p.recovery_time > 0.0 or n == 0:
             st = self.stepper()

@@ -63,6 +63,7 @@ maxima), folded into the point when it leaves. A cycle start costs ~0.1-0.3 ms: 
 deadband 0 on a noisy deflection nearly every sample is one (as it is a cycle for ``global``).
 ``apply`` runs the stepper sample by sample (same numbers by construction).
 """
+
 from __future__ import annotations
 
 import math
@@ -76,10 +77,10 @@ from ..road import RoadProfile
 from .base import EffectTrace
 from .softening_base import SofteningParams, SofteningVariant, ValleyDetector
 
-GRID_STEP = 1e-3        # [m] arc spacing of the material points (about; 2 pi R0 / N exactly)
-STACK_LIMIT = 4096      # fold the suffix-maximum stack into the points beyond this length
+GRID_STEP = 1e-3  # [m] arc spacing of the material points (about; 2 pi R0 / N exactly)
+STACK_LIMIT = 4096  # fold the suffix-maximum stack into the points beyond this length
 _NEG = -math.inf
-_Run = tuple[int, int, float, float, float, float, float]   # equal points j0..j1: g, d, m, dkz, tref
+_Run = tuple[int, int, float, float, float, float, float]  # equal points j0..j1: g, d, m, dkz, tref
 
 
 def _wsum(p: int, q: int, c: float, alpha2: float) -> float:
@@ -96,42 +97,42 @@ class RollingSofteningStepper:
     def __init__(self, p: SofteningParams, tire: TireParams) -> None:
         self.p = p
         self.nested = p.form == "nested"
-        self.identity = self.nested and p.b == 0.0      # s(N) constant: F = F_in exactly
+        self.identity = self.nested and p.b == 0.0  # s(N) constant: F = F_in exactly
         self.s1 = p.s(1.0)
-        self.d0 = p.d_kz if p.d_kz > 0.0 else 1.0       # nested form: only ratios matter
-        self.kv = self.s1 * self.d0                     # virgin stiffness k_z0
+        self.d0 = p.d_kz if p.d_kz > 0.0 else 1.0  # nested form: only ratios matter
+        self.kv = self.s1 * self.d0  # virgin stiffness k_z0
         self.tau = p.recovery_time
         r0 = tire.unloaded_radius
         self.r0, self.q1, self.q2 = r0, tire.q_ra1, tire.q_ra2
         circ = 2.0 * math.pi * r0
         self.n = max(16, int(round(circ / GRID_STEP)))
         self.ds = circ / self.n
-        self.a_max = 0.5 * (self.n - 3) * self.ds          # the patch never wraps onto itself
-        self.h = self.n // 2                               # origin of the moments (precision)
-        self.det = ValleyDetector(p.deadband)      # the ``global`` variant's detector
+        self.a_max = 0.5 * (self.n - 3) * self.ds  # the patch never wraps onto itself
+        self.h = self.n // 2  # origin of the moments (precision)
+        self.det = ValleyDetector(p.deadband)  # the ``global`` variant's detector
         self.reset()
 
     # ---------------------------------------------------------------- state
     def reset(self) -> None:
         n = self.n
-        self.m = np.ones(n)                 # N_t per point
-        self.dkz = np.full(n, self.d0)      # D_kz per point
-        self.d = np.zeros(n)                # intercept per point [N]
-        self.gmax = np.zeros(n)             # largest deflection of the ended cycles [m]
-        self.tref = np.zeros(n)             # time of the last cycle start (recovery)
-        self.cm = np.zeros(n)               # largest rho of finished patch visits this cycle (0: none)
-        self.tcm = np.zeros(n)              # ... as of this time (recovery)
-        self.entry = np.zeros(n, dtype=np.int64)   # tick of the latest entry into the patch
+        self.m = np.ones(n)  # N_t per point
+        self.dkz = np.full(n, self.d0)  # D_kz per point
+        self.d = np.zeros(n)  # intercept per point [N]
+        self.gmax = np.zeros(n)  # largest deflection of the ended cycles [m]
+        self.tref = np.zeros(n)  # time of the last cycle start (recovery)
+        self.cm = np.zeros(n)  # largest rho of finished patch visits this cycle (0: none)
+        self.tcm = np.zeros(n)  # ... as of this time (recovery)
+        self.entry = np.zeros(n, dtype=np.int64)  # tick of the latest entry into the patch
         self.touched = np.zeros(n, dtype=bool)
-        self.runs: list[_Run] = []          # recovery: (j0, j1, g, d, m, dkz, tref), sorted, disjoint
+        self.runs: list[_Run] = []  # recovery: (j0, j1, g, d, m, dkz, tref), sorted, disjoint
         self.run_ends: list[int] = []
         self.pre: np.ndarray | None = None  # no recovery: prefix sums of (g-1, d, N-1, D-D0) x j^0..2
-        self.tpre: list[int] = []           # ... and of the touched points
-        self.st_t: list[int] = []           # suffix-maximum stack: ticks (ascending) ...
-        self.st_v: list[float] = []         # ... and deflections (strictly decreasing)
+        self.tpre: list[int] = []  # ... and of the touched points
+        self.st_t: list[int] = []  # suffix-maximum stack: ticks (ascending) ...
+        self.st_v: list[float] = []  # ... and deflections (strictly decreasing)
         self.det.reset()
         self.i = 0
-        self.patch: tuple[int, int] | None = None   # unwrapped grid range in the patch
+        self.patch: tuple[int, int] | None = None  # unwrapped grid range in the patch
         self.cycle_count, self.stiffness_scale = 1.0, self.d0
 
     def state(self) -> dict[str, float]:
@@ -158,7 +159,7 @@ class RollingSofteningStepper:
 
     def _enter(self, j_lo: int, j_hi: int) -> None:
         for a, b, _ in self._segments(j_lo, j_hi):
-            self.entry[a:b + 1] = self.i
+            self.entry[a : b + 1] = self.i
 
     def _leave(self, j_lo: int, j_hi: int, t: float) -> None:
         """Points leaving the patch: fold their visit's largest rho into cm."""
@@ -167,7 +168,7 @@ class RollingSofteningStepper:
             if b - a >= 8:
                 self._fold_into(np.arange(a, b + 1), t)
                 continue
-            for j in range(a, b + 1):          # the usual case: a point or two per tick
+            for j in range(a, b + 1):  # the usual case: a point or two per tick
                 v = self._query(int(self.entry[j]))
                 c = float(cm[j])
                 if tau > 0.0:
@@ -256,11 +257,12 @@ class RollingSofteningStepper:
             self._rebuild_runs()
             return
         p = self.p
-        v = np.stack(((p.a - p.b * np.tanh(self.m * p.c)) * self.dkz / self.kv - 1.0, self.d,
-                      self.m - 1.0, self.dkz - self.d0))
+        v = np.stack(
+            ((p.a - p.b * np.tanh(self.m * p.c)) * self.dkz / self.kv - 1.0, self.d, self.m - 1.0, self.dkz - self.d0)
+        )
         v[:, ~self.touched] = 0.0
         j = np.arange(self.n, dtype=float) - self.h
-        mom = np.concatenate((v, v * j, v * (j * j))).T          # (N, 12): q, q j, q j^2
+        mom = np.concatenate((v, v * j, v * (j * j))).T  # (N, 12): q, q j, q j^2
         self.pre = np.zeros((self.n + 1, 12))
         np.cumsum(mom, axis=0, out=self.pre[1:])
         self.tpre = np.concatenate(([0], np.cumsum(self.touched))).tolist()
@@ -270,9 +272,13 @@ class RollingSofteningStepper:
         tch = self.touched
         chg = np.empty(self.n, dtype=bool)
         chg[0] = True
-        chg[1:] = ((self.m[1:] != self.m[:-1]) | (self.dkz[1:] != self.dkz[:-1])
-                   | (self.d[1:] != self.d[:-1]) | (self.tref[1:] != self.tref[:-1])
-                   | (tch[1:] != tch[:-1]))
+        chg[1:] = (
+            (self.m[1:] != self.m[:-1])
+            | (self.dkz[1:] != self.dkz[:-1])
+            | (self.d[1:] != self.d[:-1])
+            | (self.tref[1:] != self.tref[:-1])
+            | (tch[1:] != tch[:-1])
+        )
         starts = np.flatnonzero(chg)
         ends = np.append(starts[1:] - 1, self.n - 1)
         keep = tch[starts]
@@ -287,8 +293,7 @@ class RollingSofteningStepper:
         self.run_ends = ends
 
     # ---------------------------------------------------------------- tick
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         a = self.q2 * rho + self.q1 * math.sqrt(rho * self.r0) if rho > 0.0 else 0.0
         if a > self.a_max:
             a = self.a_max
@@ -316,14 +321,14 @@ class RollingSofteningStepper:
                     self._enter(*new)
             self.patch = new
         det = self.det
-        valley = det._r1 if det.deadband == 0.0 else det._ext   # the valley, if this sample ends it
+        valley = det._r1 if det.deadband == 0.0 else det._ext  # the valley, if this sample ends it
         fired = det.update(rho) and new is not None
-        if fired:                       # who saw the fall (history up to the previous sample)
+        if fired:  # who saw the fall (history up to the previous sample)
             idx = self._present()
             seen = self._seen(idx, t)
             takes = seen > valley + det.deadband
         sv = self.st_v
-        if new is None:                 # nobody in the patch: nobody will ask about these ticks
+        if new is None:  # nobody in the patch: nobody will ask about these ticks
             sv.clear()
             self.st_t.clear()
         else:
@@ -348,9 +353,9 @@ class RollingSofteningStepper:
             tpre, pre = self.tpre, self.pre
             for j0, j1, off in self._segments(*new):
                 if tpre[j1 + 1] == tpre[j0]:
-                    continue                    # only virgin rubber here
+                    continue  # only virgin rubber here
                 q = (pre[j1 + 1] - pre[j0]).tolist()
-                cc = c - off - self.h           # sum q w = S0 - alpha2 (S2 - 2 cc S1 + cc^2 S0)
+                cc = c - off - self.h  # sum q w = S0 - alpha2 (S2 - 2 cc S1 + cc^2 S0)
                 sg += q[0] - alpha2 * (q[8] - 2.0 * cc * q[4] + cc * cc * q[0])
                 sd += q[1] - alpha2 * (q[9] - 2.0 * cc * q[5] + cc * cc * q[1])
                 sm += q[2] - alpha2 * (q[10] - 2.0 * cc * q[6] + cc * cc * q[2])
@@ -401,19 +406,23 @@ class RollingSofteningStepper:
 class RollingSoftening(SofteningVariant):
     """``rolling``: batch form of the rolling variant, the stepper sample by sample."""
 
-    def __init__(self, params: SofteningParams, *, tire: TireParams | None = None,
-                 road: RoadProfile | None = None) -> None:
+    def __init__(
+        self, params: SofteningParams, *, tire: TireParams | None = None, road: RoadProfile | None = None
+    ) -> None:
         if tire is None:
-            raise ParameterError("softening.variant rolling needs the tyre parameters (R0, q_Ra1, "
-                                 "q_Ra2 for the contact length, eq. 5.1): construct the effect with "
-                                 "Softening(params, tire=model_params.tire)")
+            raise ParameterError(
+                "softening.variant rolling needs the tyre parameters (R0, q_Ra1, "
+                "q_Ra2 for the contact length, eq. 5.1): construct the effect with "
+                "Softening(params, tire=model_params.tire)"
+            )
         self.p, self.tire = params, tire
 
     def stepper(self) -> RollingSofteningStepper:
         return RollingSofteningStepper(self.p, self.tire)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-              z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         st = self.stepper()
         step = st.step
         out_f, out_k, m, dk = [], [], [], []
@@ -423,5 +432,6 @@ class RollingSoftening(SofteningVariant):
             out_k.append(b)
             m.append(st.cycle_count)
             dk.append(st.stiffness_scale)
-        return EffectTrace(np.array(out_f), np.array(out_k),
-                           {"cycle_count": np.array(m), "stiffness_scale": np.array(dk)})
+        return EffectTrace(
+            np.array(out_f), np.array(out_k), {"cycle_count": np.array(m), "stiffness_scale": np.array(dk)}
+        )

@@ -59,6 +59,7 @@ Conditioning: the memory starts at the first sample in contact. A run or node th
 the air lands with a tiny m_0 and softens steady rolling for good: start on the flat at load,
 or call ``~/reset`` once there (the rigid-ring peer does).
 """
+
 from __future__ import annotations
 
 import math
@@ -74,10 +75,10 @@ from ..road import RoadProfile
 from .base import EffectTrace
 from .softening_base import SofteningParams, SofteningVariant
 
-GRID_STEP = 1e-3        # [m] arc spacing of the tread points (about; 2 pi R0 / N exactly)
-STRAIN_SCALE = 1e-3     # [m] strain unit of the damage law (C per mm of excess strain)
-STRAIN_FLOOR = 1e-6     # [m] smallest conditioning level
-CACHE_SIZE = 64         # runs whose parameter-free arrays are kept (a fit's runs and folds) ...
+GRID_STEP = 1e-3  # [m] arc spacing of the tread points (about; 2 pi R0 / N exactly)
+STRAIN_SCALE = 1e-3  # [m] strain unit of the damage law (C per mm of excess strain)
+STRAIN_FLOOR = 1e-6  # [m] smallest conditioning level
+CACHE_SIZE = 64  # runs whose parameter-free arrays are kept (a fit's runs and folds) ...
 CACHE_BYTES = 512 << 20  # ... and at most this many bytes of them (the oldest go first)
 
 
@@ -156,9 +157,9 @@ class StrainStepper:
 
     def reset(self) -> None:
         self.ref: float | None = None
-        self.mem = np.zeros(self.geo.n)        # per point (rolling)
-        self.tmem = np.zeros(self.geo.n)       # time of each point's last read (recovery)
-        self.mmax = 0.0                        # shared memory (global)
+        self.mem = np.zeros(self.geo.n)  # per point (rolling)
+        self.tmem = np.zeros(self.geo.n)  # time of each point's last read (recovery)
+        self.mmax = 0.0  # shared memory (global)
         self.t: float | None = None
         self.g = 1.0
 
@@ -170,8 +171,7 @@ class StrainStepper:
     def state(self) -> dict[str, float]:
         return {"cycle_count": 1.0, "stiffness_scale": self.dkz * self.g}
 
-    def step(self, rho: float, x: float, t: float, fz: float, kz: float,
-             z: float = math.nan) -> tuple[float, float]:
+    def step(self, rho: float, x: float, t: float, fz: float, kz: float, z: float = math.nan) -> tuple[float, float]:
         if z != z:
             raise ValueError(f"softening.variant {self.p.variant}: step needs the axle height z")
         j, u = self.geo.points(x, z)
@@ -226,8 +226,8 @@ class _RunTable:
         return self.contact.nbytes + sum(a.nbytes for a in self.arrays)
 
 
-_RunKey = tuple[int, int, float, bool, int, int, int]    # road id, grid, R0, shared, samples, hashes of x, z
-_RunEntry = tuple[RoadProfile, _RunTable | None]        # the road kept alive (its id stays unique), the table
+_RunKey = tuple[int, int, float, bool, int, int, int]  # road id, grid, R0, shared, samples, hashes of x, z
+_RunEntry = tuple[RoadProfile, _RunTable | None]  # the road kept alive (its id stays unique), the table
 
 
 class _RunCache:
@@ -276,9 +276,9 @@ def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> _RunTabl
         s2 = (u * u).sum(axis=1)
         return _RunTable(ref, contact, (m, s1, s2))
     m = np.maximum(np.maximum.accumulate(u, axis=0), ref)
-    dam = np.flatnonzero((m[-1] > ref))                       # points ever above the conditioning
+    dam = np.flatnonzero((m[-1] > ref))  # points ever above the conditioning
     ud, md = u[:, dam], m[:, dam]
-    w = np.where(ud > 0.0, ud * (1.0 - ud / md), 0.0)         # u (1 - u/m) of the damaged points
+    w = np.where(ud > 0.0, ud * (1.0 - ud / md), 0.0)  # u (1 - u/m) of the damaged points
     return _RunTable(ref, contact, (md - ref, w, s1))
 
 
@@ -288,11 +288,14 @@ class StrainSoftening(SofteningVariant):
 
     uses_pose: ClassVar[bool] = True
 
-    def __init__(self, params: SofteningParams, *, tire: TireParams | None = None,
-                 road: RoadProfile | None = None) -> None:
+    def __init__(
+        self, params: SofteningParams, *, tire: TireParams | None = None, road: RoadProfile | None = None
+    ) -> None:
         if tire is None or road is None:
-            raise ParameterError(f"softening.variant {params.variant} needs the tyre (R0) and the road "
-                                 "profile: construct the effect with Softening(params, tire=..., road=...)")
+            raise ParameterError(
+                f"softening.variant {params.variant} needs the tyre (R0) and the road "
+                "profile: construct the effect with Softening(params, tire=..., road=...)"
+            )
         self.p, self.tire, self.road = params, tire, road
         self.shared = params.variant == "strain_global"
         self.geo = _Geometry(tire, road)
@@ -300,8 +303,9 @@ class StrainSoftening(SofteningVariant):
     def stepper(self) -> StrainStepper:
         return StrainStepper(self.p, self.tire, self.road)
 
-    def apply(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-              z: np.ndarray | None = None) -> EffectTrace:
+    def apply(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray | None = None
+    ) -> EffectTrace:
         if z is None:
             raise ValueError(f"softening.variant {self.p.variant}: apply needs the axle heights z")
         n = rho.size
@@ -312,10 +316,10 @@ class StrainSoftening(SofteningVariant):
             hit = _CACHE.get(key)
             if hit is None or hit[0] is not self.road:
                 pre = _pre(geo, np.asarray(x, dtype=float), np.asarray(z, dtype=float), self.shared)
-                _CACHE.put(key, (self.road, pre))       # the road kept alive: its id stays unique
+                _CACHE.put(key, (self.road, pre))  # the road kept alive: its id stays unique
             else:
                 pre = hit[1]
-            if pre is not None:                         # None: the run wraps a revolution
+            if pre is not None:  # None: the run wraps a revolution
                 return self._from_pre(pre, fz, kz)
         return self._stepwise(rho, x, t, fz, kz, z)
 
@@ -340,13 +344,15 @@ class StrainSoftening(SofteningVariant):
                 g = np.where(contact, 1.0 - num / s1, 1.0)
         return EffectTrace(fz * g, kz * g, {"cycle_count": np.ones(n), "stiffness_scale": dkz * g})
 
-    def _stepwise(self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray,
-                  z: np.ndarray) -> EffectTrace:
+    def _stepwise(
+        self, rho: np.ndarray, x: np.ndarray, t: np.ndarray, fz: np.ndarray, kz: np.ndarray, z: np.ndarray
+    ) -> EffectTrace:
         st = self.stepper()
         n = rho.size
         f, k, sc = np.empty(n), np.empty(n), np.empty(n)
-        for i, (a, b, c, d, e, h) in enumerate(zip(rho.tolist(), x.tolist(), t.tolist(), fz.tolist(),
-                                                   kz.tolist(), np.asarray(z, dtype=float).tolist())):
+        for i, (a, b, c, d, e, h) in enumerate(
+            zip(rho.tolist(), x.tolist(), t.tolist(), fz.tolist(), kz.tolist(), np.asarray(z, dtype=float).tolist())
+        ):
             f[i], k[i] = st.step(a, b, c, d, e, h)
             sc[i] = st.dkz * st.g
         return EffectTrace(f, k, {"cycle_count": np.ones(n), "stiffness_scale": sc})

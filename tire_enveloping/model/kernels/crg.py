@@ -23,6 +23,7 @@ closed track's seam), the section is the heights sampled at the road's resolutio
 is a function of the line and the road alone. Nothing here allocates, and it runs without
 numba's reference counting (see crg_eval).
 """
+
 from __future__ import annotations
 
 import math
@@ -31,21 +32,71 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from .crg_eval import (EX_ZERO, F1, F2, F_CF, F_CL, F_CLOSE2, F_DU, F_DV_MIN, F_FAR2, F_OFF_U, F_OFF_V, F_RES,
-                       F_SF, F_SL, F_U_FIRST, F_U_LAST, F_V_FIRST, F_V_LAST, F_VI_FIRST, F_VI_INC, F_VI_LAST, I1,
-                       I_CLOSED, I_HAS_BANK, I_MODE_U, I_MODE_V, I_N, I_NV, I_SMOOTH_B, I_SMOOTH_E, I_VPOS, I_WRAP,
-                       NONE, VA_REF_Z, REFLECT, REPEAT, capi_start, capi_walk, crg_height,
-                       crg_uv2z, crg_xy2uv, uv2z_core, va_cells, va_vnodes)
+from .crg_eval import (
+    EX_ZERO,
+    F1,
+    F2,
+    F_CF,
+    F_CL,
+    F_CLOSE2,
+    F_DU,
+    F_DV_MIN,
+    F_FAR2,
+    F_OFF_U,
+    F_OFF_V,
+    F_RES,
+    F_SF,
+    F_SL,
+    F_U_FIRST,
+    F_U_LAST,
+    F_V_FIRST,
+    F_V_LAST,
+    F_VI_FIRST,
+    F_VI_INC,
+    F_VI_LAST,
+    I1,
+    I_CLOSED,
+    I_HAS_BANK,
+    I_MODE_U,
+    I_MODE_V,
+    I_N,
+    I_NV,
+    I_SMOOTH_B,
+    I_SMOOTH_E,
+    I_VPOS,
+    I_WRAP,
+    NONE,
+    VA_REF_Z,
+    REFLECT,
+    REPEAT,
+    capi_start,
+    capi_walk,
+    crg_height,
+    nrt_free,
+    crg_uv2z,
+    crg_xy2uv,
+    uv2z_core,
+    va_cells,
+    va_vnodes,
+)
 
-__all__ = ['TWIN', 'NODUP', 'crg_height', 'crg_heights', 'crg_section', 'crg_section_size', 'crg_on_road',
-           'crg_uv_heights']
+__all__ = [
+    'TWIN',
+    'NODUP',
+    'crg_height',
+    'crg_heights',
+    'crg_section',
+    'crg_section_size',
+    'crg_on_road',
+    'crg_uv_heights',
+]
 
-TWIN = 1e-7          # [m] half width of the step put at a height jump
-NODUP = 1e-9         # [m] breakpoints closer than this to their predecessor are one
+TWIN = 1e-7  # [m] half width of the step put at a height jump
+NODUP = 1e-9  # [m] breakpoints closer than this to their predecessor are one
 
 
 # ================================================================================ geometry
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _locate(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[bool, int]:
     """(found, extended cell index) of (x, y): a fresh C API contact point's interval (its start
     node, then the walk over the node lines, ``crgEvalxy2uvPtr`` without the closed track's
@@ -54,7 +105,7 @@ def _locate(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[bool, i
         return False, 0
     n = ip[I_N]
     t = 2 * n
-    c = max(capi_start(fp, ip, va, vb, x, y), 1) - 1       # the C API's indexMin - 1
+    c = max(capi_start(fp, ip, va, vb, x, y), 1) - 1  # the C API's indexMin - 1
     while c < n - 2 and (x - va[c + 1]) * va[t + c + 1] + (y - va[n + c + 1]) * va[t + n + c + 1] > 0.0:
         c += 1
     while c > 0 and (x - va[c]) * va[t + c] + (y - va[n + c]) * va[t + n + c] < 0.0:
@@ -72,7 +123,7 @@ def _locate(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[bool, i
     return True, c
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _node_geo(fp: F1, va: F1, n: int, k: int) -> tuple[float, float, float, float, float]:
     """P_k, T_k and P_k . T_k of one extended node index."""
     if 0 <= k <= n - 1:
@@ -89,7 +140,7 @@ def _node_geo(fp: F1, va: F1, n: int, k: int) -> tuple[float, float, float, floa
     return px, py, fp[F_CL], fp[F_SL], px * fp[F_CL] + py * fp[F_SL]
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _cell_geo(fp: F1, va: F1, n: int, c: int) -> tuple[float, float, float]:
     """The chord's unit vector e and e x P_c of one extended cell (v = e x P - e x P_c)."""
     if 0 <= c <= n - 2:
@@ -104,7 +155,7 @@ def _cell_geo(fp: F1, va: F1, n: int, c: int) -> tuple[float, float, float]:
     return ex, ey, ex * va[2 * n - 1] - ey * va[n - 1]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _uv(fp: F1, va: F1, n: int, c: int, X: float, Y: float, scalar: bool) -> tuple[float, float]:
     """(u, v) of a point in extended cell c by the C API's formulas for that interval (beyond
     the ends: the straight continuation). ``scalar``: the reference's one-point form, which
@@ -136,51 +187,51 @@ def _uv(fp: F1, va: F1, n: int, c: int, X: float, Y: float, scalar: bool) -> tup
 
 
 # ================================================================================ jumps, long sections
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _pyrem(a: float, b: float) -> float:
     """np.remainder for floats (the sign of the divisor)."""
     r = np.fmod(a, b)
     if r != 0.0 and ((b < 0.0) != (r < 0.0)):
         r += b
-    return r
+    return float(r)
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _v_jump(fp: F1, ip: I1, vj: float) -> bool:
     """Whether the long section at v = vj carries a height jump (the seams of a repeated v,
     the C API's core v range under none / ex_zero / a border offset)."""
     mode = ip[I_MODE_V]
     if mode == REPEAT:
         W = fp[F_V_LAST] - fp[F_V_FIRST]
-        return abs(_pyrem(vj - fp[F_V_FIRST] + 0.5 * W, W) - 0.5 * W) < 1e-9
+        return bool(abs(_pyrem(vj - fp[F_V_FIRST] + 0.5 * W, W) - 0.5 * W) < 1e-9)
     if mode == NONE or mode == EX_ZERO or fp[F_OFF_V] != 0.0:
-        return abs(vj - fp[F_VI_FIRST]) < 1e-9 or abs(vj - fp[F_VI_LAST]) < 1e-9
+        return bool(abs(vj - fp[F_VI_FIRST]) < 1e-9 or abs(vj - fp[F_VI_LAST]) < 1e-9)
     return False
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _u_jump(fp: F1, ip: I1, k: int) -> bool:
     """Whether node line k (extended index) carries a height jump."""
     mode = ip[I_MODE_U]
     n = ip[I_N]
     if mode == REPEAT:
-        return k % (n - 1) == 0
+        return bool(k % (n - 1) == 0)
     if mode == NONE or mode == EX_ZERO or fp[F_OFF_U] != 0.0:
         return k == 0 or k == n - 1
     return False
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _images(fp: F1, ip: I1) -> int:
     """Long sections per period of their images (v repeats or reflects a non-empty core
     range), 0 when they have none."""
     mode = ip[I_MODE_V]
     if (mode == REPEAT or mode == REFLECT) and fp[F_VI_LAST] > fp[F_VI_FIRST]:
-        return ip[I_NV] if mode == REPEAT else 2 * ip[I_NV] - 1
+        return int(ip[I_NV] if mode == REPEAT else 2 * ip[I_NV] - 1)
     return 0
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _vline(fp: F1, ip: I1, va: F1, nb: int, j: int) -> float:
     """v of long-section line j, in increasing order: the long sections (j in 0..nv-1) and,
     where v repeats or reflects (nb > 0), their images base[b] + m period, j = m nb + b."""
@@ -192,17 +243,17 @@ def _vline(fp: F1, ip: I1, va: F1, nb: int, j: int) -> float:
             return -np.inf
         if j >= nv:
             return np.inf
-        return va[V + j]
+        return float(va[V + j])
     m = j // nb
     b = j - m * nb
     W = fp[F_V_LAST] - fp[F_V_FIRST]
     if ip[I_MODE_V] == REPEAT:
-        return va[V + b] + W * m
+        return float(va[V + b] + W * m)
     base = va[V + b] if b < nv else 2.0 * fp[F_V_LAST] - va[V + 2 * nv - 2 - b]
-    return base + 2.0 * W * m
+    return float(base + 2.0 * W * m)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _vline_above(fp: F1, ip: I1, va: F1, nb: int, lo: float) -> int:
     """The first j whose line lies above lo."""
     if nb == 0:
@@ -223,7 +274,7 @@ def _vline_above(fp: F1, ip: I1, va: F1, nb: int, lo: float) -> int:
 
 
 # ================================================================================ the walk
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _insert(s: float, z: float, s_out: F1, z_out: F1, m: int) -> int:
     """(s, z) into s_out/z_out[:m] in s order (after any equal s) when there is room; the new
     count (counted even without room)."""
@@ -238,9 +289,10 @@ def _insert(s: float, z: float, s_out: F1, z_out: F1, m: int) -> int:
     return m + 1
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _put(fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: float, s_hi: float,
-         s_out: F1, z_out: F1, m: int) -> int:
+@nrt_free(error_model="numpy")
+def _put(
+    fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1, m: int
+) -> int:
     """Point (s, height at (u, v)) into the section when s lies in [s_lo, s_hi]."""
     if not (s >= s_lo and s <= s_hi):
         return m
@@ -252,7 +304,7 @@ def _put(fp: F1, ip: I1, va: F1, z2: F2, s: float, u: float, v: float, s_lo: flo
     return _insert(s, z, s_out, z_out, m)
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _node_z(fp: F1, ip: I1, va: F1, z2: F2, k: int, v: float) -> float:
     """crgDataEvaluv2z on node line k (0 < k < n - 1: u = u_first + k du, frac_u = 0) at v
     inside the core of a numbered v axis: the C API's operations with frac_u = 0."""
@@ -271,12 +323,27 @@ def _node_z(fp: F1, ip: I1, va: F1, z2: F2, k: int, v: float) -> float:
     z += va[rz + k]
     if ip[I_HAS_BANK] != 0:
         z += va[rz + n + k] * v
-    return z
+    return float(z)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: float, s_lo: float, s_hi: float,
-          c0: int, emit: bool, scalar: bool, s_out: F1, z_out: F1) -> int:
+@nrt_free(error_model="numpy")
+def _walk(
+    fp: F1,
+    ip: I1,
+    va: F1,
+    z2: F2,
+    x0: float,
+    y0: float,
+    hx: float,
+    hy: float,
+    s_lo: float,
+    s_hi: float,
+    c0: int,
+    emit: bool,
+    scalar: bool,
+    s_out: F1,
+    z_out: F1,
+) -> int:
     """The points of the section from cell c0 on (see the module): their number before the
     merging of near points (they are in s_out/z_out when that fits), -1 where the node-line
     crossings are not one monotone run. Without ``emit``: only the long-section crossings
@@ -288,7 +355,7 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
     mode_u = ip[I_MODE_U]
     virtual_dropped = mode_u != REPEAT and mode_u != REFLECT
     # node lines 0 < k < n - 1 by the plain path (no jump there in any mode)
-    plain = (ip[I_VPOS] == 0 and ip[I_SMOOTH_B] == 0 and ip[I_SMOOTH_E] == 0 and ip[I_WRAP] == 0)
+    plain = ip[I_VPOS] == 0 and ip[I_SMOOTH_B] == 0 and ip[I_SMOOTH_E] == 0 and ip[I_WRAP] == 0
     vi_first = fp[F_VI_FIRST]
     vi_last = fp[F_VI_LAST]
     # which way the line leaves cell c0
@@ -304,15 +371,15 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
     if fwd or bwd:
         d = 1 if fwd and (not bwd or e0 <= e1) else -1
     step = d if d != 0 else 1
-    k = c0 + 1 if d > 0 else c0            # the node line ending the current cell
+    k = c0 + 1 if d > 0 else c0  # the node line ending the current cell
     c = c0
     m = 0
     if emit:
         u, v = _uv(fp, va, n, c0, x0 + s_lo * hx, y0 + s_lo * hy, True)
         m = _put(fp, ip, va, z2, s_lo, u, v, s_lo, s_hi, s_out, z_out, m)
     nb = _images(fp, ip)
-    j_lo = 0                               # the first long section above the cell's v range,
-    v_below = np.inf                       # its v and the one below it (v_below <= lo < v_above)
+    j_lo = 0  # the first long section above the cell's v range,
+    v_below = np.inf  # its v and the one below it (v_below <= lo < v_above)
     v_above = -np.inf
     s_a = s_lo
     limit = int(64 * (n + (s_hi - s_lo) / du)) + 8
@@ -396,7 +463,7 @@ def _walk(fp: F1, ip: I1, va: F1, z2: F2, x0: float, y0: float, hx: float, hy: f
     return m
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _merge_near(s_out: F1, z_out: F1, m: int) -> int:
     """Points within NODUP of their predecessor dropped (of the last two, s_hi's own kept)."""
     if m < 2:
@@ -418,9 +485,22 @@ def _merge_near(s_out: F1, z_out: F1, m: int) -> int:
     return w + 1
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _sampled(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: float, hy: float, s_lo: float,
-             s_hi: float, s_out: F1, z_out: F1) -> int:
+@nrt_free(error_model="numpy")
+def _sampled(
+    fp: F1,
+    ip: I1,
+    va: F1,
+    vb: F1,
+    z2: F2,
+    x0: float,
+    y0: float,
+    hx: float,
+    hy: float,
+    s_lo: float,
+    s_hi: float,
+    s_out: F1,
+    z_out: F1,
+) -> int:
     """np.linspace at the road's resolution, heights as one ``CrgSurface.height`` call gives
     them: one contact point along the line, its history carried. Its newest entry is always
     the previous point, the one history entry that can lie within its far radius (older ones
@@ -464,7 +544,7 @@ def _sampled(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: f
 
 
 # ================================================================================ the sampler
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def crg_section_size(fp: F1, ip: I1, s_lo: float, s_hi: float) -> int:
     """Room for the breakpoints of a section of length s_hi - s_lo [m] in the usual case (a
     crossing of every node line and long section, some steps, or the sampled fallback);
@@ -474,9 +554,22 @@ def crg_section_size(fp: F1, ip: I1, s_lo: float, s_hi: float) -> int:
     return max(crossings, int(math.ceil(length / fp[F_RES])) + 2)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def crg_section(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: float, hy: float,
-                s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
+@nrt_free(error_model="numpy")
+def crg_section(
+    fp: F1,
+    ip: I1,
+    va: F1,
+    vb: F1,
+    z2: F2,
+    x0: float,
+    y0: float,
+    hx: float,
+    hy: float,
+    s_lo: float,
+    s_hi: float,
+    s_out: F1,
+    z_out: F1,
+) -> int:
     """The road along (x0 + s hx, y0 + s hy), s in [s_lo, s_hi] [m], (hx, hy) a unit vector:
     breakpoints (strictly increasing, ends included) into s_out and their heights [m] into
     z_out; returns their number, or (the contents then undefined) the room they need when
@@ -488,7 +581,7 @@ def crg_section(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx
     if not ok:
         return _sampled(fp, ip, va, vb, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
     scalar = True
-    if ip[I_N] == 2:                  # the reference's u of long crossings: one by one up to 8
+    if ip[I_N] == 2:  # the reference's u of long crossings: one by one up to 8
         cnt = _walk(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, c0, False, True, s_out, z_out)
         scalar = cnt <= 8
     m = _walk(fp, ip, va, z2, x0, y0, hx, hy, s_lo, s_hi, c0, True, scalar, s_out, z_out)

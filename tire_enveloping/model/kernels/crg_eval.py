@@ -24,13 +24,25 @@ The per-point functions run without numba's reference counting (``_nrt=False``; 
 nothing): numba 0.68 increfs every array argument of a branching function on entry and decrefs
 it on exit, atomic operations that cost more than the evaluation itself.
 """
+
 from __future__ import annotations
 
 import math
+from typing import Any, Callable, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def nrt_free(**options: Any) -> Callable[[_F], _F]:
+    """``njit(cache=True, _nrt=False, **options)``, typed as keeping the function's signature
+    (numba's stubs know neither ``_nrt`` nor what the dispatcher returns)."""
+    options["_nrt"] = False
+    return cast(Callable[[_F], _F], njit(cache=True, **options))
+
 
 F1 = npt.NDArray[np.float64]
 F2 = npt.NDArray[np.float64]
@@ -40,41 +52,70 @@ I1 = npt.NDArray[np.int64]
 NONE, EX_ZERO, EX_KEEP, REPEAT, REFLECT = 0, 1, 2, 3, 4
 UNSET = -1
 
-MAX_BORDER_ERROR = 1.0e-8   # [m] crgEvalz.c dMaxBorderError
-VTAB = 200                  # dCrgVTableStdSize: the v index table (positioned long sections)
+MAX_BORDER_ERROR = 1.0e-8  # [m] crgEvalz.c dMaxBorderError
+VTAB = 200  # dCrgVTableStdSize: the v index table (positioned long sections)
 
 # --- fp: floats -------------------------------------------------------------------------------
-(F_U_FIRST, F_U_LAST, F_DU,                 # channelU.info first, last, inc
- F_VI_FIRST, F_VI_LAST, F_VI_INC,           # channelV.info first, last, inc (the C API's v range)
- F_OFF_U, F_OFF_V,                          # border offsets (0 when unset)
- F_SMOOTH_B, F_SMOOTH_E,                    # smoothing zones (valid per I_SMOOTH_*)
- F_RES,                                     # CrgSurface.resolution
- F_CF, F_SF, F_CL, F_SL,                    # cos/sin of the first and last heading
- F_BUCKET10,                                # bucket size of the grid of every tenth node
- F_V_FIRST, F_V_LAST,                       # first and last long section (CrgSurface.v_range)
- F_CLOSE2, F_FAR2,                          # the contact point's history radii, squared
- F_DV_MIN,                                  # smallest long-section spacing
- F_UC_MIN, F_UC_MAX,                        # a closed track's u range (util.uCloseMin/Max)
- F_TAB_MIN, F_TAB_RANGE) = range(25)        # the v index table's minVal and range
+(
+    F_U_FIRST,
+    F_U_LAST,
+    F_DU,  # channelU.info first, last, inc
+    F_VI_FIRST,
+    F_VI_LAST,
+    F_VI_INC,  # channelV.info first, last, inc (the C API's v range)
+    F_OFF_U,
+    F_OFF_V,  # border offsets (0 when unset)
+    F_SMOOTH_B,
+    F_SMOOTH_E,  # smoothing zones (valid per I_SMOOTH_*)
+    F_RES,  # CrgSurface.resolution
+    F_CF,
+    F_SF,
+    F_CL,
+    F_SL,  # cos/sin of the first and last heading
+    F_BUCKET10,  # bucket size of the grid of every tenth node
+    F_V_FIRST,
+    F_V_LAST,  # first and last long section (CrgSurface.v_range)
+    F_CLOSE2,
+    F_FAR2,  # the contact point's history radii, squared
+    F_DV_MIN,  # smallest long-section spacing
+    F_UC_MIN,
+    F_UC_MAX,  # a closed track's u range (util.uCloseMin/Max)
+    F_TAB_MIN,
+    F_TAB_RANGE,
+) = range(25)  # the v index table's minVal and range
 N_FP = 25
 
 # --- ip: ints: a header, the v index table, then the bucket grid's int arrays -----------------
-(I_N, I_NV,                                 # nodes of the reference line, long sections
- I_MODE_U, I_MODE_V,                        # border modes (UNSET when the option is not set)
- I_SMOOTH_B, I_SMOOTH_E,                    # smoothing zone options set (0/1)
- I_VPOS,                                    # 1: long sections by position (bisection in v)
- I_HAS_BANK,                                # the road has banking (util.hasBank)
- I_CLOSED,                                  # the reference line is closed (util.uIsClosed)
- I_WRAP,                                    # ... and u wraps (option ref_line_continue: close track)
- I_VTAB) = range(11)                        # the v index table is valid
-(G_DENSE, G_KX0, G_KY0, G_NX, G_NY,         # a dense cell table over nx x ny buckets from (kx0, ky0)
- G_NB, G_KEYS,                              # ... or nb sorted keys (x at ip[keys:], y at ip[keys + nb:])
- G_STARTS, G_MEMBERS,                       # bucket b holds members starts[b] .. starts[b + 1]
- G_MXY, G_COUNT) = range(11)                # member coordinates in vb (x, then y), their number
+(
+    I_N,
+    I_NV,  # nodes of the reference line, long sections
+    I_MODE_U,
+    I_MODE_V,  # border modes (UNSET when the option is not set)
+    I_SMOOTH_B,
+    I_SMOOTH_E,  # smoothing zone options set (0/1)
+    I_VPOS,  # 1: long sections by position (bisection in v)
+    I_HAS_BANK,  # the road has banking (util.hasBank)
+    I_CLOSED,  # the reference line is closed (util.uIsClosed)
+    I_WRAP,  # ... and u wraps (option ref_line_continue: close track)
+    I_VTAB,
+) = range(11)  # the v index table is valid
+(
+    G_DENSE,
+    G_KX0,
+    G_KY0,
+    G_NX,
+    G_NY,  # a dense cell table over nx x ny buckets from (kx0, ky0)
+    G_NB,
+    G_KEYS,  # ... or nb sorted keys (x at ip[keys:], y at ip[keys + nb:])
+    G_STARTS,
+    G_MEMBERS,  # bucket b holds members starts[b] .. starts[b + 1]
+    G_MXY,
+    G_COUNT,
+) = range(11)  # member coordinates in vb (x, then y), their number
 GRID_INTS = 11
-I_G1 = 11                                   # the grid of the nodes a fresh C API contact point scans
+I_G1 = 11  # the grid of the nodes a fresh C API contact point scans
 N_IP = I_G1 + GRID_INTS
-I_TAB = N_IP                                # ip[I_TAB:I_TAB + VTAB]: the v index table
+I_TAB = N_IP  # ip[I_TAB:I_TAB + VTAB]: the v index table
 
 # --- va: 1D floats, in this order: 7 node arrays (n), 12 cell arrays (n - 1), v nodes (nv) -------
 NODE_ARRAYS = ('px', 'py', 'tx', 'ty', 'pt', 'ref_z', 'bank')
@@ -84,23 +125,23 @@ CELL_ARRAYS = ('ex', 'ey', 'ce', 'cx', 'cy', 'clen', 'ax', 'ay', 'da', 'bx', 'by
 # A = P_{c+1} - P_{c-1}, A . C, B = P_{c+2} - P_c, B . C (ends clipped)
 # --- vb: 1D floats: the grid's member coordinates ---------------------------------------------
 # --- z2: the z grid (n, nv), channel means included (pycrg's CrgGrid.z) -------------------------
-VA_REF_Z = 5                                # va[5 n:6 n], va[6 n:7 n]: the reference z and bank
+VA_REF_Z = 5  # va[5 n:6 n], va[6 n:7 n]: the reference z and bank
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@nrt_free(inline="always")
 def va_cells(n: int) -> int:
     """Offset in va of the cell arrays."""
     return 7 * n
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@nrt_free(inline="always")
 def va_vnodes(n: int) -> int:
     """Offset in va of the long sections' v."""
     return 7 * n + 12 * (n - 1)
 
 
 # ================================================================================ uv -> z
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def uv2z_core(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> tuple[bool, float]:
     """(True, z) where :func:`crg_uv2z` takes its plainest path (inside the core area of a
     numbered v axis, no smoothing, no wrap: the same operations), else (False, 0)."""
@@ -110,9 +151,14 @@ def uv2z_core(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> tuple[bool,
     u_inc = fp[F_DU]
     v_first = fp[F_VI_FIRST]
     v_inc = fp[F_VI_INC]
-    if not (u_first <= u <= fp[F_U_LAST] and v_first <= v <= fp[F_VI_LAST] and ip[I_VPOS] == 0
-            and ip[I_SMOOTH_B] == 0 and ip[I_SMOOTH_E] == 0
-            and (ip[I_WRAP] == 0 or fp[F_UC_MIN] <= u <= fp[F_UC_MAX])):
+    if not (
+        u_first <= u <= fp[F_U_LAST]
+        and v_first <= v <= fp[F_VI_LAST]
+        and ip[I_VPOS] == 0
+        and ip[I_SMOOTH_B] == 0
+        and ip[I_SMOOTH_E] == 0
+        and (ip[I_WRAP] == 0 or fp[F_UC_MIN] <= u <= fp[F_UC_MAX])
+    ):
         return False, 0.0
     frac_u = (u - u_first) / u_inc
     if not frac_u < n - 1.0:
@@ -142,7 +188,7 @@ def uv2z_core(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> tuple[bool,
     return True, z
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _fold(frac: float, offset: float, size: float, inc: float, mode: int) -> float:
     """frac (of first + frac inc) folded into [0, size / inc] by repeat or reflect."""
     max_frac = size / inc
@@ -151,14 +197,14 @@ def _fold(frac: float, offset: float, size: float, inc: float, mode: int) -> flo
         if frac < 0.0:
             frac += max_frac
         return frac
-    rep = math.floor(abs(offset / size))           # C: (int) of the quotient, then abs()
+    rep = math.floor(abs(offset / size))  # C: (int) of the quotient, then abs()
     frac = abs(frac) - rep * max_frac
     if np.fmod(rep, 2.0) != 0.0:
         frac = max_frac - frac
     return frac
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@nrt_free(inline="always", error_model="numpy")
 def _index(frac: float, size: int) -> tuple[int, float]:
     """The cell index and fraction of frac >= 0 on an axis of size nodes, the last cell closed
     ((size_t) of a NaN is past the end too, x86-64)."""
@@ -170,7 +216,7 @@ def _index(frac: float, size: int) -> tuple[int, float]:
     return i, frac - i
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _v_positioned(fp: F1, ip: I1, va: F1, v_pos: float) -> tuple[int, float]:
     """The cell and fraction of v_pos on a positioned v axis: the index table's first guess,
     then the C API's bisection."""
@@ -188,7 +234,7 @@ def _v_positioned(fp: F1, ip: I1, va: F1, v_pos: float) -> tuple[int, float]:
         ctr = ip[I_TAB + look]
         if va[vb0 + ctr] <= v_pos:
             ctr += 1
-        if ctr > VTAB - 1:                  # sic: the table's size, not the axis'
+        if ctr > VTAB - 1:  # sic: the table's size, not the axis'
             ctr = VTAB - 1
         if look > 0:
             lo = ip[I_TAB + look - 1]
@@ -214,7 +260,7 @@ def _v_positioned(fp: F1, ip: I1, va: F1, v_pos: float) -> tuple[int, float]:
     return lo, frac_v
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def crg_uv2z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
     """z [m] at road coordinates (u, v) [m]: ``crgDataEvaluv2z`` (NaN where it returns 0)."""
     n = ip[I_N]
@@ -230,7 +276,7 @@ def crg_uv2z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
         return z
     if u != u or v != v:
         return np.nan
-    if ip[I_WRAP] != 0:                      # crgEvalu2uvalid
+    if ip[I_WRAP] != 0:  # crgEvalu2uvalid
         uc0 = fp[F_UC_MIN]
         uc1 = fp[F_UC_MAX]
         if u < uc0 or u > uc1:
@@ -296,7 +342,7 @@ def crg_uv2z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
             elif border_v == EX_ZERO:
                 calc_value = False
             elif border_v == REPEAT or border_v == REFLECT:
-                if not v_last > v_first:     # an empty range (C: undefined behaviour)
+                if not v_last > v_first:  # an empty range (C: undefined behaviour)
                     return np.nan
                 frac_v = _fold(frac_v, v - v_first, v_last - v_first, v_inc, border_v)
                 in_core_v = True
@@ -403,7 +449,7 @@ def crg_uv2z(fp: F1, ip: I1, va: F1, z2: F2, u: float, v: float) -> float:
 
 
 # ================================================================================ the start node
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _bucket(ip: I1, G: int, kx: int, ky: int) -> tuple[int, int]:
     """The members (start, end) of bucket (kx, ky) of grid G (empty when it has none)."""
     st = ip[G + G_STARTS]
@@ -431,7 +477,7 @@ def _bucket(ip: I1, G: int, kx: int, ky: int) -> tuple[int, int]:
     return 0, 0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def _grid_nearest(ip: I1, vb: F1, G: int, B: float, x: float, y: float) -> tuple[int, float]:
     """(node, d2) nearest to (x, y) among the members of the 3 x 3 buckets around it, the
     lowest index on a tie (-1, inf when they hold none). Buckets that cannot hold a node as
@@ -445,7 +491,7 @@ def _grid_nearest(ip: I1, vb: F1, G: int, B: float, x: float, y: float) -> tuple
     best = -1
     bd = np.inf
     for t in range(9):
-        o = 4 if t == 0 else (t - 1 if t <= 4 else t)    # the centre bucket first
+        o = 4 if t == 0 else (t - 1 if t <= 4 else t)  # the centre bucket first
         kx = ix + o // 3 - 1
         ky = iy + o % 3 - 1
         gx = max(kx * B - x, 0.0, x - (kx + 1) * B)
@@ -463,7 +509,7 @@ def _grid_nearest(ip: I1, vb: F1, G: int, B: float, x: float, y: float) -> tuple
     return best, bd
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def capi_start(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> int:
     """The node a fresh C API contact point starts its walk from: the nearest of the nodes
     0, 10, 20, ... (and the last), the lowest index on a tie; from the grid of those nodes
@@ -477,7 +523,7 @@ def capi_start(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> int:
     index_min = 0
     dist2_min = 0.0
     i = 0
-    while i < n:            # crgEvalxy2uvPtr's scan (size_t: fewer than 10 nodes -> node 0 only)
+    while i < n:  # crgEvalxy2uvPtr's scan (size_t: fewer than 10 nodes -> node 0 only)
         ddx = x - va[i]
         ddy = y - va[n + i]
         d2 = ddx * ddx + ddy * ddy
@@ -496,7 +542,7 @@ def capi_start(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> int:
 
 
 # ================================================================================ xy -> uv
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def capi_walk(fp: F1, ip: I1, va: F1, index_min: int, x: float, y: float) -> tuple[float, float, int]:
     """(u, v, indexP1) from the start node on: the rest of ``crgEvalxy2uvPtr``."""
     n = ip[I_N]
@@ -506,8 +552,9 @@ def capi_walk(fp: F1, ip: I1, va: F1, index_min: int, x: float, y: float) -> tup
     t_dprod = 0.0
     while True:
         ip1 = index_min + 1 if index_min + 1 < n else n - 1
-        d = ((x - va[index_min]) * (va[ip1] - va[index_min - 1])
-             + (y - va[n + index_min]) * (va[n + ip1] - va[n + index_min - 1]))
+        d = (x - va[index_min]) * (va[ip1] - va[index_min - 1]) + (y - va[n + index_min]) * (
+            va[n + ip1] - va[n + index_min - 1]
+        )
         if not d > 0.0:
             break
         if index_min < n - 1:
@@ -538,7 +585,7 @@ def capi_walk(fp: F1, ip: I1, va: F1, index_min: int, x: float, y: float) -> tup
             index_min -= 1
         elif closed:
             if t_dprod != 0.0:
-                break                     # the last reference point already checked
+                break  # the last reference point already checked
             li = n - 1
             t_dprod = (x - va[li]) * (va[li] - va[li - 1]) + (y - va[n + li]) * (va[n + li] - va[n + li - 1])
             if t_dprod >= 0.0:
@@ -581,7 +628,7 @@ def capi_walk(fp: F1, ip: I1, va: F1, index_min: int, x: float, y: float) -> tup
     return u, v, ip1
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def crg_xy2uv(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[float, float]:
     """(u, v) [m] of (x, y) [m]: ``crgEvalxy2uvPtr`` on a fresh contact point (NaN for a
     non-finite point)."""
@@ -591,7 +638,7 @@ def crg_xy2uv(fp: F1, ip: I1, va: F1, vb: F1, x: float, y: float) -> tuple[float
     return u, v
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@nrt_free(error_model="numpy")
 def crg_height(fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: float, y: float) -> float:
     """z [m] at inertial (x, y) [m]: ``crgEvalxy2z`` on a fresh contact point (NaN where the
     border mode gives none, or for a non-finite point)."""

@@ -20,6 +20,7 @@ midpoints on oblique lines, where a bilinear cell is quadratic). ``section_*`` k
 breakpoints; :meth:`tire_enveloping.model.surface.Surface.section` of those roads calls them, so
 the model and any check of it see the same section.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,9 +32,24 @@ from numba import njit
 from . import crg as _crg
 from .tandem2d import BISECT_MAX, LS_MIN, RESTART_QUANTUM, contact_half_length
 
-__all__ = ["KIND_GRID", "KIND_PROFILE", "STATUS_NO_HEIGHT", "STATUS_OK", "cam_height", "contact_half_length",
-           "contour", "contour_slope_table", "contour_table", "row_lines", "section_grid", "section_profile",
-           "surface_height", "surface_section", "tick", "tick_on_sections"]
+__all__ = [
+    "KIND_GRID",
+    "KIND_PROFILE",
+    "STATUS_NO_HEIGHT",
+    "STATUS_OK",
+    "cam_height",
+    "contact_half_length",
+    "contour",
+    "contour_slope_table",
+    "contour_table",
+    "row_lines",
+    "section_grid",
+    "section_profile",
+    "surface_height",
+    "surface_section",
+    "tick",
+    "tick_on_sections",
+]
 
 F1 = npt.NDArray[np.float64]
 F2 = npt.NDArray[np.float64]
@@ -41,12 +57,12 @@ I1 = npt.NDArray[np.int64]
 
 KIND_PROFILE = 0
 KIND_GRID = 1
-KIND_CRG = 2              # an OpenCRG road (kernels/crg.py; io/crg.py packs it)
+KIND_CRG = 2  # an OpenCRG road (kernels/crg.py; io/crg.py packs it)
 
 STATUS_OK = 0
-STATUS_NO_HEIGHT = 1      # the road gives no height (NaN) somewhere under the tyre
+STATUS_NO_HEIGHT = 1  # the road gives no height (NaN) somewhere under the tyre
 
-DEDUP = 1e-9              # [m] breakpoints closer than this are merged
+DEDUP = 1e-9  # [m] breakpoints closer than this are merged
 
 
 # --- the cam contour (ch. 2.1) ---------------------------------------------------------------
@@ -56,7 +72,7 @@ def contour(a: float, b: float, c: float, s: float) -> float:
     u = abs(s) / a
     if u >= 1.0:
         return 0.0
-    return float(b * (1.0 - u ** c) ** (1.0 / c))
+    return float(b * (1.0 - u**c) ** (1.0 / c))
 
 
 @njit(cache=True, inline="always")
@@ -66,14 +82,14 @@ def contour_slope(a: float, b: float, c: float, s: float) -> float:
     if u > 1.0 - 1e-12:
         u = 1.0 - 1e-12
     sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-    return float(-(b / a) * sg * u ** (c - 1.0) * (1.0 - u ** c) ** (1.0 / c - 1.0))
+    return float(-(b / a) * sg * u ** (c - 1.0) * (1.0 - u**c) ** (1.0 / c - 1.0))
 
 
 @njit(cache=True, inline="always")
 def tangent_offset(a: float, b: float, c: float, m: float) -> float:
     """s* [m] where the contour has slope -m (CamShape.tangent_offset)."""
     r = (abs(m) * a / b) ** (1.0 / (c - 1.0))
-    v = (1.0 + r ** c) ** (-1.0 / c)
+    v = (1.0 + r**c) ** (-1.0 / c)
     q = r * v
     if q > 1.0:
         q = 1.0
@@ -99,8 +115,7 @@ def _dedup_sorted(s: F1, n: int) -> int:
 
 
 @njit(cache=True)
-def section_profile(vx: F1, vz: F1, x0: float, hx: float, s_lo: float, s_hi: float,
-                    s_out: F1, z_out: F1) -> int:
+def section_profile(vx: F1, vz: F1, x0: float, hx: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
     """A profile z(x) (uniform across y) along x = x0 + s hx: its vertices and both ends."""
     n = 0
     s_out[n] = s_lo
@@ -120,8 +135,7 @@ def section_profile(vx: F1, vz: F1, x0: float, hx: float, s_lo: float, s_hi: flo
 
 
 @njit(cache=True, inline="always")
-def grid_height(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z: F2,
-                x: float, y: float) -> float:
+def grid_height(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z: F2, x: float, y: float) -> float:
     """Bilinear height of a regular grid (GridSurface.height), edge heights beyond it."""
     u = (x - ox) / dx
     v = (y - oy) / dy
@@ -151,8 +165,9 @@ def grid_height(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z:
 
 
 @njit(cache=True)
-def _crossing_range(p0: float, d: float, origin: float, step: float, n: int, s_lo: float,
-                    s_hi: float) -> tuple[int, int, int]:
+def _crossing_range(
+    p0: float, d: float, origin: float, step: float, n: int, s_lo: float, s_hi: float
+) -> tuple[int, int, int]:
     """Grid lines k = first..last (stepping by ``inc``) crossed by p0 + s d for s in (s_lo, s_hi),
     in increasing s; an empty range (first > last for inc = 1) when the line runs parallel."""
     if abs(d) < 1e-15:
@@ -176,8 +191,23 @@ def grid_section_size(dx: float, dy: float, s_lo: float, s_hi: float) -> int:
 
 
 @njit(cache=True)
-def section_grid(ox: float, oy: float, dx: float, dy: float, nx: int, ny: int, z: F2, x0: float,
-                 y0: float, hx: float, hy: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
+def section_grid(
+    ox: float,
+    oy: float,
+    dx: float,
+    dy: float,
+    nx: int,
+    ny: int,
+    z: F2,
+    x0: float,
+    y0: float,
+    hx: float,
+    hy: float,
+    s_lo: float,
+    s_hi: float,
+    s_out: F1,
+    z_out: F1,
+) -> int:
     """A grid along (x0 + s hx, y0 + s hy): both ends and every crossing of a grid line, in
     order (two monotonic sequences merged), points closer than DEDUP merged. Between
     breakpoints the section is linear: exact where the grid varies along one axis only (a
@@ -230,26 +260,39 @@ def section_size(kind: int, fp: F1, ip: I1, va: F1, s_lo: float, s_hi: float) ->
 
 
 @njit(cache=True)
-def surface_section(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x0: float, y0: float, hx: float,
-                    hy: float, s_lo: float, s_hi: float, s_out: F1, z_out: F1) -> int:
+def surface_section(
+    kind: int,
+    fp: F1,
+    ip: I1,
+    va: F1,
+    vb: F1,
+    z2: F2,
+    x0: float,
+    y0: float,
+    hx: float,
+    hy: float,
+    s_lo: float,
+    s_hi: float,
+    s_out: F1,
+    z_out: F1,
+) -> int:
     if kind == KIND_PROFILE:
         return section_profile(va, vb, x0, hx, s_lo, s_hi, s_out, z_out)
     if kind == KIND_CRG:
         return _crg.crg_section(fp, ip, va, vb, z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
-    return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi,
-                        s_out, z_out)
+    return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
 
 
 # --- the cam on a section ---------------------------------------------------------------------
-CONTOUR_TABLE = 32768     # intervals of the contour table over u = |s|/a in [0, 1]
-TABLE_EXACT_FROM = 0.98   # beyond this u the contour is evaluated exactly (steep near the edge)
+CONTOUR_TABLE = 32768  # intervals of the contour table over u = |s|/a in [0, 1]
+TABLE_EXACT_FROM = 0.98  # beyond this u the contour is evaluated exactly (steep near the edge)
 
 
 def contour_table(a: float, b: float, c: float) -> F1:
     """z_e at u = |s|/a = k / CONTOUR_TABLE (the cam's depth profile, for :func:`cam_height`):
     linear interpolation in it is within 2.5e-8 m of the exact contour for c >= 1.1."""
     u = np.linspace(0.0, 1.0, CONTOUR_TABLE + 1)
-    return np.asarray(b * np.clip(1.0 - u ** c, 0.0, 1.0) ** (1.0 / c), dtype=np.float64)
+    return np.asarray(b * np.clip(1.0 - u**c, 0.0, 1.0) ** (1.0 / c), dtype=np.float64)
 
 
 @njit(cache=True, inline="always")
@@ -264,15 +307,15 @@ def _ze(tab: F1, a: float, b: float, c: float, s: float) -> float:
     return float(t0 + (f - k) * (tab[k + 1] - t0))
 
 
-FD_H = 1e-4              # [m] the curvature's central difference (the 2D basic curve's grid step)
-BLOCK = 8                 # segments per block of the scan's block maxima (bmax)
-SLOPE_MARGIN = 1e-3       # [-] the tabulated contour slope decides a segment's peak beyond this margin
+FD_H = 1e-4  # [m] the curvature's central difference (the 2D basic curve's grid step)
+BLOCK = 8  # segments per block of the scan's block maxima (bmax)
+SLOPE_MARGIN = 1e-3  # [-] the tabulated contour slope decides a segment's peak beyond this margin
 
 
 def contour_slope_table(a: float, b: float, c: float) -> F1:
     """z_e'(s) at s = u a, u = k / CONTOUR_TABLE (for s >= 0; odd in s), steep end clipped."""
     u = np.minimum(np.linspace(0.0, 1.0, CONTOUR_TABLE + 1), 1.0 - 1e-12)
-    return np.asarray(-(b / a) * u ** (c - 1.0) * (1.0 - u ** c) ** (1.0 / c - 1.0), dtype=np.float64)
+    return np.asarray(-(b / a) * u ** (c - 1.0) * (1.0 - u**c) ** (1.0 / c - 1.0), dtype=np.float64)
 
 
 @njit(cache=True, inline="always")
@@ -298,8 +341,23 @@ def _ze_upper(tab: F1, a: float, d: float) -> float:
 
 
 @njit(cache=True)
-def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1, smax: F1, bmax: F1,
-               tab: F1, dtab: F1, a: float, b: float, c: float, x: float) -> tuple[float, float, float]:
+def cam_height(
+    sb: F1,
+    zb: F1,
+    n: int,
+    slope: F1,
+    sstar: F1,
+    lift: F1,
+    pmax: F1,
+    smax: F1,
+    bmax: F1,
+    tab: F1,
+    dtab: F1,
+    a: float,
+    b: float,
+    c: float,
+    x: float,
+) -> tuple[float, float, float]:
     """(Z(X), dZ/dX, d2Z/dX2) of one cam centred at X = x on the section (sb, zb)[:n] (module doc).
 
     ``sstar``/``lift`` cache the tangent offset and contour depth per segment (NaN = not yet
@@ -321,7 +379,7 @@ def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1,
                 hi = mid
         j = lo
     best = -np.inf
-    kind = 0          # 0: flat/tangent/edge with slope dslope; 1: vertex at offset s_win
+    kind = 0  # 0: flat/tangent/edge with slope dslope; 1: vertex at offset s_win
     dslope = 0.0
     s_win = 0.0
     # flat run-outs at the end heights beyond the section
@@ -386,7 +444,7 @@ def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1,
             elif d_hi >= SLOPE_MARGIN:
                 ss = hi_s
             else:
-                if sstar[k] != sstar[k]:      # NaN: not computed yet this tick
+                if sstar[k] != sstar[k]:  # NaN: not computed yet this tick
                     sstar[k] = tangent_offset(a, b, c, m)
                     lift[k] = contour(a, b, c, sstar[k])
                 ss = sstar[k]
@@ -405,24 +463,54 @@ def cam_height(sb: F1, zb: F1, n: int, slope: F1, sstar: F1, lift: F1, pmax: F1,
                 v = zb[k + 1] + _ze(tab, a, b, c, s1)
                 if v > best:
                     best, kind, s_win = v, 1, s1
-            else:                             # a window edge inside the segment (z_e = 0 there)
+            else:  # a window edge inside the segment (z_e = 0 there)
                 v = zb[k] + m * (x + ss - sb[k])
                 if v > best:
                     best, kind, dslope = v, 0, m
             k += step
-    if kind == 1:       # a vertex at offset s_win: d2Z/dX2 = z_e''(s_win), over +-FD_H (the 2D grid step)
-        return (best, -contour_slope(a, b, c, s_win),
-                (contour_slope(a, b, c, s_win + FD_H) - contour_slope(a, b, c, s_win - FD_H)) / (2.0 * FD_H))
+    if kind == 1:  # a vertex at offset s_win: d2Z/dX2 = z_e''(s_win), over +-FD_H (the 2D grid step)
+        return (
+            best,
+            -contour_slope(a, b, c, s_win),
+            (contour_slope(a, b, c, s_win + FD_H) - contour_slope(a, b, c, s_win - FD_H)) / (2.0 * FD_H),
+        )
     return best, dslope, 0.0
 
 
 # --- the n-row tandem loop -------------------------------------------------------------------------
 @njit(cache=True)
-def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F2, smax: F2, bmax: F2, tab: F1,
-               dtab: F1, lat: F1, lat_mean: float, lat_ss: float, a_e: float, b_e: float, c_e: float, p2: float,
-               r0: float, pen: bool, cg: float, sg: float, z: float, a: float, zf_out: F1, zr_out: F1,
-               df_out: F1, dr_out: F1, cf_out: F1, cr_out: F1) -> tuple[float, float, float, float, float, float,
-                                                                        float, float]:
+def _rows_eval(
+    sb: F2,
+    zb: F2,
+    npts: I1,
+    slope: F2,
+    sstar: F2,
+    lift: F2,
+    pmax: F2,
+    smax: F2,
+    bmax: F2,
+    tab: F1,
+    dtab: F1,
+    lat: F1,
+    lat_mean: float,
+    lat_ss: float,
+    a_e: float,
+    b_e: float,
+    c_e: float,
+    p2: float,
+    r0: float,
+    pen: bool,
+    cg: float,
+    sg: float,
+    z: float,
+    a: float,
+    zf_out: F1,
+    zr_out: F1,
+    df_out: F1,
+    dr_out: F1,
+    cf_out: F1,
+    cr_out: F1,
+) -> tuple[float, float, float, float, float, float, float, float]:
     """One evaluation of the plane for a half contact length a [m]: (rho, l_s, mean Z_f, mean
     Z_r, w, tan(beta), tan(phi), d rho / d a); the rows' cam heights and slopes dZ/dX in
     zf_out/zr_out and df_out/dr_out (the winning terms' slopes: d rho / d a for Newton's step)."""
@@ -439,10 +527,40 @@ def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F
     dsw = 0.0
     dst = 0.0
     for i in range(n):
-        zf, df, cf = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
-                                bmax[i], tab, dtab, a_e, b_e, c_e, 0.5 * ls)
-        zr, dr, cr = cam_height(sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i],
-                                bmax[i], tab, dtab, a_e, b_e, c_e, -0.5 * ls)
+        zf, df, cf = cam_height(
+            sb[i],
+            zb[i],
+            npts[i],
+            slope[i],
+            sstar[i],
+            lift[i],
+            pmax[i],
+            smax[i],
+            bmax[i],
+            tab,
+            dtab,
+            a_e,
+            b_e,
+            c_e,
+            0.5 * ls,
+        )
+        zr, dr, cr = cam_height(
+            sb[i],
+            zb[i],
+            npts[i],
+            slope[i],
+            sstar[i],
+            lift[i],
+            pmax[i],
+            smax[i],
+            bmax[i],
+            tab,
+            dtab,
+            a_e,
+            b_e,
+            c_e,
+            -0.5 * ls,
+        )
         cf_out[i] = cf
         cr_out[i] = cr
         zf_out[i] = zf
@@ -472,7 +590,7 @@ def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F
             dnum += (lat[i] - lat_mean) * (dwi - dw)
         tphi = num / lat_ss
         dtphi = dnum / lat_ss
-    gap = z - w + lat_mean * tphi          # (C - P0) . (-tan(beta) h - tan(phi) l + e_z)
+    gap = z - w + lat_mean * tphi  # (C - P0) . (-tan(beta) h - tan(phi) l + e_z)
     dgap = -dw + lat_mean * dtphi
     if pen:
         nn = math.sqrt(1.0 + tb * tb + tphi * tphi)
@@ -487,8 +605,21 @@ def _rows_eval(sb: F2, zb: F2, npts: I1, slope: F2, sstar: F2, lift: F2, pmax: F
 
 
 @njit(cache=True)
-def row_lines(x: float, y: float, z: float, z_under: float, psi: float, gamma: float, r0: float, q1: float,
-              q2: float, a_e: float, p2: float, width: float, n: int) -> tuple[F1, F1, F1, float, float]:
+def row_lines(
+    x: float,
+    y: float,
+    z: float,
+    z_under: float,
+    psi: float,
+    gamma: float,
+    r0: float,
+    q1: float,
+    q2: float,
+    a_e: float,
+    p2: float,
+    width: float,
+    n: int,
+) -> tuple[F1, F1, F1, float, float]:
     """The rows' lines for a pose (docs/enveloping_3d.md "Rows"): (lateral positions lat_i,
     line origins x0_i, y0_i, the section reach [m] on either side, the flat-road deflection)."""
     ch = math.cos(psi)
@@ -518,13 +649,36 @@ _FAIL = (STATUS_NO_HEIGHT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @njit(cache=True)
-def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
-         x: float, y: float, z: float, psi: float, gamma: float,
-         r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
-         pen: bool, tol: float, max_it: int, a_cap: float, width: float, fd_h: float,
-         tab: F2, row_heights: F1, front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
-                                                             float, float, float, float, float, float,
-                                                             int, bool, float]:
+def tick(
+    kind: int,
+    fp: F1,
+    ip: I1,
+    va: F1,
+    vb: F1,
+    z2: F2,
+    x: float,
+    y: float,
+    z: float,
+    psi: float,
+    gamma: float,
+    r0: float,
+    q1: float,
+    q2: float,
+    a_e: float,
+    b_e: float,
+    c_e: float,
+    p2: float,
+    pen: bool,
+    tol: float,
+    max_it: int,
+    a_cap: float,
+    width: float,
+    fd_h: float,
+    tab: F2,
+    row_heights: F1,
+    front_z: F1,
+    rear_z: F1,
+) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, int, bool, float]:
     """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
     gamma [rad] on a surface (docs/enveloping_3d.md): its rows' sections sampled here, then
     :func:`tick_on_sections`. Fills ``row_heights`` (w_i, right to left), ``front_z``/``rear_z``
@@ -544,7 +698,7 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
     npts = np.empty(n, dtype=np.int64)
     for i in range(n):
         k = surface_section(kind, fp, ip, va, vb, z2, x0[i], y0[i], ch, sh, -reach, reach, sb[i], zb[i])
-        if k > m:                    # (OpenCRG) longer than section_size: it said how long; grow
+        if k > m:  # (OpenCRG) longer than section_size: it said how long; grow
             sb2 = np.empty((n, k))
             zb2 = np.empty((n, k))
             sb2[:i, :m] = sb[:i]
@@ -552,17 +706,61 @@ def tick(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2,
             sb, zb, m = sb2, zb2, k
             k = surface_section(kind, fp, ip, va, vb, z2, x0[i], y0[i], ch, sh, -reach, reach, sb[i], zb[i])
         npts[i] = k
-    return tick_on_sections(sb, zb, npts, lat, rho0, z, psi, gamma, r0, q1, q2, a_e, b_e, c_e, p2, pen, tol,
-                            max_it, a_cap, fd_h, tab, row_heights, front_z, rear_z)
+    return tick_on_sections(
+        sb,
+        zb,
+        npts,
+        lat,
+        rho0,
+        z,
+        psi,
+        gamma,
+        r0,
+        q1,
+        q2,
+        a_e,
+        b_e,
+        c_e,
+        p2,
+        pen,
+        tol,
+        max_it,
+        a_cap,
+        fd_h,
+        tab,
+        row_heights,
+        front_z,
+        rear_z,
+    )
 
 
 @njit(cache=True)
-def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, psi: float, gamma: float,
-                     r0: float, q1: float, q2: float, a_e: float, b_e: float, c_e: float, p2: float,
-                     pen: bool, tol: float, max_it: int, a_cap: float, fd_h: float, tab: F2, row_heights: F1,
-                     front_z: F1, rear_z: F1) -> tuple[int, float, float, float, float, float, float,
-                                                       float, float, float, float, float, float,
-                                                       int, bool, float]:
+def tick_on_sections(
+    sb: F2,
+    zb: F2,
+    npts: I1,
+    lat: F1,
+    rho0: float,
+    z: float,
+    psi: float,
+    gamma: float,
+    r0: float,
+    q1: float,
+    q2: float,
+    a_e: float,
+    b_e: float,
+    c_e: float,
+    p2: float,
+    pen: bool,
+    tol: float,
+    max_it: int,
+    a_cap: float,
+    fd_h: float,
+    tab: F2,
+    row_heights: F1,
+    front_z: F1,
+    rear_z: F1,
+) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, int, bool, float]:
     """The loop and the plane on given row sections (sb, zb)[i, :npts[i]] (:func:`tick`; a road
     without a compiled sampler hands its sections in from Python)."""
     n = lat.size
@@ -599,7 +797,7 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
         smax[i, k - 1] = zb[i, k - 1]
         for j in range(k - 2, -1, -1):
             smax[i, j] = max(smax[i, j + 1], zb[i, j])
-        for j in range(k):                  # block q holds segments qB..qB+B-1: vertices qB..qB+B
+        for j in range(k):  # block q holds segments qB..qB+B-1: vertices qB..qB+B
             q = j // BLOCK
             if zb[i, j] > bmax[i, q]:
                 bmax[i, q] = zb[i, j]
@@ -627,8 +825,38 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
         it = 0
         a_eval = a
         while it < max_it:
-            ev = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab, dtab, lat, lat_mean, lat_ss,
-                            a_e, b_e, c_e, p2, r0, pen, cg, sg, z, a, front_z, rear_z, df, dr, c2f, c2r)
+            ev = _rows_eval(
+                sb,
+                zb,
+                npts,
+                slope,
+                sstar,
+                lift,
+                pmax,
+                smax,
+                bmax,
+                ztab,
+                dtab,
+                lat,
+                lat_mean,
+                lat_ss,
+                a_e,
+                b_e,
+                c_e,
+                p2,
+                r0,
+                pen,
+                cg,
+                sg,
+                z,
+                a,
+                front_z,
+                rear_z,
+                df,
+                dr,
+                c2f,
+                c2r,
+            )
             a_eval = a
             rho_a = ev[0]
             g = contact_half_length(q1, q2, r0, rho_a) - a
@@ -658,21 +886,95 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
                 break
             start = math.floor(best_a / RESTART_QUANTUM + 0.5) * RESTART_QUANTUM
             ok = False
-    if not ok:                         # bisection on g(a) = a_c(rho(a)) - a
+    if not ok:  # bisection on g(a) = a_c(rho(a)) - a
         lo = 0.0
         hi = a0
-        g0 = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab,
-                                 dtab, lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, a0, front_z,
-                                 rear_z, df, dr, c2f, c2r)[0]) - a0
+        g0 = (
+            contact_half_length(
+                q1,
+                q2,
+                r0,
+                _rows_eval(
+                    sb,
+                    zb,
+                    npts,
+                    slope,
+                    sstar,
+                    lift,
+                    pmax,
+                    smax,
+                    bmax,
+                    ztab,
+                    dtab,
+                    lat,
+                    lat_mean,
+                    lat_ss,
+                    a_e,
+                    b_e,
+                    c_e,
+                    p2,
+                    r0,
+                    pen,
+                    cg,
+                    sg,
+                    z,
+                    a0,
+                    front_z,
+                    rear_z,
+                    df,
+                    dr,
+                    c2f,
+                    c2r,
+                )[0],
+            )
+            - a0
+        )
         it_total += 1
         done = False
         if g0 >= 0.0:
             lo = a0
             hi = a_cap
             it_total += 1
-            ghi = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab,
-                                      dtab, lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, hi,
-                                      front_z, rear_z, df, dr, c2f, c2r)[0]) - hi
+            ghi = (
+                contact_half_length(
+                    q1,
+                    q2,
+                    r0,
+                    _rows_eval(
+                        sb,
+                        zb,
+                        npts,
+                        slope,
+                        sstar,
+                        lift,
+                        pmax,
+                        smax,
+                        bmax,
+                        ztab,
+                        dtab,
+                        lat,
+                        lat_mean,
+                        lat_ss,
+                        a_e,
+                        b_e,
+                        c_e,
+                        p2,
+                        r0,
+                        pen,
+                        cg,
+                        sg,
+                        z,
+                        hi,
+                        front_z,
+                        rear_z,
+                        df,
+                        dr,
+                        c2f,
+                        c2r,
+                    )[0],
+                )
+                - hi
+            )
             if ghi >= 0.0:
                 best_a = hi
                 done = True
@@ -681,9 +983,46 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
             while hi - lo > tol and cnt < BISECT_MAX:
                 mid = 0.5 * (lo + hi)
                 cnt += 1
-                gm = contact_half_length(q1, q2, r0, _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax,
-                                         ztab, dtab, lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z,
-                                         mid, front_z, rear_z, df, dr, c2f, c2r)[0]) - mid
+                gm = (
+                    contact_half_length(
+                        q1,
+                        q2,
+                        r0,
+                        _rows_eval(
+                            sb,
+                            zb,
+                            npts,
+                            slope,
+                            sstar,
+                            lift,
+                            pmax,
+                            smax,
+                            bmax,
+                            ztab,
+                            dtab,
+                            lat,
+                            lat_mean,
+                            lat_ss,
+                            a_e,
+                            b_e,
+                            c_e,
+                            p2,
+                            r0,
+                            pen,
+                            cg,
+                            sg,
+                            z,
+                            mid,
+                            front_z,
+                            rear_z,
+                            df,
+                            dr,
+                            c2f,
+                            c2r,
+                        )[0],
+                    )
+                    - mid
+                )
                 if gm >= 0.0:
                     lo = mid
                 else:
@@ -691,9 +1030,38 @@ def tick_on_sections(sb: F2, zb: F2, npts: I1, lat: F1, rho0: float, z: float, p
             it_total += cnt
             best_a = lo
             ok = hi - lo <= tol
-    rho, ls, zf, zr, w, tb, tphi, _d = _rows_eval(sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, ztab, dtab, lat,
-                                                  lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z, best_a,
-                                                  front_z, rear_z, df, dr, c2f, c2r)
+    rho, ls, zf, zr, w, tb, tphi, _d = _rows_eval(
+        sb,
+        zb,
+        npts,
+        slope,
+        sstar,
+        lift,
+        pmax,
+        smax,
+        bmax,
+        ztab,
+        dtab,
+        lat,
+        lat_mean,
+        lat_ss,
+        a_e,
+        b_e,
+        c_e,
+        p2,
+        r0,
+        pen,
+        cg,
+        sg,
+        z,
+        best_a,
+        front_z,
+        rear_z,
+        df,
+        dr,
+        c2f,
+        c2r,
+    )
     # curvature along h: the rows' mean dZ/dX and d2Z/dX2 of the winning contacts at the two cams
     w1 = 0.0
     w2 = 0.0

@@ -6,6 +6,7 @@
 fallback as the Python reference, operation for operation (``test_golden_2d.py`` pins the
 result to the commit before this kernel existed).
 """
+
 from __future__ import annotations
 
 import math
@@ -14,9 +15,9 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-LS_MIN = 1e-4            # [m] floor of the tandem base (keeps the slope defined as contact vanishes)
-RESTART_QUANTUM = 1e-5   # [m] canonical restart of the loop's second phase
-BISECT_MAX = 200         # iteration cap of the bisection fallback
+LS_MIN = 1e-4  # [m] floor of the tandem base (keeps the slope defined as contact vanishes)
+RESTART_QUANTUM = 1e-5  # [m] canonical restart of the loop's second phase
+BISECT_MAX = 200  # iteration cap of the bisection fallback
 
 Tab = npt.NDArray[np.float64]
 
@@ -44,8 +45,19 @@ def contact_half_length(q1: float, q2: float, r0: float, rho: float) -> float:
 
 
 @njit(cache=True)
-def _eval(tz: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float, r0: float,
-          pen: bool, x: float, zc: float, a: float) -> tuple[float, float, float, float, float, float]:
+def _eval(
+    tz: Tab,
+    x0: float,
+    inv_h: float,
+    nm1: float,
+    p2: float,
+    b: float,
+    r0: float,
+    pen: bool,
+    x: float,
+    zc: float,
+    a: float,
+) -> tuple[float, float, float, float, float, float]:
     ls = p2 * a
     if ls < LS_MIN:
         ls = LS_MIN
@@ -62,9 +74,24 @@ def _eval(tz: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float, r0:
 
 
 @njit(cache=True)
-def _secant(tz: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float, r0: float, q1: float,
-            q2: float, pen: bool, tol: float, max_it: int, a_cap: float, x: float, zc: float,
-            a: float) -> tuple[float, int, bool, tuple[float, float, float, float, float, float]]:
+def _secant(
+    tz: Tab,
+    x0: float,
+    inv_h: float,
+    nm1: float,
+    p2: float,
+    b: float,
+    r0: float,
+    q1: float,
+    q2: float,
+    pen: bool,
+    tol: float,
+    max_it: int,
+    a_cap: float,
+    x: float,
+    zc: float,
+    a: float,
+) -> tuple[float, int, bool, tuple[float, float, float, float, float, float]]:
     ev = _eval(tz, x0, inv_h, nm1, p2, b, r0, pen, x, zc, a)
     g = contact_half_length(q1, q2, r0, ev[0]) - a
     it = 1
@@ -97,9 +124,23 @@ def _secant(tz: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float, r
 
 
 @njit(cache=True)
-def _bisect(tz: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float, r0: float, q1: float,
-            q2: float, pen: bool, tol: float, a_cap: float, x: float, zc: float,
-            a0: float) -> tuple[float, int, bool, tuple[float, float, float, float, float, float]]:
+def _bisect(
+    tz: Tab,
+    x0: float,
+    inv_h: float,
+    nm1: float,
+    p2: float,
+    b: float,
+    r0: float,
+    q1: float,
+    q2: float,
+    pen: bool,
+    tol: float,
+    a_cap: float,
+    x: float,
+    zc: float,
+    a0: float,
+) -> tuple[float, int, bool, tuple[float, float, float, float, float, float]]:
     g0 = contact_half_length(q1, q2, r0, _eval(tz, x0, inv_h, nm1, p2, b, r0, pen, x, zc, a0)[0]) - a0
     it = 1
     if g0 < 0.0:
@@ -122,9 +163,25 @@ def _bisect(tz: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float, r
 
 
 @njit(cache=True)
-def solve(tz: Tab, tdz: Tab, td2z: Tab, x0: float, inv_h: float, nm1: float, p2: float, b: float,
-          r0: float, q1: float, q2: float, pen: bool, tol: float, max_it: int, a_cap: float,
-          x: float, zc: float) -> tuple[float, float, float, float, float, float, float, float, float, int, bool]:
+def solve(
+    tz: Tab,
+    tdz: Tab,
+    td2z: Tab,
+    x0: float,
+    inv_h: float,
+    nm1: float,
+    p2: float,
+    b: float,
+    r0: float,
+    q1: float,
+    q2: float,
+    pen: bool,
+    tol: float,
+    max_it: int,
+    a_cap: float,
+    x: float,
+    zc: float,
+) -> tuple[float, float, float, float, float, float, float, float, float, int, bool]:
     """The fixed-point loop for the wheel centre at (x, zc) [m] (TandemSolver.solve):
     (a_c, rho, l_s, Z_f, Z_r, w, slope [rad], curvature [1/m], ..., iterations, converged);
     exactly ``(a, rho, ls, zf, zr, w, atan(t), kappa, t, it, ok)``."""
