@@ -21,9 +21,10 @@ LINT := "$(VENV)/bin/ruff check ." \
 lint: setup
 	@status=0; for cmd in $(LINT); do echo "lint: $$cmd"; $$cmd || status=1; done; exit $$status
 
+# The static checks first (`make lint`), then the suite.
 # A random ROS_DOMAIN_ID (unless one is set) keeps parallel runs on one machine apart.
 # pytest's exit code is make's: 5 ("no tests collected") fails the target too.
-test: setup
+test: setup lint
 	@export ROS_DOMAIN_ID="$${ROS_DOMAIN_ID:-$$(( RANDOM % 200 + 1 ))}"; \
 	echo "test: ROS_DOMAIN_ID=$$ROS_DOMAIN_ID"; \
 	$(PY) -m pytest test -q
