@@ -108,20 +108,20 @@ def main() -> int:
             base,
             'height() at 1 cm',
         )
-    from tire_enveloping.model.kernels import crg_section as kc
+    from tire_enveloping.model.kernels import crg as kc
 
-    _, fp, ip, va, _, z2 = road.kernel_spec()
+    _, fp, ip, va, vb, z2 = road.kernel_spec()
     for length in (2.0, 0.6):
         xr, yr, head = road.reference_line(np.array([733.0]))
         px, py = road.uv_to_xy(733.0, 0.8)
         hx, hy = math.cos(head[0]), math.sin(head[0])
-        m = int(kc.section_size(fp, 0.0, length))
+        m = int(kc.crg_section_size(fp, ip, 0.0, length))
         so, zo = np.empty(m), np.empty(m)
-        args = (fp, ip, va, z2, float(px), float(py), hx, hy, 0.0, length, so, zo)
-        npts = kc.section(*args)
+        args = (fp, ip, va, vb, z2, float(px), float(py), hx, hy, 0.0, length, so, zo)
+        npts = kc.crg_section(*args)
         row(
             f'kernel section {length:g} m at v +0.8 (preallocated): {npts} pts',
-            cpu(lambda: kc.section(*args), 10 * a.sections, a.repeat),
+            cpu(lambda: kc.crg_section(*args), 10 * a.sections, a.repeat),
         )
     return 0
 

@@ -34,18 +34,8 @@ from .names import (
     WRENCH_STAMPED,
 )
 from .reader import Bag, TopicInfo, open_bag
-from .runs import (
-    PAIRING_TOLERANCE_NS,
-    ProfileSample,
-    Run,
-    SurfaceSample,
-    pose_columns,
-    profile_message,
-    read_run,
-    surface_message,
-    seconds_to_ns,
-    write_run,
-)
+from .run_write import pose_columns, profile_message, surface_message, write_run
+from .runs import PAIRING_TOLERANCE_NS, ProfileSample, Run, SurfaceSample, read_run, seconds_to_ns
 from .writer import BagWriter
 
 __all__ = [

@@ -9,6 +9,7 @@ those classes, so results do not depend on which path computed them.
 * :mod:`.tandem2d`: the per-tick a_c loop of the 2D tandem cam on a tabulated basic curve.
 * :mod:`.rows`: the exact cam heights over a piecewise-linear road section, the sections of
   profile and grid roads, and the n-row (3D) tandem loop.
-* :mod:`.crg`, :mod:`.crg_section`: OpenCRG roads (the ASAM C API's uv -> z and xy -> uv, and
-  sections at the road's own data lines); ``io.crg.CrgSurface.kernel_spec`` packs their arrays.
+* :mod:`.crg_eval`, :mod:`.crg`: OpenCRG roads (the ASAM C API's uv -> z and xy -> uv on a fresh
+  contact point; sections at the road's own data lines); ``io.crg.CrgSurface.kernel_spec``
+  (``io/_crg_kernel.py``) packs their arrays.
 """
