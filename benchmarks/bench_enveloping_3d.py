@@ -115,15 +115,24 @@ def belgian(ticks: int, speeds: list[float], check_every: int, n_width: int) -> 
                     cpu[i] = time.thread_time_ns() - c0
                     pl = tk.plane
                     finite += bool(np.isfinite([tk.fz, pl.height, pl.slope, pl.banking, pl.curvature]).all())
-                    if check_every and i % check_every == 0:
-                        secs = s3.row_sections(float(xs[i]), float(ys[i]), float(z[i]), float(hd[i]), 0.0)
-                        for r, (sv, zv) in enumerate(secs):
-                            for xc, got in ((0.5 * pl.tandem_base, s3._front[r]), (-0.5 * pl.tandem_base, s3._rear[r])):
-                                want = direct_cam_height(sv, zv, p.cam.a_e, p.cam.b_e, p.cam.c_e, xc)
-                                worst = max(worst, abs(got - want))
-                                checks += 1
             finally:
                 gc.enable()
+            # the direct checks in a second, untimed pass over the same poses (interleaved with
+            # the timed ticks they evict the tick's data from the caches: +80 us a tick)
+            if check_every:
+                m2 = Model(p, crg)
+                st, s3 = m2.stepper(), m2.solver3d
+                for i in range(ticks):
+                    pl = st.step_pose(float(xs[i]), float(ys[i]), float(z[i]), float(hd[i]), 0.0, float(t[i])).plane
+                    if i % check_every:
+                        continue
+                    front, rear = s3._front.copy(), s3._rear.copy()
+                    secs = s3.row_sections(float(xs[i]), float(ys[i]), float(z[i]), float(hd[i]), 0.0)
+                    for r, (sv, zv) in enumerate(secs):
+                        for xc, got in ((0.5 * pl.tandem_base, front[r]), (-0.5 * pl.tandem_base, rear[r])):
+                            want = direct_cam_height(sv, zv, p.cam.a_e, p.cam.b_e, p.cam.c_e, xc)
+                            worst = max(worst, abs(got - want))
+                            checks += 1
             cost /= 1e3
             cpu /= 1e3
             print(

@@ -127,7 +127,7 @@ from __future__ import annotations
 import gc
 import math
 import sys
-from time import thread_time
+from time import monotonic, thread_time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
@@ -344,8 +344,8 @@ class EnvelopingNode(Node):
         self._pending_road: Road | None = None
         self._last_ns: int | None = None
         self._throttle = float(own["node.warn_throttle"])
-        log = self.get_logger()
-        self._warn = log.warning
+        self._log = self.get_logger()
+        self._next_log: dict[str, float] = {}
         self._status_name = f"{self.get_name()}: tire enveloping"
         self._hardware_id = self.get_fully_qualified_name()
 
@@ -394,7 +394,7 @@ class EnvelopingNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         t = params.tire
-        log.info(
+        self._log.info(
             f"ready: R0={t.unloaded_radius:g} m, C_z0={t.vertical_stiffness:g} N/m, "
             f"effects: {self._health.effects}; wheel_center {own['qos.wheel_center']} depth "
             f"{own['qos.wheel_center_depth']}; "
@@ -494,7 +494,18 @@ class EnvelopingNode(Node):
         h = self._health
         h.rejected_poses += 1
         h.last_pose_rejection = reason
-        self._warn(f"pose rejected: {reason} (no output)", throttle_duration_sec=self._throttle)
+        self._throttled("reject", lambda: f"pose rejected: {reason} (no output)")
+
+    def _throttled(self, site: str, text: Callable[[], str], level: str = "warning") -> None:
+        """Log ``text()`` at most once per ``node.warn_throttle`` seconds per call site. The node
+        keeps the interval itself: rclpy's ``throttle_duration_sec`` inspects the caller's frame
+        on every call, about 0.6 ms per suppressed call here, more than the model's whole tick
+        on a pose stream that stays off the road."""
+        now = monotonic()
+        if now < self._next_log.get(site, -math.inf):
+            return
+        self._next_log[site] = now + self._throttle
+        getattr(self._log, level)(text())
 
     def _create_hidden_reader(self, qos: QoSProfile) -> Any:
         """A reader on ``wheel_center`` hidden from every executor (the arrival counter; the
@@ -602,9 +613,9 @@ class EnvelopingNode(Node):
         h = self._health
         if stepper is None:
             h.dropped_poses += 1
-            self._warn(
-                "no road yet: pose dropped (publish road_profile or road_surface, or set road.crg_file)",
-                throttle_duration_sec=self._throttle,
+            self._throttled(
+                "no road",
+                lambda: "no road yet: pose dropped (publish road_profile or road_surface, or set road.crg_file)",
             )
             return
         ns = sec * 1_000_000_000 + nsec
@@ -619,9 +630,8 @@ class EnvelopingNode(Node):
         except RoadHeightError as e:
             return self._reject_pose(f"{e} (stamp {sec}.{nsec:09d})")
         except Exception as e:  # a model bug must not take the node down
-            self.get_logger().error(
-                f"model step failed at x={x!r} y={y!r} z={z!r}: {e!r}", throttle_duration_sec=self._throttle
-            )
+            failure = f"model step failed at x={x!r} y={y!r} z={z!r}: {e!r}"
+            self._throttled("model", lambda: failure, "error")
             return self._reject_pose(f"model error: {e!r}")
         self._last_ns = ns
         h.model_time_s += thread_time() - t_model
@@ -672,7 +682,7 @@ class EnvelopingNode(Node):
             h.off_profile += 1
             road = self._road
             if road is not None:
-                self._warn(off_road_text(road, x, y), throttle_duration_sec=self._throttle)
+                self._throttled("off road", lambda: off_road_text(road, x, y))
         if not pl.converged:
             h.not_converged += 1
         if tick.out_of_domain:
