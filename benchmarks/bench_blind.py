@@ -2,8 +2,10 @@
 
     .venv/bin/python benchmarks/bench_blind.py [--out out/bench_blind] [--sets tuning,holdout]
                                                [--cases 20] [--quick] [--jobs 2] [--workers 2]
+                                               [--family ring|tread]
 
-Runs `tire-enveloping benchmark` once per set (OUT/<set>/: bags, start.yaml, answer key,
+Runs `tire-enveloping benchmark` once per set (OUT/<set>/, OUT/tread_<set>/ for the deep-tread
+family: bags, start.yaml, answer key,
 reports, score) and prints each set's score table and a two-line comparison. The holdout
 set is for the frozen diagnosis only: run it with --sets tuning while tuning (see
 docs/truth_model.md, "Frozen sets"). Exit 1 when a target is not met on a set that was run.
@@ -34,6 +36,7 @@ def main() -> int:
         help="tuning (default: the holdout set stays unseen while the diagnosis is tuned), holdout, or both",
     )
     ap.add_argument("--cases", type=int, default=SET_SIZE, help="cases per set (all: %(default)s)")
+    ap.add_argument("--family", choices=("ring", "tread"), default="ring", help="truth family (default: ring)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--workers", type=int, default=2)
@@ -41,7 +44,7 @@ def main() -> int:
     sets = [s.strip() for s in args.sets.split(",") if s.strip()]
     summaries = {}
     for name in sets:
-        out = args.out / name
+        out = args.out / (name if args.family == "ring" else f"{args.family}_{name}")
         p = argparse.ArgumentParser()
         benchmark.add_arguments(p)
         argv = [
@@ -55,7 +58,7 @@ def main() -> int:
             str(args.jobs),
             "--workers",
             str(args.workers),
-        ] + (["--quick"] if args.quick else [])
+        ] + (["--quick"] if args.quick else []) + (["--family", args.family] if args.family != "ring" else [])
         t0 = time.monotonic()
         print(f"== {name}: {args.cases} cases -> {out}", flush=True)
         benchmark.run(p.parse_args(argv))

@@ -1,7 +1,8 @@
 """Blind benchmark of the diagnosis against the independent ring truth (issue 4).
 
-    tire-enveloping benchmark --out DIR [--cases N] [--set tuning|holdout] [--quick]
-                              [--jobs J] [--workers W] [--span M] [--dx M] [--no-diagnose] [--check]
+    tire-enveloping benchmark --out DIR [--cases N] [--set tuning|holdout] [--family ring|tread]
+                              [--quick] [--jobs J] [--workers W] [--span M] [--dx M]
+                              [--no-diagnose] [--check]
 
 Generates N frozen cases of a set with the ring truth simulator (tire_enveloping.truth:
 a tyre, a cleat, three loads x two speeds, one effect or none, noise and drift), runs the
@@ -15,6 +16,10 @@ the answer key. Output (written to a temporary sibling, renamed when complete)::
 
 Sets: `tuning` (seeds 1000 + i) for developing the diagnosis, `holdout` (seeds 9000 + i)
 kept unseen until the diagnosis is frozen: do not generate, read or score it while tuning.
+--family: the truth family. `ring` (default, the sets above) or `tread`, the ring with a deep
+tread layer whose enveloping the tandem cam does not represent (truth/tread.py; sets `tuning`
+seeds 2000 + i and `holdout` seeds 8000 + i, one case in five with two effects; the same
+holdout discipline).
 --quick runs the diagnosis in its quick mode. --span and --dx shorten the runs and thin
 the samples (smoke tests only: the benchmark's cases are -0.4..0.4 m every 0.5 mm).
 --no-diagnose writes the cases and the key only. --check exits 1 when a target of issue 4
@@ -41,6 +46,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=("tuning", "holdout"),
         default="tuning",
         help="frozen case set (holdout: only once the diagnosis is frozen)",
+    )
+    p.add_argument(
+        "--family",
+        choices=("ring", "tread"),
+        default="ring",
+        help="truth family: ring (the ring of tread elements) or tread (the ring with a deep tread layer)",
     )
     p.add_argument("--quick", action="store_true", help="the diagnosis' quick mode")
     p.add_argument("--jobs", type=int, default=2, help="processes generating cases")
@@ -118,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         raise FileExistsError(f"{args.out} exists")
     if args.cases < 1:
         raise CliError("--cases must be at least 1")
+    family = getattr(args, "family", "ring")
     if args.case_set == "holdout":
         print("tire-enveloping benchmark: note: holdout set; do not tune the diagnosis on its result", file=sys.stderr)
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -131,8 +143,10 @@ def run(args: argparse.Namespace) -> int:
             GenOptions(span=args.span, dx=args.dx),
             jobs=args.jobs,
             progress=lambda c: _say(f"generated {c} ({time.monotonic() - t0:.0f} s)"),
+            family=family,
         )
-        print(f"{args.cases} {args.case_set} cases generated in {time.monotonic() - t0:.0f} s")
+        label = args.case_set if family == "ring" else f"{family} {args.case_set}"
+        print(f"{args.cases} {label} cases generated in {time.monotonic() - t0:.0f} s")
         if not args.no_diagnose:
             (tmp / "reports").mkdir()
             reports: dict[str, dict | None] = {}

@@ -21,6 +21,7 @@ not be generated, read or scored while the diagnosis is being tuned (docs/truth_
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -44,11 +45,12 @@ from .ring import (
     simulate_run,
     steady_flat,
 )
+from . import cases_tread
+from .spec import SPEEDS, CaseSpec, RunSpec, draw_runs, loads_at, uniform
 
 SEED_BASE = {"tuning": 1000, "holdout": 9000}
 SET_SIZE = 20  # cases per frozen set (the full benchmark runs them all)
 KINDS = (("none", ""), ("softening", "rolling"), ("softening", "global"), ("hysteresis", ""), ("damping", ""))
-SPEEDS = (0.02, 0.5)  # m/s: quasi-static, and fast enough for damping to show
 SAMPLE_DX = 5e-4  # one load-cell sample per 0.5 mm of travel
 FORMAT = 1
 
@@ -80,53 +82,8 @@ CAM_START = {"cam.a_e": 1.44, "cam.b_e": 0.85}  # x R0; c_e and p_ls absolute
 CAM_START_ABS = {"cam.c_e": 1.5, "cam.p_ls": 0.8}
 
 
-@dataclass(frozen=True)
-class RunSpec:
-    name: str
-    load_n: float
-    speed_mps: float
-    drift_offset_n: float
-    drift_trend_n: float
-    seed: int
-
-
-@dataclass(frozen=True)
-class CaseSpec:
-    case: str
-    set: str
-    seed: int
-    effect: str  # none | softening | hysteresis | damping
-    variant: str  # rolling | global for softening, else ""
-    tyre: TruthTyre
-    effects: TruthEffects
-    cleat: dict[str, float]
-    noise_n: float
-    runs: tuple[RunSpec, ...]
-    rel_deflections: tuple[float, float, float]
-
-    def strengths(self) -> dict[str, float]:
-        if self.effect == "none":
-            return {}
-        law = asdict(getattr(self.effects, self.effect))
-        return {k: float(v) for k, v in law.items() if k not in ("enabled", "variant")}
-
-    def describe(self) -> dict[str, Any]:
-        """Everything drawn for the case (the answer key's case header)."""
-        return {
-            "effect": self.effect,
-            "variant": self.variant,
-            "strengths": self.strengths(),
-            "seed": self.seed,
-            "tyre": asdict(self.tyre),
-            "cleat": dict(self.cleat),
-            "noise_n": self.noise_n,
-            "rel_deflections": list(self.rel_deflections),
-        }
-
-
 def _u(rng: np.random.Generator, key: str) -> float:
-    lo, hi = RANGES[key]
-    return float(rng.uniform(lo, hi))
+    return uniform(rng, RANGES, key)
 
 
 def kind_of(set_name: str, index: int) -> tuple[str, str]:
@@ -179,23 +136,8 @@ def sample_case(set_name: str, index: int) -> CaseSpec:
         effects = TruthEffects(damping=dp)
     else:
         effects = TruthEffects()
-    drift = [(_u(rng, "drift_offset_n"), _u(rng, "drift_trend_n")) for _ in range(6)]
-    order = rng.permutation(6)  # opaque, shuffled run names
-    combos = [(li, v) for v in SPEEDS for li in range(3)]
-    run_seeds = rng.integers(0, 2**31 - 1, size=6)
-    loads = _loads(tyre, rel)
-    runs = tuple(
-        RunSpec(f"run_{int(order[k]) + 1:02d}", loads[li], v, drift[k][0], drift[k][1], int(run_seeds[k]))
-        for k, (li, v) in enumerate(combos)
-    )
-    runs = tuple(sorted(runs, key=lambda r: r.name))
+    runs = draw_runs(rng, RANGES, tyre, rel)
     return CaseSpec(f"case_{index + 1:03d}", set_name, seed, effect, variant, tyre, effects, cleat, noise, runs, rel)
-
-
-def _loads(tyre: TruthTyre, rel: tuple[float, float, float]) -> list[float]:
-    """Nominal loads [N]: the elastic flat-road force at the drawn relative deflections, to 10 N."""
-    f, _ = flat_curve(tyre, [r * tyre.radius for r in rel])
-    return [float(10.0 * round(v / 10.0)) for v in f]
 
 
 def spec_digest(specs: list[CaseSpec]) -> str:
@@ -307,12 +249,16 @@ def simulate_case(spec: CaseSpec, opts: GenOptions = GenOptions(), only: Sequenc
         cfg = opts.run_config(run.speed_mps)
         z, ring = prepare_run(spec.tyre, spec.effects, road.x, road.z, run.load_n, cfg)
         res = simulate_run(spec.tyre, spec.effects, road.x, road.z, z, cfg, ring=ring)
+        by_effect: dict[str, np.ndarray] = {}
         if spec.effects.active:
             twin = simulate_run(spec.tyre, TruthEffects(), road.x, road.z, z, cfg)
-            e = res.fz - twin.fz
-            n_edge = max(1, int(math.ceil(0.05 * e.size)))
-            flat_share = float(np.mean(e[:n_edge]))
-            e = e - flat_share
+            e, flat_share = _less_flat_share(res.fz - twin.fz)
+            if len(spec.effects.active) > 1:
+                # each effect's own contribution: the force minus the ring without that effect
+                for name in spec.effects.active:
+                    others = dataclasses.replace(spec.effects, **{name: type(getattr(spec.effects, name))()})
+                    without = simulate_run(spec.tyre, others, road.x, road.z, z, cfg)
+                    by_effect[name] = _less_flat_share(res.fz - without.fz)[0]
         else:
             e, flat_share = np.zeros_like(res.fz), 0.0
         rng = np.random.default_rng(run.seed)
@@ -331,9 +277,17 @@ def simulate_case(spec: CaseSpec, opts: GenOptions = GenOptions(), only: Sequenc
                 "effect": e,
                 "flat_share": flat_share,
                 "axle_height": z,
+                "effect_by": by_effect,
             }
         )
     return {"spec": spec, "road": road, "runs": out}
+
+
+def _less_flat_share(e: np.ndarray) -> tuple[np.ndarray, float]:
+    """An effect contribution less its mean over the first 5 % of the run, and that mean [N]."""
+    n_edge = max(1, int(math.ceil(0.05 * e.size)))
+    flat_share = float(np.mean(e[:n_edge]))
+    return e - flat_share, flat_share
 
 
 def write_case(sim: dict[str, Any], folder: Path, static: dict[str, Any]) -> dict[str, Any]:
@@ -346,6 +300,7 @@ def write_case(sim: dict[str, Any], folder: Path, static: dict[str, Any]) -> dic
     folder.mkdir(parents=True)
     runs_key: dict[str, Any] = {}
     meas_sq, eff_sq, count = 0.0, 0.0, 0
+    by_sq: dict[str, float] = {}
     for r in sim["runs"]:
         run: RunSpec = r["run"]
         write_run(
@@ -371,6 +326,12 @@ def write_case(sim: dict[str, Any], folder: Path, static: dict[str, Any]) -> dic
             "measured_rms_n": float(np.sqrt(np.mean(r["fz"] ** 2))),
             "effect_contribution_n": [round(float(v), 3) for v in r["effect"]],
         }
+        if r.get("effect_by"):  # two effects: each one's own contribution too
+            runs_key[run.name]["effect_contribution_by_effect_n"] = {
+                name: [round(float(v), 3) for v in e] for name, e in r["effect_by"].items()
+            }
+            for name, e in r["effect_by"].items():
+                by_sq[name] = by_sq.get(name, 0.0) + float(np.sum(e**2))
     params = start_params(static)
     save_params(
         params,
@@ -390,12 +351,37 @@ def write_case(sim: dict[str, Any], folder: Path, static: dict[str, Any]) -> dic
             },
         }
     )
+    if by_sq:
+        # two effects: the main one is the larger own contribution (pooled RMS), then the other
+        rms = {name: math.sqrt(v / count) for name, v in by_sq.items()}
+        order = sorted(rms, key=lambda name: -rms[name])
+        entry["effects"] = order
+        entry["effect"] = order[0]
+        entry["variant"] = spec.variant if order[0] == "softening" else ""
+        entry["variants"] = {name: (spec.variant if name == "softening" else "") for name in order}
+        entry["pooled"]["effect_rms_by_effect_n"] = rms
     return entry
 
 
-def _build(args: tuple[str, int, GenOptions]) -> tuple[CaseSpec, dict[str, Any], dict[str, Any]]:
-    set_name, index, opts = args
-    spec = sample_case(set_name, index)
+FAMILIES = ("ring", "tread")  # the truth families: the ring (default) and the deep tread
+
+
+def family_case(family: str, set_name: str, index: int) -> CaseSpec:
+    """The frozen case ``index`` of a set of a truth family (FAMILIES)."""
+    if family == "ring":
+        return sample_case(set_name, index)
+    if family == "tread":
+        return cases_tread.sample_case(set_name, index)
+    raise ValueError(f"unknown truth family '{family}' (one of {', '.join(FAMILIES)})")
+
+
+def family_seed_base(family: str) -> dict[str, int]:
+    return SEED_BASE if family == "ring" else cases_tread.SEED_BASE
+
+
+def _build(args: tuple[str, int, GenOptions, str]) -> tuple[CaseSpec, dict[str, Any], dict[str, Any]]:
+    set_name, index, opts, family = args
+    spec = family_case(family, set_name, index)
     return spec, simulate_case(spec, opts), static_tyre_data(spec)
 
 
@@ -407,14 +393,19 @@ def write_set(
     jobs: int = 1,
     progress: Callable[[str], None] | None = None,
     indices: Sequence[int] | None = None,
+    *,
+    family: str = "ring",
 ) -> dict[str, Any]:
-    """Write the first ``n_cases`` cases of a set (or the cases ``indices``, 0-based) and
-    ``answer_key.json`` into the directory ``out`` (created if missing); returns the key."""
+    """Write the first ``n_cases`` cases of a set of a truth family (or the cases ``indices``,
+    0-based) and ``answer_key.json`` into the directory ``out`` (created if missing); returns
+    the key."""
+    if family not in FAMILIES:
+        raise ValueError(f"unknown truth family '{family}' (one of {', '.join(FAMILIES)})")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     chosen = list(range(n_cases)) if indices is None else [int(i) for i in indices]
     n_cases = len(chosen)
-    tasks = [(set_name, i, opts) for i in chosen]
+    tasks = [(set_name, i, opts, family) for i in chosen]
     key_cases: dict[str, Any] = {}
     specs = []
 
@@ -434,7 +425,8 @@ def write_set(
     key = {
         "format": FORMAT,
         "set": set_name,
-        "seed_base": SEED_BASE[set_name],
+        **({} if family == "ring" else {"family": family}),  # the ring family's key stays as it was
+        "seed_base": family_seed_base(family)[set_name],
         "n_cases": n_cases,
         "spec_digest": spec_digest(specs),
         "sample_dx_m": opts.dx,
@@ -455,6 +447,8 @@ def generate_set(
     opts: GenOptions = GenOptions(),
     jobs: int = 1,
     progress: Callable[[str], None] | None = None,
+    *,
+    family: str = "ring",
 ) -> dict[str, Any]:
     """:func:`write_set` into a temporary sibling of ``out`` renamed on success (``out`` must
     not exist; nothing partial is left behind)."""
@@ -467,7 +461,7 @@ def generate_set(
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent.resolve()))
     try:
-        key = write_set(tmp, set_name, n_cases, opts, jobs, progress)
+        key = write_set(tmp, set_name, n_cases, opts, jobs, progress, family=family)
         tmp.rename(out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -489,6 +483,8 @@ __all__ = [
     "CaseSpec",
     "GenOptions",
     "sample_case",
+    "family_case",
+    "FAMILIES",
     "kind_of",
     "spec_digest",
     "static_tyre_data",

@@ -79,6 +79,10 @@ class TruthTyre:
     def k_bending(self) -> float:
         return self.k_element * (self.bending_length / self.ds) ** 4
 
+    def new_ring(self, effects: "TruthEffects") -> "Ring":
+        """A ring of this tyre in its virgin state (a tyre family's subclass returns its own)."""
+        return Ring(self, effects)
+
 
 @dataclass(frozen=True)
 class SofteningLaw:
@@ -403,7 +407,7 @@ def static_flat(tyre: TruthTyre, deflection: float, shifts: int = 4) -> tuple[fl
     z = tyre.radius - deflection
     out = []
     for k in range(shifts):
-        ring = Ring(tyre, TruthEffects())
+        ring = tyre.new_ring(TruthEffects())
         psi = (k / shifts) * ring.dtheta
         ring.step(0.0, z, psi, road, 1.0)
         ring.spread_edges(psi)
@@ -503,7 +507,7 @@ def steady_flat(
     (the road at 0), with the effects: the run-in alone, averaged over its fine steps
     (more than one element pitch, so the discretisation ripple averages out)."""
     road = _Road([-1.0, 1.0], [0.0, 0.0])
-    ring = Ring(tyre, effects)
+    ring = tyre.new_ring(effects)
     out = _run_in(ring, road, axle_height, RunConfig(speed=speed, dx=dx), rolling_radius(tyre, axle_height))
     return float(np.mean([o[0] for o in out])), float(np.mean([o[1] for o in out]))
 
@@ -534,7 +538,7 @@ def prepare_run(
     z, kz = _elastic_start(tyre, load)
     z += road.z_ends[0]
     for _ in range(max_iter):
-        ring = Ring(tyre, effects)
+        ring = tyre.new_ring(effects)
         out = _run_in(ring, road, z, cfg, rolling_radius(tyre, z, road.z_ends[0]))
         f = float(np.mean([o[0] for o in out]))
         if abs(f - load) < tol:
@@ -566,7 +570,7 @@ def simulate_run(
     road = _Road(road_x, road_z)
     r_e = rolling_radius(tyre, axle_height, road.z_ends[0])
     if ring is None:
-        ring = Ring(tyre, effects)
+        ring = tyre.new_ring(effects)
         _run_in(ring, road, axle_height, cfg, r_e)
     dt = cfg.dx / cfg.speed
     n = int(round((cfg.x_end - cfg.x_start) / cfg.dx)) + 1

@@ -100,6 +100,7 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
         "error": None,
         "fidelity": None,
         "second_found": None,
+        "truth_effects": list(entry.get("effects") or []),  # two-effect cases: both, largest first
     }
     pooled = entry["pooled"]
     e_n = float(pooled["effect_rms_n"])
@@ -171,6 +172,7 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     none = [r for r in rows.values() if r["truth"] == "none"]
     summary: dict[str, Any] = {
         "set": key.get("set"),
+        "family": key.get("family", "ring"),
         "n_cases": len(rows),
         "n_effect_cases": len(eff),
         "n_none_cases": len(none),
@@ -185,6 +187,7 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
         "second_effect_found_share": (lambda two: sum(two) / len(two) if two else None)(
             [r["second_found"] for r in eff if r["second_found"] is not None]
         ),
+        "n_two_effect_cases": sum(1 for r in eff if r["second_found"] is not None),
     }
     soft = [r for r in eff if r["truth"] == "softening" and r["variant_reported"] is not None]
     summary["softening_variant_right_share"] = (
@@ -192,7 +195,7 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     )
     by_kind: dict[str, dict[str, Any]] = {}
     for r in rows.values():
-        k = r["truth"] + (f"/{r['variant']}" if r["variant"] else "")
+        k = _kind(r)
         d = by_kind.setdefault(k, {"n": 0, "right": 0, "shares": []})
         d["n"] += 1
         d["right"] += int(r["right"])
@@ -216,6 +219,13 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     return {"summary": summary, "cases": rows}
 
 
+def _kind(row: Mapping[str, Any]) -> str:
+    """A row's truth as a label: 'softening/rolling', 'hysteresis', 'softening+damping'."""
+    if len(row.get("truth_effects") or []) > 1:
+        return "+".join(row["truth_effects"])
+    return row["truth"] + (f"/{row['variant']}" if row["variant"] else "")
+
+
 def _f(v: Any, fmt: str) -> str:
     if v is None:
         width = "".join(ch for ch in fmt.split(".")[0] if ch.isdigit())
@@ -230,7 +240,7 @@ def table(result: Mapping[str, Any]) -> str:
         f"{'B N':>6} {'A N':>6} {'E N':>6} {'share':>6} ok"
     ]
     for case, r in result["cases"].items():
-        truth = r["truth"] + (f"/{r['variant']}" if r["variant"] else "")
+        truth = _kind(r)
         if r["reported"] is None:
             rep = f"({r['error'] or 'no report'})"[:24]
         else:
@@ -245,7 +255,7 @@ def table(result: Mapping[str, Any]) -> str:
     s = result["summary"]
     lines.append("")
     lines.append(
-        f"set {s['set']}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
+        f"set {s['set']}{'' if s.get('family', 'ring') == 'ring' else ' (' + s['family'] + ' family)'}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
         f"{s['n_none_cases']} effect-free, {s['n_missing_reports']} without a report)"
     )
     names = {
@@ -262,6 +272,11 @@ def table(result: Mapping[str, Any]) -> str:
         lines.append(
             f"  {'median effect fidelity (effect cases)':38} {s['median_effect_fidelity']:6.2f}   "
             f"(lowest {s['min_effect_fidelity']:.2f})"
+        )
+    if s.get("second_effect_found_share") is not None:
+        lines.append(
+            f"  {'second effect found (two-effect cases)':38} {s['second_effect_found_share']:6.2f}   "
+            f"({s['n_two_effect_cases']} cases)"
         )
     if s.get("softening_variant_right_share") is not None:
         lines.append(f"  {'softening variant right':38} {s['softening_variant_right_share']:6.2f}")
