@@ -159,7 +159,7 @@ def test_tread_tuning_set_is_frozen():
     assert spec_digest([family_case("tread", "tuning", i) for i in range(5)]) == FROZEN_TUNING
 
 
-FROZEN_TUNING = "TO_BE_PINNED"
+FROZEN_TUNING = "9e93c8e0dc60a6e1cada05ce48a9233c773fee3e5ea8e551473e5cf21d61107d"
 
 
 @pytest.mark.slow
