@@ -100,8 +100,9 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
         "error": None,
         "fidelity": None,
         "second_found": None,
-        "truth_effects": list(entry.get("effects") or []),  # two-effect cases: both, largest first
     }
+    if entry.get("effects"):  # two-effect cases (deep-tread family): both, largest first
+        row["truth_effects"] = list(entry["effects"])
     pooled = entry["pooled"]
     e_n = float(pooled["effect_rms_n"])
     row["e_n"] = e_n if truth != "none" else 0.0
@@ -172,7 +173,6 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     none = [r for r in rows.values() if r["truth"] == "none"]
     summary: dict[str, Any] = {
         "set": key.get("set"),
-        "family": key.get("family", "ring"),
         "n_cases": len(rows),
         "n_effect_cases": len(eff),
         "n_none_cases": len(none),
@@ -187,8 +187,10 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
         "second_effect_found_share": (lambda two: sum(two) / len(two) if two else None)(
             [r["second_found"] for r in eff if r["second_found"] is not None]
         ),
-        "n_two_effect_cases": sum(1 for r in eff if r["second_found"] is not None),
     }
+    if "family" in key:  # the deep-tread family (the ring family's score stays as it was)
+        summary["family"] = key["family"]
+        summary["n_two_effect_cases"] = sum(1 for r in eff if r["second_found"] is not None)
     soft = [r for r in eff if r["truth"] == "softening" and r["variant_reported"] is not None]
     summary["softening_variant_right_share"] = (
         (sum(memory_kind(r["variant_reported"]) == r["variant"] for r in soft) / len(soft)) if soft else None
@@ -276,7 +278,7 @@ def table(result: Mapping[str, Any]) -> str:
     if s.get("second_effect_found_share") is not None:
         lines.append(
             f"  {'second effect found (two-effect cases)':38} {s['second_effect_found_share']:6.2f}   "
-            f"({s['n_two_effect_cases']} cases)"
+            f"({s.get('n_two_effect_cases', '?')} cases)"
         )
     if s.get("softening_variant_right_share") is not None:
         lines.append(f"  {'softening variant right':38} {s['softening_variant_right_share']:6.2f}")
