@@ -47,18 +47,22 @@ def main() -> int:
         out = args.out / (name if args.family == "ring" else f"{args.family}_{name}")
         p = argparse.ArgumentParser()
         benchmark.add_arguments(p)
-        argv = [
-            "--out",
-            str(out),
-            "--cases",
-            str(args.cases),
-            "--set",
-            name,
-            "--jobs",
-            str(args.jobs),
-            "--workers",
-            str(args.workers),
-        ] + (["--quick"] if args.quick else []) + (["--family", args.family] if args.family != "ring" else [])
+        argv = (
+            [
+                "--out",
+                str(out),
+                "--cases",
+                str(args.cases),
+                "--set",
+                name,
+                "--jobs",
+                str(args.jobs),
+                "--workers",
+                str(args.workers),
+            ]
+            + (["--quick"] if args.quick else [])
+            + (["--family", args.family] if args.family != "ring" else [])
+        )
         t0 = time.monotonic()
         print(f"== {name}: {args.cases} cases -> {out}", flush=True)
         benchmark.run(p.parse_args(argv))

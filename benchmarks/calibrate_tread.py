@@ -70,7 +70,9 @@ def one(task: tuple[str, int, float, int]) -> dict:
         s = 0.5 * (r + np.interp(2.0 * c - m.x, m.x, r))
         tot, sym, meas, n = tot + np.sum(r**2), sym + np.sum(s**2), meas + np.sum(m.fz**2), n + m.fz.size
         flat = fit.params.to_flat()
-        bounds |= {co.name for co in coords if min(flat[co.name] - co.lo, co.hi - flat[co.name]) < 1e-3 * (co.hi - co.lo)}
+        bounds |= {
+            co.name for co in coords if min(flat[co.name] - co.lo, co.hi - flat[co.name]) < 1e-3 * (co.hi - co.lo)
+        }
     eps = 100.0 * math.sqrt(tot / meas)
     eps_noise = 100.0 * spec.noise_n / math.sqrt(meas / n)
     return {

@@ -104,7 +104,11 @@ EFFECTS = {
     ),
     "softening/global": TruthEffects(
         softening=SofteningLaw(
-            True, "global", _centre("softening_global_depth"), _centre("softening_saturation"), _centre("softening_width")
+            True,
+            "global",
+            _centre("softening_global_depth"),
+            _centre("softening_saturation"),
+            _centre("softening_width"),
         )
     ),
     "hysteresis": TruthEffects(
@@ -147,7 +151,9 @@ def test_tread_sets_hold_four_effect_free_and_four_two_effect_cases_in_twenty():
         assert sum(k == () for k in kinds) == 4
         assert sum(len(k) == 2 for k in kinds) == 4
         for block in range(4):  # every block: one of each slot
-            names = sorted("pair" if len(k) == 2 else (k[0][0] if k else "none") for k in kinds[5 * block : 5 * block + 5])
+            names = sorted(
+                "pair" if len(k) == 2 else (k[0][0] if k else "none") for k in kinds[5 * block : 5 * block + 5]
+            )
             assert names == ["damping", "hysteresis", "none", "pair", "softening"]
         soft = {k[0][1] for k in kinds if len(k) == 1 and k[0][0] == "softening"}
         assert soft == {"rolling", "global"}
@@ -266,6 +272,8 @@ def test_a_cam_fit_leaves_a_dominant_mirror_symmetric_residual():
     assert sym / tot >= 0.95
     flat = fit.params.to_flat()
     at_bound = [
-        co.name for co in cam_coordinates(start) if min(flat[co.name] - co.lo, co.hi - flat[co.name]) < 1e-3 * (co.hi - co.lo)
+        co.name
+        for co in cam_coordinates(start)
+        if min(flat[co.name] - co.lo, co.hi - flat[co.name]) < 1e-3 * (co.hi - co.lo)
     ]
     assert at_bound, {co.name: flat[co.name] for co in cam_coordinates(start)}

@@ -46,7 +46,7 @@ from .ring import (
     steady_flat,
 )
 from . import cases_tread
-from .spec import SPEEDS, CaseSpec, RunSpec, draw_runs, loads_at, uniform
+from .spec import SPEEDS, CaseSpec, RunSpec, draw_runs, uniform
 
 SEED_BASE = {"tuning": 1000, "holdout": 9000}
 SET_SIZE = 20  # cases per frozen set (the full benchmark runs them all)
