@@ -77,6 +77,7 @@ class TreadRing(Ring):
         super().__init__(tyre, effects, window)
         self.kr = tyre.k_tread
         self.ks = tyre.k_tread_shear
+        self._last_uc: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (alpha, u, c) of the last step
 
     def step(
         self, X: float, Z: float, psi: float, road: _Road, dt: float, tol: float = 1e-9, max_iter: int = 100
@@ -93,12 +94,13 @@ class TreadRing(Ring):
         rows, G = road.interference(X, Z, R0, alpha, self.dtheta)
         reach = G.max(axis=1)
         u_old = self.u[idx].copy()
-        if self._last is None:
+        if self._last_uc is None:
             u = u_old.copy()
             c = np.zeros(u.size)
         else:
-            u = np.interp(alpha, self._last[0], self._last[1])
-            c = np.interp(alpha, self._last[0], self._last[2])  # type: ignore[misc]
+            a_last, u_last, c_last = self._last_uc
+            u = np.interp(alpha, a_last, u_last)
+            c = np.interp(alpha, a_last, c_last)
         left, right = self.u[(i0 - self.half - 1) % n], self.u[(i0 + self.half + 1) % n]
         ghosts_l = self.u[(i0 - self.half - np.array([2, 1])) % n]
         ghosts_r = self.u[(i0 + self.half + np.array([1, 2])) % n]
@@ -157,7 +159,7 @@ class TreadRing(Ring):
             self.unconverged += 1
         f, _ = self._force(idx, u, u_old, dt)
         self._commit(idx, u)
-        self._last = (alpha, u, c)  # type: ignore[assignment]
+        self._last_uc = (alpha, u, c)
         fz = float(np.dot(f, cos_a))
         touch = rows[reach > (u + c)[rows]]
         if touch.size:
