@@ -1,4 +1,8 @@
-"""Blind-benchmark cases from the ring truth: bags, starting YAML, answer key.
+"""Blind-benchmark cases from a truth family: bags, starting YAML, answer key.
+
+Two truth families (FAMILIES): ``ring`` (truth/ring.py, drawn here) and ``tread``, the ring
+with a deep tread layer (truth/tread.py, drawn in truth/cases_tread.py, one case in five with
+two effects). Both are written by the same code, so their files are indistinguishable.
 
 A case is a tyre, a cleat, three loads x two speeds = six runs, with one effect (or none)
 switched on in the truth. Files::
@@ -21,12 +25,11 @@ not be generated, read or scored while the diagnosis is being tuned (docs/truth_
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -256,7 +259,7 @@ def simulate_case(spec: CaseSpec, opts: GenOptions = GenOptions(), only: Sequenc
             if len(spec.effects.active) > 1:
                 # each effect's own contribution: the force minus the ring without that effect
                 for name in spec.effects.active:
-                    others = dataclasses.replace(spec.effects, **{name: type(getattr(spec.effects, name))()})
+                    others = replace(spec.effects, **{name: type(getattr(spec.effects, name))()})
                     without = simulate_run(spec.tyre, others, road.x, road.z, z, cfg)
                     by_effect[name] = _less_flat_share(res.fz - without.fz)[0]
         else:

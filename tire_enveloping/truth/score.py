@@ -19,11 +19,15 @@ Per case, from the report (CONTRACT.md "Diagnosis report") and the key (truth/ca
   truth's effect contribution and E_hat the report's ``effect_estimate_n`` (the extended model
   minus its fitted baseline, written by the benchmark), each minus its per-run line in time;
   the summary gives the median and the lowest over the effect cases;
-* second effect found (two-effect cases, whose key entry lists ``effects``): both reported;
+* second effect found (two-effect cases, whose key entry lists ``effects``, largest first: the
+  deep-tread family's pairs): both reported;
 * variant (informational, softening): the variant the diagnosis chose for the true base name
   (``diagnosis.variants``), else the one of its ``effects[]`` entries with the lowest held-out
   error; right when its memory kind (``memory_kind``: per point or one for the tyre) is the
   truth's (``rolling`` or ``global``).
+
+Both truth families (truth/cases.py FAMILIES) are scored by these rules; a key with a
+``family`` (the deep-tread family's) adds it and the number of two-effect cases to the summary.
 
 Summary: share of effect cases whose main effect is right, share of effect-free cases
 reported as none, median held-out shrink over the effect cases (and over the none cases,
@@ -256,8 +260,9 @@ def table(result: Mapping[str, Any]) -> str:
         )
     s = result["summary"]
     lines.append("")
+    family = "" if s.get("family", "ring") == "ring" else f" ({s['family']} family)"
     lines.append(
-        f"set {s['set']}{'' if s.get('family', 'ring') == 'ring' else ' (' + s['family'] + ' family)'}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
+        f"set {s['set']}{family}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
         f"{s['n_none_cases']} effect-free, {s['n_missing_reports']} without a report)"
     )
     names = {
