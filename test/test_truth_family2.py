@@ -277,3 +277,50 @@ def test_a_cam_fit_leaves_a_dominant_mirror_symmetric_residual():
         if min(flat[co.name] - co.lo, co.hi - flat[co.name]) < 1e-3 * (co.hi - co.lo)
     ]
     assert at_bound, {co.name: flat[co.name] for co in cam_coordinates(start)}
+
+
+def test_scorer_reads_a_tread_key_main_effect_pairs_and_family():
+    """Hand-made deep-tread key: the main effect of a pair is the key's (larger) ``effect``, the
+    second counts only when both are reported, pairs get their own by-kind label, and the
+    family shows in the summary and the table; a ring key's summary has no family."""
+
+    def entry(effect, effects=None, variant=""):
+        e = {
+            "effect": effect,
+            "variant": variant,
+            "strengths": {},
+            "runs": {},
+            "pooled": {"samples": 100, "measured_rms_n": 5000.0, "effect_rms_n": 0.0 if effect == "none" else 20.0},
+        }
+        if effects:
+            e["effects"] = effects
+        return e
+
+    def report(effects):
+        return {"diagnosis": {"effects": effects, "heldout_error_before_pct": 2.0, "heldout_error_after_pct": 1.9}}
+
+    key = {
+        "set": "tuning",
+        "family": "tread",
+        "cases": {
+            "a": entry("damping", ["damping", "softening"]),
+            "b": entry("damping", ["damping", "softening"]),
+            "c": entry("none"),
+            "d": entry("softening", variant="global"),
+        },
+    }
+    reps = {
+        "a": report(["damping", "softening"]),
+        "b": report(["softening", "damping"]),  # both found, but the smaller one first
+        "c": report([]),
+        "d": report(["softening"]),
+    }
+    res = score(key, reps)
+    rows, s = res["cases"], res["summary"]
+    assert rows["a"]["right"] and not rows["b"]["right"] and rows["c"]["right"] and rows["d"]["right"]
+    assert rows["a"]["second_found"] and rows["b"]["second_found"] and rows["d"]["second_found"] is None
+    assert s["family"] == "tread" and s["n_two_effect_cases"] == 2 and s["second_effect_found_share"] == 1.0
+    assert s["by_kind"]["damping+softening"]["n"] == 2 and "softening/global" in s["by_kind"]
+    assert "(tread family)" in table(res) and "second effect found" in table(res)
+    ring = score({"set": "tuning", "cases": {"d": entry("softening", variant="global")}}, {"d": report(["softening"])})
+    assert "family" not in ring["summary"] and "truth_effects" not in ring["cases"]["d"]
