@@ -131,6 +131,17 @@ def test_an_effect_at_its_range_centre_changes_the_force_by_4_to_30_n(kind):
 
 
 @pytest.mark.slow
+def test_same_seed_writes_identical_bags(tmp_path):
+    opts = GenOptions(span=0.15, dx=4e-3)
+    for d in ("a", "b"):
+        write_set(tmp_path / d, "tuning", 0, opts, indices=[0], family="tread")
+    files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*") if p.is_file())
+    assert len([f for f in files if f.suffix == ".mcap"]) == 6
+    for f in files:
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+
+
+@pytest.mark.slow
 def test_tread_cases_are_deterministic_by_seed():
     a, b = family_case("tread", "tuning", 1), family_case("tread", "tuning", 1)
     assert a == b and a.family == "tread" and isinstance(a.tyre, TreadTyre)
