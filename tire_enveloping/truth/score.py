@@ -19,11 +19,15 @@ Per case, from the report (CONTRACT.md "Diagnosis report") and the key (truth/ca
   truth's effect contribution and E_hat the report's ``effect_estimate_n`` (the extended model
   minus its fitted baseline, written by the benchmark), each minus its per-run line in time;
   the summary gives the median and the lowest over the effect cases;
-* second effect found (two-effect cases, whose key entry lists ``effects``): both reported;
+* second effect found (two-effect cases, whose key entry lists ``effects``, largest first: the
+  deep-tread family's pairs): both reported;
 * variant (informational, softening): the variant the diagnosis chose for the true base name
   (``diagnosis.variants``), else the one of its ``effects[]`` entries with the lowest held-out
   error; right when its memory kind (``memory_kind``: per point or one for the tyre) is the
   truth's (``rolling`` or ``global``).
+
+Both truth families (truth/cases.py FAMILIES) are scored by these rules; a key with a
+``family`` (the deep-tread family's) adds it and the number of two-effect cases to the summary.
 
 Summary: share of effect cases whose main effect is right, share of effect-free cases
 reported as none, median held-out shrink over the effect cases (and over the none cases,
@@ -101,6 +105,8 @@ def score_case(entry: Mapping[str, Any], report: Mapping[str, Any] | None) -> di
         "fidelity": None,
         "second_found": None,
     }
+    if entry.get("effects"):  # two-effect cases (deep-tread family): both, largest first
+        row["truth_effects"] = list(entry["effects"])
     pooled = entry["pooled"]
     e_n = float(pooled["effect_rms_n"])
     row["e_n"] = e_n if truth != "none" else 0.0
@@ -186,13 +192,16 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
             [r["second_found"] for r in eff if r["second_found"] is not None]
         ),
     }
+    if "family" in key:  # the deep-tread family (the ring family's score stays as it was)
+        summary["family"] = key["family"]
+        summary["n_two_effect_cases"] = sum(1 for r in eff if r["second_found"] is not None)
     soft = [r for r in eff if r["truth"] == "softening" and r["variant_reported"] is not None]
     summary["softening_variant_right_share"] = (
         (sum(memory_kind(r["variant_reported"]) == r["variant"] for r in soft) / len(soft)) if soft else None
     )
     by_kind: dict[str, dict[str, Any]] = {}
     for r in rows.values():
-        k = r["truth"] + (f"/{r['variant']}" if r["variant"] else "")
+        k = _kind(r)
         d = by_kind.setdefault(k, {"n": 0, "right": 0, "shares": []})
         d["n"] += 1
         d["right"] += int(r["right"])
@@ -216,6 +225,13 @@ def score(key: Mapping[str, Any], reports: Mapping[str, Mapping[str, Any] | None
     return {"summary": summary, "cases": rows}
 
 
+def _kind(row: Mapping[str, Any]) -> str:
+    """A row's truth as a label: 'softening/rolling', 'hysteresis', 'softening+damping'."""
+    if len(row.get("truth_effects") or []) > 1:
+        return "+".join(row["truth_effects"])
+    return row["truth"] + (f"/{row['variant']}" if row["variant"] else "")
+
+
 def _f(v: Any, fmt: str) -> str:
     if v is None:
         width = "".join(ch for ch in fmt.split(".")[0] if ch.isdigit())
@@ -230,7 +246,7 @@ def table(result: Mapping[str, Any]) -> str:
         f"{'B N':>6} {'A N':>6} {'E N':>6} {'share':>6} ok"
     ]
     for case, r in result["cases"].items():
-        truth = r["truth"] + (f"/{r['variant']}" if r["variant"] else "")
+        truth = _kind(r)
         if r["reported"] is None:
             rep = f"({r['error'] or 'no report'})"[:24]
         else:
@@ -244,8 +260,9 @@ def table(result: Mapping[str, Any]) -> str:
         )
     s = result["summary"]
     lines.append("")
+    family = "" if s.get("family", "ring") == "ring" else f" ({s['family']} family)"
     lines.append(
-        f"set {s['set']}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
+        f"set {s['set']}{family}: {s['n_cases']} cases ({s['n_effect_cases']} with an effect, "
         f"{s['n_none_cases']} effect-free, {s['n_missing_reports']} without a report)"
     )
     names = {
@@ -262,6 +279,11 @@ def table(result: Mapping[str, Any]) -> str:
         lines.append(
             f"  {'median effect fidelity (effect cases)':38} {s['median_effect_fidelity']:6.2f}   "
             f"(lowest {s['min_effect_fidelity']:.2f})"
+        )
+    if s.get("second_effect_found_share") is not None:
+        lines.append(
+            f"  {'second effect found (two-effect cases)':38} {s['second_effect_found_share']:6.2f}   "
+            f"({s.get('n_two_effect_cases', '?')} cases)"
         )
     if s.get("softening_variant_right_share") is not None:
         lines.append(f"  {'softening variant right':38} {s['softening_variant_right_share']:6.2f}")
