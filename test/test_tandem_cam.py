@@ -49,6 +49,23 @@ def test_basic_curve_is_the_exact_max_over_the_cam_contour():
         assert curve.z(X) - brute < 1e-9  # and the brute force reaches it
 
 
+def test_basic_curve_is_the_exact_max_on_a_densely_sampled_smooth_road():
+    """A smoothed road (geometry.tread_length) is hundreds of crest vertices, each the winner
+    only over a short range: the tabulation skips a crest where it cannot win, and must still
+    be the max everywhere."""
+    x = np.linspace(-0.3, 0.3, 601)
+    z = 0.01 * np.exp(-((x / 0.03) ** 2)) + 0.002 * np.sin(40.0 * x)
+    road = RoadProfile(np.concatenate(([-1.0], x, [1.0])), np.concatenate(([z[0]], z, [z[-1]])))
+    for shape in (CamShape(0.43, 0.25, 1.5), CamShape(0.3, 0.3, 3.0), CamShape(0.6, 0.1, 1.1)):
+        curve = BasicCurve(road, shape, 1e-4)
+        dense = np.linspace(-shape.a, shape.a, 100_001)
+        for X in curve.grid[::211]:
+            s = np.concatenate((dense, np.clip(road.x - X, -shape.a, shape.a)))
+            brute = np.max(road.height(X + s) + shape.height(s))
+            assert curve.z(X) >= brute - 1e-12  # no crest that wins was skipped
+            assert curve.z(X) - brute < 1e-7  # the 6 um brute grid on a steep flank
+
+
 def test_basic_curve_slope_is_the_derivative_of_its_height():
     road = trapezoidal_cleat()
     curve = BasicCurve(road, CamShape(0.432, 0.2497, 1.5183), 1e-5)

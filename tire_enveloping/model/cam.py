@@ -137,7 +137,9 @@ class BasicCurve:
         window is at a tangent point (segment k touched where z_e'(s) = -m_k; Z is then
         linear in X with slope m_k) or at a vertex. Only crest vertices (slope falling
         across the vertex) can be the max: at a valley phi keeps rising into the steeper
-        side. So Z = max(tangent lines over their X ranges, crest terms z_v + z_e(x_v - X)).
+        side. So Z = max(tangent lines over their X ranges, crest terms z_v + z_e(x_v - X)),
+        each crest term only where the vertex is phi's local maximum (a smoothed road has
+        thousands of crests, each the winner over a short range: ~4x faster there).
         """
         sh = self.shape
         a, h, x0 = sh.a, self.grid_step, self.x0
@@ -162,8 +164,11 @@ class BasicCurve:
             best[j] = np.where(better, val, best[j])
             best_dz[j] = np.where(better, m[k], best_dz[j])
         crest = np.flatnonzero(m[1:] < m[:-1]) + 1
-        for v in crest:  # resting on crest vertex v: |x_v - X| <= a
-            j = span(vx[v] - a, vx[v] + a)
+        for v in crest:  # resting on crest vertex v: |x_v - X| <= a, where v is phi's local max
+            # phi has a local max at the vertex only while the contour's slope lies between the
+            # two segments' (-m_{v-1} <= z_e'(s) <= -m_v: s in [s*_v, s*_{v-1}]); elsewhere the
+            # vertex term is below a tangent line's, so skipping it changes no node (margin 2 h)
+            j = span(max(vx[v] - a, vx[v] - s_star[v - 1] - 2.0 * h), min(vx[v] + a, vx[v] - s_star[v] + 2.0 * h))
             if j.stop <= j.start:
                 continue
             sv = vx[v] - grid[j]
