@@ -15,7 +15,7 @@ from pathlib import Path
 
 
 def warm() -> float:
-    """Run the 2D loop, the 3D tick on a profile, a grid and an OpenCRG road; the seconds taken."""
+    """Run the basic curve's tabulation, the 2D loop (a tick and a batch), the 3D tick on a profile, a grid and an OpenCRG road; the seconds taken."""
     import numpy as np
 
     from .model.cam import BasicCurve, CamShape
@@ -31,6 +31,7 @@ def warm() -> float:
     BasicCurve(road, CamShape(p.cam.a_e, p.cam.b_e, p.cam.c_e))
     z = p.tire.unloaded_radius - 3500.0 / p.tire.vertical_stiffness
     Model(p, road).stepper().step(0.0, z, 0.0)
+    Model(p, road).simulate(np.array([0.0, 0.01]), np.array([z, z]))  # the batch loop
     p10 = p.with_values(**{"cam.n_width": 10, "tire.width": 0.2})
     Model(p10, road).stepper().step_pose(0.0, 0.0, z, 0.3, 0.01, 0.0)
     xs = np.arange(-0.5, 0.5001, 0.01)

@@ -26,6 +26,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .kernels import basic_curve as _kbc
 from .road import RoadProfile
 
 MAX_GRID_POINTS = 4_000_000
@@ -142,41 +143,14 @@ class BasicCurve:
         thousands of crests, each the winner over a short range: ~4x faster there).
         """
         sh = self.shape
-        a, h, x0 = sh.a, self.grid_step, self.x0
-        vx, vz = _extended_vertices(self.road, 2.0 * a + 2.0 * h)
+        vx, vz = _extended_vertices(self.road, 2.0 * sh.a + 2.0 * self.grid_step)
         m = np.diff(vz) / np.diff(vx)
         s_star = sh.tangent_offset(m)
-        lift = sh.height(s_star)
-        best = np.full(grid.size, -np.inf)
-        best_dz = np.zeros(grid.size)
-
-        def span(lo: float, hi: float) -> slice:
-            return slice(
-                max(0, int(math.ceil((lo - x0) / h - 1e-9))), min(grid.size, int(math.floor((hi - x0) / h + 1e-9)) + 1)
-            )
-
-        for k in range(m.size):  # tangent on segment k: X + s* in [x_k, x_k+1]
-            j = span(vx[k] - s_star[k], vx[k + 1] - s_star[k])
-            if j.stop <= j.start:
-                continue
-            val = vz[k] + m[k] * (grid[j] + s_star[k] - vx[k]) + lift[k]
-            better = val > best[j]
-            best[j] = np.where(better, val, best[j])
-            best_dz[j] = np.where(better, m[k], best_dz[j])
         crest = np.flatnonzero(m[1:] < m[:-1]) + 1
-        for v in crest:  # resting on crest vertex v: |x_v - X| <= a, where v is phi's local max
-            # phi has a local max at the vertex only while the contour's slope lies between the
-            # two segments' (-m_{v-1} <= z_e'(s) <= -m_v: s in [s*_v, s*_{v-1}]); elsewhere the
-            # vertex term is below a tangent line's, so skipping it changes no node (margin 2 h)
-            j = span(max(vx[v] - a, vx[v] - s_star[v - 1] - 2.0 * h), min(vx[v] + a, vx[v] - s_star[v] + 2.0 * h))
-            if j.stop <= j.start:
-                continue
-            sv = vx[v] - grid[j]
-            val = vz[v] + sh.height(sv)
-            better = np.flatnonzero(val > best[j]) + j.start
-            best[better] = val[better - j.start]
-            best_dz[better] = -sh.slope(sv[better - j.start])
-        return best, best_dz
+        # the loops over segments and crests are compiled (kernels/basic_curve.py)
+        return _kbc.tabulate(
+            grid, self.x0, self.grid_step, vx, vz, m, s_star, sh.height(s_star), crest, sh.a, sh.b, sh.c
+        )
 
     def covers(self, lo: float, hi: float) -> bool:
         """True when every cam-centre position in [lo, hi] [m] is tabulated (or flat road)."""

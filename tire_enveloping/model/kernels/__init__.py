@@ -6,7 +6,9 @@ classes of the model (``tandem.TandemSolver``, ``tandem3d.Tandem3D``) hold the d
 these; each kernel repeats the IEEE operations of the reference formulas in the docstrings of
 those classes, so results do not depend on which path computed them.
 
-* :mod:`.tandem2d`: the per-tick a_c loop of the 2D tandem cam on a tabulated basic curve.
+* :mod:`.basic_curve`: the exact basic curve's tabulation (``cam.BasicCurve``).
+* :mod:`.tandem2d`: the a_c loop of the 2D tandem cam on a tabulated basic curve, per tick and
+  over a whole run (``TandemSolver.solve_array``: fits, replay).
 * :mod:`.rows`: the exact cam heights over a piecewise-linear road section, the sections of
   profile and grid roads, and the n-row (3D) tandem loop.
 * :mod:`.crg_eval`, :mod:`.crg`: OpenCRG roads (the ASAM C API's uv -> z and xy -> uv on a fresh
