@@ -32,6 +32,9 @@ def warm() -> float:
     z = p.tire.unloaded_radius - 3500.0 / p.tire.vertical_stiffness
     Model(p, road).stepper().step(0.0, z, 0.0)
     Model(p, road).simulate(np.array([0.0, 0.01]), np.array([z, z]))  # the batch loop
+    from .model.kernels.effects import play_hysteresis
+
+    play_hysteresis(np.zeros(2), np.zeros(2), np.zeros(2), 1e-4, 1e-3, 1e-5)
     p10 = p.with_values(**{"cam.n_width": 10, "tire.width": 0.2})
     Model(p10, road).stepper().step_pose(0.0, 0.0, z, 0.3, 0.01, 0.0)
     xs = np.arange(-0.5, 0.5001, 0.01)

@@ -66,6 +66,7 @@ import numpy as np
 from ..core_params import TireParams
 from ..paramspec import ParamGroup, param
 from ..road import RoadProfile
+from ..kernels import effects as _ke
 from .base import EffectTrace
 
 
@@ -234,10 +235,13 @@ class Hysteresis:
         if self.p.variant == "lead":
             f = fz + kz * (self.p.lead * lead_slope(rho, x))
             return EffectTrace(f, np.array(kz, dtype=float, copy=True), {"residual_deflection": np.zeros(rho.size)})
-        st = HysteresisStepper(self.p)
-        step = st.step
-        out_f, e = [], []
-        for r, f, k in zip(rho.tolist(), fz.tolist(), kz.tolist()):
-            out_f.append(step(r, 0.0, 0.0, f, k)[0])
-            e.append(st.e)
-        return EffectTrace(np.array(out_f), np.array(kz, dtype=float, copy=True), {"residual_deflection": np.array(e)})
+        p = self.p  # HysteresisStepper.step over the run, compiled (kernels/effects.py)
+        f, e = _ke.play_hysteresis(
+            np.ascontiguousarray(rho, dtype=float),
+            np.ascontiguousarray(fz, dtype=float),
+            np.ascontiguousarray(kz, dtype=float),
+            p.residual_deflection,
+            p.travel,
+            p.play,
+        )
+        return EffectTrace(f, np.array(kz, dtype=float, copy=True), {"residual_deflection": e})

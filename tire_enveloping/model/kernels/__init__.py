@@ -9,6 +9,8 @@ those classes, so results do not depend on which path computed them.
 * :mod:`.basic_curve`: the exact basic curve's tabulation (``cam.BasicCurve``).
 * :mod:`.tandem2d`: the a_c loop of the 2D tandem cam on a tabulated basic curve, per tick and
   over a whole run (``TandemSolver.solve_array``: fits, replay).
+* :mod:`.effects`: effect laws that run sample by sample over a run (the hysteresis' play
+  operator).
 * :mod:`.rows`: the exact cam heights over a piecewise-linear road section, the sections of
   profile and grid roads, and the n-row (3D) tandem loop.
 * :mod:`.crg_eval`, :mod:`.crg`: OpenCRG roads (the ASAM C API's uv -> z and xy -> uv on a fresh
