@@ -188,3 +188,24 @@ def test_a_curve_tabulated_on_a_range_gives_the_same_forces_and_widens_when_need
     far = ranged.simulate(x2, np.full_like(x2, z[0]))  # beyond the declared range
     assert ranged.cam.x_hi - ranged.cam.x_lo > 2.0
     assert np.array_equal(far.fz, Model(TIRE_A, trapezoidal_cleat()).simulate(x2, np.full_like(x2, z[0])).fz)
+
+
+def test_equal_roads_share_one_basic_curve_and_the_cache_stays_bounded():
+    """A fit's runs read one obstacle from several bags: equal roads (other objects), the same
+    shape and range get the same curve; any change of road, shape or range gets its own."""
+    from tire_enveloping.model import cam as cam_mod
+
+    shape = CamShape(0.43, 0.25, 1.5)
+    r1, r2 = trapezoidal_cleat(), trapezoidal_cleat()
+    assert r1 is not r2
+    c1 = cam_mod.make_cam(r1, shape, "fast", 1e-4, 1e-4, (-0.3, 0.3))
+    assert cam_mod.make_cam(r2, shape, "fast", 1e-4, 1e-4, (-0.3, 0.3)) is c1
+    other = RoadProfile(r1.x, r1.z + np.where(r1.z > 0, 1e-6, 0.0))
+    assert cam_mod.make_cam(other, shape, "fast", 1e-4, 1e-4, (-0.3, 0.3)) is not c1
+    assert cam_mod.make_cam(r1, CamShape(0.43, 0.25, 1.6), "fast", 1e-4, 1e-4, (-0.3, 0.3)) is not c1
+    assert cam_mod.make_cam(r1, shape, "fast", 1e-4, 1e-4, (-0.3, 0.31)) is not c1
+    fresh = BasicCurve(r2, shape, 1e-4, (-0.3, 0.3))
+    assert np.array_equal(fresh.z_tab, c1.z_tab) and np.array_equal(fresh.dz_tab, c1.dz_tab)
+    for k in range(cam_mod.CURVE_CACHE + 5):
+        cam_mod.make_cam(r1, CamShape(0.43, 0.25, 1.2 + 0.01 * k), "fast", 1e-3, 1e-3, None)
+    assert len(cam_mod._CURVES) == cam_mod.CURVE_CACHE

@@ -20,7 +20,10 @@ Both also give dZ/dX and d2Z/dX2 for the effective road's curvature.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -228,6 +231,19 @@ class ReferenceCam:
         """Nothing to build: every call works on the road itself."""
 
 
+CURVE_CACHE = 16  # basic curves kept (most recently used); each ~24 bytes a grid node
+_CURVES: OrderedDict[tuple[object, ...], BasicCurve] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def _road_digest(road: RoadProfile) -> bytes:
+    """A digest of the road's vertices (equal roads read from different bags share curves)."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(np.ascontiguousarray(road.x, dtype=float).tobytes())
+    h.update(np.ascontiguousarray(road.z, dtype=float).tobytes())
+    return h.digest()
+
+
 def make_cam(
     road: RoadProfile,
     shape: CamShape,
@@ -236,9 +252,22 @@ def make_cam(
     grid_step: float,
     x_range: tuple[float, float] | None = None,
 ) -> CamCurve:
-    """The cam curve for ``enveloping.algorithm`` ('fast' or 'reference')."""
+    """The cam curve for ``enveloping.algorithm`` ('fast' or 'reference'). Basic curves are
+    shared through a small cache (``CURVE_CACHE``): a fit's runs over one obstacle ask for the
+    same road, cam shape and range at every evaluation, and a curve is immutable once built."""
     if algorithm == "fast":
-        return BasicCurve(road, shape, grid_step, x_range)
+        key = (_road_digest(road), shape, grid_step, x_range)
+        with _CACHE_LOCK:
+            hit = _CURVES.get(key)
+            if hit is not None:
+                _CURVES.move_to_end(key)
+                return hit
+        curve = BasicCurve(road, shape, grid_step, x_range)
+        with _CACHE_LOCK:
+            _CURVES[key] = curve
+            while len(_CURVES) > CURVE_CACHE:
+                _CURVES.popitem(last=False)
+        return curve
     if algorithm == "reference":
         return ReferenceCam(road, shape, d_step)
     raise ValueError(f"unknown enveloping.algorithm '{algorithm}'")
