@@ -189,6 +189,21 @@ def test_small_benchmark_runs_end_to_end(tmp_path):
     assert score(key, {"case_001": oracle})["cases"]["case_001"]["right"]
     with pytest.raises(FileExistsError):
         benchmark.run(args)
+    # --cases-from: the same cases diagnosed and scored again without generating them
+    again = tmp_path / "again"
+    assert benchmark.run(p.parse_args(["--out", str(again), "--cases-from", str(out), "--quick"])) == 0
+    assert not (again / "case_001").exists()  # no copy of the bags
+    assert json.loads((again / "answer_key.json").read_text()) == key
+    rep2 = json.loads((again / "reports" / "case_001.json").read_text())
+    assert rep2["diagnosis"] == report["diagnosis"]  # a seeded diagnosis of the same bags
+    assert json.loads((again / "score.json").read_text())["cases_from"] == str(out.resolve())
+    from tire_enveloping.cli.main import CliError
+
+    with pytest.raises(CliError, match="no answer_key.json"):
+        benchmark.run(p.parse_args(["--out", str(tmp_path / "x"), "--cases-from", str(out / "case_001")]))
+    with pytest.raises(CliError, match="holds 1 cases"):
+        benchmark.run(p.parse_args(["--out", str(tmp_path / "y"), "--cases-from", str(out), "--cases", "3"]))
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
 def test_effect_fidelity_is_one_for_the_truth_zero_for_nothing_and_ignores_a_line_in_time():

@@ -22,7 +22,9 @@ seeds 2000 + i and `holdout` seeds 8000 + i, one case in five with two effects; 
 holdout discipline).
 --quick runs the diagnosis in its quick mode. --span and --dx shorten the runs and thin
 the samples (smoke tests only: the benchmark's cases are -0.4..0.4 m every 0.5 mm).
---no-diagnose writes the cases and the key only. --check exits 1 when a target of issue 4
+--no-diagnose writes the cases and the key only; --cases-from DIR scores the diagnosis on the
+cases of such a folder (or of an earlier benchmark) without generating them again (DIR/ then
+holds no copy of the bags: score.json names the folder). --check exits 1 when a target of issue 4
 is not met.
 """
 
@@ -39,7 +41,14 @@ from pathlib import Path
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="directory to create")
-    p.add_argument("--cases", type=int, default=10, help="number of cases (the first N of the set)")
+    p.add_argument("--cases", type=int, default=None, help="number of cases (the first N of the set; default 10)")
+    p.add_argument(
+        "--cases-from",
+        type=Path,
+        default=None,
+        help="score the diagnosis on the cases of an earlier benchmark (or --no-diagnose) folder instead of "
+        "generating them (its answer_key.json names the set and family)",
+    )
     p.add_argument(
         "--set",
         dest="case_set",
@@ -118,6 +127,28 @@ def detrend(v, t):  # type: ignore[no-untyped-def]
     return v - a @ coef
 
 
+def _read_cases(src: Path, n: int | None, error: type[Exception]) -> tuple[dict, Path]:
+    """The answer key of an earlier benchmark folder (its first ``n`` cases) and the folder."""
+    path = src / "answer_key.json"
+    if not path.is_file():
+        raise error(f"--cases-from {src}: no answer_key.json there (a benchmark or --no-diagnose folder)")
+    try:
+        key = json.loads(path.read_text())
+        names = list(key["cases"])
+        key["set"]  # noqa: B018 - required
+    except (ValueError, KeyError, TypeError) as e:
+        raise error(f"--cases-from {path}: not a benchmark answer key ({type(e).__name__}: {e})") from None
+    if n is not None:
+        if n < 1 or n > len(names):
+            raise error(f"--cases {n}: {src} holds {len(names)} cases")
+        names = names[:n]
+    for c in names:
+        if not (src / c / "start.yaml").is_file():
+            raise error(f"--cases-from {src}: case {c} has no start.yaml")
+    key = dict(key, cases={c: key["cases"][c] for c in names}, n_cases=len(names))
+    return key, src
+
+
 def run(args: argparse.Namespace) -> int:
     from ..model.params import atomic_write_text
     from ..truth.cases import GenOptions, write_set
@@ -127,26 +158,37 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out.exists():
         raise FileExistsError(f"{args.out} exists")
-    if args.cases < 1:
+    n_cases = 10 if args.cases is None else args.cases
+    if n_cases < 1:
         raise CliError("--cases must be at least 1")
+    src: Path | None = getattr(args, "cases_from", None)
     family = getattr(args, "family", "ring")
+    if src is not None:
+        key_in, cases_dir = _read_cases(src, args.cases, CliError)
+        family, args.case_set = key_in.get("family", "ring"), key_in["set"]
     if args.case_set == "holdout":
         print("tire-enveloping benchmark: note: holdout set; do not tune the diagnosis on its result", file=sys.stderr)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
     try:
         t0 = time.monotonic()
-        key = write_set(
-            tmp,
-            args.case_set,
-            args.cases,
-            GenOptions(span=args.span, dx=args.dx),
-            jobs=args.jobs,
-            progress=lambda c: _say(f"generated {c} ({time.monotonic() - t0:.0f} s)"),
-            family=family,
-        )
         label = args.case_set if family == "ring" else f"{family} {args.case_set}"
-        print(f"{args.cases} {label} cases generated in {time.monotonic() - t0:.0f} s")
+        if src is not None:
+            key = key_in
+            atomic_write_text(tmp / "answer_key.json", json.dumps(key, indent=1))
+            print(f"{len(key['cases'])} {label} cases read from {src}")
+        else:
+            cases_dir = tmp
+            key = write_set(
+                tmp,
+                args.case_set,
+                n_cases,
+                GenOptions(span=args.span, dx=args.dx),
+                jobs=args.jobs,
+                progress=lambda c: _say(f"generated {c} ({time.monotonic() - t0:.0f} s)"),
+                family=family,
+            )
+            print(f"{n_cases} {label} cases generated in {time.monotonic() - t0:.0f} s")
         if not args.no_diagnose:
             (tmp / "reports").mkdir()
             reports: dict[str, dict | None] = {}
@@ -154,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
                 t1 = time.monotonic()
                 try:
                     rep = diagnose_case(
-                        tmp / case,
+                        cases_dir / case,
                         args.quick,
                         args.workers,
                         geometry=not getattr(args, "no_geometry", False),
@@ -166,6 +208,8 @@ def run(args: argparse.Namespace) -> int:
                 atomic_write_text(tmp / "reports" / f"{case}.json", json.dumps(rep, indent=1))
                 _say(f"diagnosed {case} in {time.monotonic() - t1:.0f} s")
             result = score(key, reports)
+            if src is not None:
+                result["cases_from"] = str(src.resolve())
             atomic_write_text(tmp / "score.json", json.dumps(result, indent=1))
             text = table(result)
             atomic_write_text(tmp / "score.txt", text + "\n")
