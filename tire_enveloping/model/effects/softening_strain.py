@@ -214,8 +214,9 @@ class StrainStepper:
 class _RunTable:
     """The parameter-free arrays of a run (``_pre``): the conditioning level ``ref`` [m] (None:
     no sample touches the road), the contact mask per sample, and three arrays: shared memory
-    (m, sum u, sum u^2 per sample), memory per point (m - ref and u (1 - u/m) of the damaged
-    points where they touch the road, sum u per sample, the sample of each entry)."""
+    (m, sum u, sum u^2 per sample), memory per point (the distinct levels of m - ref and each
+    entry's level, u (1 - u/m) of the damaged points where they touch the road, sum u per
+    sample, the sample of each entry)."""
 
     ref: float | None
     contact: np.ndarray
@@ -280,7 +281,9 @@ def _pre(geo: _Geometry, x: np.ndarray, z: np.ndarray, shared: bool) -> _RunTabl
     ud, md = u[:, dam], m[:, dam]
     w = np.where(ud > 0.0, ud * (1.0 - ud / md), 0.0)  # u (1 - u/m) of the damaged points
     rows, cols = np.nonzero(w)  # a third of them touch the road at a sample: kept sparse
-    return _RunTable(ref, contact, ((md - ref)[rows, cols], w[rows, cols], s1, rows))
+    # the memories take few distinct levels (tens over a run): tanh is taken once a level
+    levels, level_of = np.unique((md - ref)[rows, cols], return_inverse=True)
+    return _RunTable(ref, contact, (levels, level_of, w[rows, cols], s1, rows))
 
 
 class StrainSoftening(SofteningVariant):
@@ -339,8 +342,8 @@ class StrainSoftening(SofteningVariant):
                 red = delta * (1.0 - s2 / (m * s1))
             g = np.where(contact, 1.0 - red, 1.0)
         else:
-            e, w, s1, rows = pre.arrays  # the damaged points in contact, sample by sample
-            num = np.bincount(rows, weights=np.tanh(p.c / STRAIN_SCALE * e) * w, minlength=n) * r
+            levels, level_of, w, s1, rows = pre.arrays  # the damaged points in contact
+            num = np.bincount(rows, weights=np.tanh(p.c / STRAIN_SCALE * levels)[level_of] * w, minlength=n) * r
             with np.errstate(invalid="ignore", divide="ignore"):
                 g = np.where(contact, 1.0 - num / s1, 1.0)
         return EffectTrace(fz * g, kz * g, {"cycle_count": np.ones(n), "stiffness_scale": dkz * g})
