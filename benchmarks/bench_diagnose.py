@@ -3,7 +3,9 @@
 Cases (six runs each, 3 loads x 2 speeds, 1,601 samples a run):
 * ``bags``: the sample bags in bags/ (Tire A, softening);
 * ``misfit``: a tyre the plain cam family misses (our model with geometry.env_c1 0.75,
-  env_c2 0.6 and global softening, 5 N noise), where the baseline's cam fit ends at a bound.
+  env_c2 0.6 and global softening, 5 N noise), where the baseline's cam fit ends at a bound;
+* ``tread``: the second tuning case of the blind benchmark's deep-tread truth family (rolling
+  strain softening; the cam fit ends at its bounds; its truth takes about a minute to generate).
 Each is diagnosed ``--quick`` and full, with and without the geometric candidates; the step
 times come from the report's ``timing_s``. Targets (13.6, this 2-core machine, quiet):
 quick <= 60 s and full <= 180 s with the geometric candidates.
@@ -40,6 +42,15 @@ def case(name: str):  # type: ignore[no-untyped-def]
     start = load_params(ROOT / "config" / "tire_a.yaml")
     if name == "bags":
         return read_measurements(sorted((ROOT / "bags").glob("*.mcap")), "bench"), start
+    if name == "tread":
+        import tempfile
+
+        from tire_enveloping.truth.cases import case_bags, write_set
+
+        with tempfile.TemporaryDirectory() as tmp:
+            write_set(Path(tmp), "tuning", 2, indices=[1], family="tread")
+            folder = Path(tmp) / "case_002"
+            return read_measurements(case_bags(folder), "bench"), load_params(folder / "start.yaml")
     road = trapezoidal_cleat(0.010, 0.050, 45.0, 0.0, -0.8, 0.8)
     base = start.with_values(**{"softening.enabled": False, "softening.form": "nested"})
     truth = base.with_values(
@@ -69,7 +80,7 @@ def case(name: str):  # type: ignore[no-untyped-def]
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cases", default="bags,misfit")
+    ap.add_argument("--cases", default="bags,misfit,tread")
     ap.add_argument("--modes", default="quick,full")
     ap.add_argument("--samples", type=int, default=0, help="thin every run to about N samples (0: all)")
     ap.add_argument("--workers", type=int, default=2)
