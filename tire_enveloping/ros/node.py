@@ -102,11 +102,9 @@ Behaviour per input
 
 Process
 -------
-:func:`main`: ``rclpy.init(args=argv)``, the node, then ``spin_once`` in a loop until the
-context shuts down; Ctrl-C (SIGINT) and SIGTERM end it with status 0 and no traceback;
-bad parameters end it with status 2. The loop instead of ``executor.spin()``: rclpy 7.1.6's
-``EventsExecutor.spin()`` busy-waits on a full core and ignores SIGINT/SIGTERM, while its
-``spin_once(timeout)`` sleeps and raises on shutdown like the other executors.
+:func:`main` runs :func:`~tire_enveloping.ros.process.run_process` (process.py: Ctrl-C / SIGTERM
+end it with status 0, bad parameters with status 2).
+
 
 Threading and speed: everything runs in one executor thread, so callbacks never overlap.
 The pose arrives raw (``raw=True``) and is decoded by io/codec.py; the four outputs are
@@ -124,21 +122,18 @@ from overflowing (benchmarks/bench_node_latency.py measures both).
 
 from __future__ import annotations
 
-import gc
 import math
 import sys
 from time import monotonic, thread_time
-from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.type_support import check_is_valid_msg_type
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -150,7 +145,7 @@ from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 
 from ..model.params import ModelParams, all_infos, check_unknown_prefixes
-from ..model.paramspec import ParameterError, ParamInfo, Spec, coerce
+from ..model.paramspec import ParameterError, coerce
 from ..model.pose import PoseError, heading_inclination
 from ..model.road import RoadProfile
 from ..model.tandem3d import RoadHeightError
@@ -164,128 +159,49 @@ from ..io.codec import (
     encode_vertical_force,
 )
 from .diagnostics import Health, diagnostic_array
-from .roads import BORDER_MODES, Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text
+from .process import check_params_files, make_executor, run_process, spin
+from .settings import (
+    COUNTER_DEPTH,
+    DIAGNOSTICS_QOS,
+    NODE_INFOS,
+    NODE_KEYS,
+    OUTPUT_QOS,
+    RCLPY_KEYS,
+    ROAD_INFOS,
+    ROAD_KEYS,
+    ROAD_PROFILE_QOS,
+    StartupError,
+    received_overrides,
+    validate_node_keys,
+    wheel_center_qos,
+)
+from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text
 
 NODE_NAME = "tire_enveloping"
 PROG = "tire_enveloping_node"
 
-# Parameters rclpy itself declares on every node; they are neither ours nor typos.
-RCLPY_KEYS = frozenset({"use_sim_time", "start_type_description_service"})
-
-# The node's own parameters (read-only, fixed at start).
-NODE_INFOS: tuple[ParamInfo, ...] = (
-    ParamInfo(
-        "qos.wheel_center",
-        str,
-        "reliable",
-        Spec("-", "reliability of the wheel_center subscription", choices=("reliable", "best_effort")),
-    ),
-    ParamInfo(
-        "qos.wheel_center_depth",
-        int,
-        10,
-        Spec("-", "depth of the wheel_center subscription: the bound of the input queue", lo=1, hi=1000),
-    ),
-    ParamInfo(
-        "node.diagnostics_period",
-        float,
-        1.0,
-        Spec("s", "period of the /diagnostics report (steady clock)", lo=0.01, hi=3600.0),
-    ),
-    ParamInfo(
-        "node.warn_throttle",
-        float,
-        5.0,
-        Spec("s", "minimum interval between repeated warnings of one kind", lo=0.0, hi=3600.0),
-    ),
-    ParamInfo(
-        "node.executor",
-        str,
-        "events",
-        Spec(
-            "-",
-            "executor used by main(): events (rclpy's C++ EventsExecutor) or single_threaded",
-            choices=("events", "single_threaded"),
-        ),
-    ),
-)
-# The road source from a file (settable at run time: validated on set, previous road kept on failure).
-ROAD_INFOS: tuple[ParamInfo, ...] = (
-    ParamInfo(
-        "road.crg_file",
-        str,
-        "",
-        Spec(
-            "-", "OpenCRG road file (path; empty = none): loaded at start or when set, replacing any other road source"
-        ),
-    ),
-    ParamInfo(
-        "road.crg_border_mode_u",
-        str,
-        "",
-        Spec("-", "OpenCRG border mode along u ('' = the file's)", choices=BORDER_MODES),
-    ),
-    ParamInfo(
-        "road.crg_border_mode_v",
-        str,
-        "",
-        Spec("-", "OpenCRG border mode along v ('' = the file's)", choices=BORDER_MODES),
-    ),
-)
-NODE_KEYS = frozenset(i.key for i in NODE_INFOS + ROAD_INFOS)
-ROAD_KEYS = frozenset(i.key for i in ROAD_INFOS)
-
-COUNTER_DEPTH = 2000  # the arrival counter's history: deeper than any allowed queue (<= 1000)
-
-ROAD_PROFILE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-OUTPUT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-DIAGNOSTICS_QOS = QoSProfile(depth=10)
-
-
-def wheel_center_qos(reliability: str = "reliable", depth: int = 10) -> QoSProfile:
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort" else ReliabilityPolicy.RELIABLE),
-        durability=DurabilityPolicy.VOLATILE,
-    )
-
-
-class StartupError(ParameterError):
-    """The node cannot start with the parameters it was given; the message names the key."""
-
-
-def received_overrides(node: Node) -> dict[str, Any]:
-    """The parameter overrides rclpy handed the node (params files, ``-p``, constructor).
-
-    rclpy 7.1 (Jazzy) keeps them in ``Node._parameter_overrides`` (name -> Parameter) and has
-    no public getter; that dict is what ``declare_parameter`` reads, so it is the truth.
-    """
-    raw = getattr(node, "_parameter_overrides", None)
-    if raw is None:  # pragma: no cover - a future rclpy renaming it
-        raise StartupError(
-            "this rclpy does not expose the node's parameter overrides "
-            "(Node._parameter_overrides); cannot validate the parameter file"
-        )
-    return {name: convert.python_value(p.value) for name, p in raw.items()}
-
-
-def validate_node_keys(flat: Mapping[str, Any], source: str) -> dict[str, Any]:
-    """Values of the node's own keys (defaults filled in); unknown qos./node. keys raise."""
-    for key in flat:
-        if key.startswith(("qos.", "node.", "road.")) and key not in NODE_KEYS:
-            raise ParameterError(f"{source}: unknown parameter '{key}' (node keys: {', '.join(sorted(NODE_KEYS))})")
-    return {i.key: coerce(i, flat[i.key], source) if i.key in flat else i.default for i in NODE_INFOS + ROAD_INFOS}
+__all__ = [  # the node, and what its users import from here (settings.py, process.py)
+    "NODE_NAME",
+    "PROG",
+    "EnvelopingNode",
+    "main",
+    "NODE_INFOS",
+    "NODE_KEYS",
+    "ROAD_INFOS",
+    "ROAD_KEYS",
+    "RCLPY_KEYS",
+    "ROAD_PROFILE_QOS",
+    "OUTPUT_QOS",
+    "DIAGNOSTICS_QOS",
+    "StartupError",
+    "received_overrides",
+    "validate_node_keys",
+    "wheel_center_qos",
+    "check_params_files",
+    "make_executor",
+    "run_process",
+    "spin",
+]
 
 
 class EnvelopingNode(Node):
@@ -763,96 +679,6 @@ class EnvelopingNode(Node):
         self._health.last_stamp = "" if last is None else f"{last // 1_000_000_000}.{last % 1_000_000_000:09d}"
         arr = diagnostic_array(self._health, self.get_clock().now().to_msg(), self._status_name, self._hardware_id)
         self._pub_diag.publish(arr)
-
-
-def make_executor(kind: str, context: rclpy.context.Context | None = None) -> Any:
-    """The executor named by ``node.executor`` (falls back to single_threaded)."""
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-
-            return EventsExecutor(context=context)
-        except ImportError:  # pragma: no cover - rclpy without the EventsExecutor
-            pass
-    return SingleThreadedExecutor(context=context)
-
-
-def spin(executor: Any, context: rclpy.context.Context) -> None:
-    """Spin until the context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown).
-
-    A loop of ``spin_once`` with a timeout rather than ``executor.spin()``: rclpy 7.1.6's
-    EventsExecutor.spin() busy-waits (a full core) and never returns on SIGINT/SIGTERM,
-    while its spin_once(timeout) sleeps and raises on shutdown like the other executors.
-    """
-    while context.ok():
-        executor.spin_once(timeout_sec=1.0)
-
-
-def _first_line(e: BaseException) -> str:
-    text = str(e).strip()
-    return text.splitlines()[0] if text else type(e).__name__
-
-
-def check_params_files(args: Iterable[str]) -> None:
-    """Every ``--params-file`` exists and is YAML (else rcl fails with two lines of C paths)."""
-    import yaml
-
-    args = list(args)
-    for flag, path in zip(args, args[1:]):
-        if flag != "--params-file":
-            continue
-        try:
-            text = Path(path).read_text()
-        except OSError as e:
-            raise StartupError(f"--params-file {path}: {e.strerror or e}") from None
-        try:
-            yaml.safe_load(text)
-        except yaml.YAMLError as e:
-            where = getattr(e, "problem_mark", None)
-            at = f" (line {where.line + 1})" if where is not None else ""
-            raise StartupError(
-                f"--params-file {path}: not valid YAML{at}: {getattr(e, 'problem', None) or _first_line(e)}"
-            ) from None
-
-
-def run_process(prog: str, argv: list[str] | None, build: Callable[[list[str]], tuple[Node, list[Node], str]]) -> int:
-    """A console script's life: check the params files, ``rclpy.init``, ``build`` the nodes
-    ((root node, every node, executor kind); StartupError: one line, status 2), spin until
-    Ctrl-C / SIGTERM / shutdown (status 0, no traceback), tear down."""
-    args = sys.argv if argv is None else argv
-    try:
-        check_params_files(args)
-    except StartupError as e:
-        print(f"{prog}: error: {e}", file=sys.stderr)
-        return 2
-    try:
-        rclpy.init(args=args)
-    except Exception as e:  # e.g. an unreadable --params-file
-        print(f"{prog}: error: {_first_line(e)}", file=sys.stderr)
-        return 2
-    root: Node | None = None
-    try:
-        try:
-            root, nodes, kind = build(args)
-        except StartupError as e:
-            print(f"{prog}: error: {e}", file=sys.stderr)
-            return 2
-        executor = make_executor(kind)
-        for n in nodes:
-            executor.add_node(n)
-        gc.collect()
-        gc.freeze()  # start-up objects are never scanned again by the cyclic GC (shorter pauses)
-        spin(executor, root.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if root is not None:
-            try:
-                root.destroy_node()
-            except Exception:  # pragma: no cover - already torn down by the shutdown
-                pass
-        rclpy.try_shutdown()
-    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
