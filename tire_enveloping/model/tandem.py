@@ -345,7 +345,7 @@ class TandemSolver:
         x = np.ascontiguousarray(x, dtype=float)
         zc = np.broadcast_to(np.asarray(zc, dtype=float), x.shape).copy()
         if self._kernel is not None:  # a basic curve: the per-tick kernel over every sample
-            out, its_k, conv_k = _k2.solve_many(*self._kernel, x, zc)
+            out, its_k, conv_k = _k2.solve_many(self._kernel, x, zc)
             a_k, rho_k, ls_k, zf_k, zr_k, w_k, slope_k, kappa_k, _ = out
             return PlaneArrays(x, w_k, slope_k, kappa_k, rho_k, a_k, ls_k, zf_k, zr_k, its_k, conv_k)
         a0 = self.contact_half_length_array(self.r0 - zc)

@@ -205,36 +205,20 @@ def solve(
     return a, rho, ls, zf, zr, w, math.atan(t), kappa, t, it, ok
 
 
+SolveArgs = tuple[Tab, Tab, Tab, float, float, float, float, float, float, float, float, bool, float, int, float]
+
+
 @njit(cache=True)
-def solve_many(
-    tz: Tab,
-    tdz: Tab,
-    td2z: Tab,
-    x0: float,
-    inv_h: float,
-    nm1: float,
-    p2: float,
-    b: float,
-    r0: float,
-    q1: float,
-    q2: float,
-    pen: bool,
-    tol: float,
-    max_it: int,
-    a_cap: float,
-    x: Tab,
-    zc: Tab,
-) -> tuple[Tab, npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
-    """``solve`` for every sample (TandemSolver.solve_array on a basic curve): columns
-    (a_c, rho, l_s, Z_f, Z_r, w, slope, curvature, tan slope) [m, rad, 1/m], iterations, converged."""
+def solve_many(k: SolveArgs, x: Tab, zc: Tab) -> tuple[Tab, npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
+    """``solve`` for every sample (TandemSolver.solve_array on a basic curve), ``k`` the
+    constant arguments of ``solve``: columns (a_c, rho, l_s, Z_f, Z_r, w, slope, curvature,
+    tan slope) [m, rad, 1/m], iterations, converged."""
     n = x.size
     out = np.empty((9, n))
     its = np.empty(n, dtype=np.int64)
     conv = np.empty(n, dtype=np.bool_)
     for i in range(n):
-        a, rho, ls, zf, zr, w, sl, kappa, t, it, ok = solve(
-            tz, tdz, td2z, x0, inv_h, nm1, p2, b, r0, q1, q2, pen, tol, max_it, a_cap, x[i], zc[i]
-        )
+        a, rho, ls, zf, zr, w, sl, kappa, t, it, ok = solve(*k, x[i], zc[i])
         out[0, i] = a
         out[1, i] = rho
         out[2, i] = ls
