@@ -32,9 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -150,7 +148,7 @@ def _read_cases(src: Path, n: int | None, error: type[Exception]) -> tuple[dict,
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..model.params import atomic_write_text
+    from ..model.params import atomic_dir, atomic_write_text
     from ..truth.cases import GenOptions, write_set
     from ..truth.score import score, table
     from .common import deadband_arg
@@ -168,9 +166,7 @@ def run(args: argparse.Namespace) -> int:
         family, args.case_set = key_in.get("family", "ring"), key_in["set"]
     if args.case_set == "holdout":
         print("tire-enveloping benchmark: note: holdout set; do not tune the diagnosis on its result", file=sys.stderr)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
-    try:
+    with atomic_dir(args.out) as tmp:
         t0 = time.monotonic()
         label = args.case_set if family == "ring" else f"{family} {args.case_set}"
         if src is not None:
@@ -214,10 +210,6 @@ def run(args: argparse.Namespace) -> int:
             text = table(result)
             atomic_write_text(tmp / "score.txt", text + "\n")
             print(text)
-        tmp.rename(args.out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     print(f"wrote {args.out}")
     if args.check and not args.no_diagnose and not result["summary"]["all_targets_met"]:
         return 1

@@ -31,8 +31,6 @@ the base's cam, effects off) and its runs, and DIR/fleet.json, the answer key.
 from __future__ import annotations
 
 import argparse
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..io import write_run
     from ..model import trapezoidal_cleat
+    from ..model.params import atomic_dir
     from ..synth import RunSpec, generate_run
 
     if args.fleet is not None:
@@ -98,8 +97,7 @@ def run(args: argparse.Namespace) -> int:
     params, effects = _tyre(args)
     h, base, bevel = _floats(args.cleat)
     road = trapezoidal_cleat(h, base, bevel, 0.0, -args.span - 0.5, args.span + 0.5)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
-    try:
+    with atomic_dir(args.out) as tmp:
         index = []
         k = 0
         for speed in args.speeds or [0.01]:
@@ -143,10 +141,6 @@ def run(args: argparse.Namespace) -> int:
                 sort_keys=False,
             )
         )
-        tmp.rename(args.out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     print(f"wrote {args.out}")
     return 0
 
@@ -206,6 +200,7 @@ def _paths(args: argparse.Namespace) -> int:
 
     from ..io import Run, write_run
     from ..model import trapezoidal_cleat
+    from ..model.params import atomic_dir
     from ..model.pose import quaternion_from
     from ..synth import generate_path_run, reference_line_path, straight_path
 
@@ -231,8 +226,7 @@ def _paths(args: argparse.Namespace) -> int:
         road = profile
         path = straight_path(math.radians(args.heading), 2 * args.span, args.dx)
         what = {"cleat": {"height_m": h, "base_m": base, "bevel_deg": bevel}, "heading_deg": args.heading}
-    tmp = Path(tempfile.mkdtemp(prefix=f".{args.out.name}.", dir=args.out.parent.resolve()))
-    try:
+    with atomic_dir(args.out) as tmp:
         index = []
         k = 0
         for speed in args.speeds or [0.01]:
@@ -291,9 +285,5 @@ def _paths(args: argparse.Namespace) -> int:
                 sort_keys=False,
             )
         )
-        tmp.rename(args.out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     print(f"wrote {args.out}")
     return 0

@@ -455,20 +455,14 @@ def generate_set(
 ) -> dict[str, Any]:
     """:func:`write_set` into a temporary sibling of ``out`` renamed on success (``out`` must
     not exist; nothing partial is left behind)."""
-    import shutil
-    import tempfile
+    from ..model.params import atomic_dir
 
     out = Path(out)
     if out.exists():
         raise FileExistsError(f"{out} exists")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent.resolve()))
-    try:
+    with atomic_dir(out) as tmp:
         key = write_set(tmp, set_name, n_cases, opts, jobs, progress, family=family)
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return key
 
 
