@@ -179,6 +179,15 @@ def test_tread_tuning_set_is_frozen():
 FROZEN_TUNING = "9e93c8e0dc60a6e1cada05ce48a9233c773fee3e5ea8e551473e5cf21d61107d"
 
 
+def test_tread_holdout_set_is_frozen():
+    """The holdout set's drawn data (pinned when it was first generated, on 2026-12-17, before
+    its one scoring): a change of the sampler would silently swap the held-out cases."""
+    assert spec_digest([family_case("tread", "holdout", i) for i in range(5)]) == FROZEN_HOLDOUT
+
+
+FROZEN_HOLDOUT = "b15c7403fed04f762c4b872e95afc8d363654b90266b8ff90eff8a96438c4380"
+
+
 @pytest.mark.slow
 def test_tread_case_files_look_like_ring_case_files(tmp_path):
     """Same file names, topics, types, message counts, MCAP header and start.yaml keys and words
