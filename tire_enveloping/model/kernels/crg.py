@@ -452,6 +452,13 @@ def _walk(
                 st = s_b + TWIN
                 u, v = _uv(fp, va, n, c + step, x0 + st * hx, y0 + st * hy, False)
                 m = _put(fp, ip, va, z2, st, u, v, s_lo, s_hi, s_out, z_out, m)
+            elif plain and mode_u == REPEAT and vi_first <= b <= vi_last:
+                # a node line beyond the ends of a repeated u (not a seam): the node line
+                # k mod (n - 1) of the data, as crgDataEvaluv2z folds it (to ~1e-13 m: the C
+                # API's fold of u_first + k du lands within rounding of that node)
+                if s_b >= s_lo:
+                    kk = k % (n - 1)
+                    m = _insert(s_b, _node_z(fp, ip, va, z2, kk, b) if m < s_out.size else 0.0, s_out, z_out, m)
             elif not (virtual_dropped and (k < 0 or k > n - 1)):
                 m = _put(fp, ip, va, z2, s_b, u_first + k * du, b, s_lo, s_hi, s_out, z_out, m)
         c += step
