@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
                            max_it, a_cap, fd_h, s3._tab, s3._rows, s3._front, s3._rear)  # fmt: skip
 
     def kernel(i: int) -> tuple[Any, ...]:
-        return R.tick(*args, *pose(i), 0.0, *tyre, s3._tab, s3._rows, s3._front, s3._rear)
+        return R.tick(*args, *pose(i), 0.0, *tyre, s3._tab, s3._rows, s3._front, s3._rear, s3._z_top)
 
     print(f"# 3D tick parts, Belgian block, n_width {n}, {a.kmh:g} km/h, v {a.v:+g} m, {ticks} ticks")
     print(f"{'part':<34}{'median us':>9}{'p99 us':>9}")

@@ -248,3 +248,57 @@ def test_compiled_cam_heights_equal_a_direct_evaluation_on_a_rough_road():
                 want = direct_cam_height(s, zs, p.cam.a_e, p.cam.b_e, p.cam.c_e, xc)
                 worst = max(worst, abs(got - want))
     assert worst < 5e-8, f"compiled cam height departs from the direct evaluation by {worst:.3g} m"
+
+
+def test_road_beyond_the_first_sampled_reach_still_reaches_the_cams():
+    """The tick samples the sections first only as far as the road's highest point could
+    matter for the height under the centre (kernels/rows.section_cut) and samples the full reach
+    when its check fails: here the centre sits on a thin post (no row runs over it), the rows in
+    a 15 cm trench, and a ridge as high as the post, beyond that first reach, touches the front
+    cams (cut at the full reach it is missed by 3 cm)."""
+    from tire_enveloping.model.kernels import rows as R
+    from tire_enveloping.model.tandem3d import direct_cam_height
+
+    ridge_at, ridge = 0.36, 0.0
+
+    def road(X, Y, with_ridge=True):
+        z = np.where((np.abs(X) < 1e-9) & (np.abs(Y) < 1e-9), 0.0, -0.15)
+        return np.where(with_ridge & (np.abs(X - ridge_at) < 0.003), ridge, z)
+
+    p = params(10)
+    z = -0.15 + fixed_axle_height(LOAD, p)
+    s3 = Model(p, grid_of(road, x0=-0.8, x1=0.8, y0=-0.3, y1=0.3)).solver3d
+    plane = s3.solve(0.0, 0.0, z, 0.0, 0.0)
+    secs = s3.row_sections(0.0, 0.0, z, 0.0, 0.0)
+    # the geometry this test needs: the ridge lies beyond the first reach and within the full one
+    r0, q1, q2, a_e, b_e, c_e, p2 = s3._tyre[:7]
+    _, _, _, reach, _ = R.row_lines(0.0, 0.0, z, 0.0, 0.0, 0.0, r0, q1, q2, a_e, p2, s3._tyre[11], 10)
+    cut = R.section_cut(reach, s3._z_top, 0.0, a_e, b_e, c_e)
+    assert s3._z_top == ridge and cut < ridge_at - 0.003 < ridge_at + 0.003 < reach
+    flat = Model(p, grid_of(lambda X, Y: road(X, Y, False), x0=-0.8, x1=0.8, y0=-0.3, y1=0.3)).solver3d
+    flat.solve(0.0, 0.0, z, 0.0, 0.0)
+    assert np.min(s3._front - flat._front) > 1e-3  # ... and it lifts every front cam
+    for i, (s, zs) in enumerate(secs):
+        for xc, got in ((0.5 * plane.tandem_base, s3._front[i]), (-0.5 * plane.tandem_base, s3._rear[i])):
+            assert got == pytest.approx(direct_cam_height(s, zs, a_e, b_e, c_e, xc), abs=5e-8)
+
+
+def test_the_first_sampled_reach_gives_the_plane_of_the_full_reach_on_a_rough_road():
+    """Sections sampled only as far as the road's top can matter (the default) and at the full
+    reach always (no height bound): the same plane, within the loop's tolerance."""
+    rng = np.random.default_rng(3)
+    blocks = rng.normal(0.0, 0.008, (30, 30))
+    g = grid_of(
+        lambda X, Y: blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30], res=0.01
+    )
+    p = params(10)
+    cut, full = Model(p, g).solver3d, Model(p, g).solver3d
+    full._z_top = math.inf
+    assert math.isfinite(cut._z_top)
+    z = fixed_axle_height(LOAD, p) + 0.004
+    for k in range(30):
+        pose = (-0.15 + 0.01 * k, 0.04 * math.sin(k), z, 0.3 * math.sin(0.7 * k), 0.03 * math.cos(k))
+        a, b = cut.solve(*pose), full.solve(*pose)
+        assert a.deflection == pytest.approx(b.deflection, abs=1e-9)
+        assert a.banking == pytest.approx(b.banking, abs=1e-9) and a.height == pytest.approx(b.height, abs=1e-9)
+        np.testing.assert_allclose(cut._front, full._front, atol=1e-9, rtol=0)

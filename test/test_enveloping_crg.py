@@ -106,3 +106,29 @@ def test_driving_the_belgian_block_repeatedly_gives_finite_outputs() -> None:
         fz = np.array([t.fz for t in ticks])
         assert np.isfinite(fz).all() and np.isfinite([t.plane.banking for t in ticks]).all()
         assert np.ptp(fz) > 100.0  # a rough road, really felt (lift-offs too)
+
+
+def test_cam_heights_on_the_belgian_block_equal_a_direct_evaluation_far_beyond_its_data():
+    """The benchmark's drive (u repeats; v = +-0.8 m along the reference line, 30 km/h at 1 kHz)
+    in the data and 40 m beyond its end: every row's front and rear cam height within 5e-8 m of
+    a brute-force max over the row's section at the full reach (direct_cam_height)."""
+    from tire_enveloping.model.tandem3d import direct_cam_height
+
+    road = load_crg(BELGIAN, border_mode_u="repeat")
+    p = params(10)
+    z_off = fixed_axle_height(LOAD, p)
+    worst, checks = 0.0, 0
+    for u0, v in ((731.0, 0.8), (780.0, -0.8)):
+        u = u0 + 30 / 3.6 / 1000.0 * np.arange(0, 1200, 8)
+        x, y, head = road.reference_line(u)
+        x, y = x - v * np.sin(head), y + v * np.cos(head)
+        zr = road.height(x, y)
+        s3 = Model(p, road).solver3d
+        for X, Y, zc, h in zip(x.tolist(), y.tolist(), (zr + z_off).tolist(), head.tolist()):
+            pl = s3.solve(X, Y, zc, h, 0.0)
+            for i, (s, zs) in enumerate(s3.row_sections(X, Y, zc, h, 0.0)):
+                for xc, got in ((0.5 * pl.tandem_base, s3._front[i]), (-0.5 * pl.tandem_base, s3._rear[i])):
+                    worst = max(worst, abs(got - direct_cam_height(s, zs, p.cam.a_e, p.cam.b_e, p.cam.c_e, xc)))
+                    checks += 1
+    assert checks == 2 * 150 * 20
+    assert worst < 5e-8, f"compiled cam height departs from the direct evaluation by {worst:.3g} m"

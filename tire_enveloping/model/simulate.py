@@ -591,8 +591,9 @@ class Stepper:
             road = m.road
             off = road is None or not (road.x_min <= x <= road.x_max)
         else:
-            plane = m.solver3d.solve(x, y, z, heading, inclination)
-            off = not bool(m.surface.on_road(np.array([x]), np.array([y]))[0])
+            s3 = m.solver3d
+            plane = s3.solve(x, y, z, heading, inclination)
+            off = not s3.on_road
         ch, sh = math.cos(heading), math.sin(heading)
         last = self._path
         if last is None:

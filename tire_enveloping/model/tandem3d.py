@@ -36,6 +36,7 @@ from .tandem import Plane, PlaneArrays
 # The compiled entry points, typed for callers (numba's Dispatcher hides their signatures).
 _tick: Callable[..., tuple[Any, ...]] = _rows.tick
 _tick_on_sections: Callable[..., tuple[Any, ...]] = _rows.tick_on_sections
+_on_road: Callable[..., bool] = _rows.surface_on_road
 
 FD_STEP = 1e-4  # [m] central difference of the rows' dZ/dX for the curvature (the 2D grid step)
 
@@ -98,23 +99,37 @@ class Tandem3D:
                 [
                     _rows.contour_table(cams.a_e, cams.b_e, cams.c_e),
                     _rows.contour_slope_table(cams.a_e, cams.b_e, cams.c_e),
+                    _rows.contour_bound_table(cams.a_e, cams.b_e, cams.c_e),
                 ]
             )
         )
         self._rows = np.empty(self.n_rows)
         self._front = np.empty(self.n_rows)
         self._rear = np.empty(self.n_rows)
+        # an upper bound of the road's heights: the tick samples the sections only as far as
+        # road that high could still touch a cam (kernels/rows.py)
+        self._z_top = np.inf if self._args is None else float(_rows.height_bound(*self._args))
+        self.on_road = True  # whether the last solved pose lay on the road's own data
+
+    def _on_road(self, x: float, y: float) -> bool:
+        if self._args is not None:
+            return bool(_on_road(*self._args, x, y))
+        return bool(self.surface.on_road(np.array([x]), np.array([y]))[0])
 
     def solve(self, x: float, y: float, z: float, heading: float, inclination: float) -> Plane:
         """The plane for the wheel centre (x, y, z) [m] at heading and inclination [rad]; raises
         RoadHeightError where the road has no height under the tyre."""
         rows = self._rows
         if self._args is not None:
-            r = _tick(*self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front, self._rear)
+            r = _tick(
+                *self._args, x, y, z, heading, inclination, *self._tyre, self._tab, rows, self._front, self._rear,
+                self._z_top,
+            )  # fmt: skip
         else:
             r = self._tick_python(x, y, z, heading, inclination)
         if r[0] != _rows.STATUS_OK:
             raise RoadHeightError(f"the road gives no height under the tyre at x={x:g}, y={y:g} m")
+        self.on_road = self._on_road(x, y)
         (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r
         return Plane(
             x,
