@@ -132,3 +132,22 @@ def test_cam_heights_on_the_belgian_block_equal_a_direct_evaluation_far_beyond_i
                     checks += 1
     assert checks == 2 * 150 * 20
     assert worst < 5e-8, f"compiled cam height departs from the direct evaluation by {worst:.3g} m"
+
+
+def test_the_tick_tells_whether_the_pose_lies_on_the_road_as_on_road_does() -> None:
+    """The 3D tick reports on_road itself (the node's off-road warning): the same answer as
+    CrgSurface.on_road on and off the data, beyond both ends and both sides."""
+    road = load_crg(BELGIAN, border_mode_u="repeat")
+    p = params(10)
+    s3 = Model(p, road).solver3d
+    rng = np.random.default_rng(5)
+    u = rng.uniform(road.u_first - 3.0, road.u_last + 3.0, 200)
+    v = rng.uniform(road.v_first - 0.5, road.v_last + 0.5, 200)
+    x, y = road.uv_to_xy(u, v)
+    want = road.on_road(x, y)
+    got = []
+    for X, Y, zr in zip(x.tolist(), y.tolist(), road.height(x, y).tolist()):
+        s3.solve(X, Y, zr + fixed_axle_height(LOAD, p), 0.3, 0.0)
+        got.append(s3.on_road)
+    assert want.any() and not want.all()
+    np.testing.assert_array_equal(got, want)

@@ -129,8 +129,8 @@ class Tandem3D:
             r = self._tick_python(x, y, z, heading, inclination)
         if r[0] != _rows.STATUS_OK:
             raise RoadHeightError(f"the road gives no height under the tyre at x={x:g}, y={y:g} m")
-        self.on_road = self._on_road(x, y)
-        (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r
+        self.on_road = bool(r[16]) if self._args is not None else self._on_road(x, y)
+        (_, a, rho, ls, zf, zr, w, tb, kappa, tphi, nx, ny, nz, it, ok, _lat) = r[:16]
         return Plane(
             x,
             w,

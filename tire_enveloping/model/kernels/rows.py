@@ -261,18 +261,19 @@ def tick(
     front_z: F1,
     rear_z: F1,
     z_top: float,
-) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, int, bool, float]:
+) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, int, bool, float, bool]:
     """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
     gamma [rad] on a surface (docs/enveloping_3d.md): its rows' sections sampled here, then
     :func:`tick_on_sections`. ``z_top`` [m] bounds the road's heights from above
     (:func:`~.sections.height_bound`; inf: the full reach always). Fills ``row_heights`` (w_i,
     right to left), ``front_z``/``rear_z`` (each row's Z_f, Z_r) and returns (status, a_c, rho,
     l_s, Z_f, Z_r, w, tan(beta), curvature, tan(phi), n_x, n_y, n_z, iterations, converged,
-    lateral offset of the contact centre)."""
+    lateral offset of the contact centre, whether (x, y) lies on the road's own data)."""
     n = row_heights.size
+    on = surface_on_road(kind, fp, ip, va, vb, z2, x, y)
     z_under = surface_height(kind, fp, ip, va, vb, z2, x, y)
     if z_under != z_under:
-        return _FAIL
+        return _FAIL + (on,)
     lat, x0, y0, reach, rho0 = row_lines(x, y, z, z_under, psi, gamma, r0, q1, q2, a_e, p2, width, n)
     ch = math.cos(psi)
     sh = math.sin(psi)
@@ -297,14 +298,14 @@ def tick(
             row_heights, front_z, rear_z,
         )  # fmt: skip
         if cut >= reach or r[0] != STATUS_OK:
-            return r
+            return r + (on,)
         # the road beyond the cut lies at least cut - l_s/2 from either cam's centre
         d = cut - 0.5 * r[3]
         lowest = np.inf
         for i in range(n):
             lowest = min(lowest, front_z[i], rear_z[i])
         if d > 0.0 and z_top + ze_upper(tab[2], a_e, d) + 1e-9 < lowest:
-            return r
+            return r + (on,)
         cut = reach
 
 
@@ -395,6 +396,8 @@ def tick_on_sections(
     it_total = 0
     start = a0
     seeded = False
+    ev = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    a_last = np.nan  # where the last evaluation ran (its results are in wk and ev)
     for phase in range(2):
         a = start
         a_prev = a
@@ -405,6 +408,7 @@ def tick_on_sections(
             ev = _rows_eval(wk, geo, a, seeded)
             seeded = True
             a_eval = a
+            a_last = a
             rho_a = ev[0]
             g = contact_half_length(q1, q2, r0, rho_a) - a
             it += 1
@@ -440,6 +444,7 @@ def tick_on_sections(
     if not ok:  # bisection on g(a) = a_c(rho(a)) - a
         lo = 0.0
         hi = a0
+        a_last = np.nan
         g0 = contact_half_length(q1, q2, r0, _rows_eval(wk, geo, a0, seeded)[0]) - a0
         it_total += 1
         done = False
@@ -464,7 +469,9 @@ def tick_on_sections(
             it_total += cnt
             best_a = lo
             ok = hi - lo <= tol
-    rho, ls, zf, zr, w, tb, tphi, _d = _rows_eval(wk, geo, best_a, seeded)
+    if best_a != a_last:  # (else the last evaluation is the answer's)
+        ev = _rows_eval(wk, geo, best_a, seeded)
+    rho, ls, zf, zr, w, tb, tphi, _d = ev
     # curvature along h: the rows' mean dZ/dX and d2Z/dX2 of the winning contacts at the two cams
     w1 = 0.0
     w2 = 0.0
