@@ -288,9 +288,7 @@ def test_the_first_sampled_reach_gives_the_plane_of_the_full_reach_on_a_rough_ro
     reach always (no height bound): the same plane, within the loop's tolerance."""
     rng = np.random.default_rng(3)
     blocks = rng.normal(0.0, 0.008, (30, 30))
-    g = grid_of(
-        lambda X, Y: blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30], res=0.01
-    )
+    g = grid_of(lambda X, Y: blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30], res=0.01)
     p = params(10)
     cut, full = Model(p, g).solver3d, Model(p, g).solver3d
     full._z_top = math.inf

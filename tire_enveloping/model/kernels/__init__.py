@@ -11,8 +11,9 @@ those classes, so results do not depend on which path computed them.
   over a whole run (``TandemSolver.solve_array``: fits, replay).
 * :mod:`.effects`: effect laws that run sample by sample over a run (the hysteresis' play
   operator).
-* :mod:`.rows`: the exact cam heights over a piecewise-linear road section, the sections of
-  profile and grid roads, and the n-row (3D) tandem loop.
+* :mod:`.sections`: a road along a straight line as breakpoints (profile, grid, OpenCRG) and
+  an upper bound of a road's heights; :mod:`.camscan`: the exact height of one cam over such a
+  section; :mod:`.rows`: the n-row (3D) tick (sections under the rows, the a_c loop, the plane).
 * :mod:`.crg_eval`, :mod:`.crg`: OpenCRG roads (the ASAM C API's uv -> z and xy -> uv on a fresh
   contact point; sections at the road's own data lines); ``io.crg.CrgSurface.kernel_spec``
   (``io/_crg_kernel.py``) packs their arrays.

@@ -35,6 +35,7 @@ __all__ = [
 
 F1 = npt.NDArray[np.float64]
 
+
 # --- the cam contour (ch. 2.1) ---------------------------------------------------------------
 @njit(cache=True, inline="always")
 def contour(a: float, b: float, c: float, s: float) -> float:
@@ -65,7 +66,6 @@ def tangent_offset(a: float, b: float, c: float, m: float) -> float:
         q = 1.0
     sg = 1.0 if m > 0.0 else (-1.0 if m < 0.0 else 0.0)
     return float(sg * a * q)
-
 
 
 # --- the cam on a section ---------------------------------------------------------------------
@@ -136,7 +136,6 @@ def ze_upper(btab: F1, a: float, d: float) -> float:
     if u >= 1.0:
         return 0.0
     return float(btab[int(u * BOUND_TABLE)])
-
 
 
 SEED_MARGIN = 1e-7  # [m] a seed is lowered by this (> the table's 2.5e-8 m): never above the scan's own winner

@@ -82,7 +82,7 @@ STATUS_OK = 0
 STATUS_NO_HEIGHT = 1  # the road gives no height (NaN) somewhere under the tyre
 
 RESTART_QUANTUM_3D = 1e-7  # [m] the canonical start of the loop's second phase (rows)
-PHASE1_FROM = 1e-4  # [m] the first phase ends once Newton's step is below this (its next iterate rounded starts the second)
+PHASE1_FROM = 1e-4  # [m] the loop's first phase ends once its Newton step is below this
 CUT_MARGIN = 0.02  # [m] the cut reach allows for cam contacts this far below the road under the centre
 
 
@@ -101,7 +101,8 @@ def _rows_eval(
     its last array the winning road points (p, z_p) of each row's front and rear cam, which
     seed the next evaluation's scans when ``seeded``; ``geo`` the rows' lateral positions, their
     mean and spread, the cam, the tyre and the pose's constants."""
-    sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab, dtab, btab, zf_out, zr_out, df_out, dr_out, cf_out, cr_out, win = wk
+    sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab, dtab, btab = wk[:12]
+    zf_out, zr_out, df_out, dr_out, cf_out, cr_out, win = wk[12:]
     lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z = geo
     ls = p2 * a
     dls = p2
@@ -261,7 +262,9 @@ def tick(
     front_z: F1,
     rear_z: F1,
     z_top: float,
-) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, int, bool, float, bool]:
+) -> tuple[
+    int, float, float, float, float, float, float, float, float, float, float, float, float, int, bool, float, bool
+]:
     """The 3D tandem cam for the wheel centre (x, y, z) [m] at heading psi and inclination
     gamma [rad] on a surface (docs/enveloping_3d.md): its rows' sections sampled here, then
     :func:`tick_on_sections`. ``z_top`` [m] bounds the road's heights from above
@@ -381,7 +384,8 @@ def tick_on_sections(
     c2f = np.empty(n)
     c2r = np.empty(n)
     win = np.empty((n, 4))
-    wk = (sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab[0], tab[1], tab[2], front_z, rear_z, df, dr, c2f, c2r, win)
+    scan = (sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab[0], tab[1], tab[2])
+    wk = scan + (front_z, rear_z, df, dr, c2f, c2r, win)
     geo = (lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z)
 
     # The a_c loop g(a) = a_c(rho(a)) - a = 0 (5.1, 5.2): Newton's step with the rows' own dZ/dX

@@ -231,7 +231,6 @@ def surface_section(
     return section_grid(fp[0], fp[1], fp[2], fp[3], ip[0], ip[1], z2, x0, y0, hx, hy, s_lo, s_hi, s_out, z_out)
 
 
-
 @njit(cache=True)
 def surface_on_road(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2, x: float, y: float) -> bool:
     """Whether (x, y) lies on the road's own data (``Surface.on_road`` of one point)."""
@@ -266,4 +265,3 @@ def height_bound(kind: int, fp: F1, ip: I1, va: F1, vb: F1, z2: F2) -> float:
             off = max(0.0, float(fp[_ce.F_OFF_U])) + max(0.0, float(fp[_ce.F_OFF_V]))
             top = max(top + off, off)
     return top if math.isfinite(top) else np.inf
-
