@@ -4,7 +4,8 @@ v = +0.8 m, 1 kHz), each part timed alone over the same poses (CPU time of this 
 * ``step_pose``: the node's per-tick path (enveloping, loop, force, effects, Python);
 * ``Tandem3D.solve``: the plane alone (the compiled tick and the Plane it returns);
 * ``rows.tick``: the compiled tick alone;
-* the ten row sections alone (``rows.surface_section``, called from Python per row);
+* the ten row sections alone (``rows.surface_section``, called from Python per row) to the
+  first reach the tick samples (``rows.section_cut``);
 * ``rows.tick_on_sections`` on those sections (the a_c loop and the plane);
 and the loop's evaluations per tick.
 
@@ -74,10 +75,11 @@ def main(argv: list[str] | None = None) -> int:
         zu = R.surface_height(kind, fp, ip, va, vb, z2, X, Y)
         lat, x0, y0, reach, rho0 = R.row_lines(X, Y, Z, zu, psi, 0.0, r0, q1, q2, a_e, p2, width, n)
         ch, sh = math.cos(psi), math.sin(psi)
-        m = R.section_size(kind, fp, ip, va, -reach, reach)
+        cut = R.section_cut(reach, s3._z_top, zu, a_e, b_e, c_e)
+        m = R.section_size(kind, fp, ip, va, -cut, cut)
         sb, zb, npts = np.empty((n, m)), np.empty((n, m)), np.empty(n, dtype=np.int64)
         for k in range(n):
-            npts[k] = R.surface_section(kind, fp, ip, va, vb, z2, x0[k], y0[k], ch, sh, -reach, reach, sb[k], zb[k])
+            npts[k] = R.surface_section(kind, fp, ip, va, vb, z2, x0[k], y0[k], ch, sh, -cut, cut, sb[k], zb[k])
         secs[i] = (sb, zb, npts, lat, rho0, Z, psi)
 
     def on_sections(i: int) -> None:
