@@ -9,7 +9,9 @@ largest at the tangent offset s*(m) (z_e'(s*) = -m) when it lies on the segment,
 segment's nearer end. Segments are scanned outward from the cam apex and the scan stops when
 no remaining vertex, raised by the contour depth at its distance, can beat the best value
 (prefix/suffix and block maxima of the section heights): a handful of segments per cam on real
-roads. A lower bound of Z(X) known beforehand (the previous evaluation's winning road point at
+roads. It allocates nothing and runs without numba's reference counting (``crg_eval.nrt_free``:
+otherwise each call increfs and decrefs its nine array arguments, atomic operations that cost
+more than a seeded scan). A lower bound of Z(X) known beforehand (the previous evaluation's winning road point at
 this X) only lets the scan stop sooner: the result is the same. ``rows.py`` runs it per row.
 """
 
@@ -18,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+
+from .crg_eval import nrt_free
 
 __all__ = [
     "BLOCK",
@@ -151,7 +155,7 @@ def seed_bound(tab: F1, a: float, b: float, c: float, x: float, p: float, zp: fl
     return zp + _ze(tab, a, b, c, d) - SEED_MARGIN
 
 
-@njit(cache=True)
+@nrt_free()
 def cam_height(
     sb: F1,
     zb: F1,

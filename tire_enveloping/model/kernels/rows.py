@@ -33,6 +33,7 @@ from .camscan import (
     seed_bound,
     ze_upper,
 )
+from .crg_eval import nrt_free
 from .sections import (
     KIND_CRG,
     KIND_GRID,
@@ -87,7 +88,7 @@ CUT_MARGIN = 0.02  # [m] the cut reach allows for cam contacts this far below th
 
 
 # --- the n-row tandem loop -------------------------------------------------------------------------
-@njit(cache=True)
+@nrt_free()
 def _rows_eval(
     wk: tuple[F2, F2, I1, F2, F2, F2, F2, F2, F2, F1, F1, F1, F1, F1, F1, F1, F1, F1, F2],
     geo: tuple[F1, float, float, float, float, float, float, float, bool, float, float, float],
@@ -100,7 +101,8 @@ def _rows_eval(
     ``wk`` holds the sections, their scan tables and the outputs (:func:`tick_on_sections`),
     its last array the winning road points (p, z_p) of each row's front and rear cam, which
     seed the next evaluation's scans when ``seeded``; ``geo`` the rows' lateral positions, their
-    mean and spread, the cam, the tyre and the pose's constants."""
+    mean and spread, the cam, the tyre and the pose's constants. Allocates nothing (no
+    reference counting of the 19 arrays it is handed, see ``crg_eval.nrt_free``)."""
     sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab, dtab, btab = wk[:12]
     zf_out, zr_out, df_out, dr_out, cf_out, cr_out, win = wk[12:]
     lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z = geo
