@@ -174,9 +174,11 @@ def cam_height(
     c: float,
     x: float,
     seed: float,
-) -> tuple[float, float, float, float, float]:
-    """(Z(X), dZ/dX, d2Z/dX2, p, z_p) of one cam centred at X = x on the section (sb, zb)[:n]
-    (module doc), p and z_p the winning road point (position along the section, height) [m].
+    hint: int,
+) -> tuple[float, float, float, float, float, int]:
+    """(Z(X), dZ/dX, d2Z/dX2, p, z_p, j) of one cam centred at X = x on the section (sb, zb)[:n]
+    (module doc), p and z_p the winning road point (position along the section, height) [m], j
+    the segment under the apex (``hint``: a guess of it, -1 for none; the same j either way).
 
     ``sstar``/``lift`` cache the tangent offset and contour depth per segment (NaN = not yet
     computed this tick); ``pmax``/``smax`` are the prefix/suffix maxima of zb, ``bmax`` its
@@ -190,6 +192,12 @@ def cam_height(
         j = 0
     elif x >= sb[n - 1]:
         j = n - 2
+    elif 0 <= hint <= n - 2:  # the segment with sb[j] <= x < sb[j + 1], walked to from the guess
+        j = hint
+        while sb[j + 1] <= x:
+            j += 1
+        while sb[j] > x:
+            j -= 1
     else:
         lo, hi = 0, n - 1
         while hi - lo > 1:
@@ -307,5 +315,6 @@ def cam_height(
             (contour_slope(a, b, c, s_win + FD_H) - contour_slope(a, b, c, s_win - FD_H)) / (2.0 * FD_H),
             pw,
             zw,
+            j,
         )
-    return best, dslope, 0.0, pw, zw
+    return best, dslope, 0.0, pw, zw, j

@@ -99,8 +99,8 @@ def _rows_eval(
     Z_r, w, tan(beta), tan(phi), d rho / d a); the rows' cam heights and slopes dZ/dX in
     zf_out/zr_out and df_out/dr_out (the winning terms' slopes: d rho / d a for Newton's step).
     ``wk`` holds the sections, their scan tables and the outputs (:func:`tick_on_sections`),
-    its last array the winning road points (p, z_p) of each row's front and rear cam, which
-    seed the next evaluation's scans when ``seeded``; ``geo`` the rows' lateral positions, their
+    its last array the winning road points (p, z_p) of each row's front and rear cam and the
+    segments under their apexes, which seed the next evaluation's scans when ``seeded``; ``geo`` the rows' lateral positions, their
     mean and spread, the cam, the tyre and the pose's constants. Allocates nothing (no
     reference counting of the 19 arrays it is handed, see ``crg_eval.nrt_free``)."""
     sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab, dtab, btab = wk[:12]
@@ -123,16 +123,20 @@ def _rows_eval(
     for i in range(n):
         sdf = seed_bound(tab, a_e, b_e, c_e, xf, win[i, 0], win[i, 1]) if seeded else -np.inf
         sdr = seed_bound(tab, a_e, b_e, c_e, xr, win[i, 2], win[i, 3]) if seeded else -np.inf
-        zf, df, cf, pf, qf = cam_height(
-            sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i], bmax[i], tab, dtab, btab, a_e, b_e, c_e, xf, sdf
+        hf = int(win[i, 4]) if seeded else -1
+        hr = int(win[i, 5]) if seeded else -1
+        zf, df, cf, pf, qf, jf = cam_height(
+            sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i], bmax[i], tab, dtab, btab, a_e, b_e, c_e, xf, sdf, hf
         )  # fmt: skip
-        zr, dr, cr, pr, qr = cam_height(
-            sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i], bmax[i], tab, dtab, btab, a_e, b_e, c_e, xr, sdr
+        zr, dr, cr, pr, qr, jr = cam_height(
+            sb[i], zb[i], npts[i], slope[i], sstar[i], lift[i], pmax[i], smax[i], bmax[i], tab, dtab, btab, a_e, b_e, c_e, xr, sdr, hr
         )  # fmt: skip
         win[i, 0] = pf
         win[i, 1] = qf
         win[i, 2] = pr
         win[i, 3] = qr
+        win[i, 4] = jf
+        win[i, 5] = jr
         cf_out[i] = cf
         cr_out[i] = cr
         zf_out[i] = zf
@@ -385,7 +389,7 @@ def tick_on_sections(
     dr = np.empty(n)
     c2f = np.empty(n)
     c2r = np.empty(n)
-    win = np.empty((n, 4))
+    win = np.empty((n, 6))
     scan = (sb, zb, npts, slope, sstar, lift, pmax, smax, bmax, tab[0], tab[1], tab[2])
     wk = scan + (front_z, rear_z, df, dr, c2f, c2r, win)
     geo = (lat, lat_mean, lat_ss, a_e, b_e, c_e, p2, r0, pen, cg, sg, z)
