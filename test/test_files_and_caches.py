@@ -1,4 +1,4 @@
-"""Outputs are written whole or not at all: ``atomic_write_text`` and ``atomic_dir`` (model/params.py)."""
+"""Files written whole or not at all (``atomic_write_text``, ``atomic_dir``), and caches dropped when stale."""
 
 from __future__ import annotations
 
@@ -47,3 +47,24 @@ def _umask() -> int:
     m = os.umask(0)
     os.umask(m)
     return m
+
+
+def test_cached_kernels_are_dropped_when_any_kernel_source_changes(tmp_path):
+    """numba's cache tracks only the defining file: a kernel inlined from a changed file would
+    run stale. The package drops its whole cache when any of its sources changed."""
+    from tire_enveloping.model.kernels import drop_stale_cache
+
+    (tmp_path / "rows.py").write_text("x = 1\n")
+    (tmp_path / "camscan.py").write_text("y = 1\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    for name in ("rows.tick-10.py311.nbi", "rows.tick-10.py311.1.nbc"):
+        (cache / name).write_text("stale")
+    assert drop_stale_cache(tmp_path)  # no stamp yet: whatever is cached is of unknown sources
+    assert sorted(p.name for p in cache.iterdir()) == ["kernels.sources"]
+    (cache / "rows.tick-10.py311.nbi").write_text("fresh")
+    assert not drop_stale_cache(tmp_path)  # same sources: the cache is kept
+    assert (cache / "rows.tick-10.py311.nbi").exists()
+    (tmp_path / "camscan.py").write_text("y = 2\n")  # an inlined callee changes
+    assert drop_stale_cache(tmp_path)
+    assert not (cache / "rows.tick-10.py311.nbi").exists()
