@@ -17,10 +17,17 @@
    coordinates, then least squares; refit in every fold from there; judged on the
    antisymmetric part of the held-out residual; forward selection (each remaining effect
    refit on top of the chosen ones) until none is significant; ambiguous pairs;
-5. ``predict``: every single candidate and the chosen set refit with the cam on the whole
-   residual (least squares from the attribution fit, in every fold too); each term set is
-   reported with whichever of its two fits predicts the held-out runs better (``fit``);
-   ``beyond_geometry``: the chosen effects refit on top of the best geometric extension;
+5. ``predict``: the written model is the chosen set's attribution fit (the cam held at the
+   baseline's, the effects fitted to the antisymmetric part first), so an effect's parameters
+   and its credited gain are what it explains beyond the geometry; the chosen set is also
+   refit with the cam on the whole residual (least squares from the attribution fit, in every
+   fold too), and that joint fit is written only where it predicts the held-out runs better
+   and most of its advantage is antisymmetric (``better``; on the deep-tread family the joint
+   fit's gain is the geometry's symmetric misfit, taken up by the softening term). Each single
+   candidate is reported with its attribution fit.
+   ``beyond_geometry``: the chosen effects on top of the best geometric extension, the
+   geometry held at its own fit and the effects refit as in the attribution (in every fold on
+   that fold's geometry): ``shrink_beyond_geometry_pct``;
 6. ``extended_signatures``, ``effect_contributions`` (each effect's own force, SimResult.
    contributions) and ``finish``: the result (result.py; its statistics in stats.py).
 
@@ -55,6 +62,7 @@ from .stats import block_bootstrap_p
 __all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
 SYM_WEIGHT = 0.1  # attribution fits: the symmetric residual counts 0.1 (its square 1 %)
+JOINT_ANTI_SHARE = 0.5  # the joint fit is written only where this share of its gain is antisymmetric
 
 Verdicts = dict[str, tuple[att.Test, att.Test | None, att.Verdict]]
 AttrSpec = tuple[tuple[Candidate, ...], np.ndarray, tuple[int, ...]]
@@ -399,24 +407,24 @@ class Diagnosis:
         self.bar.update(1, "geometric candidates")
 
     def beyond_geometry(self) -> None:
-        """The chosen effects refit on top of the best geometric extension (least squares from
-        both fits, in every fold): what the effects shrink beyond the geometry."""
+        """The chosen effects on top of the best geometric extension, the geometry (cam and
+        extension) held at its own fit and the effects refit as in the attribution (least
+        squares from their attribution fit, the symmetric residual weighted SYM_WEIGHT), in
+        every fold too (on that fold's geometry): what the effects shrink beyond the geometry,
+        without the freedom to take up the geometry's own misfit."""
         self.beyond: ModelFit | None = None
-        g, ch = self.geo_best, self.chosen
+        g, ch = self.geo_best, self.chosen_attr
         if g is None or not ch.terms:
             return
-        terms = g.terms + ch.terms
-        sp, u = model_space(self.base_space, self.u_b, terms)
-        n_g = len(g.u)
-        u[:n_g] = g.u
-        k = sum(t.n_params for t in ch.terms)
-        u[n_g:] = ch.u[len(ch.u) - k :]
-        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["geometry"].ls_nfev)
+        sp = _attr_space(g.space, g.u, ch.terms)
+        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
         ((u1, eps, n),) = self.pool.map(
-            _global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, ())]
+            _global_task, [GlobalTask(self.token, sp, self.everyone, ch.u, budget, self.options.seed, (), self.w_sym)]
         )
-        fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
-        self.run_folds([fm], lambda fm, f: fm.space, None, self.budgets["fold"])
+        fm = ModelFit(g.terms + ch.terms, sp, u1, eps, n, kind="geometry+effects")
+        self.run_folds(
+            [fm], lambda fm, f: _attr_space(g.space, g.fold_u[f.label], ch.terms), self.w_sym, self.budgets["fold"]
+        )
         self.beyond = fm
 
     # -- 4. attribution and forward selection -----------------------------------------------
@@ -569,22 +577,32 @@ class Diagnosis:
         return float(np.sqrt(num / den) * 100.0) if den > 0 else float("inf")
 
     def better(self, joint: ModelFit, attr: ModelFit) -> ModelFit:
-        """The fit of a term set that predicts the held-out runs better (the joint fit
-        can trade the asymmetric part for the geometry's symmetric misfit)."""
-        return joint if self.pooled(joint) <= self.pooled(attr) else attr
+        """The attribution fit, unless the joint fit predicts the held-out runs better AND most
+        of its held-out advantage over the attribution fit is antisymmetric (JOINT_ANTI_SHARE):
+        a joint fit whose gain is mirror-symmetric has traded the effects' parameters for the
+        geometry's misfit (the cam is free, but so is the effect's own symmetric part), which no
+        effect with memory or rate explains."""
+        if self.pooled(joint) >= self.pooled(attr):
+            return attr
+        if not self.symmetric:
+            return joint
+        tot, anti, _ = att.gain_shares(self.infos, attr.scoring, joint.scoring)
+        return joint if tot > 0 and anti >= JOINT_ANTI_SHARE * tot else attr
 
     def predict(self) -> None:
-        """Every single candidate and the chosen set: attribution or joint fit, the better one."""
-        chosen_attr, attr_singles = self.chosen_attr, self.attr_singles
-        want = list(attr_singles) + ([chosen_attr] if len(chosen_attr.terms) > 1 else [])
-        predicted = self.joint_fits(want)
-        self.singles = [self.better(j, a) for j, a in zip(predicted, attr_singles)]
+        """The written model: the chosen set's attribution fit, or its joint fit where
+        ``better`` allows it. Each single candidate is reported with its attribution fit."""
+        chosen_attr = self.chosen_attr
+        self.singles = list(self.attr_singles)
+        self.joint: ModelFit | None = None
         if not chosen_attr.terms:
             self.chosen = self.baseline
-        elif len(chosen_attr.terms) == 1:
-            self.chosen = self.singles[attr_singles.index(chosen_attr)]
-        else:
-            self.chosen = self.better(predicted[-1], chosen_attr)
+            return
+        (self.joint,) = self.joint_fits([chosen_attr])
+        self.chosen = self.better(self.joint, chosen_attr)
+        for k, f in enumerate(self.attr_singles):
+            if f is chosen_attr:  # a single effect chosen: its entry is the written fit
+                self.singles[k] = self.chosen
 
     # -- 6. the extended model and the result -----------------------------------------------
     def extended_signatures(self) -> None:
@@ -660,6 +678,7 @@ class Diagnosis:
         result.rate_dependent = self.rate_dependent
         result.geometry_fits, result.geometry_verdicts = self.geo_fits, self.geo_verdicts
         result.geometry_best, result.beyond = self.geo_best, self.beyond
+        result.joint = self.joint
         result.pvalues = self.pvalues
         result.deadband = self.deadband
         result.contribution_rms, result.chosen_rms = self.contribution_rms, self.chosen_rms

@@ -69,7 +69,8 @@ class ModelFit:
     folds: list[dict[str, Any]] = field(default_factory=list)
     fold_u: dict[str, np.ndarray] = field(default_factory=dict)  # fold label -> refitted vector
     kind: str = "attribution"  # 'attribution' (effects alone, cam at the baseline's, asymmetric part
-    # first) or 'joint' (cam and effects on the whole residual)
+    # first), 'joint' (cam and effects on the whole residual), 'geometry' (a geometric extension
+    # with the cam) or 'geometry+effects' (effects as in the attribution on a geometry held)
 
     @property
     def label(self) -> str:
@@ -126,6 +127,7 @@ class DiagnosisResult:
     geometry_verdicts: dict[str, tuple[att.Test, att.Test | None, att.Verdict]] = field(default_factory=dict)
     geometry_best: ModelFit | None = None
     beyond: ModelFit | None = None  # chosen effects on top of geometry_best
+    joint: ModelFit | None = None  # the chosen set's joint fit (written only where engine.better allows)
     pvalues: dict[str, float] = field(default_factory=dict)  # every candidate tried -> bootstrap p
     contribution_rms: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
     chosen_rms: dict[str, float] = field(default_factory=dict)  # chosen effect -> pooled RMS of its term [N]
@@ -446,6 +448,23 @@ class DiagnosisResult:
         g, a = self.error_pct(self.geometry_best), self.error_pct(self.beyond)
         return 100.0 * (g - a) / g if g > 0 else 0.0
 
+    def _joint_json(self) -> dict[str, Any] | None:
+        """The chosen set's joint fit beside the attribution fit: its held-out error, the share
+        of its advantage that is antisymmetric, and whether it is the written model."""
+        j = self.joint
+        if j is None or not self.chosen.terms:
+            return None
+        a = self.attribution.get(j.label)
+        tot = anti = None
+        if a is not None:
+            tot, anti, _ = att.gain_shares(self._infos(), a.scoring, j.scoring)
+        return {
+            "heldout_error_pct": self.error_pct(j),
+            "attribution_heldout_error_pct": self.error_pct(a) if a is not None else None,
+            "gain_antisymmetric_share": (anti / tot) if tot else None,
+            "written": self.chosen is j,
+        }
+
     def _diagnosis_keys(self, before: float, after: float) -> dict[str, Any]:
         from .stats import FDR_Q, LB_LAGS, N_BOOT, benjamini_hochberg, ljung_box
 
@@ -459,6 +478,7 @@ class DiagnosisResult:
             "shrink_beyond_geometry_pct": self.shrink_beyond_geometry(),
             "geometry_heldout_error_pct": self.error_pct(geo) if geo is not None else None,
             "geometry_and_effects_heldout_error_pct": self.error_pct(self.beyond) if self.beyond is not None else None,
+            "joint_fit": self._joint_json(),
             "contribution_rms_n": dict(self.chosen_rms),
             "p_values": {
                 "method": f"run-block bootstrap of the held-out gain per run and phase, {N_BOOT} "
