@@ -1,7 +1,7 @@
 """Effects do not absorb the geometry (issue 13.2): the written model's effect parameters come
 from the attribution fit (the antisymmetric part first, the cam held), a joint fit of cam and
 effects is written only where its held-out advantage is antisymmetric, and the effects' shrink
-beyond the geometry is measured with the geometry held.
+beyond the geometry is measured with the effects fitted as in the attribution.
 
 On the deep-tread truth family's tuning cases 002 and 005 (measured before this change) the
 joint fit's softening term took up the cam's symmetric misfit: its force was 80-90 N RMS
@@ -16,10 +16,7 @@ import pytest
 from tire_enveloping.cli.benchmark import detrend, effect_estimate
 from tire_enveloping.diagnose import DiagnoseOptions, diagnose_runs
 from tire_enveloping.diagnose import attribution as att
-from tire_enveloping.diagnose.baseline import baseline_space
-from tire_enveloping.diagnose.candidates import candidate_list, model_space
-from tire_enveloping.diagnose.engine import JOINT_ANTI_SHARE, Diagnosis, _attr_space
-from tire_enveloping.diagnose.geometric import geometry_candidates
+from tire_enveloping.diagnose.engine import JOINT_ANTI_SHARE, Diagnosis
 from tire_enveloping.diagnose.result import ModelFit
 from tire_enveloping.diagnose.segments import Mirror
 from tire_enveloping.diagnose.signatures import Noise
@@ -74,24 +71,6 @@ def test_a_joint_fit_whose_gain_is_antisymmetric_is_written() -> None:
     assert d.better(joint, attr) is joint
     worse = _fit(sym + 0.9 * anti, "joint")
     assert d.better(worse, attr) is attr  # never a joint fit that predicts worse
-
-
-def test_effects_beyond_the_geometry_are_fitted_on_the_geometry_held() -> None:
-    """The beyond-geometry fit moves the effect's coordinates only: the cam and the geometric
-    extension stay at the geometry's own fit."""
-    bs = baseline_space(tyre())
-    u_b = bs.read(bs.base)
-    geo = geometry_candidates(("attenuation",))[0]
-    g_space, g_u = model_space(bs, u_b, (geo,))
-    g_u[-2:] = [g_space.coords[-2].internal(0.8), g_space.coords[-1].internal(0.7)]
-    soft = next(c for c in candidate_list(bs.base) if c.name == "softening" and c.variant == "global")
-    sp = _attr_space(g_space, g_u, (soft,))
-    assert sp.names == [c.name for c in soft.coords]
-    p = sp.params(np.array(soft.zero) + 0.1)
-    held = g_space.params(g_u)
-    assert p.geometry.env_c1 == pytest.approx(0.8) and p.geometry.env_c2 == pytest.approx(0.7)
-    assert (p.cam.a_e, p.cam.b_e, p.cam.c_e, p.cam.p_ls) == (held.cam.a_e, held.cam.b_e, held.cam.c_e, held.cam.p_ls)
-    assert p.softening.enabled and p.softening.variant == "global"
 
 
 @pytest.mark.slow

@@ -25,9 +25,9 @@
    and most of its advantage is antisymmetric (``better``; on the deep-tread family the joint
    fit's gain is the geometry's symmetric misfit, taken up by the softening term). Each single
    candidate is reported with its attribution fit.
-   ``beyond_geometry``: the chosen effects on top of the best geometric extension, the
-   geometry held at its own fit and the effects refit as in the attribution (in every fold on
-   that fold's geometry): ``shrink_beyond_geometry_pct``;
+   ``beyond_geometry``: the chosen effects on top of the best geometric extension, all refit
+   with the symmetric residual weighted SYM_WEIGHT (the geometry settles the symmetric part,
+   the effects the antisymmetric; in every fold too): ``shrink_beyond_geometry_pct``;
 6. ``extended_signatures``, ``effect_contributions`` (each effect's own force, SimResult.
    contributions) and ``finish``: the result (result.py; its statistics in stats.py).
 
@@ -407,24 +407,28 @@ class Diagnosis:
         self.bar.update(1, "geometric candidates")
 
     def beyond_geometry(self) -> None:
-        """The chosen effects on top of the best geometric extension, the geometry (cam and
-        extension) held at its own fit and the effects refit as in the attribution (least
-        squares from their attribution fit, the symmetric residual weighted SYM_WEIGHT), in
-        every fold too (on that fold's geometry): what the effects shrink beyond the geometry,
-        without the freedom to take up the geometry's own misfit."""
+        """The chosen effects on top of the best geometric extension: cam, extension and effects
+        by least squares from the geometry's fit and the effects' attribution fit, with the
+        symmetric residual weighted SYM_WEIGHT as in the attribution (in every fold too). The
+        geometry's coordinates act on the symmetric part alone, so they still settle it; the
+        effects' own are set by the antisymmetric part and cannot take up the geometry's misfit.
+        (With the geometry held instead, the effect's symmetric part is counted twice: the
+        geometry's fit already took it up.)"""
         self.beyond: ModelFit | None = None
         g, ch = self.geo_best, self.chosen_attr
         if g is None or not ch.terms:
             return
-        sp = _attr_space(g.space, g.u, ch.terms)
-        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
+        terms = g.terms + ch.terms
+        sp, u = model_space(self.base_space, self.u_b, terms)
+        n_g = len(g.u)
+        u[:n_g] = g.u
+        u[n_g:] = ch.u
+        budget = Budget(de_maxiter=0, ls_nfev=self.budgets["geometry"].ls_nfev)
         ((u1, eps, n),) = self.pool.map(
-            _global_task, [GlobalTask(self.token, sp, self.everyone, ch.u, budget, self.options.seed, (), self.w_sym)]
+            _global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), self.w_sym)]
         )
-        fm = ModelFit(g.terms + ch.terms, sp, u1, eps, n, kind="geometry+effects")
-        self.run_folds(
-            [fm], lambda fm, f: _attr_space(g.space, g.fold_u[f.label], ch.terms), self.w_sym, self.budgets["fold"]
-        )
+        fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
+        self.run_folds([fm], lambda fm, f: fm.space, self.w_sym, self.budgets["fold"])
         self.beyond = fm
 
     # -- 4. attribution and forward selection -----------------------------------------------
