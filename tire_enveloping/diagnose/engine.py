@@ -18,13 +18,13 @@
    antisymmetric part of the held-out residual; forward selection (each remaining effect
    refit on top of the chosen ones) until none is significant; ambiguous pairs;
 5. ``predict``: the written model is the chosen set's attribution fit (the cam held at the
-   baseline's, the effects fitted to the antisymmetric part first), so an effect's parameters
-   and its credited gain are what it explains beyond the geometry; the chosen set is also
-   refit with the cam on the whole residual (least squares from the attribution fit, in every
-   fold too), and that joint fit is written only where it predicts the held-out runs better
-   and most of its advantage is antisymmetric (``better``; on the deep-tread family the joint
-   fit's gain is the geometry's symmetric misfit, taken up by the softening term). Each single
-   candidate is reported with its attribution fit.
+   baseline's, the effects fitted to the antisymmetric part first) or its joint fit, whichever
+   predicts the held-out runs better. The joint fit (cam and effects by least squares from the
+   attribution fit, in every fold too) weights the symmetric residual SYM_WEIGHT as the
+   attribution does: the cam settles the symmetric part, the effects keep the parameters the
+   antisymmetric part gives them, so an effect's parameters and its credited gain are what it
+   explains beyond the geometry (unweighted, the softening term took up the cam's symmetric
+   misfit on the deep-tread family). Each single candidate is reported with its attribution fit.
    ``beyond_geometry``: the chosen effects on top of the best geometric extension, all refit
    with the symmetric residual weighted SYM_WEIGHT (the geometry settles the symmetric part,
    the effects the antisymmetric; in every fold too): ``shrink_beyond_geometry_pct``;
@@ -62,7 +62,6 @@ from .stats import block_bootstrap_p
 __all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
 SYM_WEIGHT = 0.1  # attribution fits: the symmetric residual counts 0.1 (its square 1 %)
-JOINT_ANTI_SHARE = 0.5  # the joint fit is written only where this share of its gain is antisymmetric
 
 Verdicts = dict[str, tuple[att.Test, att.Test | None, att.Verdict]]
 AttrSpec = tuple[tuple[Candidate, ...], np.ndarray, tuple[int, ...]]
@@ -561,18 +560,25 @@ class Diagnosis:
                     self.ambiguous.append(pair)
 
     # -- 5. prediction fits -----------------------------------------------------------------
-    def joint_fits(self, attr: list[ModelFit]) -> list[ModelFit]:
-        """Cam and effects together on the whole residual, from the attribution fits."""
+    def joint_fits(self, attr: list[ModelFit], weight: float | None | str = "attribution") -> list[ModelFit]:
+        """Cam and effects together, least squares from the attribution fits, in every fold too.
+        ``weight`` (default: the attribution's SYM_WEIGHT) on the residual's symmetric part: the
+        cam acts on the symmetric part alone and settles it, while the effects' coordinates stay
+        set by the antisymmetric part. (Unweighted, ``weight=None``, an effect's own symmetric
+        part is free to take up the geometry's misfit: on the deep-tread family a softening term
+        of 80-130 N RMS against a true effect of 14-20 N.)"""
+        w = self.w_sym if weight == "attribution" else weight
+        assert w is None or isinstance(w, float)
         specs = []
         for a in attr:
             sp, u = model_space(self.base_space, self.u_b, a.terms)
             u[len(self.base_space) :] = a.u
             specs.append((a.terms, sp, u))
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
-        tasks = [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, ()) for _, sp, u in specs]
+        tasks = [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), w) for _, sp, u in specs]
         outs = self.pool.map(_global_task, tasks)
         fits = [ModelFit(terms, sp, u, eps, n, kind="joint") for (terms, sp, _), (u, eps, n) in zip(specs, outs)]
-        self.run_folds(fits, lambda fm, f: fm.space, None, self.budgets["fold"])
+        self.run_folds(fits, lambda fm, f: fm.space, w, self.budgets["fold"])
         return fits
 
     def pooled(self, fm: ModelFit) -> float:
@@ -581,21 +587,13 @@ class Diagnosis:
         return float(np.sqrt(num / den) * 100.0) if den > 0 else float("inf")
 
     def better(self, joint: ModelFit, attr: ModelFit) -> ModelFit:
-        """The attribution fit, unless the joint fit predicts the held-out runs better AND most
-        of its held-out advantage over the attribution fit is antisymmetric (JOINT_ANTI_SHARE):
-        a joint fit whose gain is mirror-symmetric has traded the effects' parameters for the
-        geometry's misfit (the cam is free, but so is the effect's own symmetric part), which no
-        effect with memory or rate explains."""
-        if self.pooled(joint) >= self.pooled(attr):
-            return attr
-        if not self.symmetric:
-            return joint
-        tot, anti, _ = att.gain_shares(self.infos, attr.scoring, joint.scoring)
-        return joint if tot > 0 and anti >= JOINT_ANTI_SHARE * tot else attr
+        """The fit of a term set that predicts the held-out runs better."""
+        return joint if self.pooled(joint) <= self.pooled(attr) else attr
 
     def predict(self) -> None:
-        """The written model: the chosen set's attribution fit, or its joint fit where
-        ``better`` allows it. Each single candidate is reported with its attribution fit."""
+        """The written model: the chosen set's attribution fit or its joint fit (``joint_fits``,
+        the symmetric residual weighted as in the attribution), whichever predicts the held-out
+        runs better. Each single candidate is reported with its attribution fit."""
         chosen_attr = self.chosen_attr
         self.singles = list(self.attr_singles)
         self.joint: ModelFit | None = None
