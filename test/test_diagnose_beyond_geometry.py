@@ -42,14 +42,19 @@ def test_the_written_softening_term_is_the_effect_not_the_geometrys_misfit() -> 
     rep = res.to_json()
     assert rep["diagnosis"]["effects"] == ["softening"], rep["diagnosis"]
     est = effect_estimate(res, runs)
-    num = den = 0.0
+    num = den = hat = 0.0
     for m in runs:
         sim = Model(truth, m.road, x_range=(float(m.x.min()), float(m.x.max()))).simulate(m.x, m.z, m.t)
         e = detrend(sim.contributions["softening"], m.t)
-        num += float(np.sum((e - np.asarray(est[m.name])) ** 2))
+        e_hat = np.asarray(est[m.name])
+        num += float(np.sum((e - e_hat) ** 2))
         den += float(np.sum(e**2))
+        hat += float(np.sum(e_hat**2))
+    # a term that takes up the geometry's misfit is many times the effect (fidelity far below 0);
+    # a refit cam takes up part of the effect's own symmetric part (lowers the fidelity, not the size)
+    assert 0.5 < np.sqrt(hat / den) < 1.5, np.sqrt(hat / den)
     fidelity = 1.0 - num / den
-    assert fidelity > 0.5, fidelity
+    assert fidelity > 0.3, fidelity
     j = rep["diagnosis"]["joint_fit"]
     assert j is not None and j["written"] == (rep["diagnosis"]["fit"] == "joint")
     beyond = rep["diagnosis"]["shrink_beyond_geometry_pct"]
