@@ -527,6 +527,14 @@ class DiagnosisResult:
                 f"  diagnosis: {', '.join(t.label for t in self.chosen.terms)}  "
                 f"(eps {before:.3f} % -> {after:.3f} %, shrink {100 * (before - after) / before:.1f} %)"
             )
+            lines.append(
+                "  written model: "
+                + (
+                    "cam and effects together, the symmetric residual weighted as in the attribution"
+                    if self.chosen.kind == "joint"
+                    else "the attribution fit (cam held at the baseline's)"
+                )
+            )
         else:
             lines.append("  diagnosis: none (no effect's held-out gain is significant against the noise)")
         for a, b in self.ambiguous:
