@@ -17,14 +17,16 @@
    coordinates, then least squares; refit in every fold from there; judged on the
    antisymmetric part of the held-out residual; forward selection (each remaining effect
    refit on top of the chosen ones) until none is significant; ambiguous pairs;
-5. ``predict``: the written model is the chosen set's attribution fit (the cam held at the
-   baseline's, the effects fitted to the antisymmetric part first) or its joint fit, whichever
-   predicts the held-out runs better. The joint fit (cam and effects by least squares from the
-   attribution fit, in every fold too) weights the symmetric residual SYM_WEIGHT as the
-   attribution does: the cam settles the symmetric part, the effects keep the parameters the
-   antisymmetric part gives them, so an effect's parameters and its credited gain are what it
-   explains beyond the geometry (unweighted, the softening term took up the cam's symmetric
-   misfit on the deep-tread family). Each single candidate is reported with its attribution fit.
+5. ``predict``: the written model. Where the baseline's cam ends at a bound, the chosen
+   set's attribution fit (the cam held at the baseline's, the effects fitted to the
+   antisymmetric part first): an effect's parameters and its credited gain are what it
+   explains beyond the geometry. Otherwise the attribution fit or the joint fit (cam and
+   effects by least squares from the attribution fit, the symmetric residual weighted
+   SYM_WEIGHT as in the attribution, in every fold too), whichever predicts the held-out runs
+   better. (On the deep-tread family an unweighted joint fit's softening term took up the
+   cam's symmetric misfit, 80-130 N RMS against a true effect of 14-20 N; a weighted one kept
+   the effect but moved the cam along the misfit, which lowered the effect fidelity.) Each
+   single candidate is reported with its attribution fit.
    ``beyond_geometry``: the chosen effects on top of the best geometric extension, all refit
    with the symmetric residual weighted SYM_WEIGHT (the geometry settles the symmetric part,
    the effects the antisymmetric; in every fold too): ``shrink_beyond_geometry_pct``;
@@ -57,7 +59,7 @@ from .inputs import DiagnoseError, check_one_tyre, screen, unique_names
 from .result import DiagnoseOptions, DiagnosisResult, ModelFit, RunData
 from .segments import Mirror, obstacle_geometry, segment_labels, segment_run
 from .signatures import estimate_noise, signatures
-from .stats import block_bootstrap_p
+from .stats import at_bounds, block_bootstrap_p
 
 __all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
@@ -590,18 +592,30 @@ class Diagnosis:
         """The fit of a term set that predicts the held-out runs better."""
         return joint if self.pooled(joint) <= self.pooled(attr) else attr
 
+    def cam_bounded(self) -> bool:
+        """The baseline's cam ends at a bound of its family (the report's ``at_bounds``)."""
+        bs = self.base_space
+        return bool(at_bounds(bs.names, self.u_b, bs.lo, bs.hi, {}, [c.log for c in bs.coords]))
+
     def predict(self) -> None:
-        """The written model: the chosen set's attribution fit or its joint fit (``joint_fits``,
-        the symmetric residual weighted as in the attribution), whichever predicts the held-out
-        runs better. Each single candidate is reported with its attribution fit."""
+        """The written model. Where the baseline's cam ends at a bound (the cam family cannot
+        represent the tyre), the chosen set's attribution fit, the cam held at the baseline's:
+        refitting the cam beside the effects there moves it along the geometry's misfit, which
+        leaves the effects' own force as it is and shifts the extended model's by the cam's
+        move. Otherwise the attribution fit or the joint fit (``joint_fits``: the cam also
+        settles what the effects' own symmetric part changes in it), whichever predicts the
+        held-out runs better. Each single candidate is reported with its attribution fit."""
         chosen_attr = self.chosen_attr
         self.singles = list(self.attr_singles)
         self.joint: ModelFit | None = None
         if not chosen_attr.terms:
             self.chosen = self.baseline
             return
-        (self.joint,) = self.joint_fits([chosen_attr])
-        self.chosen = self.better(self.joint, chosen_attr)
+        if self.cam_bounded():
+            self.chosen = chosen_attr
+        else:
+            (self.joint,) = self.joint_fits([chosen_attr])
+            self.chosen = self.better(self.joint, chosen_attr)
         for k, f in enumerate(self.attr_singles):
             if f is chosen_attr:  # a single effect chosen: its entry is the written fit
                 self.singles[k] = self.chosen

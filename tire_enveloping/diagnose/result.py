@@ -452,8 +452,13 @@ class DiagnosisResult:
         """The chosen set's joint fit beside the attribution fit: its held-out error, the share
         of its advantage that is antisymmetric, and whether it is the written model."""
         j = self.joint
-        if j is None or not self.chosen.terms:
+        if not self.chosen.terms:
             return None
+        if j is None:
+            return {
+                "written": False,
+                "note": "not fitted: the baseline's cam is at a bound of its family, the cam is held",
+            }
         a = self.attribution.get(j.label)
         tot = anti = None
         if a is not None:
