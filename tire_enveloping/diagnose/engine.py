@@ -17,10 +17,19 @@
    coordinates, then least squares; refit in every fold from there; judged on the
    antisymmetric part of the held-out residual; forward selection (each remaining effect
    refit on top of the chosen ones) until none is significant; ambiguous pairs;
-5. ``predict``: every single candidate and the chosen set refit with the cam on the whole
-   residual (least squares from the attribution fit, in every fold too); each term set is
-   reported with whichever of its two fits predicts the held-out runs better (``fit``);
-   ``beyond_geometry``: the chosen effects refit on top of the best geometric extension;
+5. ``predict``: the written model. Where the baseline's cam ends at a bound, the chosen
+   set's attribution fit (the cam held at the baseline's, the effects fitted to the
+   antisymmetric part first): an effect's parameters and its credited gain are what it
+   explains beyond the geometry. Otherwise the attribution fit or the joint fit (cam and
+   effects by least squares from the attribution fit, the symmetric residual weighted
+   SYM_WEIGHT as in the attribution, in every fold too), whichever predicts the held-out runs
+   better. (On the deep-tread family an unweighted joint fit's softening term took up the
+   cam's symmetric misfit, 80-130 N RMS against a true effect of 14-20 N; a weighted one kept
+   the effect but moved the cam along the misfit, which lowered the effect fidelity.) Each
+   single candidate is reported with its attribution fit.
+   ``beyond_geometry``: the chosen effects on top of the best geometric extension, all refit
+   with the symmetric residual weighted SYM_WEIGHT (the geometry settles the symmetric part,
+   the effects the antisymmetric; in every fold too): ``shrink_beyond_geometry_pct``;
 6. ``extended_signatures``, ``effect_contributions`` (each effect's own force, SimResult.
    contributions) and ``finish``: the result (result.py; its statistics in stats.py).
 
@@ -50,7 +59,7 @@ from .inputs import DiagnoseError, check_one_tyre, screen, unique_names
 from .result import DiagnoseOptions, DiagnosisResult, ModelFit, RunData
 from .segments import Mirror, obstacle_geometry, segment_labels, segment_run
 from .signatures import estimate_noise, signatures
-from .stats import block_bootstrap_p
+from .stats import at_bounds, block_bootstrap_p
 
 __all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
@@ -399,24 +408,28 @@ class Diagnosis:
         self.bar.update(1, "geometric candidates")
 
     def beyond_geometry(self) -> None:
-        """The chosen effects refit on top of the best geometric extension (least squares from
-        both fits, in every fold): what the effects shrink beyond the geometry."""
+        """The chosen effects on top of the best geometric extension: cam, extension and effects
+        by least squares from the geometry's fit and the effects' attribution fit, with the
+        symmetric residual weighted SYM_WEIGHT as in the attribution (in every fold too). The
+        geometry's coordinates act on the symmetric part alone, so they still settle it; the
+        effects' own are set by the antisymmetric part and cannot take up the geometry's misfit.
+        (With the geometry held instead, the effect's symmetric part is counted twice: the
+        geometry's fit already took it up.)"""
         self.beyond: ModelFit | None = None
-        g, ch = self.geo_best, self.chosen
+        g, ch = self.geo_best, self.chosen_attr
         if g is None or not ch.terms:
             return
         terms = g.terms + ch.terms
         sp, u = model_space(self.base_space, self.u_b, terms)
         n_g = len(g.u)
         u[:n_g] = g.u
-        k = sum(t.n_params for t in ch.terms)
-        u[n_g:] = ch.u[len(ch.u) - k :]
+        u[n_g:] = ch.u
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["geometry"].ls_nfev)
         ((u1, eps, n),) = self.pool.map(
-            _global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, ())]
+            _global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), self.w_sym)]
         )
         fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
-        self.run_folds([fm], lambda fm, f: fm.space, None, self.budgets["fold"])
+        self.run_folds([fm], lambda fm, f: fm.space, self.w_sym, self.budgets["fold"])
         self.beyond = fm
 
     # -- 4. attribution and forward selection -----------------------------------------------
@@ -549,18 +562,25 @@ class Diagnosis:
                     self.ambiguous.append(pair)
 
     # -- 5. prediction fits -----------------------------------------------------------------
-    def joint_fits(self, attr: list[ModelFit]) -> list[ModelFit]:
-        """Cam and effects together on the whole residual, from the attribution fits."""
+    def joint_fits(self, attr: list[ModelFit], weight: float | None | str = "attribution") -> list[ModelFit]:
+        """Cam and effects together, least squares from the attribution fits, in every fold too.
+        ``weight`` (default: the attribution's SYM_WEIGHT) on the residual's symmetric part: the
+        cam acts on the symmetric part alone and settles it, while the effects' coordinates stay
+        set by the antisymmetric part. (Unweighted, ``weight=None``, an effect's own symmetric
+        part is free to take up the geometry's misfit: on the deep-tread family a softening term
+        of 80-130 N RMS against a true effect of 14-20 N.)"""
+        w = self.w_sym if weight == "attribution" else weight
+        assert w is None or isinstance(w, float)
         specs = []
         for a in attr:
             sp, u = model_space(self.base_space, self.u_b, a.terms)
             u[len(self.base_space) :] = a.u
             specs.append((a.terms, sp, u))
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
-        tasks = [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, ()) for _, sp, u in specs]
+        tasks = [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), w) for _, sp, u in specs]
         outs = self.pool.map(_global_task, tasks)
         fits = [ModelFit(terms, sp, u, eps, n, kind="joint") for (terms, sp, _), (u, eps, n) in zip(specs, outs)]
-        self.run_folds(fits, lambda fm, f: fm.space, None, self.budgets["fold"])
+        self.run_folds(fits, lambda fm, f: fm.space, w, self.budgets["fold"])
         return fits
 
     def pooled(self, fm: ModelFit) -> float:
@@ -569,22 +589,36 @@ class Diagnosis:
         return float(np.sqrt(num / den) * 100.0) if den > 0 else float("inf")
 
     def better(self, joint: ModelFit, attr: ModelFit) -> ModelFit:
-        """The fit of a term set that predicts the held-out runs better (the joint fit
-        can trade the asymmetric part for the geometry's symmetric misfit)."""
+        """The fit of a term set that predicts the held-out runs better."""
         return joint if self.pooled(joint) <= self.pooled(attr) else attr
 
+    def cam_bounded(self) -> bool:
+        """The baseline's cam ends at a bound of its family (the report's ``at_bounds``)."""
+        bs = self.base_space
+        return bool(at_bounds(bs.names, self.u_b, bs.lo, bs.hi, {}, [c.log for c in bs.coords]))
+
     def predict(self) -> None:
-        """Every single candidate and the chosen set: attribution or joint fit, the better one."""
-        chosen_attr, attr_singles = self.chosen_attr, self.attr_singles
-        want = list(attr_singles) + ([chosen_attr] if len(chosen_attr.terms) > 1 else [])
-        predicted = self.joint_fits(want)
-        self.singles = [self.better(j, a) for j, a in zip(predicted, attr_singles)]
+        """The written model. Where the baseline's cam ends at a bound (the cam family cannot
+        represent the tyre), the chosen set's attribution fit, the cam held at the baseline's:
+        refitting the cam beside the effects there moves it along the geometry's misfit, which
+        leaves the effects' own force as it is and shifts the extended model's by the cam's
+        move. Otherwise the attribution fit or the joint fit (``joint_fits``: the cam also
+        settles what the effects' own symmetric part changes in it), whichever predicts the
+        held-out runs better. Each single candidate is reported with its attribution fit."""
+        chosen_attr = self.chosen_attr
+        self.singles = list(self.attr_singles)
+        self.joint: ModelFit | None = None
         if not chosen_attr.terms:
             self.chosen = self.baseline
-        elif len(chosen_attr.terms) == 1:
-            self.chosen = self.singles[attr_singles.index(chosen_attr)]
+            return
+        if self.cam_bounded():
+            self.chosen = chosen_attr
         else:
-            self.chosen = self.better(predicted[-1], chosen_attr)
+            (self.joint,) = self.joint_fits([chosen_attr])
+            self.chosen = self.better(self.joint, chosen_attr)
+        for k, f in enumerate(self.attr_singles):
+            if f is chosen_attr:  # a single effect chosen: its entry is the written fit
+                self.singles[k] = self.chosen
 
     # -- 6. the extended model and the result -----------------------------------------------
     def extended_signatures(self) -> None:
@@ -660,6 +694,7 @@ class Diagnosis:
         result.rate_dependent = self.rate_dependent
         result.geometry_fits, result.geometry_verdicts = self.geo_fits, self.geo_verdicts
         result.geometry_best, result.beyond = self.geo_best, self.beyond
+        result.joint = self.joint
         result.pvalues = self.pvalues
         result.deadband = self.deadband
         result.contribution_rms, result.chosen_rms = self.contribution_rms, self.chosen_rms
