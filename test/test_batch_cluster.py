@@ -124,6 +124,20 @@ def catalogue(tmp_path_factory):
     return cat
 
 
+def _wait_until_busy(scheduler: str, worker: str, timeout: float = 120.0) -> None:
+    """Return once the scheduler has a task processing on ``worker`` (a fixed sleep was a
+    guess at how long a fit takes: faster fits left the worker idle when it was killed)."""
+    from distributed import Client
+
+    with Client(scheduler, timeout=30) as c:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if c.processing(workers=[worker]).get(worker):
+                return
+            time.sleep(0.02)
+    raise AssertionError(f"worker {worker} never held a task within {timeout:.0f} s")
+
+
 def test_a_worker_killed_mid_run_has_its_tyre_rerun_and_every_tyre_finishes(cluster, catalogue, tmp_path):
     cluster.add_worker("w1")
     cluster.add_worker("w2")
@@ -135,7 +149,7 @@ def test_a_worker_killed_mid_run_has_its_tyre_rerun_and_every_tyre_finishes(clus
     for line in p.stdout:
         lines.append(line)
         if line.startswith("[1/4]") and killed_at is None:
-            time.sleep(1.0)  # both workers are on a tyre again
+            _wait_until_busy(cluster.address, addrs["w1"])  # w1 holds a tyre: kill it mid-run
             cluster.procs["w1"].send_signal(signal.SIGKILL)
             killed_at = len(lines)
     rc = p.wait(timeout=1500)
