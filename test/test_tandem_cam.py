@@ -209,3 +209,9 @@ def test_equal_roads_share_one_basic_curve_and_the_cache_stays_bounded():
     for k in range(cam_mod.CURVE_CACHE + 5):
         cam_mod.make_cam(r1, CamShape(0.43, 0.25, 1.2 + 0.01 * k), "fast", 1e-3, 1e-3, None)
     assert len(cam_mod._CURVES) == cam_mod.CURVE_CACHE
+    # and by bytes: long roads' curves are not all kept (the newest always is)
+    big = RoadProfile(np.array([-30.0, 0.0, 0.005, 30.0]), np.array([0.0, 0.0, 0.01, 0.01]))
+    for k in range(4):
+        newest = cam_mod.make_cam(big, CamShape(0.43, 0.25, 1.3 + 0.01 * k), "fast", 1e-4, 1e-4, None)
+    assert sum(c.nbytes for c in cam_mod._CURVES.values()) <= cam_mod.CURVE_CACHE_BYTES
+    assert next(reversed(cam_mod._CURVES.values())) is newest

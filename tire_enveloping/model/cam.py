@@ -155,6 +155,11 @@ class BasicCurve:
             grid, self.x0, self.grid_step, vx, vz, m, s_star, sh.height(s_star), crest, sh.a, sh.b, sh.c
         )
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the grid and its three tables."""
+        return int(self.grid.nbytes + self.z_tab.nbytes + self.dz_tab.nbytes + self.d2z_tab.nbytes)
+
     def covers(self, lo: float, hi: float) -> bool:
         """True when every cam-centre position in [lo, hi] [m] is tabulated (or flat road)."""
         return (self._full[0] or lo >= self.x_lo) and (self._full[1] or hi <= self.x_hi)
@@ -231,7 +236,8 @@ class ReferenceCam:
         """Nothing to build: every call works on the road itself."""
 
 
-CURVE_CACHE = 16  # basic curves kept (most recently used); each ~24 bytes a grid node
+CURVE_CACHE = 16  # basic curves kept (most recently used) ...
+CURVE_CACHE_BYTES = 64 * 2**20  # ... and their tables' bytes (32 a grid node: a 60 m road is 19 MB)
 _CURVES: OrderedDict[tuple[object, ...], BasicCurve] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
@@ -265,8 +271,9 @@ def make_cam(
         curve = BasicCurve(road, shape, grid_step, x_range)
         with _CACHE_LOCK:
             _CURVES[key] = curve
-            while len(_CURVES) > CURVE_CACHE:
-                _CURVES.popitem(last=False)
+            total = sum(c.nbytes for c in _CURVES.values())
+            while len(_CURVES) > 1 and (len(_CURVES) > CURVE_CACHE or total > CURVE_CACHE_BYTES):
+                total -= _CURVES.popitem(last=False)[1].nbytes
         return curve
     if algorithm == "reference":
         return ReferenceCam(road, shape, d_step)
