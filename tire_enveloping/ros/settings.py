@@ -90,12 +90,20 @@ ROAD_PROFILE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-OUTPUT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+
+
+def reliable_qos(depth: int) -> QoSProfile:
+    """Reliable, keep the last ``depth``, volatile: the contract's output topics (depth 10) and
+    the clients' readers of them, the wheel_center default."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+OUTPUT_QOS = reliable_qos(10)
 DIAGNOSTICS_QOS = QoSProfile(depth=10)
 
 

@@ -241,7 +241,7 @@ class RigidRingPeer(SteppingLoops):
         import uuid
 
         from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import QoSProfile
 
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -251,6 +251,7 @@ class RigidRingPeer(SteppingLoops):
         from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 
         from ..ros.node import ROAD_PROFILE_QOS, make_executor, received_overrides
+        from ..ros.settings import reliable_qos
 
         self.node = Node(f"rigid_ring_{uuid.uuid4().hex[:8]}", context=context)
         if ring is None or cfg is None:
@@ -287,18 +288,8 @@ class RigidRingPeer(SteppingLoops):
         )
         n = self.node
         self._declare_parameters()
-        deep = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=1000,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE,
-        )
-        pose_qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=10,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE,
-        )
+        deep = reliable_qos(1000)
+        pose_qos = reliable_qos(10)
         self.pub_pose = n.create_publisher(PoseStamped, "wheel_center", pose_qos)
         self.pub_profile = n.create_publisher(RoadProfileMsg, "road_profile", ROAD_PROFILE_QOS)
         self.pub_rim = n.create_publisher(PoseStamped, "rim_center", pose_qos)

@@ -49,7 +49,7 @@ import yaml
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -65,23 +65,14 @@ from ..model.road import RoadProfile
 from ..ros import convert
 from ..ros.domain import random_domain_id
 from ..ros.node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
+from ..ros.settings import reliable_qos
 
 OUTPUT_TOPICS = ("vertical_force", "contact_force", "enveloping_state", "effective_road_plane")
 OUTPUT_TYPES = (WrenchStamped, WrenchStamped, EnvelopingState, EffectiveRoadPlane)
 # The client's output readers are deep so that a slow client never loses an output (the
 # node's writers are depth 10; a reliable reader takes whatever its history can hold).
-CLIENT_OUTPUT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-POSE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+CLIENT_OUTPUT_QOS = reliable_qos(1000)
+POSE_QOS = reliable_qos(10)
 
 
 class CrossingError(RuntimeError):
