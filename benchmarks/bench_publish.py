@@ -58,6 +58,7 @@ from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState  # noqa
 from tire_enveloping.io import codec as cdr  # noqa: E402
 from tire_enveloping.io.names import PLANE_SCALAR_FIELDS, STATE_FIELDS  # noqa: E402
 from tire_enveloping.ros.node import OUTPUT_QOS, make_executor, wheel_center_qos  # noqa: E402
+from tire_enveloping.ros.domain import random_domain_id  # noqa: E402
 
 TOPICS = ("vertical_force", "enveloping_state", "effective_road_plane")
 TYPES = (WrenchStamped, EnvelopingState, EffectiveRoadPlane)
@@ -404,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
         return child_sub(a.domain) if a.child == "sub" else child_pub(a.domain)
     if a.quick:
         a.n, a.rounds = 500, 2
-    domain = random.randint(1, 200)
+    domain = random_domain_id()
     ctx = rclpy.Context()
     rclpy.init(args=["bench_publish"], context=ctx, domain_id=domain)
     node = Node("bench_publish", context=ctx)

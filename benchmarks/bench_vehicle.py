@@ -38,6 +38,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 
 from tire_enveloping.io.codec import decode_stamp, encode_pose_stamped
 from tire_enveloping.io.crg import load_crg
+from tire_enveloping.ros.domain import random_domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
 CRG = ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg"
@@ -213,7 +214,7 @@ def free_running(driver: Driver, path: Path4, rate: float, seconds: float, serve
 
 
 def two_process(args: argparse.Namespace, yaml: Path) -> None:
-    domain = 1 + int.from_bytes(os.urandom(2), "little") % 200
+    domain = random_domain_id()
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     host = subprocess.Popen(
         [str(Path(sys.executable).with_name("tire_enveloping_vehicle")), "--ros-args", "--params-file", str(yaml)],
@@ -267,7 +268,7 @@ def composed(args: argparse.Namespace, yaml: Path) -> None:
     from tire_enveloping.ros.vehicle import VehicleHost
 
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=1 + int.from_bytes(os.urandom(2), "little") % 200)
+    rclpy.init(context=ctx, domain_id=random_domain_id())
     host = VehicleHost(context=ctx, cli_args=["--ros-args", "--params-file", str(yaml)], poses_by_executor=False)
     driver = Driver(ctx, args.all_topics)
 

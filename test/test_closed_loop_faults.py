@@ -125,11 +125,24 @@ def test_no_node_is_a_clear_error(tmp_path):
 
     ring, cfg = load_ring_yaml(RING_A, start_timeout=1.0)
     ctx = rclpy.Context()
-    rclpy.init(args=["t"], context=ctx, domain_id=random_domain_id())
+    domain = random_domain_id()
+    rclpy.init(args=["t"], context=ctx, domain_id=domain)
     peer = RigidRingPeer(ring, cfg, context=ctx, logger=lambda s: None)
     try:
-        with pytest.raises(NodeTimeout, match="no tire_enveloping node 'tire_enveloping' found"):
+        with pytest.raises(NodeTimeout, match="no tire_enveloping node 'tire_enveloping' found") as e:
             peer.run()
+        # the message names the domain and each endpoint not discovered, so a CI log says
+        # whether the node was absent or only part of it was seen
+        msg = str(e.value)
+        assert f"ROS_DOMAIN_ID {domain} " in msg
+        missing = msg.split("missing: ")[1].split(";")[0]
+        assert missing.split(", ") == [
+            "wheel_center subscriber",
+            "outputs",
+            "/tire_enveloping/reset",
+            "/tire_enveloping/get_parameters",
+        ]
+        assert "found: nothing" in msg
     finally:
         peer.close()
         rclpy.try_shutdown(context=ctx)

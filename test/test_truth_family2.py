@@ -188,6 +188,15 @@ def test_tread_holdout_set_is_frozen():
 FROZEN_HOLDOUT = "b15c7403fed04f762c4b872e95afc8d363654b90266b8ff90eff8a96438c4380"
 
 
+def test_tread_second_holdout_set_is_frozen():
+    """The second holdout set (``holdout2``, seeds 14000 + i), pinned on 2026-12-17 when it was
+    generated for its one scoring, after ``holdout`` had been spent on session 6's scoring."""
+    assert spec_digest([family_case("tread", "holdout2", i) for i in range(5)]) == FROZEN_HOLDOUT2
+
+
+FROZEN_HOLDOUT2 = "e9076f24503d943bf5339ed7901146c953c307a705aa923df18df3e77a69ffe5"
+
+
 @pytest.mark.slow
 def test_tread_case_files_look_like_ring_case_files(tmp_path):
     """Same file names, topics, types, message counts, MCAP header and start.yaml keys and words

@@ -1,6 +1,6 @@
 """Blind benchmark of the diagnosis against the independent ring truth (issue 4).
 
-    tire-enveloping benchmark --out DIR [--cases N] [--set tuning|holdout] [--family ring|tread]
+    tire-enveloping benchmark --out DIR [--cases N] [--set tuning|holdout|holdout2] [--family ring|tread]
                               [--quick] [--jobs J] [--workers W] [--span M] [--dx M]
                               [--no-diagnose] [--check]
 
@@ -18,8 +18,8 @@ Sets: `tuning` (seeds 1000 + i) for developing the diagnosis, `holdout` (seeds 9
 kept unseen until the diagnosis is frozen: do not generate, read or score it while tuning.
 --family: the truth family. `ring` (default, the sets above) or `tread`, the ring with a deep
 tread layer whose enveloping the tandem cam does not represent (truth/tread.py; sets `tuning`
-seeds 2000 + i and `holdout` seeds 8000 + i, one case in five with two effects; the same
-holdout discipline).
+seeds 2000 + i, `holdout` seeds 8000 + i (scored once, spent) and `holdout2` seeds 14000 + i,
+one case in five with two effects; the same holdout discipline).
 --quick runs the diagnosis in its quick mode. --span and --dx shorten the runs and thin
 the samples (smoke tests only: the benchmark's cases are -0.4..0.4 m every 0.5 mm).
 --no-diagnose writes the cases and the key only; --cases-from DIR scores the diagnosis on the
@@ -50,7 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--set",
         dest="case_set",
-        choices=("tuning", "holdout"),
+        choices=("tuning", "holdout", "holdout2"),
         default="tuning",
         help="frozen case set (holdout: only once the diagnosis is frozen)",
     )

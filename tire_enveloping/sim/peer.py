@@ -501,21 +501,25 @@ class RigidRingPeer(SteppingLoops):
             return a
         return None
 
+    def _matched_parts(self) -> dict[str, bool]:
+        """Which of the node's endpoints this peer has discovered (the start-up handshake)."""
+        return {
+            "wheel_center subscriber": self.pub_pose.get_subscription_count() > 0,
+            "outputs": all(s.get_publisher_count() > 0 for s in self.subs),
+            f"/{self.cfg.node_name}/reset": self.cli_reset.service_is_ready(),
+            f"/{self.cfg.node_name}/get_parameters": self.cli_get.service_is_ready(),
+        }
+
     def _wait_matched(self) -> None:
-        ok = self.spin_until(
-            lambda: (
-                self.pub_pose.get_subscription_count() > 0
-                and all(s.get_publisher_count() > 0 for s in self.subs)
-                and self.cli_reset.service_is_ready()
-                and self.cli_get.service_is_ready()
-            ),
-            self.cfg.start_timeout,
-        )
+        ok = self.spin_until(lambda: all(self._matched_parts().values()), self.cfg.start_timeout)
         if not ok:
+            parts = self._matched_parts()
+            missing = ", ".join(k for k, v in parts.items() if not v)
+            found = ", ".join(k for k, v in parts.items() if v) or "nothing"
             raise NodeTimeout(
                 f"no tire_enveloping node '{self.cfg.node_name}' found within "
-                f"{self.cfg.start_timeout:g} s (wheel_center subscriber, outputs and "
-                f"/{self.cfg.node_name}/reset missing): is it running on this ROS_DOMAIN_ID?"
+                f"{self.cfg.start_timeout:g} s on ROS_DOMAIN_ID {self.node.context.get_domain_id()} "
+                f"(missing: {missing}; found: {found}): is it running on this domain?"
             )
 
     def exchange(
