@@ -12,7 +12,7 @@
    on the symmetric part of the held-out residual;
 4. ``select`` (candidates.py, attribution.py): each candidate effect/variant alone on the
    baseline's geometry (cam held at the baseline's fit of the same runs), fitted to the
-   residual with its mirror-symmetric part weighted SYM_WEIGHT (the asymmetric part is the
+   residual with its mirror-symmetric part weighted ATTR_SYM_WEIGHT (the asymmetric part is the
    effects' territory, the symmetric part the geometry's): a global search over the effect's
    coordinates, then least squares; refit in every fold from there; judged on the
    antisymmetric part of the held-out residual; forward selection (each remaining effect
@@ -22,7 +22,7 @@
    antisymmetric part first): an effect's parameters and its credited gain are what it
    explains beyond the geometry. Otherwise the attribution fit or the joint fit (cam and
    effects by least squares from the attribution fit, the symmetric residual weighted
-   SYM_WEIGHT as in the attribution, in every fold too), whichever predicts the held-out runs
+   SYM_WEIGHT, in every fold too), whichever predicts the held-out runs
    better. (On the deep-tread family an unweighted joint fit's softening term took up the
    cam's symmetric misfit, 80-130 N RMS against a true effect of 14-20 N; a weighted one kept
    the effect but moved the cam along the misfit, which lowered the effect fidelity.) Each
@@ -61,9 +61,17 @@ from .segments import Mirror, obstacle_geometry, segment_labels, segment_run
 from .signatures import estimate_noise, signatures
 from .stats import at_bounds, block_bootstrap_p
 
-__all__ = ["DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
+__all__ = ["ATTR_SYM_WEIGHT", "DiagnoseOptions", "DiagnosisResult", "Diagnosis", "diagnose_runs", "SYM_WEIGHT"]
 
-SYM_WEIGHT = 0.1  # attribution fits: the symmetric residual counts 0.1 (its square 1 %)
+SYM_WEIGHT = 0.1  # fits that move the cam beside the effects: the symmetric residual counts 0.1
+# Attribution fits (the cam held at the baseline's): the symmetric residual counts 0.02 (its
+# square 0.04 %). It only keeps an effect's symmetric part from running free; at 0.1 the
+# cam's symmetric misfit (10-40x an effect on the deep-tread family, where the cam ends at a
+# bound) still outweighed the antisymmetric signature, and a strain-softening term's shape
+# was bent to the misfit: on the spent tread holdout set 3 of 4 softening cases went to the
+# residual-strain hysteresis at 0.1 and 0 of 4 at 0.02 (a softening term fitted to the
+# antisymmetric part alone matches the truth's softening far better there).
+ATTR_SYM_WEIGHT = 0.02
 
 Verdicts = dict[str, tuple[att.Test, att.Test | None, att.Verdict]]
 AttrSpec = tuple[tuple[Candidate, ...], np.ndarray, tuple[int, ...]]
@@ -186,7 +194,8 @@ class Diagnosis:
         self.everyone = tuple(range(len(runs)))
         self.in_sample = self.plan.scoring == "in_sample"
         self.folds: list[Fold] = self.plan.scoring_folds + self.plan.speed_folds
-        self.w_sym = SYM_WEIGHT if symmetric else None
+        self.w_sym = SYM_WEIGHT if symmetric else None  # joint and beyond-geometry fits
+        self.w_attr = ATTR_SYM_WEIGHT if symmetric else None  # attribution fits
         self.pvalues: dict[str, float] = {}  # every candidate and variant tried -> bootstrap p
         self.verdicts: Verdicts = {}
 
@@ -356,7 +365,7 @@ class Diagnosis:
                         self.budgets["candidate"],
                         self.options.seed,
                         tuple(range(c.n_params)),
-                        self.w_sym,
+                        self.w_attr,
                     )
                     for sp in spaces.values()
                 ]
@@ -410,7 +419,7 @@ class Diagnosis:
     def beyond_geometry(self) -> None:
         """The chosen effects on top of the best geometric extension: cam, extension and effects
         by least squares from the geometry's fit and the effects' attribution fit, with the
-        symmetric residual weighted SYM_WEIGHT as in the attribution (in every fold too). The
+        symmetric residual weighted SYM_WEIGHT (in every fold too). The
         geometry's coordinates act on the symmetric part alone, so they still settle it; the
         effects' own are set by the antisymmetric part and cannot take up the geometry's misfit.
         (With the geometry held instead, the effect's symmetric part is counted twice: the
@@ -444,7 +453,7 @@ class Diagnosis:
                 self.budgets["candidate"],
                 self.options.seed,
                 free,
-                self.w_sym,
+                self.w_attr,
             )
             for terms, u, free in specs
         ]
@@ -453,15 +462,16 @@ class Diagnosis:
         self.run_folds(
             fits,
             lambda fm, f: _attr_space(self.base_space, self.baseline.fold_u[f.label], fm.terms),
-            self.w_sym,
+            self.w_attr,
             self.budgets["fold"],
         )
         self.bar.update(1, "attribution fits")
         return fits
 
-    def judge_all(self, ref: ModelFit, fits: list[ModelFit]) -> None:
+    def judge_all(self, ref: ModelFit, fits: list[ModelFit], whole: bool = False) -> None:
+        """Each fit against ``ref``; the parameter price of its last term (``whole``: every term)."""
         for fm in fits:
-            k = fm.terms[-1].n_params
+            k = sum(t.n_params for t in fm.terms) if whole else fm.terms[-1].n_params
             test = att.compare(self.infos, ref.scoring, fm.scoring, k)
             speed = att.compare(self.infos, ref.speed, fm.speed, k) if self.plan.speed_folds else None
             self.verdicts[fm.label] = (test, speed, att.judge(test, speed, self.in_sample))
@@ -490,13 +500,19 @@ class Diagnosis:
         self.ambiguous: list[list[str]] = []
         self.notes: list[str] = []
         pool_fits = attr_singles
+        self.paired = False
         while pool_fits:
+            n_ref = len(chosen_attr.terms)
+
+            def added(fm: ModelFit, n_ref: int = n_ref) -> str:
+                return "+".join(t.name for t in fm.terms[n_ref:])  # the effect(s) this step adds
+
             best_by_name: dict[str, ModelFit] = {}
             for fm in pool_fits:
-                nm = fm.terms[-1].name
+                nm = added(fm)
                 if nm not in best_by_name or verdicts[fm.label][2].score > verdicts[best_by_name[nm].label][2].score:
                     best_by_name[nm] = fm
-            self.note_variants(pool_fits, best_by_name)
+            self.note_variants(pool_fits, best_by_name, added)
             sig = sorted(
                 (fm for fm in best_by_name.values() if verdicts[fm.label][2].significant),
                 key=lambda fm: -verdicts[fm.label][2].score,
@@ -515,9 +531,13 @@ class Diagnosis:
                         }
                         for fm in pool_fits
                     ],
-                    "chosen": sig[0].terms[-1].name if sig else None,
+                    "chosen": added(sig[0]) if sig else None,
                 }
             )
+            if not sig and not chosen_attr.terms and not self.paired:
+                pool_fits = self.rate_mixed_pairs(pool_fits)
+                if pool_fits:
+                    continue
             if not sig:
                 break
             best = sig[0]
@@ -536,40 +556,83 @@ class Diagnosis:
             self.judge_all(chosen_attr, pool_fits)
         self.chosen_attr = chosen_attr
 
-    def note_variants(self, pool_fits: list[ModelFit], best_by_name: dict[str, ModelFit]) -> None:
+    def rate_mixed_pairs(self, singles: list[ModelFit]) -> list[ModelFit]:
+        """Where no single effect is significant but a rate-dependent and a rate-independent one
+        each fail on the speed folds alone, the two together: fitted at one speed, a rate-
+        independent term takes up the rate-dependent effect's share there and misses it at the
+        other speed (and the other way round), so neither passes alone when both are present.
+        Each such pair (the best variant of each effect) is fitted and judged against the
+        baseline like a single; returns the pair fits (empty when there is no such pair)."""
+        self.paired = True
+        if not self.plan.speed_folds or self.options.max_effects < 2:
+            return []
+        speed_only: dict[str, ModelFit] = {}
+        for fm in singles:
+            v = self.verdicts[fm.label][2]
+            if v.reasons and all(r.startswith("does not generalise across speed") for r in v.reasons):
+                nm = fm.terms[-1].name
+                if nm not in speed_only or v.score > self.verdicts[speed_only[nm].label][2].score:
+                    speed_only[nm] = fm
+        rd = [f for n, f in speed_only.items() if self.rate_dependent.get(n)]
+        ri = [f for n, f in speed_only.items() if not self.rate_dependent.get(n)]
+        specs: list[AttrSpec] = []
+        for a in ri:
+            for b in rd:
+                terms = a.terms + b.terms
+                specs.append((terms, np.concatenate([a.u, b.u]), tuple(range(len(a.u) + len(b.u)))))
+        if not specs:
+            return []
+        fits = self.attribute(specs)
+        self.tried.update({f.label: f for f in fits})
+        self.judge_all(self.baseline, fits, whole=True)
+        self.notes.append(
+            "no single effect generalised across speed while "
+            + ", ".join(f.label for f in ri + rd)
+            + " failed on that alone: tried rate-dependent and rate-independent pairs"
+        )
+        return fits
+
+    def note_variants(
+        self, pool_fits: list[ModelFit], best_by_name: dict[str, ModelFit], added: Callable[[ModelFit], str]
+    ) -> None:
         """Which variant of a significant effect the data prefer, and how clearly."""
         for nm, fm in best_by_name.items():
             if not self.verdicts[fm.label][2].significant:
                 continue
-            for o in (o for o in pool_fits if o.terms[-1].name == nm and o is not fm):
+            n = len(nm.split("+"))
+            for o in (o for o in pool_fits if added(o) == nm and o is not fm):
                 t = self.versus(o, fm)
                 hard = att.indistinguishable(t, self.verdicts[fm.label][2].score)
+                va = "+".join(x.variant for x in fm.terms[-n:])
+                vb = "+".join(x.variant for x in o.terms[-n:])
                 self.notes.append(
-                    f"{nm}: variant {fm.terms[-1].variant} preferred over {o.terms[-1].variant} "
+                    f"{nm}: variant {va} preferred over {vb} "
                     f"(z {t.z:.1f})" + (", but the data hardly tell them apart" if hard else "")
                 )
 
     def note_ambiguous(self, best: ModelFit, others: list[ModelFit]) -> None:
         for other in others:
+            # the effects the two differ in (the last term of each; in a pair step, the member
+            # that is not shared)
+            a = [n for n in best.names if n not in other.names] or [best.terms[-1].name]
+            b = [n for n in other.names if n not in best.names] or [other.terms[-1].name]
             # one speed only: a rate-dependent and a rate-independent term are told apart
             # by the shape of their asymmetry alone, which the issue does not trust
-            rate_pair = self.one_speed and (
-                self.rate_dependent.get(best.terms[-1].name) != self.rate_dependent.get(other.terms[-1].name)
-            )
+            rate_pair = self.one_speed and (self.rate_dependent.get(a[0]) != self.rate_dependent.get(b[0]))
             if rate_pair or att.indistinguishable(self.versus(other, best), self.verdicts[best.label][2].score):
-                pair = [best.terms[-1].name, other.terms[-1].name]
+                pair = [a[0], b[0]]
                 if pair not in self.ambiguous:
                     self.ambiguous.append(pair)
 
     # -- 5. prediction fits -----------------------------------------------------------------
-    def joint_fits(self, attr: list[ModelFit], weight: float | None | str = "attribution") -> list[ModelFit]:
+    def joint_fits(self, attr: list[ModelFit], weight: float | None | str = "default") -> list[ModelFit]:
         """Cam and effects together, least squares from the attribution fits, in every fold too.
-        ``weight`` (default: the attribution's SYM_WEIGHT) on the residual's symmetric part: the
+        ``weight`` (default: SYM_WEIGHT) on the residual's symmetric part: the
         cam acts on the symmetric part alone and settles it, while the effects' coordinates stay
         set by the antisymmetric part. (Unweighted, ``weight=None``, an effect's own symmetric
         part is free to take up the geometry's misfit: on the deep-tread family a softening term
         of 80-130 N RMS against a true effect of 14-20 N.)"""
-        w = self.w_sym if weight == "attribution" else weight
+        w = self.w_sym if weight == "default" else weight
         assert w is None or isinstance(w, float)
         specs = []
         for a in attr:
@@ -664,12 +727,15 @@ class Diagnosis:
                 {d.name: float(np.sqrt(np.mean(c**2))) for d, c in zip(self.data, parts)} if parts else {}
             )
         self.chosen_rms: dict[str, float] = {}
+        self.chosen_anti_rms: dict[str, float] = {}
         self.chosen_parts: dict[str, list[np.ndarray]] = {}
         if self.chosen.terms:
             self.chosen_parts = self.contributions(self.chosen)
             for n, parts in self.chosen_parts.items():
                 allc = np.concatenate(parts)
                 self.chosen_rms[n] = float(np.sqrt(np.mean(allc**2)))
+                anti = np.concatenate([self.infos[i].mirror.anti_inside(c) for i, c in enumerate(parts)])
+                self.chosen_anti_rms[n] = float(np.sqrt(np.mean(anti**2)))
 
     def finish(self) -> DiagnosisResult:
         self.timing["total"] = time.monotonic() - self.t0
@@ -698,6 +764,7 @@ class Diagnosis:
         result.pvalues = self.pvalues
         result.deadband = self.deadband
         result.contribution_rms, result.chosen_rms = self.contribution_rms, self.chosen_rms
+        result.chosen_anti_rms = self.chosen_anti_rms
         result.chosen_parts = self.chosen_parts
         result.contribution_run_rms = self.contribution_run_rms
         for st in self.steps:

@@ -131,6 +131,7 @@ class DiagnosisResult:
     pvalues: dict[str, float] = field(default_factory=dict)  # every candidate tried -> bootstrap p
     contribution_rms: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
     chosen_rms: dict[str, float] = field(default_factory=dict)  # chosen effect -> pooled RMS of its term [N]
+    chosen_anti_rms: dict[str, float] = field(default_factory=dict)  # the same, its antisymmetric part [N]
     deadband: Any = None  # identify.deadband.DeadbandChoice or None
     chosen_parts: dict[str, list[np.ndarray]] = field(default_factory=dict)  # effect -> its force per run [N]
     contribution_run_rms: dict[str, dict[str, float]] = field(default_factory=dict)  # label -> run -> RMS [N]
@@ -371,8 +372,16 @@ class DiagnosisResult:
 
     # -- geometry and attribution keys (CONTRACT.md) ------------------------------------------
     def effect_order(self) -> list[str]:
-        """The chosen effects by the RMS of each one's own force in the extended model, largest first."""
-        return sorted(self.chosen.names, key=lambda n: -self.chosen_rms.get(n, 0.0))
+        """The chosen effects by the RMS of each one's own force in the extended model, largest
+        first: of its antisymmetric part on the mirror window where the obstacle is symmetric
+        (``contribution_antisymmetric_rms_n``), of the whole force otherwise. A term's symmetric
+        part is the one the baseline's geometry also bends to (with the cam at a bound, a
+        softening term's symmetric force takes up part of the cam's misfit); its antisymmetric
+        part is what the attribution identified. On the spent tread holdout set the whole RMS
+        ordered both two-effect cases whose effects were found the wrong way round, the
+        antisymmetric RMS both right (README, "diagnose")."""
+        size = self.chosen_anti_rms if self.symmetric_obstacles and self.chosen_anti_rms else self.chosen_rms
+        return sorted(self.chosen.names, key=lambda n: -size.get(n, 0.0))
 
     def _infos(self) -> dict[int, att.RunInfo]:
         return {j: att.RunInfo(r.mirror, r.noise, r.labels, float(r.fz @ r.fz)) for j, r in enumerate(self.runs)}
@@ -485,6 +494,7 @@ class DiagnosisResult:
             "geometry_and_effects_heldout_error_pct": self.error_pct(self.beyond) if self.beyond is not None else None,
             "joint_fit": self._joint_json(),
             "contribution_rms_n": dict(self.chosen_rms),
+            "contribution_antisymmetric_rms_n": dict(self.chosen_anti_rms),
             "p_values": {
                 "method": f"run-block bootstrap of the held-out gain per run and phase, {N_BOOT} "
                 "resamples, one-sided (effects: antisymmetric part; geometry: symmetric part)",
