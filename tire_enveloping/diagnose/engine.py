@@ -10,7 +10,7 @@
 3. ``phases`` (segments.py) from the baseline's deflection cycles, noise per run (signatures.py);
    ``fit_geometry`` (geometric.py): each geometric extension with the cam, in every fold, judged
    on the symmetric part of the held-out residual;
-4. ``select`` (candidates.py, attribution.py): each candidate effect/variant alone on the
+4. ``select`` (selection.py; candidates.py, attribution.py): each candidate effect/variant alone on the
    baseline's geometry (cam held at the baseline's fit of the same runs), fitted to the
    residual with its mirror-symmetric part weighted ATTR_SYM_WEIGHT (the asymmetric part is the
    effects' territory, the symmetric part the geometry's): a global search over the effect's
@@ -39,8 +39,7 @@ Every candidate's bootstrap p-value is taken where it is judged (``judge_all``, 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
@@ -52,12 +51,14 @@ from ..progress import Progress
 from . import attribution as att
 from .baseline import Nuisance, baseline_space
 from .candidates import Candidate, candidate_list, model_space
-from .fitting import Pool, Problem, Space, fit, problem, register, unregister
+from .fitting import Pool, Problem, Space, fit, register, unregister
 from .folds import Fold, plan_folds
 from .geometric import geometry_candidates
 from .inputs import DiagnoseError, check_one_tyre, screen, unique_names
 from .result import DiagnoseOptions, DiagnosisResult, ModelFit, RunData
 from .segments import Mirror, obstacle_geometry, segment_labels, segment_run
+from .selection import Selection, Verdicts
+from .tasks import FoldTask, GlobalTask, attr_space, decimate, fold_task, global_task
 from .signatures import estimate_noise, signatures
 from .stats import at_bounds, block_bootstrap_p
 
@@ -73,73 +74,8 @@ SYM_WEIGHT = 0.1  # fits that move the cam beside the effects: the symmetric res
 # antisymmetric part alone matches the truth's softening far better there).
 ATTR_SYM_WEIGHT = 0.02
 
-Verdicts = dict[str, tuple[att.Test, att.Test | None, att.Verdict]]
-AttrSpec = tuple[tuple[Candidate, ...], np.ndarray, tuple[int, ...]]
 
-
-@dataclass(frozen=True)
-class GlobalTask:
-    token: int
-    space: Space
-    idx: tuple[int, ...]
-    u0: np.ndarray
-    budget: Budget
-    seed: int
-    de_free: tuple[int, ...]
-    sym_weight: float | None = None
-
-
-def _global_task(task: GlobalTask) -> tuple[np.ndarray, float, int]:
-    return fit(
-        task.token,
-        task.space,
-        task.idx,
-        task.u0,
-        task.budget,
-        task.seed,
-        de_free=task.de_free,
-        sym_weight=task.sym_weight,
-    )
-
-
-@dataclass(frozen=True)
-class FoldTask:
-    token: int
-    space: Space
-    train: tuple[int, ...]
-    heldout: tuple[int, ...]
-    u0: np.ndarray
-    budget: Budget
-    seed: int
-    sym_weight: float | None = None
-
-
-def _fold_task(task: FoldTask) -> tuple[np.ndarray, float, dict[int, np.ndarray], int]:
-    u, eps, nfev = fit(task.token, task.space, task.train, task.u0, task.budget, task.seed, sym_weight=task.sym_weight)
-    pr = problem(task.token)
-    p = task.space.params(u)
-    return u, eps, {j: pr.residual(j, p) for j in task.heldout}, nfev
-
-
-def _decimate(m: Measurement, k: int) -> Measurement:
-    if k <= 1:
-        return m
-    return Measurement(m.name, m.x[::k].copy(), m.z[::k].copy(), m.t[::k].copy(), m.fz[::k].copy(), m.road)
-
-
-def _attr_space(base_space: Space, u_cam: np.ndarray, terms: Sequence[Candidate]) -> Space:
-    """The terms' coordinates only, on the baseline with its cam at ``u_cam`` (the geometry is
-    the baseline's; the attribution fits move the effects alone)."""
-    settings: dict[str, Any] = dict(base_space.values(u_cam))
-    for t in terms:
-        settings.update(dict(t.settings))
-    base = base_space.base.with_values(**settings)
-    if "softening.enabled" in settings and base.softening.a <= 0:
-        base = base.with_values(**{"softening.a": 1.0})
-    return Space(base, [c for t in terms for c in t.coords])
-
-
-class Diagnosis:
+class Diagnosis(Selection):
     """The steps of one diagnosis (module docstring) over shared state; ``run()`` runs them."""
 
     def __init__(self, runs: list[Measurement], start: ModelParams, options: DiagnoseOptions) -> None:
@@ -158,7 +94,7 @@ class Diagnosis:
         self.base_space = base_space = baseline_space(self.start)
         runs, self.excluded, rho0 = screen(runs, base_space.base)
         check_one_tyre(runs, rho0, base_space.base)
-        self.runs = runs = [_decimate(m, opts.step) for m in runs]
+        self.runs = runs = [decimate(m, opts.step) for m in runs]
         self.deadband = None
         if opts.deadband == "auto":
             self.deadband = choose_deadband(runs, self.start)  # decided here or in decide_deadband
@@ -268,7 +204,7 @@ class Diagnosis:
                     FoldTask(self.token, space_of(fm, f), f.train, f.heldout, fm.u, budget, self.options.seed, weight)
                 )
                 owners.append((fm, f))
-        outs = self.pool.map(_fold_task, tasks) if tasks else []
+        outs = self.pool.map(fold_task, tasks) if tasks else []
         for (fm, f), (u, eps, res, n) in zip(owners, outs):
             (fm.scoring if f.kind == self.plan.scoring_kind else fm.speed).update(res)
             fm.nfev += n
@@ -359,7 +295,7 @@ class Diagnosis:
                 tasks = [
                     GlobalTask(
                         self.token,
-                        _attr_space(sp, self.u_b, (c,)),
+                        attr_space(sp, self.u_b, (c,)),
                         self.everyone,
                         np.array(c.zero),
                         self.budgets["candidate"],
@@ -369,7 +305,7 @@ class Diagnosis:
                     )
                     for sp in spaces.values()
                 ]
-                outs = self.pool.map(_global_task, tasks)
+                outs = self.pool.map(global_task, tasks)
                 errors = {v: float(o[1]) for v, o in zip(spaces, outs)}
                 ch.choose(min(errors, key=lambda v: errors[v]), errors)
             self.start = self.start.with_values(**{"softening.deadband": ch.value})
@@ -395,7 +331,7 @@ class Diagnosis:
             GlobalTask(self.token, sp, self.everyone, u, self.budgets["geometry"], self.options.seed, free)
             for _, sp, u, free in specs
         ]
-        outs = self.pool.map(_global_task, tasks)
+        outs = self.pool.map(global_task, tasks)
         fits = [ModelFit(terms, sp, u, eps, n, kind="geometry") for (terms, sp, _, _), (u, eps, n) in zip(specs, outs)]
         self.run_folds(fits, lambda fm, f: fm.space, None, self.budgets["fold"])
         for fm in fits:
@@ -435,194 +371,11 @@ class Diagnosis:
         u[n_g:] = ch.u
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["geometry"].ls_nfev)
         ((u1, eps, n),) = self.pool.map(
-            _global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), self.w_sym)]
+            global_task, [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), self.w_sym)]
         )
         fm = ModelFit(terms, sp, u1, eps, n, kind="geometry+effects")
         self.run_folds([fm], lambda fm, f: fm.space, self.w_sym, self.budgets["fold"])
         self.beyond = fm
-
-    # -- 4. attribution and forward selection -----------------------------------------------
-    def attribute(self, specs: list[AttrSpec]) -> list[ModelFit]:
-        """Effects alone on the baseline's geometry (asymmetric part first), then in every fold."""
-        tasks = [
-            GlobalTask(
-                self.token,
-                _attr_space(self.base_space, self.u_b, terms),
-                self.everyone,
-                u,
-                self.budgets["candidate"],
-                self.options.seed,
-                free,
-                self.w_attr,
-            )
-            for terms, u, free in specs
-        ]
-        outs = self.pool.map(_global_task, tasks)
-        fits = [ModelFit(terms, task.space, u, eps, n) for (terms, _, _), task, (u, eps, n) in zip(specs, tasks, outs)]
-        self.run_folds(
-            fits,
-            lambda fm, f: _attr_space(self.base_space, self.baseline.fold_u[f.label], fm.terms),
-            self.w_attr,
-            self.budgets["fold"],
-        )
-        self.bar.update(1, "attribution fits")
-        return fits
-
-    def judge_all(self, ref: ModelFit, fits: list[ModelFit], whole: bool = False) -> None:
-        """Each fit against ``ref``; the parameter price of its last term (``whole``: every term)."""
-        for fm in fits:
-            k = sum(t.n_params for t in fm.terms) if whole else fm.terms[-1].n_params
-            test = att.compare(self.infos, ref.scoring, fm.scoring, k)
-            speed = att.compare(self.infos, ref.speed, fm.speed, k) if self.plan.speed_folds else None
-            self.verdicts[fm.label] = (test, speed, att.judge(test, speed, self.in_sample))
-            self.pvalues[fm.label] = block_bootstrap_p(
-                att.block_gains(self.infos, ref.scoring, fm.scoring, "anti"), seed=self.options.seed
-            )
-
-    def versus(self, a: ModelFit, b: ModelFit) -> att.Test:
-        """b's advantage over a (scoring and speed folds together)."""
-        ts = [att.compare(self.infos, a.scoring, b.scoring, 0)]
-        if self.plan.speed_folds:
-            ts.append(att.compare(self.infos, a.speed, b.speed, 0))
-        return att.combine(ts)
-
-    def select(self) -> None:
-        """Forward selection: the best significant effect, then every remaining one refit on
-        top of it, until none is significant (or ``max_effects``); variant notes, ambiguous pairs."""
-        self.attr_singles = attr_singles = self.attribute(
-            [((c,), np.array(c.zero), tuple(range(c.n_params))) for c in self.cands]
-        )
-        self.judge_all(self.baseline, attr_singles)
-        verdicts = self.verdicts
-        chosen_attr = self.baseline
-        self.tried: dict[str, ModelFit] = {f.label: f for f in attr_singles}
-        self.steps: list[dict[str, Any]] = []
-        self.ambiguous: list[list[str]] = []
-        self.notes: list[str] = []
-        pool_fits = attr_singles
-        self.paired = False
-        while pool_fits:
-            n_ref = len(chosen_attr.terms)
-
-            def added(fm: ModelFit, n_ref: int = n_ref) -> str:
-                return "+".join(t.name for t in fm.terms[n_ref:])  # the effect(s) this step adds
-
-            best_by_name: dict[str, ModelFit] = {}
-            for fm in pool_fits:
-                nm = added(fm)
-                if nm not in best_by_name or verdicts[fm.label][2].score > verdicts[best_by_name[nm].label][2].score:
-                    best_by_name[nm] = fm
-            self.note_variants(pool_fits, best_by_name, added)
-            sig = sorted(
-                (fm for fm in best_by_name.values() if verdicts[fm.label][2].significant),
-                key=lambda fm: -verdicts[fm.label][2].score,
-            )
-            self.steps.append(
-                {
-                    "reference": chosen_attr.label,
-                    "tried": [
-                        {
-                            "model": fm.label,
-                            "z": verdicts[fm.label][0].z,
-                            "speed_z": verdicts[fm.label][1].z if verdicts[fm.label][1] is not None else None,
-                            "explained_share": verdicts[fm.label][0].rel,
-                            "significant": verdicts[fm.label][2].significant,
-                            "reasons": verdicts[fm.label][2].reasons,
-                        }
-                        for fm in pool_fits
-                    ],
-                    "chosen": added(sig[0]) if sig else None,
-                }
-            )
-            if not sig and not chosen_attr.terms and not self.paired:
-                pool_fits = self.rate_mixed_pairs(pool_fits)
-                if pool_fits:
-                    continue
-            if not sig:
-                break
-            best = sig[0]
-            self.note_ambiguous(best, sig[1:])
-            chosen_attr = best
-            remaining = [c for c in self.cands if c.name not in chosen_attr.names]
-            if not remaining or len(chosen_attr.terms) >= self.options.max_effects:
-                break
-            specs: list[AttrSpec] = []
-            for c in remaining:
-                terms = chosen_attr.terms + (c,)
-                u = np.concatenate([chosen_attr.u, np.array(c.zero)])
-                specs.append((terms, u, tuple(range(len(chosen_attr.u), len(u)))))
-            pool_fits = self.attribute(specs)
-            self.tried.update({f.label: f for f in pool_fits})
-            self.judge_all(chosen_attr, pool_fits)
-        self.chosen_attr = chosen_attr
-
-    def rate_mixed_pairs(self, singles: list[ModelFit]) -> list[ModelFit]:
-        """Where no single effect is significant but a rate-dependent and a rate-independent one
-        each fail on the speed folds alone, the two together: fitted at one speed, a rate-
-        independent term takes up the rate-dependent effect's share there and misses it at the
-        other speed (and the other way round), so neither passes alone when both are present.
-        Each such pair (the best variant of each effect) is fitted and judged against the
-        baseline like a single; returns the pair fits (empty when there is no such pair)."""
-        self.paired = True
-        if not self.plan.speed_folds or self.options.max_effects < 2:
-            return []
-        speed_only: dict[str, ModelFit] = {}
-        for fm in singles:
-            v = self.verdicts[fm.label][2]
-            if v.reasons and all(r.startswith("does not generalise across speed") for r in v.reasons):
-                nm = fm.terms[-1].name
-                if nm not in speed_only or v.score > self.verdicts[speed_only[nm].label][2].score:
-                    speed_only[nm] = fm
-        rd = [f for n, f in speed_only.items() if self.rate_dependent.get(n)]
-        ri = [f for n, f in speed_only.items() if not self.rate_dependent.get(n)]
-        specs: list[AttrSpec] = []
-        for a in ri:
-            for b in rd:
-                terms = a.terms + b.terms
-                specs.append((terms, np.concatenate([a.u, b.u]), tuple(range(len(a.u) + len(b.u)))))
-        if not specs:
-            return []
-        fits = self.attribute(specs)
-        self.tried.update({f.label: f for f in fits})
-        self.judge_all(self.baseline, fits, whole=True)
-        self.notes.append(
-            "no single effect generalised across speed while "
-            + ", ".join(f.label for f in ri + rd)
-            + " failed on that alone: tried rate-dependent and rate-independent pairs"
-        )
-        return fits
-
-    def note_variants(
-        self, pool_fits: list[ModelFit], best_by_name: dict[str, ModelFit], added: Callable[[ModelFit], str]
-    ) -> None:
-        """Which variant of a significant effect the data prefer, and how clearly."""
-        for nm, fm in best_by_name.items():
-            if not self.verdicts[fm.label][2].significant:
-                continue
-            n = len(nm.split("+"))
-            for o in (o for o in pool_fits if added(o) == nm and o is not fm):
-                t = self.versus(o, fm)
-                hard = att.indistinguishable(t, self.verdicts[fm.label][2].score)
-                va = "+".join(x.variant for x in fm.terms[-n:])
-                vb = "+".join(x.variant for x in o.terms[-n:])
-                self.notes.append(
-                    f"{nm}: variant {va} preferred over {vb} "
-                    f"(z {t.z:.1f})" + (", but the data hardly tell them apart" if hard else "")
-                )
-
-    def note_ambiguous(self, best: ModelFit, others: list[ModelFit]) -> None:
-        for other in others:
-            # the effects the two differ in (the last term of each; in a pair step, the member
-            # that is not shared)
-            a = [n for n in best.names if n not in other.names] or [best.terms[-1].name]
-            b = [n for n in other.names if n not in best.names] or [other.terms[-1].name]
-            # one speed only: a rate-dependent and a rate-independent term are told apart
-            # by the shape of their asymmetry alone, which the issue does not trust
-            rate_pair = self.one_speed and (self.rate_dependent.get(a[0]) != self.rate_dependent.get(b[0]))
-            if rate_pair or att.indistinguishable(self.versus(other, best), self.verdicts[best.label][2].score):
-                pair = [a[0], b[0]]
-                if pair not in self.ambiguous:
-                    self.ambiguous.append(pair)
 
     # -- 5. prediction fits -----------------------------------------------------------------
     def joint_fits(self, attr: list[ModelFit], weight: float | None | str = "default") -> list[ModelFit]:
@@ -641,7 +394,7 @@ class Diagnosis:
             specs.append((a.terms, sp, u))
         budget = Budget(de_maxiter=0, ls_nfev=self.budgets["candidate"].ls_nfev)
         tasks = [GlobalTask(self.token, sp, self.everyone, u, budget, self.options.seed, (), w) for _, sp, u in specs]
-        outs = self.pool.map(_global_task, tasks)
+        outs = self.pool.map(global_task, tasks)
         fits = [ModelFit(terms, sp, u, eps, n, kind="joint") for (terms, sp, _), (u, eps, n) in zip(specs, outs)]
         self.run_folds(fits, lambda fm, f: fm.space, w, self.budgets["fold"])
         return fits
