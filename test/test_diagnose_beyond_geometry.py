@@ -59,3 +59,35 @@ def test_the_written_softening_term_is_the_effect_not_the_geometrys_misfit() -> 
     assert j is not None and j["written"] == (rep["diagnosis"]["fit"] == "joint")
     beyond = rep["diagnosis"]["shrink_beyond_geometry_pct"]
     assert np.isfinite(beyond) and beyond > 0.0
+
+
+@pytest.mark.slow
+def test_the_attribution_tells_softening_from_hysteresis_beside_a_large_cam_misfit() -> None:
+    """Where the cam ends at its bounds (MF-Swift attenuation the plain cam cannot follow), the
+    symmetric misfit is many times the effect. The attribution fits weight it 0.02: at 0.1 it
+    still bent the strain-softening term's shape to the misfit, and the residual-strain
+    hysteresis scored higher on the antisymmetric part (z 10 against 8 here; on the spent tread
+    holdout set 3 of 4 softening cases went to hysteresis that way)."""
+    truth = tyre(
+        **{
+            "geometry.env_c1": 0.75,
+            "geometry.env_c2": 0.6,
+            "softening.enabled": True,
+            "softening.variant": "strain_global",
+            "softening.b": 0.05,
+            "softening.c": 1.0,
+        }
+    )
+    runs = []
+    for i, v in enumerate((0.05, 0.5)):
+        for k, load in enumerate((3500.0, 5000.0, 6000.0)):
+            spec = RunSpec(load, v, -0.3, 0.3, 1e-3, 3.0, "force", 60 + 3 * i + k)
+            runs.append(generate_run(truth, ROAD, spec, f"s_{load:.0f}N_{v:g}", algorithm="fast"))
+    rep = diagnose_runs(
+        runs, tyre(), DiagnoseOptions(quick=True, workers=1, effects=("softening", "hysteresis"))
+    ).to_json()
+    assert {a["param"] for a in rep["at_bounds"]} & {"cam.a_e", "cam.c_e"}  # the scenario: the cam at a bound
+    d = rep["diagnosis"]
+    assert d["effects"] == ["softening"] and d["variants"]["softening"] == "strain_global", d
+    z = {t["model"]: t["z"] for t in d["steps"][0]["tried"]}
+    assert z["softening/strain_global"] > max(z["hysteresis/residual"], z["hysteresis/lead"]), z
