@@ -64,14 +64,11 @@ import os
 import sys
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, NamedTuple
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from ..io.codec import (
-    decode_effective_road_plane,
-    decode_enveloping_state,
     decode_stamp,
     encode_pose_stamped,
     encode_wrench_stamped,
@@ -86,6 +83,7 @@ from ..io.names import (
     VERTICAL_FORCE,
     WRENCH_STAMPED,
 )
+from .answers import RUN_FIELDS, PeerStats, PlaneValues, StateValues, StepAnswer, parse_after_header
 from .loops import NodeTimeout, SteppingLoops
 from .paths import IDENTITY, make_path, open_road_file
 from .ring import (
@@ -109,101 +107,6 @@ __all__ = [
     "parse_after_header",
     "RUN_FIELDS",
 ]
-
-
-@dataclass
-class PeerStats:
-    steps: int = 0
-    wall_time: float = 0.0
-    rate_hz: float = 0.0  # steps per wall second reached
-    late: int = 0  # free running: answer not there when needed
-    lost: int = 0  # free running: never arrived
-    stale: int = 0  # answers for poses no longer awaited (duplicates)
-    overruns: int = 0  # free running: the peer itself fell behind the pace
-    behind: int = 0  # free running: steps begun more than one period late
-    gaps: list[dict[str, float]] = field(default_factory=list)  # lockstep: node silences
-    resent: int = 0
-    node_diagnostics: dict[str, str] = field(default_factory=dict)  # last node status values
-
-
-class PlaneValues(NamedTuple):
-    """The EffectiveRoadPlane fields after the header (names.PLANE_FIELDS order)."""
-
-    x: float
-    height: float
-    slope: float
-    curvature: float
-    deflection: float
-    contact_half_length: float
-    tandem_base: float
-    front_cam_z: float
-    rear_cam_z: float
-    y: float
-    heading: float
-    inclination: float
-    banking: float
-    normal_x: float
-    normal_y: float
-    normal_z: float
-    row_heights: np.ndarray
-
-
-class StateValues(NamedTuple):
-    fz: float
-    fz_symmetric: float
-    stiffness: float
-    cycle_count: float
-    stiffness_scale: float
-
-
-def parse_after_header(raw: bytes, kind: str) -> PlaneValues | StateValues:
-    """The fields after the std_msgs/Header of an EffectiveRoadPlane (``kind='plane'``) or an
-    EnvelopingState (``'state'``), decoded by :mod:`tire_enveloping.io.codec` (either byte
-    order; about 20x faster than rclpy's deserialize_message)."""
-    if kind == "plane":
-        return PlaneValues(*decode_effective_road_plane(raw)[3:])
-    return StateValues(*decode_enveloping_state(raw)[3:])
-
-
-@dataclass
-class _Answer:
-    plane: Any = None
-    state: Any = None
-    force: bool = False
-    contact: bool = False
-    t_done: int = 0
-    t_last: int = 0
-
-    @property
-    def complete(self) -> bool:
-        return self.plane is not None and self.state is not None and self.force and self.contact
-
-
-RUN_FIELDS = (
-    "t",
-    "x_rim",
-    "z_rim",
-    "x_ring",
-    "z_ring",
-    "vz_ring",
-    "u_ring",
-    "z_sprung",
-    "fz",
-    "stiffness",
-    "height",
-    "slope",
-    "curvature",
-    "deflection",
-    "axle_fx",
-    "axle_fz",
-    "latency",
-    "late",
-    "start_lag",
-    "x_pose",
-    "y_pose",
-    "heading",
-    "banking",
-)
 
 
 class RigidRingPeer(SteppingLoops):
@@ -294,7 +197,7 @@ class RigidRingPeer(SteppingLoops):
         self.pub_profile = n.create_publisher(RoadProfileMsg, "road_profile", ROAD_PROFILE_QOS)
         self.pub_rim = n.create_publisher(PoseStamped, "rim_center", pose_qos)
         self.pub_axle = n.create_publisher(WrenchStamped, "axle_force", pose_qos)
-        self._answers: OrderedDict[int, _Answer] = OrderedDict()
+        self._answers: OrderedDict[int, StepAnswer] = OrderedDict()
         self._awaited_min = -1  # answers stamped below this are stale
         self.diag_count = 0  # node statuses received
         self._events = 0  # subscription callbacks run (see _drain)
@@ -402,7 +305,7 @@ class RigidRingPeer(SteppingLoops):
             return
         a = self._answers.get(ns)
         if a is None:
-            a = self._answers[ns] = _Answer()
+            a = self._answers[ns] = StepAnswer()
             while len(self._answers) > 2000:  # bounded: never grows with a flood
                 self._answers.popitem(last=False)
         if kind == "force" or kind == "contact":
@@ -494,7 +397,7 @@ class RigidRingPeer(SteppingLoops):
                 self.recorder.maybe_flush()
         return True
 
-    def _take(self, ns: int) -> _Answer | None:
+    def _take(self, ns: int) -> StepAnswer | None:
         a = self._answers.get(ns)
         if a is not None and a.complete:
             del self._answers[ns]
@@ -533,7 +436,7 @@ class RigidRingPeer(SteppingLoops):
         *,
         y: float = 0.0,
         q: tuple[float, float, float, float] = IDENTITY,
-    ) -> _Answer:
+    ) -> StepAnswer:
         """Publish a pose and wait for its four answers, re-sending every ``resend`` s."""
         self._awaited_min = ns
         t_end = time.monotonic() + timeout
@@ -633,7 +536,7 @@ class RigidRingPeer(SteppingLoops):
         x0, y0, _, q0 = self.path.ring_pose(cfg.x_start, 0.0)
         probe_ns = [0]
 
-        def probe(z: float, timeout: float, resend: float | None = None) -> _Answer:
+        def probe(z: float, timeout: float, resend: float | None = None) -> StepAnswer:
             probe_ns[0] += 1000
             return self.exchange(x0, z, probe_ns[0], timeout, "a start-up probe", resend, y=y0, q=q0)
 
@@ -696,7 +599,7 @@ class RigidRingPeer(SteppingLoops):
         )
         return out
 
-    def _store_answer(self, out: dict[str, np.ndarray], k: int, a: _Answer, t_sent: int) -> None:
+    def _store_answer(self, out: dict[str, np.ndarray], k: int, a: StepAnswer, t_sent: int) -> None:
         out["latency"][k] = (a.t_done - t_sent) * 1e-9 if a.t_done else math.nan
         out["fz"][k], out["stiffness"][k] = a.state.fz, a.state.stiffness
         p = a.plane

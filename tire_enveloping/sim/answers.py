@@ -1,0 +1,110 @@
+"""What the rigid-ring peer reads back from the node: the run's counters, the plane's and the
+state's fields after the header (decoded by io/codec.py), one step's answer, the run's columns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..io.codec import decode_effective_road_plane, decode_enveloping_state
+
+__all__ = ["PeerStats", "PlaneValues", "RUN_FIELDS", "StateValues", "StepAnswer", "parse_after_header"]
+
+
+@dataclass
+class PeerStats:
+    steps: int = 0
+    wall_time: float = 0.0
+    rate_hz: float = 0.0  # steps per wall second reached
+    late: int = 0  # free running: answer not there when needed
+    lost: int = 0  # free running: never arrived
+    stale: int = 0  # answers for poses no longer awaited (duplicates)
+    overruns: int = 0  # free running: the peer itself fell behind the pace
+    behind: int = 0  # free running: steps begun more than one period late
+    gaps: list[dict[str, float]] = field(default_factory=list)  # lockstep: node silences
+    resent: int = 0
+    node_diagnostics: dict[str, str] = field(default_factory=dict)  # last node status values
+
+
+class PlaneValues(NamedTuple):
+    """The EffectiveRoadPlane fields after the header (names.PLANE_FIELDS order)."""
+
+    x: float
+    height: float
+    slope: float
+    curvature: float
+    deflection: float
+    contact_half_length: float
+    tandem_base: float
+    front_cam_z: float
+    rear_cam_z: float
+    y: float
+    heading: float
+    inclination: float
+    banking: float
+    normal_x: float
+    normal_y: float
+    normal_z: float
+    row_heights: np.ndarray
+
+
+class StateValues(NamedTuple):
+    fz: float
+    fz_symmetric: float
+    stiffness: float
+    cycle_count: float
+    stiffness_scale: float
+
+
+def parse_after_header(raw: bytes, kind: str) -> PlaneValues | StateValues:
+    """The fields after the std_msgs/Header of an EffectiveRoadPlane (``kind='plane'``) or an
+    EnvelopingState (``'state'``), decoded by :mod:`tire_enveloping.io.codec` (either byte
+    order; about 20x faster than rclpy's deserialize_message)."""
+    if kind == "plane":
+        return PlaneValues(*decode_effective_road_plane(raw)[3:])
+    return StateValues(*decode_enveloping_state(raw)[3:])
+
+
+@dataclass
+class StepAnswer:
+    """One step's answer as it arrives: plane, state, force and contact (complete with all four)."""
+
+    plane: Any = None
+    state: Any = None
+    force: bool = False
+    contact: bool = False
+    t_done: int = 0
+    t_last: int = 0
+
+    @property
+    def complete(self) -> bool:
+        return self.plane is not None and self.state is not None and self.force and self.contact
+
+
+RUN_FIELDS = (
+    "t",
+    "x_rim",
+    "z_rim",
+    "x_ring",
+    "z_ring",
+    "vz_ring",
+    "u_ring",
+    "z_sprung",
+    "fz",
+    "stiffness",
+    "height",
+    "slope",
+    "curvature",
+    "deflection",
+    "axle_fx",
+    "axle_fz",
+    "latency",
+    "late",
+    "start_lag",
+    "x_pose",
+    "y_pose",
+    "heading",
+    "banking",
+)
