@@ -239,3 +239,18 @@ def test_second_effect_found_counts_only_two_effect_cases_with_both_reported():
     assert res["cases"]["a"]["second_found"] is True and res["cases"]["b"]["second_found"] is False
     assert res["cases"]["c"]["second_found"] is None
     assert res["summary"]["second_effect_found_share"] == pytest.approx(0.5)
+
+
+def test_a_set_the_family_does_not_have_is_refused_by_name_and_writes_nothing(tmp_path):
+    """`holdout2` is the tread family's second holdout set; the ring family has none."""
+    import argparse
+
+    from tire_enveloping.cli import benchmark
+
+    p = argparse.ArgumentParser()
+    benchmark.add_arguments(p)
+    out = tmp_path / "b"
+    args = p.parse_args(["--out", str(out), "--set", "holdout2", "--family", "ring", "--cases", "1", "--no-diagnose"])
+    with pytest.raises(ValueError, match=r"unknown case set 'holdout2' of the ring family \(one of tuning, holdout\)"):
+        benchmark.run(args)
+    assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -99,7 +99,7 @@ def kind_of(set_name: str, index: int) -> tuple[str, str]:
 def sample_case(set_name: str, index: int) -> CaseSpec:
     """The frozen case ``index`` of a set (cheap: draws the numbers, simulates nothing)."""
     if set_name not in SEED_BASE:
-        raise ValueError(f"unknown case set '{set_name}' (one of {', '.join(SEED_BASE)})")
+        raise ValueError(f"unknown case set '{set_name}' of the ring family (one of {', '.join(SEED_BASE)})")
     seed = SEED_BASE[set_name] + index
     rng = np.random.default_rng(seed)
     effect, variant = kind_of(set_name, index)

@@ -83,7 +83,7 @@ def kind_of(set_name: str, index: int) -> tuple[tuple[str, str], ...]:
 def sample_case(set_name: str, index: int) -> CaseSpec:
     """The frozen deep-tread case ``index`` of a set (draws the numbers, simulates nothing)."""
     if set_name not in SEED_BASE:
-        raise ValueError(f"unknown case set '{set_name}' (one of {', '.join(SEED_BASE)})")
+        raise ValueError(f"unknown case set '{set_name}' of the tread family (one of {', '.join(SEED_BASE)})")
     seed = SEED_BASE[set_name] + index
     rng = np.random.default_rng(seed)
     kinds = kind_of(set_name, index)
