@@ -227,11 +227,13 @@ def test_set_parameters_alone_restarts_the_effect_memory():
     np.testing.assert_allclose(again.cycle_count, sim.cycle_count, rtol=0, atol=1e-9)
 
 
-def test_random_domain_ids_stay_in_the_safe_range_and_do_not_repeat():
+def test_random_domain_ids_stay_in_the_safe_range_and_do_not_repeat(monkeypatch):
     """Domains above 101 put DDS ports in Linux's ephemeral range (silent discovery failures);
     one process's consecutive runs get distinct domains until every id has been used."""
+    from tire_enveloping.ros import domain
     from tire_enveloping.ros.domain import DOMAIN_IDS
 
+    monkeypatch.setattr(domain, "_deck", [])  # a fresh deck (earlier tests have drawn from this one)
     lo, hi = DOMAIN_IDS
     assert lo >= 1 and hi <= 101 and 7400 + 250 * hi < 32768  # the discovery port, below the range
     ids = [random_domain_id() for _ in range(hi - lo + 1)]
