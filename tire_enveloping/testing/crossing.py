@@ -39,12 +39,10 @@ import threading
 import time
 import uuid
 from collections import deque
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import yaml
 
 import rclpy
 from rclpy.node import Node
@@ -60,12 +58,38 @@ from std_srvs.srv import Trigger
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState
 from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 
-from ..model.params import ModelParams, dump_params
+from ..model.params import ModelParams
 from ..model.road import RoadProfile
 from ..ros import convert
 from ..ros.domain import random_domain_id
 from ..ros.node import NODE_NAME, ROAD_PROFILE_QOS, EnvelopingNode, make_executor
 from ..ros.settings import reliable_qos
+from .results import (
+    CrossingError,
+    CrossingResult,
+    NodeExited,
+    Outputs,
+    StreamResult,
+    node_times,
+    params_yaml,
+    stamps_of,
+)
+
+__all__ = [
+    "CLIENT_OUTPUT_QOS",
+    "CrossingClient",
+    "CrossingError",
+    "CrossingResult",
+    "NodeExited",
+    "OUTPUT_TOPICS",
+    "OUTPUT_TYPES",
+    "Outputs",
+    "POSE_QOS",
+    "StreamResult",
+    "node_times",
+    "run_crossing",
+    "stamps_of",
+]
 
 OUTPUT_TOPICS = ("vertical_force", "contact_force", "enveloping_state", "effective_road_plane")
 OUTPUT_TYPES = (WrenchStamped, WrenchStamped, EnvelopingState, EffectiveRoadPlane)
@@ -73,92 +97,6 @@ OUTPUT_TYPES = (WrenchStamped, WrenchStamped, EnvelopingState, EffectiveRoadPlan
 # node's writers are depth 10; a reliable reader takes whatever its history can hold).
 CLIENT_OUTPUT_QOS = reliable_qos(1000)
 POSE_QOS = reliable_qos(10)
-
-
-class CrossingError(RuntimeError):
-    """Something the crossing waited for did not happen; the message says what."""
-
-
-class NodeExited(CrossingError):
-    """The node subprocess ended; ``returncode`` and ``stderr`` tell why."""
-
-    def __init__(self, returncode: int, stderr: str) -> None:
-        last = next((ln for ln in reversed(stderr.strip().splitlines()) if ln.strip()), "")
-        super().__init__(f"tire_enveloping_node exited with status {returncode}: {last}")
-        self.returncode = returncode
-        self.stderr = stderr
-
-
-@dataclass
-class Outputs:
-    """The four outputs of one pose and the latencies [s] from publishing the pose."""
-
-    force: WrenchStamped
-    state: EnvelopingState
-    plane: EffectiveRoadPlane
-    latency_force: float
-    latency: float  # to the last of the four
-    contact: WrenchStamped | None = None
-
-
-@dataclass
-class CrossingResult:
-    """Every published field per pose (arrays in pose order) and per-pose latency [s]."""
-
-    stamp_ns: np.ndarray
-    t: np.ndarray  # the stamps as the node's float seconds
-    frame_id: list[str]
-    plane: dict[str, np.ndarray]  # EffectiveRoadPlane scalar fields (+ row_heights: objects)
-    state: dict[str, np.ndarray]  # EnvelopingState fields
-    wrench: np.ndarray  # (n, 6): force x y z, torque x y z
-    latency_force: np.ndarray  # pose published -> vertical_force received [s]
-    latency: np.ndarray  # pose published -> last of the four received [s]
-    contact: np.ndarray | None = None  # (n, 6): contact_force's force x y z, torque x y z
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        for d in ("plane", "state"):
-            values = self.__dict__.get(d, {})
-            if name in values:
-                return values[name]
-        raise AttributeError(name)
-
-    def __len__(self) -> int:
-        return int(self.stamp_ns.size)
-
-
-@dataclass
-class StreamResult:
-    """An open-loop run: per-pose latency [s] per output topic (NaN: never arrived)."""
-
-    n: int
-    duration: float  # first to last publish [s]
-    latency_force: np.ndarray
-    latency: dict[str, np.ndarray]
-
-    @property
-    def dropped(self) -> int:
-        """Poses for which at least one of the outputs never arrived."""
-        missing = np.zeros(self.n, dtype=bool)
-        for v in self.latency.values():
-            missing |= np.isnan(v)
-        return int(missing.sum())
-
-
-def stamps_of(t: Iterable[float]) -> list[Time]:
-    return [convert.sec_to_stamp(v) for v in t]
-
-
-def node_times(t: Iterable[float]) -> np.ndarray:
-    """The float times the node will see for poses stamped from ``t`` (stamp round trip)."""
-    return np.array([convert.stamp_to_sec(s) for s in stamps_of(t)])
-
-
-def _params_yaml(params: ModelParams | Mapping[str, Any], extra: Mapping[str, Any] | None) -> str:
-    if isinstance(params, ModelParams):
-        return dump_params(params, extra=extra)
-    flat = dict(params)
-    flat.update(extra or {})
-    return yaml.safe_dump({"/**": {"ros__parameters": flat}}, sort_keys=False)
 
 
 class CrossingClient:
@@ -194,9 +132,9 @@ class CrossingClient:
         if isinstance(params, (str, os.PathLike)):
             files = [str(params)]
             if extra:
-                files.append(self._write("extra.yaml", _params_yaml({}, extra)))
+                files.append(self._write("extra.yaml", params_yaml({}, extra)))
         else:
-            files = [self._write("params.yaml", _params_yaml(params, extra))]
+            files = [self._write("params.yaml", params_yaml(params, extra))]
         self.params_files = files
         self.node: EnvelopingNode | None = None
         self.proc: subprocess.Popen | None = None
