@@ -54,10 +54,10 @@ class Selection:
         self.bar.update(1, "attribution fits")
         return fits
 
-    def judge_all(self, ref: ModelFit, fits: list[ModelFit], whole: bool = False) -> None:
-        """Each fit against ``ref``; the parameter price of its last term (``whole``: every term)."""
+    def judge_all(self, ref: ModelFit, fits: list[ModelFit]) -> None:
+        """Each fit against ``ref``, priced by the parameters of the terms it adds to ``ref``'s."""
         for fm in fits:
-            k = sum(t.n_params for t in fm.terms) if whole else fm.terms[-1].n_params
+            k = sum(t.n_params for t in fm.terms[len(ref.terms) :])
             test = att.compare(self.infos, ref.scoring, fm.scoring, k)
             speed = att.compare(self.infos, ref.speed, fm.speed, k) if self.plan.speed_folds else None
             self.verdicts[fm.label] = (test, speed, att.judge(test, speed, self.in_sample))
@@ -170,7 +170,7 @@ class Selection:
             return []
         fits = self.attribute(specs)
         self.tried.update({f.label: f for f in fits})
-        self.judge_all(self.baseline, fits, whole=True)
+        self.judge_all(self.baseline, fits)
         self.notes.append(
             "no single effect generalised across speed while "
             + ", ".join(f.label for f in ri + rd)
