@@ -259,3 +259,49 @@ def test_console_script_and_module_both_run_with_help():
     for cmd in ([str(exe), "--help"], [sys.executable, "-m", "tire_enveloping", "fit", "--help"]):
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
         assert r.returncode == 0 and "usage" in r.stdout
+
+
+def test_import_tir_takes_the_tread_width_and_the_number_of_cam_rows(tmp_path):
+    """CONTRACT.md, 3D roads: `import-tir` maps [DIMENSION] WIDTH -> tire.width and
+    [CONTACT_PATCH] ELLIPS_NWIDTH -> cam.n_width; a file without ELLIPS_NWIDTH stays one row."""
+    out = tmp_path / "a.yaml"
+    assert main(["import-tir", str(DATA / "tire_a.tir"), "--out", str(out)]) == 0
+    p = load_params(out)
+    assert p.tire.width == pytest.approx(0.205) and p.cam.n_width == 1
+    text = (DATA / "tire_a.tir").read_text()
+    rows = tmp_path / "rows.tir"
+    rows.write_text(text.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH            = 10\nELLIPS_ORDER "))
+    assert main(["import-tir", str(rows), "--out", str(tmp_path / "rows.yaml")]) == 0
+    p = load_params(tmp_path / "rows.yaml")
+    assert p.cam.n_width == 10 and p.tire.width == pytest.approx(0.205)
+    mm = tmp_path / "mm.tir"
+    mm.write_text(
+        rows.read_text()
+        .replace("LENGTH                   ='meter'", "LENGTH                   ='mm'")
+        .replace("0.205 ", "205 ")
+        .replace("= 0.3 ", "= 300 ")
+        .replace("= 202414.7 ", "= 202.4147 ")
+    )
+    assert main(["import-tir", str(mm), "--out", str(tmp_path / "mm.yaml")]) == 0
+    q = load_params(tmp_path / "mm.yaml")
+    assert q.tire.width == pytest.approx(0.205) and q.tire.unloaded_radius == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize(
+    "edit, named",
+    [
+        (lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 2.5\nELLIPS_ORDER "), ("x.tir", "ELLIPS_NWIDTH")),
+        (
+            lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 10\nELLIPS_ORDER ").replace("WIDTH  ", "WIDHT  ", 1),
+            ("x.tir", "tire.width", "cam.n_width"),
+        ),
+        (lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 99\nELLIPS_ORDER "), ("x.tir", "cam.n_width")),
+    ],
+    ids=["rows-not-whole", "rows-without-width", "rows-out-of-range"],
+)
+def test_import_tir_refuses_cam_rows_it_cannot_use_naming_the_key(tmp_path, capsys, edit, named):
+    f = tmp_path / "x.tir"
+    f.write_text(edit((DATA / "tire_a.tir").read_text()))
+    assert main(["import-tir", str(f), "--out", str(tmp_path / "x.yaml")]) == 2
+    one_line_error(capsys, *named)
+    assert not (tmp_path / "x.yaml").exists()

@@ -3,6 +3,7 @@
 Mapping (MF-Swift 6.2 names -> YAML keys):
 
     [DIMENSION]      UNLOADED_RADIUS     -> tire.unloaded_radius  R0 [m]
+                     WIDTH (if present)  -> tire.width (the span of the cam rows across the tread) [m]
     [VERTICAL]       FNOMIN              -> tire.nominal_load     F_z0 [N]
                      VERTICAL_STIFFNESS  -> tire.vertical_stiffness C_z0 [N/m]
                      Q_FZ2               -> tire.q_fz2
@@ -12,6 +13,10 @@ Mapping (MF-Swift 6.2 names -> YAML keys):
                      ELLIPS_LENGTH       -> cam.a_e = ELLIPS_LENGTH * R0 (dimensionless in the file)
                      ELLIPS_HEIGHT       -> cam.b_e = ELLIPS_HEIGHT * R0
                      ELLIPS_ORDER        -> cam.c_e
+                     ELLIPS_NWIDTH (if present) -> cam.n_width (parallel cam rows, an integer;
+                                         > 1 needs WIDTH)
+
+Keys not in the file keep the template's values (``--template``) or the defaults.
 
 Lengths in [UNITS] LENGTH = 'meter' or 'mm', forces FORCE = 'newton' or 'kN'.
 """
@@ -87,6 +92,14 @@ def tir_to_params(path: str | Path, template: ModelParams | None = None) -> Mode
             raise TirError(f"{path}: cannot derive Q_FZ1: (C_z0 R0 / F_z0)^2 - 4 Q_FZ2 = {arg:.4g} <= 0")
         q1 = math.sqrt(arg)
     flat: dict[str, object] = {} if template is None else template.to_flat()
+    width = get("DIMENSION", "WIDTH", required=False)
+    if width is not None:
+        flat["tire.width"] = width * length
+    rows = get("CONTACT_PATCH", "ELLIPS_NWIDTH", required=False)
+    if rows is not None:
+        if rows != int(rows):
+            raise TirError(f"{path}: ELLIPS_NWIDTH in [CONTACT_PATCH] must be a whole number of cam rows ({rows!r})")
+        flat["cam.n_width"] = int(rows)
     flat.update(
         {
             "tire.unloaded_radius": r0,

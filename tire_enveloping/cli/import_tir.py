@@ -3,7 +3,8 @@
     tire-enveloping import-tir FILE.tir --out TYRE.yaml
 
 The mapping is documented in tire_enveloping/tir.py (ELLIPS_LENGTH and ELLIPS_HEIGHT are
-relative to R0; Q_FZ1 is derived from C_z0 when the file has none). Softening stays off
+relative to R0; Q_FZ1 is derived from C_z0 when the file has none; WIDTH and ELLIPS_NWIDTH,
+when present, give tire.width and cam.n_width, the rows of cams across the tread). Softening stays off
 (a .tir file has no such parameters); fit it with `tire-enveloping fit`.
 """
 

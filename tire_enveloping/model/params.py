@@ -84,13 +84,15 @@ class ModelParams:
     @classmethod
     def from_flat(cls, flat: Mapping[str, Any], source: str = "parameters") -> "ModelParams":
         """From dotted keys; keys outside the model prefixes are ignored (they are the node's)."""
-        return cls(
-            tire=TireParams.from_flat(flat, source),
-            cam=CamParams.from_flat(flat, source),
-            enveloping=EnvelopingParams.from_flat(flat, source),
-            effects={name: pc.from_flat(flat, source) for name, pc in effect_param_classes().items()},
-            geometry=GeometryParams.from_flat(flat, source),
-        )
+        tire = TireParams.from_flat(flat, source)
+        cam = CamParams.from_flat(flat, source)
+        enveloping = EnvelopingParams.from_flat(flat, source)
+        effects = {name: pc.from_flat(flat, source) for name, pc in effect_param_classes().items()}
+        geometry = GeometryParams.from_flat(flat, source)
+        try:
+            return cls(tire=tire, cam=cam, enveloping=enveloping, effects=effects, geometry=geometry)
+        except ParameterError as e:  # a rule across groups: name the source as the groups do
+            raise ParameterError(f"{source}: {e}") from None
 
     def to_flat(self) -> dict[str, Any]:
         flat: dict[str, Any] = {}

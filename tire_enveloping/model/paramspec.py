@@ -136,7 +136,8 @@ def coerce(info: ParamInfo, value: Any, source: str) -> Any:
         if not math.isfinite(number):
             raise ParameterError(f"{source}: '{key}' must be finite, got {value!r}")
     if (spec.lo is not None and number < spec.lo) or (spec.hi is not None and number > spec.hi):
-        raise ParameterError(f"{source}: '{key}' = {value!r} is outside its range [{spec.lo}, {spec.hi}] {spec.unit}")
+        unit = "" if spec.unit in ("", "-") else f" {spec.unit}"
+        raise ParameterError(f"{source}: '{key}' = {value!r} is outside its range [{spec.lo}, {spec.hi}]{unit}")
     return number
 
 
