@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tire_enveloping.io import read_run
+from tire_enveloping.io import open_bag, read_run
 from tire_enveloping.io.crg import load_crg
-from tire_enveloping.model import load_params
+from tire_enveloping.model import load_params, save_params
+from tire_enveloping.model.pose import heading_inclination
 from tire_enveloping.replay import replay_run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,10 +69,32 @@ def test_a_drive_along_the_belgian_block_replays_with_the_road_file(tmp_path):
     run = read_run(bag, require_road=False)
     assert run.profiles == [] and run.surfaces == []
     params = load_params(TYRE).with_values(**{"cam.n_width": 10, "tire.width": 0.2})
-    rep = replay_run(params, run, road=load_crg(BELGIAN))
+    crg = load_crg(BELGIAN)
+    rep = replay_run(params, run, road=crg)
     np.testing.assert_allclose(rep.sim.fz, run.fz, rtol=0, atol=1e-9)
     with pytest.raises(Exception, match="road_profile"):
         read_run(bag)  # without --road a road must be in the bag
+    # the path: along the reference line at v = -0.8 m from u = 731 m in --dx steps, heading
+    # the reference line's own (the poses mapped back through the road's own xy -> uv)
+    u, v = crg.xy_to_uv(run.x, run.y)
+    np.testing.assert_allclose(v, -0.8, atol=1e-9)
+    np.testing.assert_allclose(u, 731.0 + 0.005 * np.arange(u.size), atol=1e-9)
+    assert u[-1] == pytest.approx(732.0, abs=0.005)
+    heading, _ = zip(*(heading_inclination(*(float(c) for c in q)) for q in run.orientation))
+    np.testing.assert_allclose(heading, crg.reference_line(u)[2], atol=1e-9)
+    # the same through the command line: `replay --road FILE.crg` gives the bag's force back
+    yaml = tmp_path / "tyre10.yaml"
+    save_params(params, yaml)
+    out = tmp_path / "out.mcap"
+    r = subprocess.run(
+        [EXE, "replay", str(bag), "--params", str(yaml), "--road", str(BELGIAN), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    fz = open_bag(out).columns("/enveloping_state", ["fz"])["fz"]
+    np.testing.assert_allclose(fz, run.fz, rtol=0, atol=1e-9)
 
 
 def test_heading_and_road_together_are_refused(tmp_path):

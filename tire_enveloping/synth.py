@@ -83,10 +83,14 @@ def reference_line_path(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x, y, heading) along an OpenCRG road's reference line at lateral offset ``lateral`` [m]
     (v, + to the left), u from u_start to u_end every ds [m] (beyond the data the reference line
-    continues straight and the u border mode gives the heights)."""
+    continues straight and the u border mode gives the heights). The points are the road's own
+    uv -> xy (the C API's), so its xy -> uv maps them back to (u, lateral) exactly; offsetting
+    along the polyline's heading instead is off by up to ~0.15 mm in u at a vertex of a curved
+    reference line (the Belgian block's)."""
     u = np.arange(u_start, u_end + 0.5 * ds, ds)
-    x, y, hd = crg.reference_line(u)  # type: ignore[attr-defined]
-    return x - lateral * np.sin(hd), y + lateral * np.cos(hd), np.asarray(hd, dtype=float)
+    _, _, hd = crg.reference_line(u)  # type: ignore[attr-defined]
+    x, y = crg.uv_to_xy(u, np.full(u.shape, float(lateral)))  # type: ignore[attr-defined]
+    return np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(hd, dtype=float)
 
 
 def generate_path_run(

@@ -2,122 +2,21 @@
 
 Run it as ``tire_enveloping_node --ros-args --params-file config/tire_a.yaml`` (after a
 colcon build: ``ros2 run tire_enveloping tire_enveloping_node --ros-args --params-file ...``).
-Topic names, types and QoS are those of CONTRACT.md ("Node topics"); names are relative,
-so ``-r __ns:=/front_left`` or ``-r wheel_center:=...`` remap them.
+Topics, types and QoS are CONTRACT.md's; names are relative (``-r __ns:=/front_left``).
 
-Interfaces
-----------
-* sub ``wheel_center`` (geometry_msgs/PoseStamped): reliable, depth 10 (``qos.wheel_center``:
-  ``reliable`` | ``best_effort``; ``qos.wheel_center_depth``: the depth, i.e. the input queue
-  bound). x = ``pose.position.x``, z = ``pose.position.z`` in the road frame, t = the stamp.
-* sub ``road_profile`` (tire_enveloping_msgs/RoadProfile): reliable, transient local, depth 1.
-* pub ``vertical_force`` (WrenchStamped: force.z = fz, every other component 0),
-  ``contact_force`` (WrenchStamped: the force the road applies along the plane's normal,
-  fz (-tan(beta), 0, 1) on a 2D road, torque 0), ``enveloping_state`` (EnvelopingState),
-  ``effective_road_plane`` (EffectiveRoadPlane; on a 2D road y = the pose's y, heading =
-  inclination = banking = 0, normal (-sin(beta), 0, cos(beta)), row_heights = [height]):
-  reliable, depth 10, exactly one of each per processed pose, published in that order, each
-  with the pose's header (stamp and frame_id) copied.
-* pub ``/diagnostics`` (DiagnosticArray) every ``node.diagnostics_period`` s (1 s) on the
-  steady clock (so it also ticks under ``use_sim_time`` without a ``/clock``); levels and
-  reasons are documented in :mod:`tire_enveloping.ros.diagnostics`.
-* service ``~/reset`` (std_srvs/Trigger, i.e. ``/tire_enveloping/reset``): see below.
-* the standard parameter services (``~/get_parameters``, ``~/set_parameters``, ...).
+* in: ``wheel_center`` (PoseStamped, read whole), the road (``road_profile``, ``road_surface``
+  or the parameter ``road.crg_file``; the last one wins);
+* out, one of each per processed pose with its header: ``vertical_force``, ``contact_force``,
+  ``enveloping_state``, ``effective_road_plane``; ``/diagnostics`` every
+  ``node.diagnostics_period`` s; service ``~/reset``.
 
-Composition: a Python simulator can host the node in its own process and Context
-(``EnvelopingNode(context=ctx, cli_args=[...], poses_by_executor=False)``, added to its
-executor) and call :meth:`EnvelopingNode.process_pending` right after each pose it publishes;
-delivery inside one Context happens in ``publish()``, so the answers are in its readers on
-return (no inter-process round trip; ``benchmarks/bench_soak.py`` compares both deployments).
-
-Parameters
-----------
-Every model parameter (``tire.*``, ``cam.*``, ``enveloping.*``, ``softening.*``, ...; see
-``tire_enveloping.model.params``) is declared with a descriptor generated from its spec:
-description with unit, FloatingPointRange / IntegerRange from its bounds, choices in
-``additional_constraints``. The node's own keys (read-only, set at start):
-``qos.wheel_center`` (``reliable``), ``qos.wheel_center_depth`` (10),
-``node.diagnostics_period`` (1.0 s), ``node.warn_throttle`` (5.0 s, minimum interval between
-repeated warnings of one kind), ``node.executor`` (``events``: rclpy's C++ EventsExecutor,
-the default; ``single_threaded``: SingleThreadedExecutor; used by :func:`main`).
-
-Start-up validation: the parameter overrides the node received (``--params-file``, ``-p``,
-or ``parameter_overrides=``) are checked *before* anything is declared. A missing required
-key (every ``tire.*`` and ``cam.*``), an unknown key under a model prefix or under
-``qos.``/``node.``, an unknown top-level prefix, a wrong type or an out-of-range value make
-the node exit with status 2 and ONE line on stderr naming the key. (rclpy's own
-``InvalidParameterValueException`` at declaration is caught and reported the same way.)
-Integers given for float parameters are accepted (``tire.nominal_load: 4400``). A
-``--params-file`` that does not exist or is not YAML is one line too (checked before
-rcl, which would print two lines of C source paths). The file's section must be ``/**``
-or the node's name (rclpy silently ignores any other section). How the overrides are
-found: rclpy 7.1 keeps them in ``Node._parameter_overrides`` (no public getter).
-
-Run-time ``set_parameters``: the changed values are validated together with the current
-ones through ``ModelParams.from_flat`` (the same rules as the file); a rejection returns
-``SetParametersResult(successful=False, reason=...)`` naming the key, and nothing changes.
-An accepted change rebuilds the model (``Stepper.set_params``): the softening memory
-(cycle count, stiffness scale) and the loop state restart as for a fresh tyre; the last
-stamp is kept. ``qos.*`` and ``node.*`` are read-only.
-
-Behaviour per input
--------------------
-* Pose with non-finite x or z, or one beyond +-1e6 m (``model.simulate.POSE_LIMIT``: finite
-  but absurd, it would give an infinite force), or a malformed stamp (nanosec >= 1e9; an integer stamp
-  cannot be NaN): rejected. No output, model state unchanged, throttled warning, counted
-  as ``rejected_poses``; /diagnostics goes ERROR for that report. (A model step that
-  raises is handled the same way, reason "model error", so the node stays up.)
-* Pose before any valid profile: dropped (no output), counted as ``dropped_poses``,
-  throttled warning, /diagnostics WARN "no road profile yet".
-* Pose whose stamp is earlier than the last processed one: rejected ("stamp went
-  backwards"), counted as ``rejected_poses``. Equal stamps are processed.
-* Pose beyond the profile's ends: processed with the road flat at the end height (the
-  model does that); throttled warning and /diagnostics WARN.
-* a_c loop not converged, or faster than ``softening.max_speed``: processed, counted,
-  /diagnostics WARN.
-* Road profile that fails validation (unsorted x, x/z lengths differ, fewer than 2 points,
-  non-finite values): rejected with the reason logged (error) and counted as
-  ``rejected_profiles``; the previous profile stays in use.
-* Valid road profile: replaces the road; the tyre keeps its softening memory (a new road
-  under the same tyre), building the cam curve for it takes a moment during which poses
-  queue up (the subscription depth bounds the queue).
-* ``~/reset``: clears the softening memory and loop state (``Stepper.reset()``) and forgets
-  the last stamp, so the next pose may have any stamp: the node is as after start-up
-  with the current profile and parameters (the counters on /diagnostics keep counting).
-* Queue overflow: the ``wheel_center`` subscription (depth ``qos.wheel_center_depth``) is the
-  only input queue; when the node falls behind, DDS overwrites the oldest waiting poses
-  (KEEP_LAST), silently: Fast DDS raises no message-lost event for that, and rclpy's
-  EventsExecutor cannot deliver message info (sequence numbers). So a second reader on
-  ``wheel_center`` with a deep history (2000) counts arrivals, and every report adds the
-  arrivals that were never handled to ``dropped_poses`` (only the excess over one queue's
-  worth while poses keep coming, exactly once the node is idle: then processed + dropped +
-  rejected equals the poses sent). That reader is rclpy's own C subscription object made on
-  the node's handle (so the node's name, namespace and remappings apply to it) but not
-  registered with the node, so no executor waits on it: each pose costs one executor event,
-  not two. ``_on_pose`` and each /diagnostics report drain it with direct raw takes (never
-  deserialised; ~0.4 us when empty, ~3 us per pose). It shows up as a second subscription
-  of this node on ``wheel_center`` in the graph, but not in ``Node.subscriptions``. (It is
-  made with ``rclpy.impl.implementation_singleton.rclpy_implementation.Subscription``:
-  rclpy 7.1 has no public way to keep a subscription away from the executor.)
-
-Process
--------
-:func:`main` runs :func:`~tire_enveloping.ros.process.run_process` (process.py: Ctrl-C / SIGTERM
-end it with status 0, bad parameters with status 2).
-
-
-Threading and speed: everything runs in one executor thread, so callbacks never overlap.
-The pose arrives raw (``raw=True``) and is decoded by io/codec.py; the four outputs are
-encoded by io/codec.py straight to CDR bytes and published as serialised messages (rclpy's
-``publish(bytes)``). Per pose: decode, the model step (~10 us), three encodes (~1.5 us each)
-and three publishes; that cut the node's CPU from ~400 to ~260 us per pose at 1 kHz with a
-subscriber in another process (benchmarks/bench_publish.py measures the publish side).
-Draining the arrival counter by direct takes instead of a second executor event saved a
-further ~10% (~350 -> ~315 us per pose in benchmarks/bench_node_latency.py, whose "node
-us/pose" column reads the node process's utime + stime; on a loaded 2-core VM).
-The EventsExecutor is the default: at 1 kHz over loopback it roughly
-halves the node's CPU per pose against the SingleThreadedExecutor and keeps the queue
-from overflowing (benchmarks/bench_node_latency.py measures both).
+Every rule (parameters at start and at run time, each kind of bad input, queue overflow,
+composition with ``process_pending``, threading and what the per-pose CPU goes to) is written
+down in docs/node.md. In short: bad parameters stop the node at start with one line (status 2)
+and are rejected at run time naming the key; a bad pose or road gives no output, is counted
+with its reason on /diagnostics, and leaves the state and the previous road as they were; the
+node never goes down on input. Everything runs in one executor thread; poses arrive raw and
+the outputs are published as CDR bytes (io/codec.py).
 """
 
 from __future__ import annotations
@@ -205,7 +104,7 @@ __all__ = [  # the node, and what its users import from here (settings.py, proce
 
 
 class EnvelopingNode(Node):
-    """Tandem-cam effective road plane and vertical force for one wheel (see module doc)."""
+    """Tandem-cam effective road plane and vertical force for one wheel (docs/node.md has every rule)."""
 
     def __init__(
         self,
