@@ -44,7 +44,9 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
     from .model import Model
     from .model.params import read_parameter_file
     from .model.pose import heading_inclination
+    from .ros.domain import random_domain_id
     from .ros.vehicle import wheel_specs
+    from .synth import reference_line_path
 
     flat = read_parameter_file(VEHICLE_YAML)
     specs, own = wheel_specs(flat, VEHICLE_YAML.parent)
@@ -57,12 +59,12 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
     u0, u1 = crg.u_range
     n = int(round((u1 - u0) * laps / SPEED * RATE))
     u = u0 + 0.3 + SPEED / RATE * np.arange(n)
-    xr, yr, hd = crg.reference_line(u)
-    x, y = xr - V_OFFSET * np.sin(hd), yr + V_OFFSET * np.cos(hd)
+    x, y, hd = reference_line_path(crg, V_OFFSET, float(u[0]), float(u[-1]), SPEED / RATE)
+    n = x.size
     z = crg.height(x, y) + params.tire.unloaded_radius - 3500.0 / params.tire.vertical_stiffness
     t = 1.0 + np.arange(n) / RATE
 
-    domain = 1 + int.from_bytes(os.urandom(2), "little") % 200  # keeps parallel runs apart
+    domain = random_domain_id()  # keeps parallel runs apart (1-101: ros/domain.py says why)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     print(
         f"demo: {_exe('tire_enveloping_vehicle')} with {VEHICLE_YAML.relative_to(ROOT)}: "
