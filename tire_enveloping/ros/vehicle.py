@@ -30,8 +30,11 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.validate_namespace import validate_namespace
+from rclpy.validate_node_name import validate_node_name
 
 from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
@@ -71,6 +74,15 @@ def _resolve(path: str, base: Path | None) -> Path:
     return base / p
 
 
+def _name_error(validate: Any, name: str) -> str:
+    """'' when rclpy's ``validate`` accepts ``name``, else the rule it breaks (its first line)."""
+    try:
+        validate(name)
+    except NameValidationException as e:
+        return str(e).splitlines()[0].split(": ", 1)[-1].rstrip(":")
+    return ""
+
+
 def wheel_specs(flat: dict[str, Any], base: Path | None) -> tuple[list[WheelSpec], dict[str, Any]]:
     """The wheels and the host's node/road keys from the host's parameters; raises StartupError
     naming the key at fault."""
@@ -79,6 +91,10 @@ def wheel_specs(flat: dict[str, Any], base: Path | None) -> tuple[list[WheelSpec
         raise StartupError(f"parameters: 'vehicle.wheels' must be a non-empty list of wheel names (got {names!r})")
     if len(set(names)) != len(names):
         raise StartupError(f"parameters: 'vehicle.wheels' names a wheel twice: {names}")
+    for name in names:  # each is a wheel node's name: rclpy's rules, one line instead of its traceback
+        why = _name_error(validate_node_name, name)
+        if why:
+            raise StartupError(f"parameters: 'vehicle.wheels' entry {name!r} is not a valid node name ({why})")
     for key in flat:
         if key.startswith("vehicle.") and key != "vehicle.wheels":
             _, wheel, *rest = key.split(".")
@@ -122,6 +138,9 @@ def wheel_specs(flat: dict[str, Any], base: Path | None) -> tuple[list[WheelSpec
         ns = flat.get(f"vehicle.{name}.namespace", f"/{name}")
         if not isinstance(ns, str) or not ns.startswith("/"):
             raise StartupError(f"parameters: 'vehicle.{name}.namespace' must be an absolute namespace, got {ns!r}")
+        why = _name_error(validate_namespace, ns)
+        if why:
+            raise StartupError(f"parameters: 'vehicle.{name}.namespace' is not a valid namespace ({why}), got {ns!r}")
         specs.append(WheelSpec(name, ns, path, over))
     return specs, own
 
