@@ -1,6 +1,7 @@
 """The node on 3D roads over real DDS (in-process, one rclpy Context): full wheel poses on a
 road_surface grid equal the model's batch run, bad quaternions and bad grids are rejected with
-their reason while the previous road stays, poses off the grid are processed and warned about."""
+their reason while the previous road stays, poses off the grid are processed flat at the edge and
+warned about at WARN, the road and output topics carry the contract's QoS."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from tire_enveloping_msgs.msg import EffectiveRoadPlane, EnvelopingState, RoadSurface
 
@@ -23,7 +24,7 @@ from tire_enveloping.model.surface import GridSurface
 from tire_enveloping.ros.diagnostics import values_of
 from tire_enveloping.ros.node import EnvelopingNode
 
-from dds_helpers import spin_until
+from dds_helpers import endpoints, graph_probe, spin_until, wait_for
 
 pytestmark = pytest.mark.dds
 
@@ -180,16 +181,27 @@ def test_bad_quaternions_are_rejected_with_their_reason(rig, q, reason):
 
 
 @pytest.mark.parametrize(
-    "field, value, reason",
+    "changes, reason",
     [
-        ("origin_x", math.nan, "origin_x must be finite"),
-        ("resolution_y", 0.0, "resolution_y must be > 0"),
-        ("size_x", 1, "size_x must be >= 2"),
-        ("size_y", NY + 1, "size_x * size_y"),
-        ("z", "nan", "non-finite z"),
+        ({"origin_x": math.nan}, "origin_x must be finite"),
+        ({"origin_y": math.nan}, "origin_y must be finite"),
+        ({"resolution_x": math.inf}, "resolution_x must be finite"),
+        ({"resolution_x": math.nan}, "resolution_x must be finite"),
+        ({"resolution_y": -math.inf}, "resolution_y must be finite"),
+        ({"resolution_x": -1.0}, "resolution_x must be > 0"),
+        ({"resolution_y": 0.0}, "resolution_y must be > 0"),
+        ({"size_x": 1}, "size_x must be >= 2"),
+        ({"size_y": 1}, "size_y must be >= 2"),
+        ({"size_y": NY + 1}, "size_x * size_y"),
+        ({"z": "nan"}, "non-finite z"),
+        # 5e7 nodes with 3 heights: refused on the size, before the heights are read
+        ({"size_x": 10_000, "size_y": 5_001, "z": [0.0, 0.0, 0.0]}, "more than the 50000000 allowed"),
     ],
+    ids=lambda v: (
+        ",".join(f"{k}={'3 values' if isinstance(x, list) else x}" for k, x in v.items()) if isinstance(v, dict) else ""
+    ),
 )
-def test_bad_road_surfaces_are_rejected_and_the_previous_road_kept(rig, field, value, reason):
+def test_bad_road_surfaces_are_rejected_and_the_previous_road_kept(rig, changes, reason):
     _, good = cleat_grid()
     rig.pub_surface.publish(good)
     assert rig.spin(lambda: rig.node.health.profile_ok)
@@ -197,18 +209,22 @@ def test_bad_road_surfaces_are_rejected_and_the_previous_road_kept(rig, field, v
     rig.pose(-0.02, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)
     assert rig.spin(lambda: len(rig.out["force"]) == 1)
     _, bad = cleat_grid()
-    if field == "z":
-        zz = list(bad.z)
-        zz[1000] = math.nan
-        bad.z = zz
-    else:
-        setattr(bad, field, value)
+    for field, value in changes.items():
+        if value == "nan":
+            zz = list(bad.z)
+            zz[1000] = math.nan
+            bad.z = zz
+        else:
+            setattr(bad, field, value)
     rig.pub_surface.publish(bad)
     s = rig.status(lambda s: int(values_of(s)["rejected_profiles"]) >= 1)
     assert reason in values_of(s)["last_profile_rejection"] and "previous road kept" in s.message
+    assert s.level == DiagnosticStatus.ERROR
+    assert values_of(s)["road_source"] == "grid" and values_of(s)["accepted_profiles"] == "1"
     rig.pose(-0.02, 0.0, z, (0.0, 0.0, 0.0, 1.0), 1)
     assert rig.spin(lambda: len(rig.out["force"]) == 2)
     assert rig.out["force"][1].wrench.force.z == rig.out["force"][0].wrench.force.z
+    assert rig.out["force"][0].wrench.force.z > 3600.0  # on the cleat: the old road, not a flat one
 
 
 def test_a_grid_of_more_than_5e7_nodes_is_refused_before_its_heights_are_read():
@@ -218,12 +234,82 @@ def test_a_grid_of_more_than_5e7_nodes_is_refused_before_its_heights_are_read():
         GridSurface(0.0, 0.0, 0.01, 0.01, 10_000, 5_001, np.zeros(3))
 
 
+def tilted_grid() -> tuple[GridSurface, RoadSurface]:
+    """The cleat on a plane z = 0.015 + 0.01 x + 0.02 y: no edge is flat or at zero."""
+    xs = -0.6 + RES * np.arange(NX)
+    X, Y = np.meshgrid(xs, xs)
+    z = (trapezoidal_cleat().height(X) + 0.015 + 0.01 * X + 0.02 * Y).ravel()
+    msg = RoadSurface(
+        origin_x=-0.6, origin_y=-0.6, resolution_x=RES, resolution_y=RES, size_x=NX, size_y=NY, z=z.tolist()
+    )
+    msg.header.frame_id = "road"
+    return GridSurface(-0.6, -0.6, RES, RES, NX, NY, z), msg
+
+
 def test_a_pose_off_the_grid_is_processed_flat_at_the_edge_with_a_warning(rig):
-    _, msg = cleat_grid()
+    """At (2.0, 0.3) m, 1.4 m beyond the grid's x edge: the road is the edge column held flat
+    along x (z = 0.021 + 0.02 y there, not the plane extrapolated: 0.035 + ...), every output
+    is the model's on that grid, and /diagnostics says WARN naming the off-area reason."""
+    grid, msg = tilted_grid()
     rig.pub_surface.publish(msg)
     assert rig.spin(lambda: rig.node.health.profile_ok)
-    z = fixed_axle_height(3500, rig.node.params)
+    edge = 0.015 + 0.01 * 0.6 + 0.02 * 0.3
+    z = fixed_axle_height(3500, rig.node.params) + edge
     rig.pose(2.0, 0.3, z, (0.0, 0.0, 0.0, 1.0), 0)
-    assert rig.spin(lambda: len(rig.out["force"]) == 1)
+    assert rig.spin(lambda: len(rig.out["force"]) == 1 and len(rig.out["plane"]) == 1 and len(rig.out["state"]) == 1)
+    want = Model(rig.node.params, grid).simulate_poses(
+        np.array([2.0]), np.array([0.3]), np.array([z]), 0.0, 0.0, np.ones(1)
+    )
+    pl = rig.out["plane"][0]
+    for f in ("height", "slope", "banking", "deflection"):
+        assert getattr(pl, f) == pytest.approx(float(getattr(want.plane, f)[0]), abs=1e-12), f
+    assert rig.out["force"][0].wrench.force.z == pytest.approx(float(want.fz[0]), abs=1e-9)
+    assert rig.out["state"][0].fz == pytest.approx(float(want.fz[0]), abs=1e-9)
+    assert bool(want.off_profile[0])
+    assert pl.height == pytest.approx(edge, abs=1e-4)  # the edge's height, held flat
+    assert pl.banking == pytest.approx(math.atan(0.02), abs=1e-4) and abs(pl.slope) < 1e-6
+    assert rig.out["force"][0].wrench.force.z == pytest.approx(3500.0, rel=0.05)
     s = rig.status(lambda s: "off the road's area (grid)" in s.message)
-    assert int(values_of(s)["off_profile"]) == 1
+    assert s.level == DiagnosticStatus.WARN, s.message
+    assert "flat at its edge heights" in s.message
+    assert int(values_of(s)["off_profile"]) == 1 and int(values_of(s)["processed"]) == 1
+
+
+def test_the_road_topics_and_the_contact_force_have_the_contracts_qos(rig):
+    """Seen from another participant: road_surface and road_profile are reliable, transient
+    local subscriptions, the outputs (contact_force too) reliable, volatile publishers.
+    Depth and history are not carried by DDS discovery (a remote endpoint shows depth 0,
+    history unknown), so those are read from the node's own endpoints: 1 and KEEP_LAST for
+    the roads, 10 for the outputs and wheel_center."""
+    with graph_probe(rig.client.context) as probe:
+        me = [("/", "tire_enveloping")]
+        outputs = ("/contact_force", "/vertical_force", "/enveloping_state", "/effective_road_plane")
+
+        def discovered() -> bool:
+            return all(
+                endpoints(probe.get_subscriptions_info_by_topic(t)) == me for t in ("/road_surface", "/road_profile")
+            ) and all(endpoints(probe.get_publishers_info_by_topic(t)) == me for t in outputs)
+
+        assert wait_for(discovered, 30.0)
+        for t in ("/road_surface", "/road_profile"):
+            (e,) = probe.get_subscriptions_info_by_topic(t)
+            assert e.qos_profile.reliability == ReliabilityPolicy.RELIABLE, t
+            assert e.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL, t
+        for t in outputs:
+            (e,) = probe.get_publishers_info_by_topic(t)
+            assert e.qos_profile.reliability == ReliabilityPolicy.RELIABLE, t
+            assert e.qos_profile.durability == DurabilityPolicy.VOLATILE, t
+        poses = probe.get_subscriptions_info_by_topic("/wheel_center")  # the reader and the arrival counter
+        assert poses and all(e.qos_profile.reliability == ReliabilityPolicy.RELIABLE for e in poses)
+    subs = {s.topic_name: s.qos_profile for s in rig.node.subscriptions}
+    for t in ("/road_surface", "/road_profile"):
+        assert (subs[t].history, subs[t].depth) == (HistoryPolicy.KEEP_LAST, 1), t
+        assert subs[t].durability == DurabilityPolicy.TRANSIENT_LOCAL, t
+    assert (subs["/wheel_center"].history, subs["/wheel_center"].depth) == (HistoryPolicy.KEEP_LAST, 10)
+    pubs = {p.topic_name: p.qos_profile for p in rig.node.publishers}
+    for t in outputs:
+        assert (pubs[t].history, pubs[t].depth, pubs[t].reliability) == (
+            HistoryPolicy.KEEP_LAST,
+            10,
+            ReliabilityPolicy.RELIABLE,
+        ), t
