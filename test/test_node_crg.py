@@ -1,6 +1,7 @@
 """The node on OpenCRG roads (road.crg_file): bad files refused at start with one line and exit
 status 2, or rejected at a parameter change with the previous road kept; a pose where the
-border mode gives no height is rejected with that reason."""
+border mode gives no height is rejected with that reason; a pose beyond the data is processed
+by the border mode with a WARN; the last road source received or set wins (CRG, grid, profile)."""
 
 from __future__ import annotations
 
@@ -12,11 +13,16 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
+from diagnostic_msgs.msg import DiagnosticStatus
+from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
+
+from tire_enveloping.io.crg import load_crg
 from tire_enveloping.io.crg_write import write_crg
-from tire_enveloping.model import fixed_axle_height
+from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
+from tire_enveloping.ros import convert
 from tire_enveloping.ros.diagnostics import values_of
 
-from test_node_3d import Rig
+from test_node_3d import LATCHED, Rig, tilted_grid
 
 pytestmark = pytest.mark.dds
 
@@ -62,9 +68,18 @@ def test_a_bad_crg_file_set_at_run_time_is_rejected_and_the_road_kept(ctx, tmp_p
         z = fixed_axle_height(3500, rig.node.params)
         rig.pose(5.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)
         assert rig.spin(lambda: len(rig.out["force"]) == 1)
-        for bad in (tmp_path / "missing.crg", TXT / "testOptionBorderMode.crg", absurd_crg(tmp_path)):
+        junk = tmp_path / "junk.crg"
+        junk.write_text("not a road\n")
+        for bad, needle in (
+            (tmp_path / "missing.crg", "no such file"),
+            (TXT / "testOptionBorderMode.crg", "which does not exist"),
+            (junk, "not a readable OpenCRG file"),
+            (absurd_crg(tmp_path), "exceeds 1000 m"),
+        ):
             res = rig.node.set_parameters([Parameter("road.crg_file", value=str(bad))])[0]
-            assert not res.successful and str(bad.name) in res.reason
+            assert not res.successful and str(bad.name) in res.reason and needle in res.reason, res.reason
+            assert rig.node.health.road_source == "crg" and "handmade_straight" in rig.node._road.summary
+        assert rig.node.health.rejected_parameter_changes == 4
         assert rig.node.get_parameter("road.crg_file").value.endswith("handmade_straight.crg")
         rig.pose(5.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 1)
         assert rig.spin(lambda: len(rig.out["force"]) == 2)
@@ -84,5 +99,92 @@ def test_where_the_border_mode_gives_no_height_the_pose_is_rejected_with_that_re
         assert "no height" in values_of(s)["last_pose_rejection"]
         rig.pose(5.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 1)  # on the road: processed
         assert rig.spin(lambda: len(rig.out["force"]) == 1)
+    finally:
+        rig.close()
+
+
+def one_pose(p, road, x: float, y: float, z: float):
+    """The model's answer to one pose on ``road`` from a fresh tyre (what the node's first pose gives)."""
+    return Model(p, road).simulate_poses(np.array([x]), np.array([y]), np.array([z]), 0.0, 0.0, np.ones(1))
+
+
+def test_a_pose_beyond_the_last_u_is_processed_by_the_repeat_border_mode_with_a_warning(ctx):  # noqa: F811
+    """handmade_straight.crg (u 0..22 m) with road.crg_border_mode_u:=repeat: a pose at x = 25 m
+    is answered (every output), its force is the model's on the repeated road (not the file's
+    ex_keep: the bump at u = 3 m, not the flat last section), and /diagnostics says WARN naming
+    the off-area reason."""
+    path = TXT / "handmade_straight.crg"
+    rig = Rig(ctx, f"road.crg_file:={path}", "road.crg_border_mode_u:=repeat")
+    try:
+        p = rig.node.params
+        z = fixed_axle_height(3500, p)
+        rig.pose(25.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)
+        assert rig.spin(lambda: all(len(rig.out[k]) == 1 for k in ("force", "contact", "state", "plane")))
+        with load_crg(path, border_mode_u="repeat") as rep, load_crg(path, border_mode_u="ex_keep") as keep:
+            want = one_pose(p, rep, 25.0, 0.0, z)
+            flat = one_pose(p, keep, 25.0, 0.0, z)
+        assert bool(want.off_profile[0])
+        fz = rig.out["force"][0].wrench.force.z
+        assert fz == pytest.approx(float(want.fz[0]), abs=1e-9)
+        assert rig.out["plane"][0].height == pytest.approx(float(want.plane.height[0]), abs=1e-12)
+        assert abs(fz - float(flat.fz[0])) > 100.0, "the repeated road, not the last section held"
+        s = rig.status(lambda s: "off the road's area (crg)" in s.message)
+        assert s.level == DiagnosticStatus.WARN, s.message
+        assert "its border mode applied" in s.message
+        assert int(values_of(s)["off_profile"]) == 1 and int(values_of(s)["rejected_poses"]) == 0
+    finally:
+        rig.close()
+
+
+def test_the_last_road_received_or_set_wins(ctx):  # noqa: F811
+    """Started on road.crg_file; a RoadSurface arrives: the grid is the road; a RoadProfile
+    arrives: the profile is; road.crg_file is set again: that file is. After each change the
+    same pose is answered on the new road (softening off, so the answer is the pose's alone)
+    and /diagnostics names the source."""
+    straight, banked = TXT / "handmade_straight.crg", TXT / "handmade_banked.crg"
+    rig = Rig(ctx, f"road.crg_file:={straight}", "cam.n_width:=10", "tire.width:=0.2", "softening.enabled:=false")
+    try:
+        p = rig.node.params
+        assert p.enabled_effects() == []
+        x, y = 0.5, 0.05
+        z = fixed_axle_height(3500, p)
+        pub_profile = rig.client.create_publisher(RoadProfileMsg, "road_profile", LATCHED)
+        grid, grid_msg = tilted_grid()
+        profile = trapezoidal_cleat(0.01, 0.05, 45.0, x, -0.6, 1.0)
+        got: list[float] = []
+
+        def answer(k: int) -> float:
+            rig.pose(x, y, z, (0.0, 0.0, 0.0, 1.0), k)
+            assert rig.spin(lambda: len(rig.out["force"]) == k + 1)
+            got.append(rig.out["force"][k].wrench.force.z)
+            return got[-1]
+
+        def source_is(name: str) -> None:
+            assert rig.node.health.road_source == name
+            s = rig.status(lambda s: values_of(s)["road_source"] == name)
+            assert s.level == DiagnosticStatus.OK, s.message
+
+        with load_crg(straight) as crg:
+            assert answer(0) == pytest.approx(float(one_pose(p, crg, x, y, z).fz[0]), abs=1e-9)
+        source_is("crg")
+
+        rig.pub_surface.publish(grid_msg)
+        assert rig.spin(lambda: rig.node.health.road_source == "grid")
+        source_is("grid")
+        assert answer(1) == pytest.approx(float(one_pose(p, grid, x, y, z).fz[0]), abs=1e-9)
+
+        pub_profile.publish(convert.profile_to_msg(profile))
+        assert rig.spin(lambda: rig.node.health.road_source == "profile")
+        source_is("profile")
+        assert answer(2) == pytest.approx(float(one_pose(p, profile, x, y, z).fz[0]), abs=1e-9)
+
+        res = rig.node.set_parameters([Parameter("road.crg_file", value=str(banked))])[0]
+        assert res.successful, res.reason
+        source_is("crg")
+        assert "handmade_banked" in rig.node._road.summary
+        with load_crg(banked) as crg:
+            assert answer(3) == pytest.approx(float(one_pose(p, crg, x, y, z).fz[0]), abs=1e-9)
+        assert min(abs(a - b) for i, a in enumerate(got) for b in got[i + 1 :]) > 10.0, got  # four roads
+        assert rig.node.health.accepted_profiles == 4
     finally:
         rig.close()
