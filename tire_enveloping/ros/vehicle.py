@@ -18,8 +18,9 @@ Each wheel is an :class:`~tire_enveloping.ros.node.EnvelopingNode` under its nam
 (``/front_left/wheel_center`` in, ``/front_left/contact_force`` out, ``/front_left/reset``, ...)
 that reads no road itself: the host loads the road once and hands the same object to every
 wheel, so one OpenCRG load and one grid serve them all. All nodes share one executor thread.
-Bad parameters (a missing tyre file, an unknown key, a road that does not load) stop the host
-at start with one line naming the key and exit status 2.
+Bad parameters (a missing tyre file, an unknown key, a road that does not load, a wheel name
+or namespace rclpy would refuse) stop the host at start with one line naming the key and exit
+status 2.
 """
 
 from __future__ import annotations
