@@ -17,6 +17,7 @@ import make_golden_2d as G  # noqa: E402
 
 from tire_enveloping.io import read_run  # noqa: E402
 from tire_enveloping.model import Model, load_params, trapezoidal_cleat  # noqa: E402
+from tire_enveloping.model.tandem import Plane  # noqa: E402
 from tire_enveloping.replay import replay_run  # noqa: E402
 
 GOLDEN = np.load(G.OUT)
@@ -55,6 +56,34 @@ def test_2d_outputs_equal_the_pre_3d_commit(case):
         _check(key, "tick/fz", np.array([k.fz for k in ticks]))
         _check(key, "tick/height", np.array([k.plane.height for k in ticks]))
         _check(key, "tick/cycle_count", np.array([k.cycle_count for k in ticks]))
+        _ticks_equal_the_batch(key, "step", r, ticks)
+        st = Model(p, road).stepper()  # the node's path: a full pose, y = 0, heading = inclination = 0
+        poses = [st.step_pose(float(a), 0.0, float(b), 0.0, 0.0, float(c)) for a, b, c in zip(x, z, t)]
+        _ticks_equal_the_batch(key, "step_pose", r, poses)
+
+
+TICK_TOL = 1e-12  # [m], rad, 1/m; relative for the fields above 1 (N, N/m): 1e-12 of 6 kN is ~1 ulp
+
+
+def _ticks_equal_the_batch(key: str, path: str, r, ticks) -> None:
+    """Every plane field (2D and 3D) and every state field of the per-tick run equals the batch
+    run's (which the golden file pins) to TICK_TOL; cycle counts and flags identical."""
+    for f in Plane._fields:
+        got = np.array([getattr(k.plane, f) for k in ticks], dtype=float)
+        want = np.asarray(getattr(r.plane, f), dtype=float)
+        assert got.shape == want.shape, f"{key} {path}: plane/{f} shape {got.shape}, batch {want.shape}"
+        err = float(np.max(np.abs(got - want))) if want.size else 0.0
+        assert err <= TICK_TOL, f"{key} {path}: plane/{f} departs from the batch run by {err:.3g}"
+    for f in ("fz", "fz_symmetric", "stiffness", "stiffness_scale"):
+        got = np.array([getattr(k, f) for k in ticks])
+        want = getattr(r, f)
+        err = float(np.max(np.abs(got - want) / np.maximum(1.0, np.abs(want))))
+        assert err <= TICK_TOL, f"{key} {path}: {f} departs from the batch run by {err:.3g} (relative)"
+    np.testing.assert_array_equal([k.cycle_count for k in ticks], r.cycle_count, err_msg=f"{key} {path}: cycle_count")
+    np.testing.assert_array_equal([k.off_profile for k in ticks], r.off_profile, err_msg=f"{key} {path}: off_profile")
+    np.testing.assert_array_equal(
+        [k.out_of_domain for k in ticks], r.out_of_domain, err_msg=f"{key} {path}: out_of_domain"
+    )
 
 
 BAGS = sorted((G.ROOT / "bags").glob("*.mcap"))
