@@ -105,6 +105,53 @@ def test_out_of_range_value_is_named_with_its_range(tmp_path):
         load_params(write(tmp_path, CONTRACT_EXAMPLE.replace("cam.c_e: 1.5183", "cam.c_e: 0.5")))
 
 
+def test_a_yaml_without_the_3d_keys_loads_as_the_2d_model(tmp_path):
+    """cam.n_width and tire.width are optional (CONTRACT.md "3D roads"): an old file without
+    them is n_width 1 (the 2D model) with no tread width."""
+    assert "n_width" not in CONTRACT_EXAMPLE and "width" not in CONTRACT_EXAMPLE
+    p = load_params(write(tmp_path, CONTRACT_EXAMPLE))
+    assert p.cam.n_width == 1 and p.tire.width == 0.0
+    assert "cam.n_width: 1 " in dump_params(p) and "tire.width: 0.0 " in dump_params(p)
+
+
+@pytest.mark.parametrize("n_width", [1, 2, 50])
+def test_cam_n_width_from_1_to_50_with_a_tread_width_loads(tmp_path, n_width):
+    p = load_params(write(tmp_path, CONTRACT_EXAMPLE + f"    cam.n_width: {n_width}\n    tire.width: 0.205\n"))
+    assert p.cam.n_width == n_width and p.tire.width == 0.205
+    save_params(p, tmp_path / "out.yaml")
+    assert load_params(tmp_path / "out.yaml") == p
+
+
+@pytest.mark.parametrize("n_width", [0, 51, -1])
+def test_cam_n_width_outside_1_to_50_is_refused_naming_the_key_and_its_range(tmp_path, n_width):
+    text = CONTRACT_EXAMPLE + f"    cam.n_width: {n_width}\n    tire.width: 0.205\n"
+    with pytest.raises(ParameterError, match=rf"t.yaml: 'cam.n_width' = {n_width} is outside its range \[1, 50\]"):
+        load_params(write(tmp_path, text))
+
+
+def test_a_fractional_cam_n_width_is_refused_as_not_an_integer(tmp_path):
+    text = CONTRACT_EXAMPLE + "    cam.n_width: 2.5\n    tire.width: 0.205\n"
+    with pytest.raises(ParameterError, match=r"'cam.n_width' must be an integer, got 2.5"):
+        load_params(write(tmp_path, text))
+
+
+@pytest.mark.parametrize("width", [None, "0.0"])
+def test_n_width_above_1_without_a_tread_width_is_refused_with_its_reason(tmp_path, width):
+    """More than one cam row needs the span they cover: 'tire.width' absent or 0 is refused,
+    from a file and from with_values alike."""
+    text = CONTRACT_EXAMPLE + "    cam.n_width: 10\n" + ("" if width is None else f"    tire.width: {width}\n")
+    why = r"'tire.width' must be > 0 when cam.n_width > 1 \(cam.n_width = 10, tire.width = 0.0\)"
+    with pytest.raises(ParameterError, match=why):
+        load_params(write(tmp_path, text))
+    with pytest.raises(ParameterError, match=why):
+        load_params(write(tmp_path, CONTRACT_EXAMPLE, "ok.yaml")).with_values(**{"cam.n_width": 10})
+
+
+def test_a_negative_tread_width_is_refused_naming_the_key(tmp_path):
+    with pytest.raises(ParameterError, match=r"'tire.width' = -0.2 is outside its range \[0.0, 3.0\] m"):
+        load_params(write(tmp_path, CONTRACT_EXAMPLE + "    tire.width: -0.2\n"))
+
+
 @pytest.mark.parametrize("value", ["'abc'", ".nan", "true"])
 def test_non_numeric_value_is_named(tmp_path, value):
     with pytest.raises(ParameterError, match="'tire.q_fz1'"):
