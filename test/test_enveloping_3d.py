@@ -300,3 +300,133 @@ def test_the_first_sampled_reach_gives_the_plane_of_the_full_reach_on_a_rough_ro
         assert a.deflection == pytest.approx(b.deflection, abs=1e-9)
         assert a.banking == pytest.approx(b.banking, abs=1e-9) and a.height == pytest.approx(b.height, abs=1e-9)
         np.testing.assert_allclose(cut._front, full._front, atol=1e-9, rtol=0)
+
+
+# --- the effects on 3D roads (docs/enveloping_3d.md "The force and the effects": every effect
+# acts on the one deflection of the effective plane, and sees the distance travelled along the
+# heading, exactly as in 2D) ------------------------------------------------------------------
+
+EFFECTS = {
+    "hysteresis_residual": {"hysteresis.enabled": True, "hysteresis.residual_deflection": 5e-4},
+    "hysteresis_lead": {"hysteresis.enabled": True, "hysteresis.variant": "lead", "hysteresis.lead": 2e-3},
+    "damping": {"damping.enabled": True, "damping.alpha": 0.5},
+    "softening_thesis": {"softening.enabled": True},  # Table 5.2's set: form thesis, variant global
+    "softening_nested": {"softening.enabled": True, "softening.form": "nested"},
+    "softening_rolling": {"softening.enabled": True, "softening.form": "nested", "softening.variant": "rolling"},
+    "softening_max_strain": {
+        "softening.enabled": True,
+        "softening.form": "nested",
+        "softening.variant": "max_strain",
+    },
+}
+THERE_AND_BACK = np.concatenate([D, D[::-1][1:]])  # over the cleat and back (reversing)
+T_DRIVE = np.arange(THERE_AND_BACK.size) * 0.01  # drive()'s stamps: 5 cm/s
+
+
+@pytest.fixture(scope="module")
+def fz_2d_effects() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per effect: the 2D model's fz with the effect, and without it (basic curve at 10 um, as
+    fz_2d), over the there-and-back drive with drive()'s time stamps."""
+    out = {}
+    z = fixed_axle_height(LOAD, params())
+    zs = np.full_like(THERE_AND_BACK, z)
+    bare = Model(params(**{"enveloping.grid_step": 1e-5}), trapezoidal_cleat()).simulate(THERE_AND_BACK, zs, T_DRIVE)
+    for name, over in EFFECTS.items():
+        p = params(**{"enveloping.grid_step": 1e-5, **over})
+        out[name] = (Model(p, trapezoidal_cleat()).simulate(THERE_AND_BACK, zs, T_DRIVE).fz, bare.fz)
+    return out
+
+
+@pytest.mark.parametrize("effect", list(EFFECTS))
+@pytest.mark.parametrize("n_width", [1, 10])
+def test_each_effect_on_a_grid_uniform_across_the_tread_gives_the_2d_force_with_that_effect(
+    fz_2d_effects, n_width, effect
+):
+    """The uniform grid of test_grid_uniform_across_the_tread_gives_the_2d_force at heading
+    90 deg, driven over the cleat and back with one effect on: the 2D model's fz with the same
+    effect within 0.1 N (the effect itself moves fz by far more)."""
+    psi = math.radians(90.0)
+    prof = trapezoidal_cleat()
+    g = grid_of(lambda X, Y: prof.height(X * math.cos(psi) + Y * math.sin(psi)))
+    p = params(n_width, **EFFECTS[effect])
+    z = fixed_axle_height(LOAD, p)
+    ticks = drive(Model(p, g), psi, THERE_AND_BACK, z)
+    want, bare = fz_2d_effects[effect]
+    assert np.abs(want - bare).max() > 5.0, f"{effect}: the effect is too weak to be told apart"
+    err = np.abs(fz_of(ticks) - want).max()
+    assert err < 0.1, f"{effect}, n_width {n_width}: 3D fz departs from the 2D model's by {err:.3f} N"
+
+
+@pytest.mark.parametrize(
+    "effects",
+    [
+        {"hysteresis.enabled": True, "hysteresis.residual_deflection": 5e-4},
+        {"hysteresis.enabled": True, "hysteresis.variant": "lead", "hysteresis.lead": 2e-3},
+        {"damping.enabled": True, "damping.alpha": 0.5},
+        {
+            "softening.enabled": True,
+            "softening.form": "nested",
+            "hysteresis.enabled": True,
+            "hysteresis.residual_deflection": 5e-4,
+            "damping.enabled": True,
+            "damping.alpha": 0.5,
+        },
+    ],
+    ids=["hysteresis_residual", "hysteresis_lead", "damping", "softening_hysteresis_damping"],
+)
+def test_batch_equals_stepper_with_hysteresis_and_damping_on_an_oblique_cleat(effects):
+    """simulate_poses and the Stepper (the node's path), tick by tick, on an oblique cleat with
+    the pose wandering in y, z, heading and inclination: every state field equal."""
+    prof = trapezoidal_cleat()
+    g = grid_of(lambda X, Y: prof.height(X * math.cos(0.4) + Y * math.sin(0.4)))
+    p = params(10, **effects)
+    n = 400
+    x = np.linspace(-0.2, 0.2, n)
+    y = 0.02 * np.sin(np.linspace(0, 3, n))
+    z = fixed_axle_height(LOAD, p) + 0.002 * np.cos(np.linspace(0, 5, n))
+    psi = 0.1 * np.sin(np.linspace(0, 2, n))
+    gam = 0.03 * np.cos(np.linspace(0, 2, n))
+    t = np.arange(n) * 1e-3
+    batch = Model(p, g).simulate_poses(x, y, z, psi, gam, t)
+    bare = Model(params(10), g).simulate_poses(x, y, z, psi, gam, t)
+    assert np.abs(batch.fz - bare.fz).max() > 5.0  # the effects are on and felt
+    st = Model(p, g).stepper()
+    ticks = [st.step_pose(*map(float, v)) for v in zip(x, y, z, psi, gam, t)]
+    np.testing.assert_allclose(fz_of(ticks), batch.fz, atol=1e-9, rtol=0)
+    np.testing.assert_allclose([tk.fz_symmetric for tk in ticks], batch.fz_symmetric, atol=1e-9, rtol=0)
+    np.testing.assert_allclose([tk.stiffness for tk in ticks], batch.stiffness, rtol=1e-12, atol=1e-9)
+    np.testing.assert_array_equal([tk.cycle_count for tk in ticks], batch.cycle_count)
+    np.testing.assert_allclose([tk.stiffness_scale for tk in ticks], batch.stiffness_scale, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose([tk.plane.deflection for tk in ticks], batch.plane.deflection, atol=1e-12, rtol=0)
+
+
+STRAIN_REFUSAL = (
+    r"softening.variant '{variant}' needs a longitudinal road profile \(the 2D rig road\); this road is a 3D surface"
+)
+
+
+@pytest.mark.parametrize("variant", ["strain_rolling", "strain_global"])
+def test_a_strain_softening_variant_on_a_3d_surface_is_refused_with_its_reason(variant):
+    from tire_enveloping.model import ParameterError
+    from tire_enveloping.model.surface import ProfileSurface
+
+    prof = trapezoidal_cleat()
+    p = params(1, **{"softening.enabled": True, "softening.form": "nested", "softening.variant": variant})
+    g = grid_of(lambda X, Y: prof.height(X))
+    with pytest.raises(ParameterError, match=STRAIN_REFUSAL.format(variant=variant)):
+        Model(p, g)
+    with pytest.raises(ParameterError, match=STRAIN_REFUSAL.format(variant=variant)):
+        Model(params(10, **{"softening.enabled": True, "softening.variant": variant}), g)
+    Model(p, ProfileSurface(prof))  # the 2D rig road behind the Surface interface runs them
+    # a running tyre offered a grid: refused, and it keeps its road and its memory
+    z = fixed_axle_height(LOAD, p)
+    xs = np.arange(-0.2, 0.2, 1e-3)
+    st, ref = Model(p, prof).stepper(), Model(p, prof).stepper()
+    half = xs.size // 2
+    for k, x in enumerate(xs[:half]):
+        assert st.step(float(x), z, k * 0.01) == ref.step(float(x), z, k * 0.01)
+    with pytest.raises(ParameterError, match=STRAIN_REFUSAL.format(variant=variant)):
+        st.set_road(g)
+    assert st.model.road is prof
+    for k, x in enumerate(xs[half:], start=half):
+        assert st.step(float(x), z, k * 0.01) == ref.step(float(x), z, k * 0.01)
