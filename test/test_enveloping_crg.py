@@ -13,6 +13,7 @@ import pytest
 from tire_enveloping.io.crg import load_crg
 from tire_enveloping.io.crg_write import write_profile_crg
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
+from tire_enveloping.model.tandem import Plane
 
 from helpers import thesis_params
 
@@ -89,13 +90,23 @@ def test_banking_on_handmade_banked_follows_the_c_api_heights():
     assert checked >= 40
 
 
+TICK_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
+
+
 @pytest.mark.slow
-def test_driving_the_belgian_block_repeatedly_gives_finite_outputs() -> None:
-    """Along the reference line at v = +-0.8 m, past the end of the 10 m data (u repeats)."""
+@pytest.mark.parametrize("speed_kmh", [1.0, 30.0, 100.0])
+def test_driving_the_belgian_block_repeatedly_gives_finite_outputs(speed_kmh: float) -> None:
+    """Along the reference line at v = +-0.8 m, 2,000 ticks at 1 kHz centred on the repeat seam
+    at u = 740 m (u repeats; at 100 km/h the drive crosses five seams): every output field of
+    every tick finite (the plane's, its normal a unit vector with n_z > 0, each row's height, the
+    force and the state), the loop converged, off_profile set exactly beyond the data (the
+    border mode's stretch)."""
     road = load_crg(BELGIAN, border_mode_u="repeat")
     p = params(10)
     z = fixed_axle_height(LOAD, p)
-    u = np.arange(737.0, 743.0, 0.002)  # 6 m: across the repeat seam at 740 m
+    du = speed_kmh / 3.6 / 1000.0  # [m] per tick at 1 kHz
+    u = road.u_last + du * (np.arange(2000) - 1000)
+    assert u[0] < road.u_last < u[-1]
     for v in (0.8, -0.8):
         x, y = road.uv_to_xy(u, np.full_like(u, v))
         _, _, head = road.reference_line(u)
@@ -103,9 +114,23 @@ def test_driving_the_belgian_block_repeatedly_gives_finite_outputs() -> None:
         ticks = [
             st.step_pose(float(a), float(b), z, float(h), 0.0, k * 1e-3) for k, (a, b, h) in enumerate(zip(x, y, head))
         ]
+        for f in TICK_FIELDS:
+            vals = np.array([getattr(t, f) for t in ticks], dtype=float)
+            assert np.isfinite(vals).all(), (
+                f"{speed_kmh} km/h, v = {v}: {f} not finite at tick {np.argmin(np.isfinite(vals))}"
+            )
+        for f in Plane._fields:
+            vals = np.array([getattr(t.plane, f) for t in ticks], dtype=float)
+            assert np.isfinite(vals).all(), f"{speed_kmh} km/h, v = {v}: plane.{f} not finite"
+        rows = np.array([t.plane.row_heights for t in ticks])
+        assert rows.shape == (u.size, 10)
+        normal = np.array([(t.plane.normal_x, t.plane.normal_y, t.plane.normal_z) for t in ticks])
+        np.testing.assert_allclose(np.linalg.norm(normal, axis=1), 1.0, atol=1e-12)
+        assert (normal[:, 2] > 0.0).all()
+        assert all(t.plane.converged for t in ticks), f"{speed_kmh} km/h, v = {v}: a_c loop did not converge"
+        np.testing.assert_array_equal([t.off_profile for t in ticks], ~road.on_road(x, y))  # beyond u_last
         fz = np.array([t.fz for t in ticks])
-        assert np.isfinite(fz).all() and np.isfinite([t.plane.banking for t in ticks]).all()
-        assert np.ptp(fz) > 100.0  # a rough road, really felt (lift-offs too)
+        assert np.ptp(fz) > 100.0  # a rough road, really felt
 
 
 def test_cam_heights_on_the_belgian_block_equal_a_direct_evaluation_far_beyond_its_data():
