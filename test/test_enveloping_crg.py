@@ -15,6 +15,7 @@ from tire_enveloping.io.crg_write import write_profile_crg
 from tire_enveloping.model import Model, fixed_axle_height, load_params, trapezoidal_cleat
 from tire_enveloping.model.tandem import Plane
 
+from crg_capi import reference_api
 from helpers import thesis_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,20 +61,27 @@ def test_crg_uniform_across_v_gives_the_2d_force_at_any_heading(tmp_path, fz_2d,
 
 
 @pytest.mark.slow
-def test_banking_on_handmade_banked_follows_the_c_api_heights():
-    """Banking within 2e-3 rad of the mean dz/dl over |s| <= a_c, |l| <= width/2 of the C API's
-    heights on a 5 mm grid; effective height within 2 mm of their mean."""
-    crg = load_crg(ROOT / "data" / "opencrg" / "crg-txt" / "handmade_banked.crg")
+@pytest.mark.parametrize("lateral", [0.0, 0.5, -0.5])
+def test_banking_on_handmade_banked_follows_the_c_api_heights(lateral: float) -> None:
+    """Along the reference line at v = lateral: banking within 2e-3 rad of the mean dz/dl over
+    |s| <= a_c, |l| <= width/2 of the ASAM C API's heights (crgEvalxy2z, a fresh contact point
+    per query) on a 5 mm grid; effective height within 2 mm of their mean."""
+    path = ROOT / "data" / "opencrg" / "crg-txt" / "handmade_banked.crg"
+    crg = load_crg(path)
+    ref = reference_api().load(path)
+    assert ref is not None, "the C API refuses handmade_banked.crg"
     p = load_params(ROOT / "config" / "tire_a.yaml").with_values(
         **{"cam.n_width": 10, "tire.width": 0.195, "softening.enabled": False}
     )
     width = p.tire.width
     defl = 3500.0 / p.tire.vertical_stiffness
     st = Model(p, crg).stepper()
-    checked = 0
+    checked, banks = 0, []
     for u in np.arange(2.0, 20.0, 0.37):
-        x, y, hd = (float(a[0]) for a in crg.reference_line(np.array([u])))
-        zc = float(crg.height(np.array([x]), np.array([y]))[0]) + p.tire.unloaded_radius - defl
+        xa, ya = crg.uv_to_xy(np.array([u]), np.array([lateral]))
+        x, y = float(xa[0]), float(ya[0])
+        hd = float(crg.reference_line(np.array([u]))[2][0])
+        zc = float(ref.xy2z(np.array([x]), np.array([y]))[0]) + p.tire.unloaded_radius - defl
         tk = st.step_pose(x, y, zc, hd, 0.0, u)
         pl = tk.plane
         ac = pl.contact_half_length
@@ -82,12 +90,15 @@ def test_banking_on_handmade_banked_follows_the_c_api_heights():
         S, L = np.meshgrid(s, lat)
         gx = x + S * math.cos(hd) - L * math.sin(hd)
         gy = y + S * math.sin(hd) + L * math.cos(hd)
-        gz = crg.height(gx.ravel(), gy.ravel()).reshape(S.shape)
+        gz = ref.xy2z(gx.ravel(), gy.ravel()).reshape(S.shape)
+        assert np.isfinite(gz).all(), f"u = {u:.2f} m: the C API gives no height under the tyre"
         dzdl = np.mean((gz[-1] - gz[0]) / (lat[-1] - lat[0]))
-        assert pl.banking == pytest.approx(math.atan(dzdl), abs=2e-3), f"u = {u:.2f} m"
-        assert pl.height == pytest.approx(gz.mean(), abs=2e-3), f"u = {u:.2f} m"
+        assert pl.banking == pytest.approx(math.atan(dzdl), abs=2e-3), f"u = {u:.2f} m, v = {lateral} m"
+        assert pl.height == pytest.approx(gz.mean(), abs=2e-3), f"u = {u:.2f} m, v = {lateral} m"
+        banks.append(pl.banking)
         checked += 1
     assert checked >= 40
+    assert np.ptp(banks) > 0.02  # the bank really varies along the road (not a flat-road pass)
 
 
 TICK_FIELDS = ("fz", "fz_symmetric", "stiffness", "cycle_count", "stiffness_scale")
