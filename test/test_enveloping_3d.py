@@ -430,3 +430,31 @@ def test_a_strain_softening_variant_on_a_3d_surface_is_refused_with_its_reason(v
     assert st.model.road is prof
     for k, x in enumerate(xs[half:], start=half):
         assert st.step(float(x), z, k * 0.01) == ref.step(float(x), z, k * 0.01)
+
+
+def test_a_strain_softening_variant_set_on_a_tyre_running_on_a_3d_surface_is_refused_and_nothing_changes():
+    """Stepper.set_params with strain_rolling (and 4 rows instead of 10) on a grid: refused with
+    the reason; the tyre keeps its parameters, its rows and its softening memory, tick for tick
+    what an untouched tyre gives (a half-applied change ran 4 rows: model/simulate.py's
+    Model.set_params now restores the old parameters)."""
+    from tire_enveloping.model import ParameterError
+
+    rng = np.random.default_rng(2)
+    blocks = rng.normal(0.0, 0.004, (30, 30))
+    g = grid_of(lambda X, Y: blocks[((Y + 0.6) / 0.04).astype(int) % 30, ((X + 0.6) / 0.04).astype(int) % 30])
+    p = params(10, **{"softening.enabled": True, "softening.form": "nested"})
+    bad = p.with_values(**{"softening.variant": "strain_rolling", "cam.n_width": 4})
+    z = fixed_axle_height(LOAD, p)
+    xs = np.arange(-0.2, 0.2, 1e-3)
+    st, ref = Model(p, g).stepper(), Model(p, g).stepper()
+    half = xs.size // 2
+    for k, x in enumerate(xs[:half]):
+        assert st.step_pose(float(x), 0.0, z, 0.0, 0.0, k * 0.01) == ref.step_pose(float(x), 0.0, z, 0.0, 0.0, k * 0.01)
+    with pytest.raises(ParameterError, match=STRAIN_REFUSAL.format(variant="strain_rolling")):
+        st.set_params(bad)
+    assert st.model.params == p
+    for k, x in enumerate(xs[half:], start=half):
+        a = st.step_pose(float(x), 0.0, z, 0.0, 0.0, k * 0.01)
+        assert a == ref.step_pose(float(x), 0.0, z, 0.0, 0.0, k * 0.01)
+        assert len(a.plane.row_heights) == 10
+    assert a.cycle_count > 0  # the softening memory carried through the refusal

@@ -263,8 +263,16 @@ class Model:
         return self._solver3d
 
     def set_params(self, params: ModelParams) -> None:
+        """New parameters (raises ParameterError, parameters and road unchanged, when an enabled
+        effect cannot run on this road)."""
+        old = self.params
         self.params = params
-        self._rebuild()
+        try:
+            self._rebuild()
+        except ParameterError:
+            self.params = old
+            self._rebuild()
+            raise
 
     def set_road(self, road: RoadProfile | Surface) -> None:
         old = (self.road, self.surface)
@@ -527,7 +535,8 @@ class Stepper:
         self._first = self.model.params.geometry.load_dependent
 
     def set_params(self, params: ModelParams) -> None:
-        """New parameters; effect memories restart."""
+        """New parameters; effect memories restart (raises ParameterError, everything kept,
+        memories too, when an enabled effect cannot run on the road)."""
         self.model.set_params(params)
         self._sync()
 
