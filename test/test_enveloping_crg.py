@@ -187,3 +187,19 @@ def test_the_tick_tells_whether_the_pose_lies_on_the_road_as_on_road_does() -> N
         got.append(s3.on_road)
     assert want.any() and not want.all()
     np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("variant", ["strain_rolling", "strain_global"])
+def test_a_strain_softening_variant_on_an_opencrg_road_is_refused_with_its_reason(variant: str) -> None:
+    """The strain variants read the tread's compression on a longitudinal profile: on a CRG road
+    (a 3D surface, whatever its shape) the model refuses them, saying why."""
+    from tire_enveloping.model import ParameterError
+
+    road = load_crg(BELGIAN, border_mode_u="repeat")
+    p = params(1, **{"softening.enabled": True, "softening.form": "nested", "softening.variant": variant})
+    why = rf"softening.variant '{variant}' needs a longitudinal road profile \(the 2D rig road\); this road is a 3D surface"
+    with pytest.raises(ParameterError, match=why):
+        Model(p, road)
+    st = Model(params(10, **{"softening.enabled": True, "softening.form": "nested"}), road).stepper()
+    with pytest.raises(ParameterError, match=why):
+        st.set_params(p.with_values(**{"cam.n_width": 10, "tire.width": 0.2}))
