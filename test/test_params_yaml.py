@@ -125,7 +125,7 @@ def test_cam_n_width_from_1_to_50_with_a_tread_width_loads(tmp_path, n_width):
 @pytest.mark.parametrize("n_width", [0, 51, -1])
 def test_cam_n_width_outside_1_to_50_is_refused_naming_the_key_and_its_range(tmp_path, n_width):
     text = CONTRACT_EXAMPLE + f"    cam.n_width: {n_width}\n    tire.width: 0.205\n"
-    with pytest.raises(ParameterError, match=rf"t.yaml: 'cam.n_width' = {n_width} is outside its range \[1, 50\]"):
+    with pytest.raises(ParameterError, match=rf"t\.yaml: 'cam.n_width' = {n_width} is outside its range \[1, 50\]$"):
         load_params(write(tmp_path, text))
 
 
@@ -141,9 +141,9 @@ def test_n_width_above_1_without_a_tread_width_is_refused_with_its_reason(tmp_pa
     from a file and from with_values alike."""
     text = CONTRACT_EXAMPLE + "    cam.n_width: 10\n" + ("" if width is None else f"    tire.width: {width}\n")
     why = r"'tire.width' must be > 0 when cam.n_width > 1 \(cam.n_width = 10, tire.width = 0.0\)"
-    with pytest.raises(ParameterError, match=why):
+    with pytest.raises(ParameterError, match=r"^.*t\.yaml: " + why):  # names the file
         load_params(write(tmp_path, text))
-    with pytest.raises(ParameterError, match=why):
+    with pytest.raises(ParameterError, match="^with_values: " + why):
         load_params(write(tmp_path, CONTRACT_EXAMPLE, "ok.yaml")).with_values(**{"cam.n_width": 10})
 
 
