@@ -203,3 +203,37 @@ def test_a_strain_softening_variant_on_an_opencrg_road_is_refused_with_its_reaso
     st = Model(params(10, **{"softening.enabled": True, "softening.form": "nested"}), road).stepper()
     with pytest.raises(ParameterError, match=why):
         st.set_params(p.with_values(**{"cam.n_width": 10, "tire.width": 0.2}))
+
+
+def test_batch_equals_stepper_with_every_effect_on_the_belgian_block() -> None:
+    """simulate_poses and the Stepper (the node's path), tick by tick, on the Belgian block at
+    30 km/h, 1 kHz across the repeat seam, with softening (nested), hysteresis and damping on:
+    the same force, state and plane (lift-offs and rows over the seam included)."""
+    road = load_crg(BELGIAN, border_mode_u="repeat")
+    on = {
+        "softening.enabled": True,
+        "softening.form": "nested",
+        "hysteresis.enabled": True,
+        "hysteresis.residual_deflection": 5e-4,
+        "damping.enabled": True,
+        "damping.alpha": 0.05,
+    }
+    p = params(10, **on)
+    u = road.u_last + 30 / 3.6 / 1000.0 * (np.arange(600) - 300)
+    x, y = road.uv_to_xy(u, np.full_like(u, 0.8))
+    _, _, head = road.reference_line(u)
+    z = fixed_axle_height(LOAD, p) + road.height(x, y) + 0.003 * np.sin(np.arange(u.size) / 40)
+    gam = 0.02 * np.cos(np.arange(u.size) / 90)
+    t = np.arange(u.size) * 1e-3
+    batch = Model(p, road).simulate_poses(x, y, z, head, gam, t)
+    bare = Model(params(10), road).simulate_poses(x, y, z, head, gam, t)
+    assert np.abs(batch.fz - bare.fz).max() > 5.0  # the effects are on and felt
+    st = Model(p, road).stepper()
+    ticks = [st.step_pose(*map(float, v)) for v in zip(x, y, z, head, gam, t)]
+    np.testing.assert_allclose([tk.fz for tk in ticks], batch.fz, atol=1e-9, rtol=0)
+    np.testing.assert_allclose([tk.stiffness for tk in ticks], batch.stiffness, rtol=1e-12, atol=1e-9)
+    np.testing.assert_array_equal([tk.cycle_count for tk in ticks], batch.cycle_count)
+    for f in ("deflection", "height", "slope", "banking", "normal_x", "normal_y", "normal_z"):
+        np.testing.assert_allclose([getattr(tk.plane, f) for tk in ticks], getattr(batch.plane, f), atol=1e-12, rtol=0)
+    np.testing.assert_allclose([tk.plane.row_heights for tk in ticks], batch.plane.row_heights, atol=1e-12, rtol=0)
+    np.testing.assert_array_equal([tk.off_profile for tk in ticks], batch.off_profile)
