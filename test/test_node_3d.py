@@ -13,6 +13,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter import Parameter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -313,3 +314,36 @@ def test_the_road_topics_and_the_contact_force_have_the_contracts_qos(rig):
             10,
             ReliabilityPolicy.RELIABLE,
         ), t
+
+
+def test_a_strain_softening_variant_set_at_run_time_on_a_grid_is_rejected_and_nothing_changes(rig):
+    """set_parameters softening.variant strain_rolling while the node runs on a RoadSurface: the
+    strain variants need a longitudinal profile, so the change is refused with that reason
+    (before: validated without the road, then half-applied: the node's parameters were the
+    refused ones while the model kept the old), the parameters stay as they were and the next
+    pose is answered as before the attempt."""
+    grid, msg = cleat_grid(0.5)
+    rig.pub_surface.publish(msg)
+    assert rig.spin(lambda: rig.node.health.profile_ok)
+    before = rig.node.params
+    z = fixed_axle_height(3500, before)
+    rig.pose(0.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)
+    assert rig.spin(lambda: len(rig.out["state"]) == 1)
+    res = rig.node.set_parameters_atomically(  # both or neither (set_parameters goes one by one)
+        [Parameter("softening.variant", value="strain_rolling"), Parameter("cam.n_width", value=4)]
+    )
+    assert not res.successful
+    assert "needs a longitudinal road profile" in res.reason and "3D surface" in res.reason, res.reason
+    assert rig.node.params == before
+    assert rig.node.get_parameter("softening.variant").value == before.softening.variant
+    assert rig.node.get_parameter("cam.n_width").value == 10
+    rig.pose(0.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 1)
+    assert rig.spin(lambda: len(rig.out["state"]) == 2 and len(rig.out["plane"]) == 2)
+    assert len(rig.out["plane"][1].row_heights) == 10
+    # the same pose again on the same road and tyre: the same force (softening memory aside, the
+    # first pose set it; compare with the model core run over both poses)
+    want = Model(before, grid).stepper()
+    for k in range(2):
+        tick = want.step_pose(0.0, 0.0, z, 0.0, 0.0, 1.0 + k * 1e-3)
+    assert rig.out["state"][1].fz == pytest.approx(tick.fz, abs=1e-9)
+    assert rig.node.health.rejected_parameter_changes == 1

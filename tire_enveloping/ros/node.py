@@ -249,16 +249,24 @@ class EnvelopingNode(Node):
 
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         try:
-            self._candidate(parameters)
-            self._pending_road = self._road_candidate(parameters)
+            new = self._candidate(parameters)
+            params = new if new is not None else self._params
+            road = self._road_candidate(parameters, params)
+            if new is not None and road is None and self._road is not None:
+                try:  # the new parameters on the road in use (strain softening needs a profile)
+                    Model(new, self._road.road)
+                except ParameterError as e:
+                    raise ParameterError(f"set_parameters: {e}") from None
+            self._pending_road = road
         except (ParameterError, RoadRejected) as e:
             self._health.rejected_parameter_changes += 1
             self.get_logger().warning(f"parameter change rejected: {e}")
             return SetParametersResult(successful=False, reason=str(e))
         return SetParametersResult(successful=True)
 
-    def _road_candidate(self, parameters: Iterable[Parameter]) -> Road | None:
-        """The OpenCRG road a change of ``road.*`` asks for, loaded and checked (None: no change)."""
+    def _road_candidate(self, parameters: Iterable[Parameter], params: ModelParams) -> Road | None:
+        """The OpenCRG road a change of ``road.*`` asks for, loaded and checked against ``params``
+        (the parameters after the change; None: no change)."""
         changes = {p.name: convert.python_value(p.value) for p in parameters if p.name in ROAD_KEYS}
         if not changes or self._shared_road:
             return None
@@ -277,7 +285,7 @@ class EnvelopingNode(Node):
             border_mode_v=cur["road.crg_border_mode_v"],
         )
         try:
-            Model(self._params, road.road)  # the enabled effects can run on it
+            Model(params, road.road)  # the enabled effects can run on it
         except ParameterError as e:
             raise RoadRejected(str(e)) from None
         return road
@@ -289,10 +297,10 @@ class EnvelopingNode(Node):
         new = self._candidate(parameters)  # validated a moment ago by _validate_parameters
         if new is None or new == self._params:
             return
+        if self._stepper is not None:
+            self._stepper.set_params(new)  # first: should it raise, the node keeps its parameters
         self._params = new
         self._health.effects = ",".join(new.enabled_effects()) or "none"
-        if self._stepper is not None:
-            self._stepper.set_params(new)
         names = ", ".join(p.name for p in parameters)
         self.get_logger().info(f"parameters changed ({names}): model rebuilt, effect memory restarted")
 
