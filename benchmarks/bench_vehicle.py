@@ -10,6 +10,10 @@ simulator needs; ``--all-topics`` subscribes to every output). Side by side in o
 * two processes, lockstep: the highest step rate (each step's four answers awaited);
 * two processes, free running at each ``--rates`` value for ``--seconds``: answers late (after
   the next step began) and lost (never), and the highest rate with 0 lost and <= 1 % late;
+* both of these with the contract's reliable QoS and again best effort on both ends
+  (``qos.wheel_center: best_effort`` on the host, the simulator's poses and its
+  ``contact_force`` reader best effort: no acknowledgements, about a third less ROS CPU a
+  wheel-tick; the node's publishers stay reliable, which serves a best-effort reader);
 * composed (the host in the simulator's process, ``process_pending`` after each step's poses):
   lockstep rate and free running at 1 kHz;
 * CPU per wheel-tick of the host, split into the model's step and the rest (ROS: decode, encode,
@@ -47,7 +51,7 @@ WHEELBASE = 2.7
 SPEED = 30.0 / 3.6
 
 
-def vehicle_yaml(path: Path) -> Path:
+def vehicle_yaml(path: Path, *, best_effort: bool = False) -> Path:
     lines = ["/**:", "  ros__parameters:", f"    vehicle.wheels: [{', '.join(WHEELS)}]"]
     for w in WHEELS:
         lines += [
@@ -60,6 +64,7 @@ def vehicle_yaml(path: Path) -> Path:
         "    road.crg_border_mode_u: repeat",
         "    qos.wheel_center_depth: 100",
         "    node.diagnostics_period: 0.5",
+        f"    qos.wheel_center: {'best_effort' if best_effort else 'reliable'}",
     ]
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -93,9 +98,13 @@ class Path4:
 class Driver:
     """The simulator stand-in: publishes CDR poses, takes raw answers straight from the readers."""
 
-    def __init__(self, ctx: rclpy.Context, all_topics: bool) -> None:
+    def __init__(self, ctx: rclpy.Context, all_topics: bool, *, best_effort: bool = False) -> None:
         self.node = rclpy.create_node("vehicle_bench", context=ctx)
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=1000,
+            reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        )
         self.pubs = [self.node.create_publisher(PoseStamped, f"/{w}/wheel_center", qos) for w in WHEELS]
         self.subs = [
             self.node.create_subscription(WrenchStamped, f"/{w}/contact_force", lambda m: None, qos, raw=True)
@@ -213,7 +222,8 @@ def free_running(driver: Driver, path: Path4, rate: float, seconds: float, serve
     return late / total, (total - got) / total, behind / steps
 
 
-def two_process(args: argparse.Namespace, yaml: Path) -> None:
+def two_process(args: argparse.Namespace, yaml: Path, *, best_effort: bool = False) -> None:
+    label = f"two processes, {'best effort' if best_effort else 'reliable'}"
     domain = random_domain_id()
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     host = subprocess.Popen(
@@ -224,7 +234,7 @@ def two_process(args: argparse.Namespace, yaml: Path) -> None:
     )
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    driver = Driver(ctx, args.all_topics)
+    driver = Driver(ctx, args.all_topics, best_effort=best_effort)
     try:
         end = time.monotonic() + 60
         while (
@@ -244,7 +254,7 @@ def two_process(args: argparse.Namespace, yaml: Path) -> None:
             [float(d.get("model_time_s", "nan")) / max(1, int(d.get("processed", "1"))) for d in driver.diag.values()]
         )
         print(
-            f"two processes, lockstep: {rate_ls:,.0f} steps/s (4 wheels a step); host CPU per wheel-tick "
+            f"{label}, lockstep: {rate_ls:,.0f} steps/s (4 wheels a step); host CPU per wheel-tick "
             f"{cpu * 1e6:.0f} us (model {model * 1e6:.0f} us, ROS {(cpu - model) * 1e6:.0f} us)"
         )
         best = 0.0
@@ -253,10 +263,10 @@ def two_process(args: argparse.Namespace, yaml: Path) -> None:
             ok = lost == 0 and late <= 0.01 and behind <= 0.01
             best = max(best, r) if ok else best
             print(
-                f"two processes, free running {r:>6.0f} Hz: late {late * 100:6.2f} %, lost {lost * 100:6.2f} %, "
+                f"{label}, free running {r:>6.0f} Hz: late {late * 100:6.2f} %, lost {lost * 100:6.2f} %, "
                 f"steps begun late {behind * 100:6.2f} %{'' if ok else '  (over the limit)'}"
             )
-        print(f"two processes: highest rate with 0 lost and <= 1 % late: {best:.0f} Hz")
+        print(f"{label}: highest rate with 0 lost and <= 1 % late: {best:.0f} Hz")
     finally:
         driver.node.destroy_node()
         rclpy.try_shutdown(context=ctx)
@@ -313,6 +323,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         yaml = vehicle_yaml(Path(d) / "vehicle.yaml")
         two_process(a, yaml)
+        two_process(a, vehicle_yaml(Path(d) / "vehicle_best_effort.yaml", best_effort=True), best_effort=True)
         composed(a, yaml)
 
 
