@@ -7,8 +7,20 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tire_enveloping.model import Model, ModelParams, RoadProfile, flat
+from pathlib import Path
+
+from tire_enveloping.model import (
+    Model,
+    ModelParams,
+    RoadProfile,
+    fixed_axle_height,
+    flat,
+    load_params,
+    trapezoidal_cleat,
+)
 from tire_enveloping.model.effects.softening import Softening, SofteningParams, cycle_starts
+
+ROOT = Path(__file__).resolve().parents[1]
 
 VARIANTS = next(i.spec.choices for i in SofteningParams.infos() if i.key == "softening.variant")
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -176,3 +188,29 @@ def test_near_tangent_fixed_point_at_a_pit_edge_converges_and_stays_mirror_symme
     st_ = Model(p, road.mirrored(0.0)).stepper()
     fz = [st_.step(float(xi), float(zi), 0.0).fz for xi, zi in zip(-x, z)]
     np.testing.assert_allclose(fz, b.fz, rtol=0, atol=1e-9)
+
+
+def test_a_second_tyre_ticking_on_the_same_model_changes_nothing_of_the_first():
+    """The node's warm-up runs a spare tyre (``Model.stepper()``) on its own model: a tick carries
+    nothing over to the next, so a tyre's answers are bit for bit those of a tyre alone, with a
+    spare tick on another pose between every two of its own (3D on the Belgian block, 2D on the
+    cleat)."""
+    from tire_enveloping.io.crg import load_crg
+
+    p = load_params(ROOT / "config" / "tire_a.yaml")
+    crg = load_crg(ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg", border_mode_u="repeat")
+    p10 = p.with_values(**{"cam.n_width": 10, "tire.width": 0.2})
+    u = 739.5 + 0.004 * np.arange(250)  # across the repeat seam at 740 m
+    x, y = crg.uv_to_xy(u, np.full(u.size, 0.8))
+    hd = crg.reference_line(u)[2]
+    z3 = crg.height(x, y) + p10.tire.unloaded_radius - 3500.0 / p10.tire.vertical_stiffness
+    x2 = np.linspace(-0.3, 0.3, 250)
+    z2 = np.full(x2.size, fixed_axle_height(3500.0, p))
+    for pp, road, xs, ys, zs, hs in ((p10, crg, x, y, z3, hd), (p, trapezoidal_cleat(), x2, 0 * x2, z2, 0 * x2)):
+        shared = Model(pp, road)
+        mine, alone = shared.stepper(), Model(pp, road).stepper()
+        for k in range(xs.size):
+            j = xs.size - 1 - k
+            shared.stepper().step_pose(float(xs[j]), float(ys[j]), float(zs[j]) + 0.003, 0.1, 0.02, 0.0)
+            args = (float(xs[k]), float(ys[k]), float(zs[k]), float(hs[k]), 0.0, k * 1e-3)
+            assert mine.step_pose(*args) == alone.step_pose(*args), k

@@ -188,3 +188,49 @@ def test_the_last_road_received_or_set_wins(ctx):  # noqa: F811
         assert rig.node.health.accepted_profiles == 4
     finally:
         rig.close()
+
+
+WARM_PROBE = """
+import sys
+import rclpy
+from tire_enveloping.model.kernels import rows
+from tire_enveloping.ros.domain import random_domain_id
+from tire_enveloping.ros.node import EnvelopingNode
+ctx = rclpy.Context()
+rclpy.init(context=ctx, domain_id=random_domain_id())
+before = len(rows.tick.signatures) + len(rows.tick_on_sections.signatures)
+node = EnvelopingNode(context=ctx, cli_args=sys.argv[1:])
+after = len(rows.tick.signatures) + len(rows.tick_on_sections.signatures)
+print(before, after, node.health.processed, node.health.profile_ok)
+node.destroy_node()
+rclpy.try_shutdown(context=ctx)
+"""
+
+
+def test_the_road_given_at_start_is_warmed_up_before_the_first_pose():
+    """A fresh process: once the node has accepted its road (here road.crg_file at start), the
+    compiled 3D tick is loaded, before any pose (the first pose took ~40 ms on a warm numba
+    cache, ~100 s on a cold one; now ~0.4 ms), and nothing was counted as processed."""
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            WARM_PROBE,
+            "--ros-args",
+            "--params-file",
+            str(ROOT / "config" / "tire_a.yaml"),
+            "-p",
+            f"road.crg_file:={TXT / 'handmade_curved.crg'}",
+            "-p",
+            "cam.n_width:=10",
+            "-p",
+            "tire.width:=0.2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    before, after, processed, ok = r.stdout.split()
+    assert before == "0" and int(after) >= 1, r.stdout
+    assert processed == "0" and ok == "True"

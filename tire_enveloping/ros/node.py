@@ -74,7 +74,7 @@ from .settings import (
     validate_node_keys,
     wheel_center_qos,
 )
-from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text
+from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text, point_on
 
 NODE_NAME = "tire_enveloping"
 PROG = "tire_enveloping_node"
@@ -301,6 +301,7 @@ class EnvelopingNode(Node):
             self._stepper.set_params(new)  # first: should it raise, the node keeps its parameters
         self._params = new
         self._health.effects = ",".join(new.enabled_effects()) or "none"
+        self._warm_up()  # an effect just enabled has kernels of its own
         names = ", ".join(p.name for p in parameters)
         self.get_logger().info(f"parameters changed ({names}): model rebuilt, effect memory restarted")
 
@@ -562,7 +563,32 @@ class EnvelopingNode(Node):
             h.profile_points = int(road.road.x.size)
             h.profile_x_min, h.profile_x_max = road.road.x_min, road.road.x_max
         self.get_logger().info(road.summary)
+        self._warm_up()
         return True
+
+    def _warm_up(self) -> None:
+        """One tick of a throwaway tyre on the road in use, so the first pose does not pay for
+        loading the compiled kernels (~40 ms) or, on a cold cache (an install that never ran
+        ``python -m tire_enveloping.warm_kernels``), compiling them (~100 s). The node's own
+        tyre, its memory and the counters are not touched."""
+        road, stepper = self._road, self._stepper
+        if road is None or stepper is None:
+            return
+        t0 = monotonic()
+        try:
+            x, y, z = point_on(road)
+            # a second tyre on the node's own model: it builds the model's lazy parts (the 3D
+            # solver) too; a tick carries nothing over to the next, so the node's tyre is as before
+            spare = stepper.model.stepper()
+            spare.step_pose(x, y, z + self._params.tire.unloaded_radius - 0.01, 0.0, 0.0, 0.0)
+        except Exception:  # a warm-up only: a real pose reports whatever is wrong
+            return
+        dt = monotonic() - t0
+        if dt > 2.0:
+            self.get_logger().info(
+                f"the model's kernels compiled in {dt:.0f} s (the first run after an install; "
+                "python -m tire_enveloping.warm_kernels does it ahead)"
+            )
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if self._stepper is not None:

@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 
@@ -33,6 +35,25 @@ class Road:
     summary: str  # one line: size and extent
     x_min: float = float("nan")
     x_max: float = float("nan")
+
+
+def point_on(road: Road) -> tuple[float, float, float]:
+    """(x, y, z) [m]: a point of the road's own data and the road's height there (the middle of
+    a profile or a grid, the reference line's middle on an OpenCRG road), where the node runs
+    its warm-up tick."""
+    r: Any = road.road
+    if isinstance(r, RoadProfile):
+        x = 0.5 * (r.x_min + r.x_max)
+        return x, 0.0, float(r.height(x))
+    if isinstance(r, GridSurface):
+        x, y = 0.5 * (r.origin_x + r.x_max), r.origin_y + 0.5 * (r.ny - 1) * r.dy
+    elif hasattr(r, "uv_to_xy") and hasattr(r, "u_range"):
+        u0, u1 = r.u_range
+        xs, ys = r.uv_to_xy(np.array([0.5 * (u0 + u1)]), np.array([0.0]))
+        x, y = float(xs[0]), float(ys[0])
+    else:
+        x = y = 0.0
+    return x, y, float(r.height(np.array([x]), np.array([y]))[0])
 
 
 def from_profile_msg(msg: RoadProfileMsg) -> Road:
