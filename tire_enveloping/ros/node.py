@@ -74,7 +74,7 @@ from .settings import (
     validate_node_keys,
     wheel_center_qos,
 )
-from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text, point_on
+from .roads import Road, RoadRejected, from_crg_file, from_profile_msg, from_surface_msg, off_road_text, warm_up
 
 NODE_NAME = "tire_enveloping"
 PROG = "tire_enveloping_node"
@@ -567,28 +567,14 @@ class EnvelopingNode(Node):
         return True
 
     def _warm_up(self) -> None:
-        """One tick of a throwaway tyre on the road in use, so the first pose does not pay for
-        loading the compiled kernels (~40 ms) or, on a cold cache (an install that never ran
-        ``python -m tire_enveloping.warm_kernels``), compiling them (~100 s). The node's own
-        tyre, its memory and the counters are not touched."""
-        road, stepper = self._road, self._stepper
-        if road is None or stepper is None:
-            return
-        t0 = monotonic()
-        try:
-            x, y, z = point_on(road)
-            # a second tyre on the node's own model: it builds the model's lazy parts (the 3D
-            # solver) too; a tick carries nothing over to the next, so the node's tyre is as before
-            spare = stepper.model.stepper()
-            spare.step_pose(x, y, z + self._params.tire.unloaded_radius - 0.01, 0.0, 0.0, 0.0)
-        except Exception:  # a warm-up only: a real pose reports whatever is wrong
-            return
-        dt = monotonic() - t0
-        if dt > 2.0:
-            self.get_logger().info(
-                f"the model's kernels compiled in {dt:.0f} s (the first run after an install; "
-                "python -m tire_enveloping.warm_kernels does it ahead)"
-            )
+        """roads.warm_up on the road in use (the first pose then pays no kernel load or compile)."""
+        if self._road is not None and self._stepper is not None:
+            dt = warm_up(self._stepper, self._road)
+            if dt > 2.0:
+                self.get_logger().info(
+                    f"the model's kernels compiled in {dt:.0f} s (the first run after an install; "
+                    "python -m tire_enveloping.warm_kernels does it ahead)"
+                )
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if self._stepper is not None:

@@ -8,6 +8,7 @@ same object to every wheel (``EnvelopingNode.use_road``).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +18,7 @@ from tire_enveloping_msgs.msg import RoadProfile as RoadProfileMsg
 from tire_enveloping_msgs.msg import RoadSurface as RoadSurfaceMsg
 
 from ..model.road import ProfileError, RoadProfile
+from ..model.simulate import Stepper
 from ..model.surface import GridSurface, Surface, SurfaceError
 
 BORDER_MODES = ("", "none", "ex_zero", "ex_keep", "repeat", "reflect")  # "" = as the file says
@@ -54,6 +56,22 @@ def point_on(road: Road) -> tuple[float, float, float]:
     else:
         x = y = 0.0
     return x, y, float(r.height(np.array([x]), np.array([y]))[0])
+
+
+def warm_up(stepper: Stepper, road: Road) -> float:
+    """One tick of a spare tyre on ``stepper``'s own model at :func:`point_on` ``road``, so that
+    the first pose pays neither for loading the compiled kernels (~40 ms) nor, on a cold numba
+    cache (an install that never ran ``python -m tire_enveloping.warm_kernels``), for compiling
+    them (~100 s); the seconds taken. The spare tyre builds the model's lazy parts (the 3D
+    solver) too; a tick carries nothing over to the next, so ``stepper`` is as it was."""
+    t0 = time.monotonic()
+    try:
+        x, y, z = point_on(road)
+        spare = stepper.model.stepper()
+        spare.step_pose(x, y, z + stepper.model.params.tire.unloaded_radius - 0.01, 0.0, 0.0, 0.0)
+    except Exception:  # a warm-up only: a real pose reports whatever is wrong
+        pass
+    return time.monotonic() - t0
 
 
 def from_profile_msg(msg: RoadProfileMsg) -> Road:
