@@ -128,6 +128,7 @@ class Driver:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.next_k = 0  # steps continue across phases: stamps never go backwards
+        self.lost = 0  # answers a lossy lockstep gave up on
 
     def steps(self, path: "Path4", n: int) -> np.ndarray:
         poses = path.poses(self.next_k, n)
@@ -169,7 +170,9 @@ def cpu_of(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def lockstep(driver: Driver, path: Path4, steps: int, serve=None) -> float:
+def lockstep(driver: Driver, path: Path4, steps: int, serve=None, *, lossy: bool = False) -> float:
+    """Steps a second, each step's four answers awaited. ``lossy`` (best effort): an answer not
+    there within 0.2 s counts in ``driver.lost`` and the run goes on; otherwise it is an error."""
     poses = driver.steps(path, steps)
     t0 = time.perf_counter()
     for k in range(steps):
@@ -177,11 +180,14 @@ def lockstep(driver: Driver, path: Path4, steps: int, serve=None) -> float:
         if serve is not None:
             serve()
         need = 4
-        end = time.monotonic() + (30.0 if k == 0 else 5.0)
+        end = time.monotonic() + (30.0 if k == 0 else 0.2 if lossy else 5.0)
         while need:
             need -= len(driver.take())  # straight from the readers (no executor: it would eat them)
             if time.monotonic() > end:
-                raise RuntimeError(f"no answer to step {k} in time")
+                if not lossy:
+                    raise RuntimeError(f"no answer to step {k} in time")
+                driver.lost += need
+                break
     return steps / (time.perf_counter() - t0)
 
 
@@ -243,9 +249,10 @@ def two_process(args: argparse.Namespace, yaml: Path, *, best_effort: bool = Fal
         ) and time.monotonic() < end:
             driver.ex.spin_once(timeout_sec=0.05)
         path = Path4(1000.0)
-        lockstep(driver, path, 200)  # warm-up
+        lockstep(driver, path, 200, lossy=best_effort)  # warm-up
+        driver.lost = 0
         c0 = cpu_of(host.pid)
-        rate_ls = lockstep(driver, path, args.lockstep_steps)
+        rate_ls = lockstep(driver, path, args.lockstep_steps, lossy=best_effort)
         cpu = (cpu_of(host.pid) - c0) / (4 * args.lockstep_steps)
         t_end = time.monotonic() + 2
         while time.monotonic() < t_end:
@@ -254,7 +261,8 @@ def two_process(args: argparse.Namespace, yaml: Path, *, best_effort: bool = Fal
             [float(d.get("model_time_s", "nan")) / max(1, int(d.get("processed", "1"))) for d in driver.diag.values()]
         )
         print(
-            f"{label}, lockstep: {rate_ls:,.0f} steps/s (4 wheels a step); host CPU per wheel-tick "
+            f"{label}, lockstep: {rate_ls:,.0f} steps/s (4 wheels a step"
+            f"{f', {driver.lost} answers lost' if best_effort else ''}); host CPU per wheel-tick "
             f"{cpu * 1e6:.0f} us (model {model * 1e6:.0f} us, ROS {(cpu - model) * 1e6:.0f} us)"
         )
         best = 0.0

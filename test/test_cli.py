@@ -293,9 +293,12 @@ def test_import_tir_takes_the_tread_width_and_the_number_of_cam_rows(tmp_path):
         (lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 2.5\nELLIPS_ORDER "), ("x.tir", "ELLIPS_NWIDTH")),
         (
             lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 10\nELLIPS_ORDER ").replace("WIDTH  ", "WIDHT  ", 1),
-            ("x.tir", "tire.width", "cam.n_width"),
+            ("x.tir", "ELLIPS_NWIDTH = 10", "needs the tread width WIDTH"),
         ),
-        (lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 99\nELLIPS_ORDER "), ("x.tir", "cam.n_width")),
+        (
+            lambda t: t.replace("ELLIPS_ORDER ", "ELLIPS_NWIDTH = 99\nELLIPS_ORDER "),
+            ("x.tir", "cam.n_width", "ELLIPS_NWIDTH"),
+        ),
     ],
     ids=["rows-not-whole", "rows-without-width", "rows-out-of-range"],
 )

@@ -4,6 +4,7 @@ sets never crash it, never give NaN, and keep the invariants."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -190,27 +191,37 @@ def test_near_tangent_fixed_point_at_a_pit_edge_converges_and_stays_mirror_symme
     np.testing.assert_allclose(fz, b.fz, rtol=0, atol=1e-9)
 
 
-def test_a_second_tyre_ticking_on_the_same_model_changes_nothing_of_the_first():
-    """The node's warm-up runs a spare tyre (``Model.stepper()``) on its own model: a tick carries
-    nothing over to the next, so a tyre's answers are bit for bit those of a tyre alone, with a
-    spare tick on another pose between every two of its own (3D on the Belgian block, 2D on the
-    cleat)."""
+@pytest.mark.parametrize("case", ["belgian block 3D", "cleat 2D", "cleat 2D, load-dependent cam"])
+def test_a_spare_tyre_ticking_on_the_same_model_changes_nothing_of_the_first(case):
+    """The node's warm-up ticks a spare tyre (``Stepper.spare``) on its own model: a tick carries
+    nothing over to the next, and the spare never takes the static load that load-dependent
+    geometry (law 2) writes to the shared model at a tyre's first tick, so a tyre's answers are
+    bit for bit those of a tyre alone, with spare ticks (the rig's orientation, then turned and
+    inclined) between every two of its own."""
     from tire_enveloping.io.crg import load_crg
 
     p = load_params(ROOT / "config" / "tire_a.yaml")
-    crg = load_crg(ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg", border_mode_u="repeat")
-    p10 = p.with_values(**{"cam.n_width": 10, "tire.width": 0.2})
-    u = 739.5 + 0.004 * np.arange(250)  # across the repeat seam at 740 m
-    x, y = crg.uv_to_xy(u, np.full(u.size, 0.8))
-    hd = crg.reference_line(u)[2]
-    z3 = crg.height(x, y) + p10.tire.unloaded_radius - 3500.0 / p10.tire.vertical_stiffness
-    x2 = np.linspace(-0.3, 0.3, 250)
-    z2 = np.full(x2.size, fixed_axle_height(3500.0, p))
-    for pp, road, xs, ys, zs, hs in ((p10, crg, x, y, z3, hd), (p, trapezoidal_cleat(), x2, 0 * x2, z2, 0 * x2)):
-        shared = Model(pp, road)
-        mine, alone = shared.stepper(), Model(pp, road).stepper()
-        for k in range(xs.size):
-            j = xs.size - 1 - k
-            shared.stepper().step_pose(float(xs[j]), float(ys[j]), float(zs[j]) + 0.003, 0.1, 0.02, 0.0)
-            args = (float(xs[k]), float(ys[k]), float(zs[k]), float(hs[k]), 0.0, k * 1e-3)
-            assert mine.step_pose(*args) == alone.step_pose(*args), k
+    if case.startswith("belgian"):
+        road = load_crg(ROOT / "data" / "opencrg" / "crg-bin" / "belgian_block.crg", border_mode_u="repeat")
+        p = p.with_values(**{"cam.n_width": 10, "tire.width": 0.2})
+        u = 739.5 + 0.004 * np.arange(250)  # across the repeat seam at 740 m
+        xs, ys = road.uv_to_xy(u, np.full(u.size, 0.8))
+        hs = road.reference_line(u)[2]
+        zs = road.height(xs, ys) + p.tire.unloaded_radius - 3500.0 / p.tire.vertical_stiffness
+    else:
+        road = trapezoidal_cleat()
+        if "load" in case:
+            p = p.with_values(**{"geometry.cam_load_a": 0.5})
+        xs = np.linspace(-0.3, 0.3, 250)
+        ys = hs = 0.0 * xs
+        zs = np.full(xs.size, fixed_axle_height(3500.0, p))
+    shared = Model(p, road)
+    mine, alone = shared.stepper(), Model(p, road).stepper()
+    for k in range(xs.size):
+        j = xs.size - 1 - k
+        spare = mine.spare()
+        spare.step_pose(float(xs[j]), float(ys[j]), float(zs[j]) + 0.003, 0.0, 0.0, 0.0)
+        spare.step_pose(float(xs[j]), float(ys[j]), float(zs[j]) + 0.003, 0.1, 0.02, 1e-3)
+        args = (float(xs[k]), float(ys[k]), float(zs[k]), float(hs[k]), 0.0, k * 1e-3)
+        assert mine.step_pose(*args) == alone.step_pose(*args), k
+    assert shared.load == alone.model.load  # the load the tyre's own first pose set (law 2)

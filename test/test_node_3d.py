@@ -287,9 +287,16 @@ def test_the_road_topics_and_the_contact_force_have_the_contracts_qos(rig):
         outputs = ("/contact_force", "/vertical_force", "/enveloping_state", "/effective_road_plane")
 
         def discovered() -> bool:
-            return all(
-                endpoints(probe.get_subscriptions_info_by_topic(t)) == me for t in ("/road_surface", "/road_profile")
-            ) and all(endpoints(probe.get_publishers_info_by_topic(t)) == me for t in outputs)
+            return (
+                all(
+                    endpoints(probe.get_subscriptions_info_by_topic(t)) == me
+                    for t in ("/road_surface", "/road_profile")
+                )
+                and all(endpoints(probe.get_publishers_info_by_topic(t)) == me for t in outputs)
+                and (
+                    len(probe.get_subscriptions_info_by_topic("/wheel_center")) == 2  # the reader and the counter
+                )
+            )
 
         assert wait_for(discovered, 30.0)
         for t in ("/road_surface", "/road_profile"):
@@ -300,8 +307,8 @@ def test_the_road_topics_and_the_contact_force_have_the_contracts_qos(rig):
             (e,) = probe.get_publishers_info_by_topic(t)
             assert e.qos_profile.reliability == ReliabilityPolicy.RELIABLE, t
             assert e.qos_profile.durability == DurabilityPolicy.VOLATILE, t
-        poses = probe.get_subscriptions_info_by_topic("/wheel_center")  # the reader and the arrival counter
-        assert poses and all(e.qos_profile.reliability == ReliabilityPolicy.RELIABLE for e in poses)
+        poses = probe.get_subscriptions_info_by_topic("/wheel_center")
+        assert all(e.qos_profile.reliability == ReliabilityPolicy.RELIABLE for e in poses)
     subs = {s.topic_name: s.qos_profile for s in rig.node.subscriptions}
     for t in ("/road_surface", "/road_profile"):
         assert (subs[t].history, subs[t].depth) == (HistoryPolicy.KEEP_LAST, 1), t

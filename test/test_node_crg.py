@@ -234,3 +234,35 @@ def test_the_road_given_at_start_is_warmed_up_before_the_first_pose():
     before, after, processed, ok = r.stdout.split()
     assert before == "0" and int(after) >= 1, r.stdout
     assert processed == "0" and ok == "True"
+
+
+def test_a_road_file_and_parameters_set_together_take_effect_together(ctx):  # noqa: F811
+    """Strain softening on a profile; softening.variant global and road.crg_file set in one
+    atomic call: valid together (the strain variants cannot run on an OpenCRG road, global can),
+    so both take effect: the node runs the file with the global variant (before, the road was
+    switched first with the old strain variant, refused inside the apply callback, and the call
+    still reported success with the profile in use)."""
+    rig = Rig(ctx, "softening.variant:=strain_rolling")
+    try:
+        pub_profile = rig.client.create_publisher(RoadProfileMsg, "road_profile", LATCHED)
+        pub_profile.publish(convert.profile_to_msg(trapezoidal_cleat()))
+        assert rig.spin(lambda: rig.node.health.profile_ok and rig.node.health.road_source == "profile")
+        assert rig.node.params.softening.variant == "strain_rolling"
+        straight = TXT / "handmade_straight.crg"
+        res = rig.node.set_parameters_atomically(
+            [Parameter("softening.variant", value="global"), Parameter("road.crg_file", value=str(straight))]
+        )
+        assert res.successful, res.reason
+        assert rig.node.health.road_source == "crg" and "handmade_straight" in rig.node._road.summary
+        assert rig.node.params.softening.variant == "global"
+        z = fixed_axle_height(3500, rig.node.params)
+        rig.pose(5.0, 0.0, z, (0.0, 0.0, 0.0, 1.0), 0)
+        assert rig.spin(lambda: len(rig.out["state"]) == 1)
+        want = Model(rig.node.params, load_crg(straight)).stepper().step_pose(5.0, 0.0, z, 0.0, 0.0, 1.0)
+        assert rig.out["state"][0].fz == pytest.approx(want.fz, abs=1e-9)
+        # the other way round is refused whole: strain again with the file kept
+        res = rig.node.set_parameters_atomically([Parameter("softening.variant", value="strain_rolling")])
+        assert not res.successful and "3D surface" in res.reason
+        assert rig.node.params.softening.variant == "global" and rig.node.health.road_source == "crg"
+    finally:
+        rig.close()

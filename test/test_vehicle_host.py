@@ -143,6 +143,8 @@ def test_the_example_vehicle_loads_its_crg_once_and_one_host_subscription_serves
                     return False
                 return all(
                     endpoints(probe.get_publishers_info_by_topic(f"/{w}/contact_force")) == [(f"/{w}", w)]
+                    and {t for t, _ in probe.get_subscriber_names_and_types_by_node(w, f"/{w}")}
+                    == {f"/{w}/wheel_center"}
                     for w in EXAMPLE_WHEELS
                 )
 

@@ -28,6 +28,7 @@ import re
 from pathlib import Path
 
 from .model import ModelParams
+from .model.paramspec import ParameterError
 
 
 class TirError(ValueError):
@@ -99,6 +100,10 @@ def tir_to_params(path: str | Path, template: ModelParams | None = None) -> Mode
     if rows is not None:
         if rows != int(rows):
             raise TirError(f"{path}: ELLIPS_NWIDTH in [CONTACT_PATCH] must be a whole number of cam rows ({rows!r})")
+        if rows > 1 and not (width is not None and width > 0.0):
+            raise TirError(
+                f"{path}: ELLIPS_NWIDTH = {rows:g} in [CONTACT_PATCH] needs the tread width WIDTH in [DIMENSION]"
+            )
         flat["cam.n_width"] = int(rows)
     flat.update(
         {
@@ -115,4 +120,9 @@ def tir_to_params(path: str | Path, template: ModelParams | None = None) -> Mode
             "cam.c_e": get("CONTACT_PATCH", "ELLIPS_ORDER"),
         }
     )
-    return ModelParams.from_flat(flat, source=str(path))
+    try:
+        return ModelParams.from_flat(flat, source=str(path))
+    except ParameterError as e:  # name the .tir key the user edits beside the YAML key
+        keys = {"cam.n_width": "ELLIPS_NWIDTH", "tire.width": "WIDTH"}
+        tir = [v for k, v in keys.items() if f"'{k}'" in str(e)]
+        raise TirError(f"{e} (from {tir[0]} in the .tir file)" if tir else str(e)) from None

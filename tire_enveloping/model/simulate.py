@@ -524,6 +524,15 @@ class Stepper:
         if m.solver is not None:
             m.cam.prepare_ticks()  # here, not on the first tick (a stall inside a 1 kHz loop)
 
+    def spare(self) -> "Stepper":
+        """A second tyre on this tyre's model, for throwaway ticks (the node's warm-up). A tick
+        carries nothing over to the next; the one thing a tick writes to the shared model, the
+        static load of load-dependent geometry (law 2) at a tyre's first tick, the spare never
+        takes, so this tyre's answers stay as they were."""
+        spare = self.model.stepper()
+        spare._first = False
+        return spare
+
     def reset(self) -> None:
         """Forget every effect's memory and the loop state (a fresh tyre)."""
         for s in self._steppers:

@@ -291,14 +291,20 @@ class EnvelopingNode(Node):
         return road
 
     def _apply_parameters(self, parameters: list[Parameter]) -> None:
+        """Both validated a moment ago by :meth:`_validate_parameters`: the new road against the
+        new parameters, the new parameters against the road in use."""
         road, self._pending_road = self._pending_road, None
+        new = self._candidate(parameters)
+        if new is not None and new == self._params:
+            new = None
         if road is not None:
+            if new is not None:  # both at once: a fresh tyre of the new parameters on the new road
+                self._params, self._stepper = new, None  # (its memory restarts, as on any change)
             self._use_road(road)
-        new = self._candidate(parameters)  # validated a moment ago by _validate_parameters
-        if new is None or new == self._params:
+        if new is None:
             return
-        if self._stepper is not None:
-            self._stepper.set_params(new)  # first: should it raise, the node keeps its parameters
+        if road is None and self._stepper is not None:
+            self._stepper.set_params(new)
         self._params = new
         self._health.effects = ",".join(new.enabled_effects()) or "none"
         self._warm_up()  # an effect just enabled has kernels of its own

@@ -3,7 +3,8 @@
 Each turns into a model road (``RoadProfile`` or a ``Surface``) or raises :class:`RoadRejected`
 with a one-line reason naming the field or file at fault. At most one source is active: the
 last one received or set wins (CONTRACT.md). A vehicle host loads the road once and hands the
-same object to every wheel (``EnvelopingNode.use_road``).
+same object to every wheel (``EnvelopingNode.use_road``). :func:`warm_up` runs a spare tyre
+on an accepted road so that the node's first pose pays no kernel load or compile.
 """
 
 from __future__ import annotations
@@ -41,17 +42,16 @@ class Road:
 
 def point_on(road: Road) -> tuple[float, float, float]:
     """(x, y, z) [m]: a point of the road's own data and the road's height there (the middle of
-    a profile or a grid, the reference line's middle on an OpenCRG road), where the node runs
-    its warm-up tick."""
+    a profile, a grid or an OpenCRG road's u and v ranges), where the node runs its warm-up."""
     r: Any = road.road
     if isinstance(r, RoadProfile):
         x = 0.5 * (r.x_min + r.x_max)
         return x, 0.0, float(r.height(x))
     if isinstance(r, GridSurface):
         x, y = 0.5 * (r.origin_x + r.x_max), r.origin_y + 0.5 * (r.ny - 1) * r.dy
-    elif hasattr(r, "uv_to_xy") and hasattr(r, "u_range"):
-        u0, u1 = r.u_range
-        xs, ys = r.uv_to_xy(np.array([0.5 * (u0 + u1)]), np.array([0.0]))
+    elif hasattr(r, "uv_to_xy") and hasattr(r, "u_range") and hasattr(r, "v_range"):
+        (u0, u1), (v0, v1) = r.u_range, r.v_range
+        xs, ys = r.uv_to_xy(np.array([0.5 * (u0 + u1)]), np.array([0.5 * (v0 + v1)]))
         x, y = float(xs[0]), float(ys[0])
     else:
         x = y = 0.0
@@ -59,16 +59,20 @@ def point_on(road: Road) -> tuple[float, float, float]:
 
 
 def warm_up(stepper: Stepper, road: Road) -> float:
-    """One tick of a spare tyre on ``stepper``'s own model at :func:`point_on` ``road``, so that
-    the first pose pays neither for loading the compiled kernels (~40 ms) nor, on a cold numba
-    cache (an install that never ran ``python -m tire_enveloping.warm_kernels``), for compiling
-    them (~100 s); the seconds taken. The spare tyre builds the model's lazy parts (the 3D
-    solver) too; a tick carries nothing over to the next, so ``stepper`` is as it was."""
+    """Two ticks of a spare tyre (:meth:`Stepper.spare`) on ``stepper``'s own model at
+    :func:`point_on` ``road``, one with the rig's orientation (the 2D path on a profile) and one
+    turned and inclined (the 3D path), so that the first pose pays neither for loading the
+    compiled kernels (~40 ms) nor, on a cold numba cache (an install that never ran
+    ``python -m tire_enveloping.warm_kernels``), for compiling them (~100 s); the seconds taken.
+    The spare builds the model's lazy parts (the 3D solver) too and never writes the model's
+    load, so ``stepper`` is as it was."""
     t0 = time.monotonic()
     try:
         x, y, z = point_on(road)
-        spare = stepper.model.stepper()
-        spare.step_pose(x, y, z + stepper.model.params.tire.unloaded_radius - 0.01, 0.0, 0.0, 0.0)
+        z += stepper.model.params.tire.unloaded_radius - 0.01
+        spare = stepper.spare()
+        spare.step_pose(x, y, z, 0.0, 0.0, 0.0)
+        spare.step_pose(x, y, z, 0.1, 0.01, 1e-3)
     except Exception:  # a warm-up only: a real pose reports whatever is wrong
         pass
     return time.monotonic() - t0
