@@ -4,12 +4,13 @@ partial-width and oblique obstacles, the inclined wheel and the contact force (i
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
 import pytest
 
-from tire_enveloping.model import Model, fixed_axle_height, trapezoidal_cleat
+from tire_enveloping.model import Model, RoadProfile, fixed_axle_height, trapezoidal_cleat
 from tire_enveloping.model.pose import heading_inclination, quaternion_from
 from tire_enveloping.model.surface import GridSurface
 
@@ -458,3 +459,47 @@ def test_a_strain_softening_variant_set_on_a_tyre_running_on_a_3d_surface_is_ref
         assert a == ref.step_pose(float(x), 0.0, z, 0.0, 0.0, k * 0.01)
         assert len(a.plane.row_heights) == 10
     assert a.cycle_count > 0  # the softening memory carried through the refusal
+
+
+@pytest.mark.parametrize(
+    "over",
+    [
+        {"softening.enabled": True, "softening.variant": "strain_rolling"},
+        {"softening.enabled": True, "softening.variant": "strain_global"},
+        {"enveloping.loop": "lowpass"},
+        {"softening.enabled": True, "softening.variant": "rolling", "hysteresis.enabled": True},
+        {"damping.enabled": True},
+    ],
+    ids=["strain_rolling", "strain_global", "lowpass", "rolling+hysteresis", "damping"],
+)
+def test_model_check_refuses_what_a_model_on_that_road_refuses_without_tabulating_a_cam(over, monkeypatch):
+    """Model.check (the node's and the vehicle host's validation of a change) raises the very
+    ParameterError that building the model would, on a grid and on a profile, and builds no
+    cam curve doing so (a node validating a change on a profile tabulated the cam twice)."""
+    import importlib
+
+    from tire_enveloping.model import ParameterError
+
+    sim = importlib.import_module("tire_enveloping.model.simulate")  # the module, not model.simulate()
+
+    p = params(1, **over)
+    for road in (grid_of(lambda X, Y: 0.0 * X), trapezoidal_cleat()):
+        try:
+            Model(p, road)
+            want = None
+        except ParameterError as e:
+            want = str(e)
+        with monkeypatch.context() as m:
+            m.setattr(sim, "make_cam", lambda *a, **k: pytest.fail("Model.check tabulated a cam"))
+            if isinstance(road, RoadProfile) and want is None:
+                with pytest.raises(pytest.fail.Exception):
+                    Model(p, road)  # the patch bites: building the model tabulates one
+            if want is None:
+                Model.check(p, road)
+            else:
+                with pytest.raises(ParameterError) as got:
+                    Model.check(p, road)
+                assert str(got.value) == want
+    refused_on_grid = over.get("softening.variant", "").startswith("strain") or "enveloping.loop" in over
+    with pytest.raises(ParameterError) if refused_on_grid else contextlib.nullcontext():
+        Model.check(p, grid_of(lambda X, Y: 0.0 * X))

@@ -27,6 +27,7 @@ from .tandem3d import RoadHeightError, Tandem3D
 
 
 RANGE_MARGIN = 0.2  # [m] beyond a declared x_range, for the cams' half tandem base
+LOWPASS_3D = "enveloping.loop 'lowpass' is the 2D thesis loop; a 3D road needs fixed_point"
 POSE_LIMIT = 1e6  # [m] a pose coordinate beyond this is rejected: finite, but no tyre is there
 
 
@@ -153,7 +154,7 @@ class Model:
             self._cam, self._cam_for, self.solver = None, None, None
         self._solver3d: Tandem3D | None = None
         if self.road is None and p.enveloping.loop == "lowpass":
-            raise ParameterError("enveloping.loop 'lowpass' is the 2D thesis loop; a 3D road needs fixed_point")
+            raise ParameterError(LOWPASS_3D)
         self.effects = [self._effect(name) for name in p.enabled_effects()]
 
     # --- geometry hooks (model/geometry.py; the 2D path) ------------------------------------
@@ -236,23 +237,18 @@ class Model:
         )
 
     def _effect(self, name: str) -> Any:
-        """The enabled effect ``name`` on this road. Effects of the local tread strain
-        (``uses_pose``) need the longitudinal profile of the 2D rig road."""
-        p = self.params
-        group = p.effects[name]
-        if self.road is not None:
-            return REGISTRY[name](group, tire=p.tire, road=self.road)
-        why = (
-            f"{name}.variant {getattr(group, 'variant', '')!r} needs a longitudinal road profile (the 2D "
-            "rig road); this road is a 3D surface"
-        )
-        try:
-            eff = REGISTRY[name](group, tire=p.tire, road=None)
-        except (TypeError, AttributeError, ValueError):
-            raise ParameterError(why) from None
-        if getattr(eff, "uses_pose", False):
-            raise ParameterError(why)
-        return eff
+        return _build_effect(name, self.params, self.road)
+
+    @staticmethod
+    def check(params: ModelParams, road: RoadProfile | Surface) -> None:
+        """Raise the ParameterError ``Model(params, road)`` would, without tabulating the cam:
+        the enabled effects are built on the road, the loop checked against it (how the node and
+        the vehicle host validate a change before applying it)."""
+        profile = road if isinstance(road, RoadProfile) else road.profile if isinstance(road, ProfileSurface) else None
+        if profile is None and params.enveloping.loop == "lowpass":
+            raise ParameterError(LOWPASS_3D)
+        for name in params.enabled_effects():
+            _build_effect(name, params, profile)
 
     @property
     def solver3d(self) -> Tandem3D:
@@ -644,6 +640,25 @@ class Stepper:
             ood = dt > 0.0 and abs(s - self._last[0]) / dt > self._max_v
         self._last = (s, t)
         return Tick(plane, fz, f_sym, kz, n_t, scale, off, ood)
+
+
+def _build_effect(name: str, params: ModelParams, road: RoadProfile | None) -> Any:
+    """The enabled effect ``name`` on ``road`` (None: a 3D surface). Effects of the local tread
+    strain (``uses_pose``) need the longitudinal profile of the 2D rig road."""
+    group = params.effects[name]
+    if road is not None:
+        return REGISTRY[name](group, tire=params.tire, road=road)
+    why = (
+        f"{name}.variant {getattr(group, 'variant', '')!r} needs a longitudinal road profile (the 2D "
+        "rig road); this road is a 3D surface"
+    )
+    try:
+        eff = REGISTRY[name](group, tire=params.tire, road=None)
+    except (TypeError, AttributeError, ValueError):
+        raise ParameterError(why) from None
+    if getattr(eff, "uses_pose", False):
+        raise ParameterError(why)
+    return eff
 
 
 def simulate(

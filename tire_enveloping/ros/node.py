@@ -254,7 +254,7 @@ class EnvelopingNode(Node):
             road = self._road_candidate(parameters, params)
             if new is not None and road is None and self._road is not None:
                 try:  # the new parameters on the road in use (strain softening needs a profile)
-                    Model(new, self._road.road)
+                    Model.check(new, self._road.road)
                 except ParameterError as e:
                     raise ParameterError(f"set_parameters: {e}") from None
             self._pending_road = road
@@ -285,7 +285,7 @@ class EnvelopingNode(Node):
             border_mode_v=cur["road.crg_border_mode_v"],
         )
         try:
-            Model(params, road.road)  # the enabled effects can run on it
+            Model.check(params, road.road)  # the enabled effects can run on it
         except ParameterError as e:
             raise RoadRejected(str(e)) from None
         return road

@@ -211,7 +211,7 @@ class VehicleHost(Node):
         """'' when every wheel's effects can run on the road, else the first reason."""
         for w in self.wheels:
             try:
-                Model(w.params, road.road)
+                Model.check(w.params, road.road)
             except ParameterError as e:
                 return f"wheel {w.get_name()}: {e}"
         return ""
