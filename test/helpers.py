@@ -4,7 +4,10 @@ Fixtures live in conftest.py; the DDS helpers in dds_helpers.py."""
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -12,6 +15,17 @@ from tire_enveloping.model import ModelParams, load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
+
+
+def load_script(path: Path) -> ModuleType:
+    """A script of ``scripts/`` (not a package) as a module, registered in sys.modules under
+    its stem (dataclasses look their module up by name)."""
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def thesis_params(tyre: str, load: int, **overrides: object) -> ModelParams:

@@ -202,19 +202,24 @@ def test_reverse_driving_over_a_cleat_mirrors_the_forward_crossing():
     np.testing.assert_allclose(back, fwd[::-1], atol=1e-9)
 
 
-def test_batch_equals_stepper_on_a_3d_drive():
+def oblique_cleat_drive(p) -> tuple[GridSurface, tuple[np.ndarray, ...]]:
+    """A cleat turned 0.4 rad from square on a grid, and 400 poses across it wandering in y,
+    z, heading and inclination: (grid, (x, y, z, psi, gamma, t))."""
     prof = trapezoidal_cleat()
     g = grid_of(lambda X, Y: prof.height(X * math.cos(0.4) + Y * math.sin(0.4)))
-    p = params(10, **{"softening.enabled": True, "softening.form": "nested"})
-    m = Model(p, g)
     n = 400
     x = np.linspace(-0.2, 0.2, n)
     y = 0.02 * np.sin(np.linspace(0, 3, n))
     z = fixed_axle_height(LOAD, p) + 0.002 * np.cos(np.linspace(0, 5, n))
     psi = 0.1 * np.sin(np.linspace(0, 2, n))
     gam = 0.03 * np.cos(np.linspace(0, 2, n))
-    t = np.arange(n) * 1e-3
-    batch = m.simulate_poses(x, y, z, psi, gam, t)
+    return g, (x, y, z, psi, gam, np.arange(n) * 1e-3)
+
+
+def test_batch_equals_stepper_on_a_3d_drive():
+    p = params(10, **{"softening.enabled": True, "softening.form": "nested"})
+    g, (x, y, z, psi, gam, t) = oblique_cleat_drive(p)
+    batch = Model(p, g).simulate_poses(x, y, z, psi, gam, t)
     st = Model(p, g).stepper()
     ticks = [st.step_pose(*map(float, v)) for v in zip(x, y, z, psi, gam, t)]
     np.testing.assert_allclose(batch.fz, fz_of(ticks), atol=1e-9, rtol=0)
@@ -378,16 +383,8 @@ def test_each_effect_on_a_grid_uniform_across_the_tread_gives_the_2d_force_with_
 def test_batch_equals_stepper_with_hysteresis_and_damping_on_an_oblique_cleat(effects):
     """simulate_poses and the Stepper (the node's path), tick by tick, on an oblique cleat with
     the pose wandering in y, z, heading and inclination: every state field equal."""
-    prof = trapezoidal_cleat()
-    g = grid_of(lambda X, Y: prof.height(X * math.cos(0.4) + Y * math.sin(0.4)))
     p = params(10, **effects)
-    n = 400
-    x = np.linspace(-0.2, 0.2, n)
-    y = 0.02 * np.sin(np.linspace(0, 3, n))
-    z = fixed_axle_height(LOAD, p) + 0.002 * np.cos(np.linspace(0, 5, n))
-    psi = 0.1 * np.sin(np.linspace(0, 2, n))
-    gam = 0.03 * np.cos(np.linspace(0, 2, n))
-    t = np.arange(n) * 1e-3
+    g, (x, y, z, psi, gam, t) = oblique_cleat_drive(p)
     batch = Model(p, g).simulate_poses(x, y, z, psi, gam, t)
     bare = Model(params(10), g).simulate_poses(x, y, z, psi, gam, t)
     assert np.abs(batch.fz - bare.fz).max() > 5.0  # the effects are on and felt

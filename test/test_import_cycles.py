@@ -2,26 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
-from types import ModuleType
+
+from helpers import load_script
 
 SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "check_import_cycles.py"
 
 
-def _load() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("check_import_cycles", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses look their module up by name
-    spec.loader.exec_module(mod)
-    return mod
-
-
-cic = _load()
+cic = load_script(SCRIPT)
 
 
 def _package(root: Path, files: dict[str, str]) -> Path:

@@ -12,8 +12,11 @@ import sys
 import textwrap
 from pathlib import Path
 
+from helpers import load_script
+
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "tire_enveloping" / "model"
+cic = load_script(ROOT / "scripts" / "check_import_cycles.py")
 
 FORBIDDEN = (
     "tire_enveloping.io",
@@ -31,42 +34,23 @@ FORBIDDEN = (
 THIRD_PARTY_ALLOWED = {"numpy", "numba", "yaml"}
 
 
-def _top_package(root: Path) -> Path:
-    """The outermost package folder holding root (its parents have __init__.py too)."""
-    while (root.parent / "__init__.py").exists():
-        root = root.parent
-    return root
-
-
-def _module_of(path: Path, root: Path) -> tuple[str, list[str]]:
-    """(dotted module name, its package's parts) of a file in root's top package."""
-    parts = list(path.relative_to(_top_package(root).parent).with_suffix("").parts)
-    if parts[-1] == "__init__":
-        parts = parts[:-1]
-        return ".".join(parts), parts
-    return ".".join(parts), parts[:-1]
-
-
-def imports_of(path: Path, root: Path) -> list[tuple[str, int]]:
+def imports_of(path: Path) -> list[tuple[str, int]]:
     """Every module a file imports, anywhere in it (module level, in functions, under any
-    branch), relative imports resolved: (dotted name, line)."""
-    _, pkg = _module_of(path, root)
+    branch), relative imports resolved as scripts/check_import_cycles.py resolves them:
+    (dotted name, line)."""
+    name, is_package = cic.module_name(path), path.name == "__init__.py"
     found: list[tuple[str, int]] = []
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             found += [(a.name, node.lineno) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = pkg[: len(pkg) - (node.level - 1)]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
+            mod = cic._resolve(name, is_package, node.level, node.module)
             found.append((mod, node.lineno))
             found += [(f"{mod}.{a.name}", node.lineno) for a in node.names]  # from pkg import submodule
         elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
             fn = node.func
-            name = fn.id if isinstance(fn, ast.Name) else fn.attr if isinstance(fn, ast.Attribute) else ""
-            if name in ("__import__", "import_module") and isinstance(node.args[0].value, str):
+            name_ = fn.id if isinstance(fn, ast.Name) else fn.attr if isinstance(fn, ast.Attribute) else ""
+            if name_ in ("__import__", "import_module") and isinstance(node.args[0].value, str):
                 found.append((node.args[0].value, node.lineno))
     return found
 
@@ -77,11 +61,11 @@ def _hits(mod: str, prefixes: tuple[str, ...]) -> bool:
 
 def violations(root: Path) -> list[str]:
     """One line per forbidden or unlisted third-party import in the package folder root."""
-    project = _top_package(root).name
+    project = cic.module_name(root / "__init__.py").split(".")[0]
     out = []
     for f in sorted(root.rglob("*.py")):
-        where = f.relative_to(_top_package(root).parent)
-        for mod, line in imports_of(f, root):
+        where = f.relative_to(root.parent)
+        for mod, line in imports_of(f):
             top = mod.split(".")[0]
             if _hits(mod, FORBIDDEN):
                 out.append(f"{where}:{line} imports {mod}")

@@ -58,8 +58,8 @@ def run_vehicle_demo(out: Path, *, laps: float = 1.0, timeout: float = 30.0) -> 
     crg = load_crg(crg_path, border_mode_u=own["road.crg_border_mode_u"] or None)
     u0, u1 = crg.u_range
     n = int(round((u1 - u0) * laps / SPEED * RATE))
-    u = u0 + 0.3 + SPEED / RATE * np.arange(n)
-    x, y, hd = reference_line_path(crg, V_OFFSET, float(u[0]), float(u[-1]), SPEED / RATE)
+    u_start = u0 + 0.3
+    x, y, hd = reference_line_path(crg, V_OFFSET, u_start, u_start + (n - 1) * SPEED / RATE, SPEED / RATE)
     n = x.size
     z = crg.height(x, y) + params.tire.unloaded_radius - 3500.0 / params.tire.vertical_stiffness
     t = 1.0 + np.arange(n) / RATE
